@@ -1,0 +1,1 @@
+//! The half-edge mesh. TO BE WRITTEN by the mesh helper.

@@ -1,0 +1,1 @@
+//! pss-io. TO BE WRITTEN by the io helper.
