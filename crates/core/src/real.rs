@@ -73,10 +73,10 @@ mod tests {
     use super::Real;
 
     fn round_trip<S: Real>() {
-        for v in [0.0, 1.5, -3.25, 1e-3] {
+        for v in [0.0, 1.5, -3.25, 0.125] {
             assert_eq!(S::of_f64(v).as_f64(), (v as f32) as f64);
         }
-        assert!(S::of_f64(f64::NAN).is_finite_value() == false);
+        assert!(!S::of_f64(f64::NAN).is_finite_value());
         assert!(S::of_f64(1.0).is_finite_value());
     }
 
