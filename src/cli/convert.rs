@@ -1,0 +1,34 @@
+//! `pss convert IN -o OUT`: read any format, write the one the output's extension names.
+
+use std::path::Path;
+
+use pss_io::{PcdEncoding, PlyEncoding, WriteOptions};
+
+use super::{Encoding, progress};
+
+/// `pss convert`.
+pub fn run(input: &Path, output: &Path, encoding: Encoding, quiet: bool) -> Result<(), String> {
+    let loaded = progress::read::<f64>(input, quiet).map_err(|e| e.to_string())?;
+    let options = WriteOptions {
+        ply_encoding: match encoding {
+            Encoding::Ascii => PlyEncoding::Ascii,
+            Encoding::BinaryBigEndian => PlyEncoding::BinaryBigEndian,
+            Encoding::Binary | Encoding::Compressed => PlyEncoding::BinaryLittleEndian,
+        },
+        pcd_encoding: match encoding {
+            Encoding::Ascii => PcdEncoding::Ascii,
+            Encoding::Compressed => PcdEncoding::BinaryCompressed,
+            Encoding::Binary | Encoding::BinaryBigEndian => PcdEncoding::Binary,
+        },
+    };
+    pss_io::write(output, &loaded.model, &options).map_err(|e| e.to_string())?;
+    if !quiet {
+        eprintln!(
+            "wrote {} ({} points, {} faces)",
+            output.display(),
+            loaded.model.points.len(),
+            loaded.model.faces.len()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,81 @@
+//! Argument parsing and dispatch for the `pss` binary.
+
+mod convert;
+mod demo;
+mod info;
+mod progress;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+/// Geometry processing on point set surfaces.
+#[derive(Parser, Debug)]
+#[command(name = "pss", version, about, long_about = None)]
+pub struct Args {
+    /// Print nothing but results and errors: no progress bars, no defaults.
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The commands of `pss`.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Describe a point cloud or mesh: format, counts, attributes, extent, spacing, topology.
+    Info {
+        /// The file to describe (PLY, OFF, OBJ, XYZ, PCD, LAS/LAZ, or a Stanford .conf scan set).
+        input: PathBuf,
+        /// Print JSON instead of text, with counts as plain integers.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Convert between formats, chosen by the output's extension.
+    Convert {
+        /// The file to read.
+        input: PathBuf,
+        /// The file to write.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Encoding for PLY and PCD outputs.
+        #[arg(long, value_enum, default_value_t = Encoding::Binary)]
+        encoding: Encoding,
+    },
+    /// Run the project's main job on the bundled data and report on each stage.
+    Demo {
+        /// Where to write the demo's outputs.
+        #[arg(short, long, default_value = "pss-demo")]
+        output: PathBuf,
+        /// The folder of bundled models (default: ./data, else the source tree's data/).
+        #[arg(long)]
+        data: Option<PathBuf>,
+    },
+}
+
+/// Output encodings of `pss convert`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Encoding {
+    /// Text.
+    Ascii,
+    /// Binary, little-endian (PLY) or plain binary (PCD).
+    Binary,
+    /// Binary, big-endian (PLY only).
+    BinaryBigEndian,
+    /// LZF-compressed binary (PCD only).
+    Compressed,
+}
+
+/// Runs one parsed command line.
+pub fn run(args: Args) -> Result<(), String> {
+    let quiet = args.quiet;
+    match args.command {
+        Command::Info { input, json } => info::run(&input, json, quiet),
+        Command::Convert {
+            input,
+            output,
+            encoding,
+        } => convert::run(&input, &output, encoding, quiet),
+        Command::Demo { output, data } => demo::run(&output, data.as_deref(), quiet),
+    }
+}
