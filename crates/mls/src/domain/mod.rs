@@ -1,0 +1,267 @@
+//! Reference domains: finding the local plane H = (q, n) for a point r (section 2.2.1,
+//! step 1), behind [`ReferenceDomain`].
+//!
+//! - [`ThesisSolver`]: the thesis's non-linear minimisation of Eq. 2.2 (section 2.2.3);
+//! - [`FixedPlane`]: the plane through r (the speed trade-off at the end of section 2.2.4);
+//! - [`PcaPlane`]: one weighted-PCA plane fitted at r, as PCL's MLS does.
+//!
+//! All work is in `f64` on the neighbours' offsets p_i − r (exact for `f32` input), whatever
+//! the cloud's scalar type; only the weights are evaluated in it.
+
+mod fixed;
+mod pca;
+mod thesis;
+
+pub use fixed::FixedPlane;
+pub use pca::PcaPlane;
+pub use thesis::ThesisSolver;
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use pss_core::Real;
+
+use crate::error::{MlsError, QueryPoint};
+use crate::weight::Weight;
+
+/// Two eigenvalues of a covariance closer than this, relative to the largest, do not single
+/// out a normal (Eq. 2.6): the points lie on a line or the matrix is zero.
+pub const DEGENERACY_GAP: f64 = 1e-10;
+
+/// The neighbours of a query point r, as a reference domain sees them: offsets p_i − r in
+/// `f64`, the data points' indices (for per-point weights), and an optional unit normal hint.
+#[derive(Clone, Copy, Debug)]
+pub struct Neighbourhood<'a> {
+    /// The query, for error messages.
+    pub at: QueryPoint,
+    /// Offsets p_i − r of every gathered neighbour, sorted by (distance, index).
+    pub offsets: &'a [Vector3<f64>],
+    /// The data point index of each offset.
+    pub indices: &'a [usize],
+    /// A unit normal known at r (from the input, say): a starting point or an orientation.
+    pub hint: Option<Vector3<f64>>,
+    /// The weights' scale h.
+    pub h: f64,
+    /// The weights' neglect (or support) radius: neighbours farther than this from q have
+    /// weight zero.
+    pub radius: f64,
+}
+
+impl Neighbourhood<'_> {
+    /// θ and dθ/d(d²) for neighbour `k` at offset `c` = q − r from r, with the neglect
+    /// radius applied: (0, 0) beyond it. Returns the squared distance too.
+    #[inline]
+    pub fn weight_at<S: Real, W: Weight<S> + ?Sized>(
+        &self,
+        weight: &W,
+        k: usize,
+        d: &Vector3<f64>,
+    ) -> (f64, f64, f64) {
+        let d2 = d.norm_squared();
+        if d2 > self.radius * self.radius {
+            return (d2, 0.0, 0.0);
+        }
+        let (w, dw) = weight.eval(S::of_f64(d2), self.indices[k]);
+        (d2, w.as_f64(), dw.as_f64())
+    }
+
+    /// The number of neighbours with non-zero weight at q = r + `c`.
+    pub fn live_count<S: Real, W: Weight<S> + ?Sized>(
+        &self,
+        weight: &W,
+        c: &Vector3<f64>,
+    ) -> usize {
+        (0..self.offsets.len())
+            .filter(|&k| self.weight_at(weight, k, &(self.offsets[k] - c)).1 > 0.0)
+            .count()
+    }
+}
+
+/// The local plane H found for a query point r: q = r + `offset`, unit normal `normal`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReferencePlane {
+    /// q − r.
+    pub offset: Vector3<f64>,
+    /// The plane's unit normal n.
+    pub normal: Vector3<f64>,
+    /// Iterations the domain took (1 for a direct one).
+    pub iterations: usize,
+    /// Whether an iterative domain met its tolerance (always true for a direct one).
+    pub converged: bool,
+}
+
+/// Finds the local reference plane H = (q, n) for a query point r (section 2.2.1, step 1).
+///
+/// Implement this to add a domain (APSS, RIMLS, …). `find` is generic over the weight so
+/// that weight evaluation is monomorphised on the hot path; the trait is therefore used
+/// through generics, not `dyn`.
+pub trait ReferenceDomain<S: Real>: Send + Sync {
+    /// How far q can move from r (≥ 0), in units of h: neighbours are gathered within
+    /// `radius + reach·h` of r, so that every point within `radius` of any q is seen.
+    fn reach(&self) -> f64;
+
+    /// The plane for the neighbourhood. Errors say why no plane exists (too few neighbours,
+    /// degenerate covariance, no minimum) and name `hood.at`.
+    fn find<W: Weight<S> + ?Sized>(
+        &self,
+        hood: &Neighbourhood<'_>,
+        weight: &W,
+    ) -> Result<ReferencePlane, MlsError>;
+}
+
+/// The fewest neighbours with non-zero weight that define a plane.
+pub const MIN_PLANE_NEIGHBOURS: usize = 3;
+
+/// Fails unless at least [`MIN_PLANE_NEIGHBOURS`] neighbours have weight at q = r + `c`.
+fn require_plane_neighbours<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    c: &Vector3<f64>,
+) -> Result<(), MlsError> {
+    let found = hood.live_count(weight, c);
+    if found < MIN_PLANE_NEIGHBOURS {
+        return Err(MlsError::TooFewNeighbours {
+            at: hood.at,
+            found,
+            needed: MIN_PLANE_NEIGHBOURS,
+            step: "the reference plane".into(),
+        });
+    }
+    Ok(())
+}
+
+/// The weighted covariance of the offsets about `centre` (an offset from r), with weights
+/// θ(‖p_i − r‖) measured from r: B of Eq. 2.5 for `centre` = 0.
+fn covariance<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    centre: &Vector3<f64>,
+) -> Matrix3<f64> {
+    let mut b = Matrix3::zeros();
+    for (k, o) in hood.offsets.iter().enumerate() {
+        let (_, w, _) = hood.weight_at(weight, k, o);
+        if w > 0.0 {
+            let d = o - centre;
+            b.ger(w, &d, &d, 1.0);
+        }
+    }
+    b
+}
+
+/// The eigenvector of the smallest eigenvalue of a symmetric positive semi-definite `b`
+/// (Eq. 2.6), or [`MlsError::DegenerateCovariance`] when the two smallest are not separated.
+fn smallest_eigenvector(b: &Matrix3<f64>, at: QueryPoint) -> Result<Vector3<f64>, MlsError> {
+    let eig = SymmetricEigen::new(*b);
+    let mut order = [0, 1, 2];
+    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    let lambda = order.map(|i| eig.eigenvalues[i]);
+    let finite = lambda.iter().all(|l| l.is_finite());
+    if !finite || lambda[2] <= 0.0 || lambda[1] - lambda[0] <= DEGENERACY_GAP * lambda[2] {
+        return Err(MlsError::DegenerateCovariance {
+            at,
+            eigenvalues: lambda,
+        });
+    }
+    Ok(eig.eigenvectors.column(order[0]).normalize())
+}
+
+/// Orients a unit normal: along the hint where one is given, otherwise by the canonical sign
+/// rule of pss (its largest-magnitude component positive; ties go to x, then y), so that the
+/// same plane always gets the same frame.
+pub fn orient(n: Vector3<f64>, hint: Option<&Vector3<f64>>) -> Vector3<f64> {
+    let flip = match hint {
+        Some(h) => n.dot(h) < 0.0,
+        None => {
+            let k = if n.x.abs() >= n.y.abs() && n.x.abs() >= n.z.abs() {
+                0
+            } else if n.y.abs() >= n.z.abs() {
+                1
+            } else {
+                2
+            };
+            n[k] < 0.0
+        }
+    };
+    if flip { -n } else { n }
+}
+
+/// Finds a root of `f` between `a` and `b`, where `f(a)` and `f(b)` have opposite signs, to
+/// an interval narrower than `tol`: the Illinois variant of regula falsi, with a bisection
+/// every third step so the interval at least halves every three evaluations.
+fn find_root(
+    mut f: impl FnMut(f64) -> f64,
+    (mut a, mut fa): (f64, f64),
+    (mut b, mut fb): (f64, f64),
+    tol: f64,
+) -> f64 {
+    // 200 steps take any bracket of f64 numbers below any tolerance.
+    let mut side = 0;
+    for step in 0..200 {
+        if (b - a).abs() <= tol {
+            break;
+        }
+        let secant = (a * fb - b * fa) / (fb - fa);
+        let c = if step % 3 == 2 || !(secant - a.min(b) > 0.0 && a.max(b) - secant > 0.0) {
+            0.5 * (a + b)
+        } else {
+            secant
+        };
+        let fc = f(c);
+        if fc == 0.0 {
+            return c;
+        }
+        if (fc < 0.0) == (fb < 0.0) {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    0.5 * (a + b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn root_finder_meets_its_tolerance() {
+        let f = |x: f64| x.powi(3) - 2.0;
+        let r = find_root(f, (0.0, -2.0), (3.0, 25.0), 1e-13);
+        assert!((r - 2f64.cbrt()).abs() < 1e-12, "{r}");
+        // Reversed bracket, and a root at the end.
+        let r = find_root(|x| 1.0 - x, (0.0, 1.0), (2.0, -1.0), 1e-12);
+        assert!((r - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn orientation_rule() {
+        let n = Vector3::new(0.1, -0.9, 0.2).normalize();
+        assert_eq!(orient(n, None), -n);
+        assert_eq!(orient(-n, None), -n);
+        assert_eq!(orient(n, Some(&Vector3::new(0.0, 1.0, 0.0))), -n);
+        assert_eq!(orient(n, Some(&Vector3::new(0.0, -1.0, 0.0))), n);
+    }
+
+    #[test]
+    fn collinear_covariance_is_degenerate() {
+        let mut b = Matrix3::zeros();
+        for i in 0..5 {
+            let d = Vector3::new(i as f64, 2.0 * i as f64, 0.0);
+            b.ger(1.0, &d, &d, 1.0);
+        }
+        let e = smallest_eigenvector(&b, QueryPoint::new([0.0; 3])).unwrap_err();
+        assert!(matches!(e, MlsError::DegenerateCovariance { .. }));
+        b[(2, 2)] += 1.0;
+        b[(0, 0)] += 2.0;
+        let n = smallest_eigenvector(&b, QueryPoint::new([0.0; 3])).unwrap();
+        assert!(n.norm() > 0.99);
+    }
+}

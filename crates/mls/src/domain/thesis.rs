@@ -1,0 +1,396 @@
+//! The thesis's reference domain: the non-linear minimisation of Eq. 2.2 (section 2.2.3).
+
+use nalgebra::Vector3;
+use pss_core::Real;
+
+use super::{
+    Neighbourhood, ReferenceDomain, ReferencePlane, covariance, find_root, orient,
+    require_plane_neighbours, smallest_eigenvector,
+};
+use crate::error::MlsError;
+use crate::frame::tangents;
+use crate::weight::Weight;
+
+/// Intervals of the scan of ∂E/∂t over the bracket [−h/2, h/2] (width h/8 each): minima
+/// closer together than that may be merged into one.
+const SCAN_INTERVALS: usize = 8;
+/// Conjugate-gradient steps per plane minimisation (the problem is two-dimensional).
+const MAX_CG_STEPS: usize = 8;
+/// Largest tangential move of the normal chart in one plane minimisation, ‖(a, b)‖ ≤ 0.5
+/// (about 27°); a longer move is finished by the next outer iteration.
+const CHART_MAX: f64 = 0.5;
+/// First trial step of a line search, in chart units (radians, near the origin).
+const INITIAL_STEP: f64 = 0.05;
+
+/// The thesis's solver for the reference plane (section 2.2.3): minimises Eq. 2.2,
+/// E(n, t) = Σ θ_i ⟨n, p_i − r − t n⟩² / Σ θ_i, with θ_i = θ(‖p_i − q‖) measured from
+/// q = r + t n, so that the operator is a true projection (section 2.2.2).
+///
+/// 1. The initial normal is the hint where one is given, otherwise the eigenvector of the
+///    smallest eigenvalue of the weighted covariance B about r (Eqs. 2.5, 2.6); t = 0.
+/// 2. With n fixed, t is minimised over the bracket [−h/2, h/2]: ∂E/∂t (Eq. 2.7, here for
+///    any weight and normalised by Σ θ_i) is scanned at 9 points, every sign change from −
+///    to + is refined by a derivative root finder (Illinois regula falsi with bisection
+///    safeguards, in the spirit of Press et al. §10.3), and the local minimum with the
+///    smallest |t| is taken. No minimum in the bracket is [`MlsError::NoMinimum`].
+/// 3. q is moved on the current plane H = (t, n) by Polak–Ribière conjugate gradients, and
+///    the new q gives the new pair (t, n) = (±‖q − r‖, (q − r)/t). The plane is charted as
+///    q = r + t·(n + a u + b v), (u, v) the tangents of n: this is the thesis's point
+///    q + t·(a u + b v) on H, written in units of t, so that it stays well defined at t = 0,
+///    where H shrinks to r and the step is Eq. 2.6's minimisation over the normal.
+/// 4. Steps 2–3 repeat until t, n (times h) and q each change by less than the tolerance ε,
+///    or `max_iterations` is reached (reported, not an error: see
+///    [`ReferencePlane::converged`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThesisSolver {
+    /// Most outer iterations (steps 2–3). Default 50.
+    pub max_iterations: usize,
+    /// ε as a fraction of h. `None` (the default) takes 0.01·√ε_S of the scalar type:
+    /// about 1.5·10⁻¹⁰ for `f64`, 3.5·10⁻⁶ for `f32`, whose weights carry only ~7 digits.
+    pub tolerance: Option<f64>,
+}
+
+impl Default for ThesisSolver {
+    fn default() -> Self {
+        ThesisSolver {
+            max_iterations: 50,
+            tolerance: None,
+        }
+    }
+}
+
+impl<S: Real> ReferenceDomain<S> for ThesisSolver {
+    fn reach(&self) -> f64 {
+        // |t| ≤ h/2 and the chart's ‖(a, b)‖ ≤ CHART_MAX.
+        0.5 * (1.0 + CHART_MAX * CHART_MAX).sqrt()
+    }
+
+    fn find<W: Weight<S> + ?Sized>(
+        &self,
+        hood: &Neighbourhood<'_>,
+        weight: &W,
+    ) -> Result<ReferencePlane, MlsError> {
+        let h = hood.h;
+        let rel = self
+            .tolerance
+            .unwrap_or_else(|| 0.01 * S::EPSILON.as_f64().sqrt());
+        let tol = rel * h;
+        let origin = Vector3::zeros();
+        require_plane_neighbours(hood, weight, &origin)?;
+        let mut n = match hood.hint {
+            Some(n) => n,
+            None => smallest_eigenvector(&covariance(hood, weight, &origin), hood.at)?,
+        };
+        let mut t = 0.0;
+        let mut iterations = 0;
+        let mut converged = false;
+        while iterations < self.max_iterations {
+            iterations += 1;
+            let t1 = minimise_t(hood, weight, &n, tol).ok_or(MlsError::NoMinimum {
+                at: hood.at,
+                half_bracket: 0.5 * h,
+            })?;
+            let (n2, t2) = minimise_on_plane(hood, weight, &n, t1, rel);
+            let dq = (n2 * t2 - n * t).norm();
+            let dn = (n2 - n).norm() * h;
+            let dt = (t2 - t).abs();
+            n = n2;
+            t = t2;
+            if dq < tol && dn < tol && dt < tol {
+                converged = true;
+                break;
+            }
+        }
+        let offset = n * t;
+        require_plane_neighbours(hood, weight, &offset)?;
+        Ok(ReferencePlane {
+            offset,
+            normal: orient(n, hood.hint.as_ref()),
+            iterations,
+            converged,
+        })
+    }
+}
+
+/// E(t) and ∂E/∂t of Eq. 2.2 (normalised by Σ θ_i) for a fixed normal; `None` when no
+/// neighbour has weight at q = r + t n.
+fn energy_t<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    n: &Vector3<f64>,
+    t: f64,
+) -> Option<(f64, f64)> {
+    let (mut sw, mut sn, mut dsw, mut dsn) = (0.0, 0.0, 0.0, 0.0);
+    let c = n * t;
+    for (k, o) in hood.offsets.iter().enumerate() {
+        let d = o - c;
+        let (_, w, dw) = hood.weight_at(weight, k, &d);
+        if w == 0.0 && dw == 0.0 {
+            continue;
+        }
+        let hk = n.dot(&d);
+        // ∂‖d‖²/∂t = −2⟨d, n⟩ and ∂h/∂t = −1.
+        let dw_dt = -2.0 * dw * hk;
+        sw += w;
+        sn += w * hk * hk;
+        dsw += dw_dt;
+        dsn += dw_dt * hk * hk - 2.0 * w * hk;
+    }
+    (sw > 0.0).then(|| (sn / sw, (dsn * sw - sn * dsw) / (sw * sw)))
+}
+
+/// The local minimum of E(t) in [−h/2, h/2] with the smallest |t|, to within `tol`.
+fn minimise_t<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    n: &Vector3<f64>,
+    tol: f64,
+) -> Option<f64> {
+    let slope = |t: f64| energy_t(hood, weight, n, t).map(|e| e.1);
+    let step = hood.h / SCAN_INTERVALS as f64;
+    let mut best: Option<f64> = None;
+    let mut prev: Option<(f64, f64)> = None;
+    for j in 0..=SCAN_INTERVALS {
+        let t = -0.5 * hood.h + step * j as f64;
+        let Some(s) = slope(t) else {
+            prev = None;
+            continue;
+        };
+        if let Some((tp, sp)) = prev
+            && sp < 0.0
+            && s >= 0.0
+        {
+            let root = if s == 0.0 {
+                t
+            } else {
+                // A gap without neighbours inside the bracket reads as a root; the caller
+                // checks that the final q has neighbours.
+                find_root(|x| slope(x).unwrap_or(0.0), (tp, sp), (t, s), tol)
+            };
+            if best.is_none_or(|b| root.abs() < b.abs()) {
+                best = Some(root);
+            }
+        }
+        prev = Some((t, s));
+    }
+    best
+}
+
+/// E and its gradient over the chart (a, b) of the plane through r + t0·n0: the normal is
+/// n = m/‖m‖ and q = r + t0·m, with m = n0 + a u + b v.
+fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    chart: &Chart,
+    x: [f64; 2],
+) -> (f64, [f64; 2]) {
+    let m = chart.n0 + chart.u * x[0] + chart.v * x[1];
+    let s = m.norm();
+    let n = m / s;
+    let c = m * chart.t0;
+    // ⟨n, u⟩ and ⟨n, v⟩: u, v are orthonormal and orthogonal to n0.
+    let (nu, nv) = (x[0] / s, x[1] / s);
+    let (mut sw, mut sn) = (0.0, 0.0);
+    let (mut dsw, mut dsn) = ([0.0; 2], [0.0; 2]);
+    for (k, o) in hood.offsets.iter().enumerate() {
+        let d = o - c;
+        let (_, w, dw) = hood.weight_at(weight, k, &d);
+        if w == 0.0 && dw == 0.0 {
+            continue;
+        }
+        let hk = n.dot(&d);
+        let du = chart.u.dot(&d);
+        let dv = chart.v.dot(&d);
+        // ∂h/∂a = ⟨∂n/∂a, d⟩ + ⟨n, ∂d/∂a⟩ with ∂n/∂a = (u − n⟨n, u⟩)/s, ∂d/∂a = −t0 u;
+        // ∂‖d‖²/∂a = −2 t0 ⟨d, u⟩. The same for b with v.
+        let ha = (du - nu * hk) / s - chart.t0 * nu;
+        let hb = (dv - nv * hk) / s - chart.t0 * nv;
+        let wa = -2.0 * chart.t0 * dw * du;
+        let wb = -2.0 * chart.t0 * dw * dv;
+        sw += w;
+        sn += w * hk * hk;
+        dsw[0] += wa;
+        dsw[1] += wb;
+        dsn[0] += wa * hk * hk + 2.0 * w * hk * ha;
+        dsn[1] += wb * hk * hk + 2.0 * w * hk * hb;
+    }
+    if sw <= 0.0 {
+        return (0.0, [0.0; 2]);
+    }
+    let g = |i: usize| (dsn[i] * sw - sn * dsw[i]) / (sw * sw);
+    (sn / sw, [g(0), g(1)])
+}
+
+/// The chart of the current plane H = (t0, n0).
+struct Chart {
+    n0: Vector3<f64>,
+    u: Vector3<f64>,
+    v: Vector3<f64>,
+    t0: f64,
+}
+
+fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+/// Minimises E over q on the plane H = (t0, n0) by Polak–Ribière conjugate gradients in the
+/// chart (a, b), to steps shorter than `tol` (radians). Returns the new (n, t).
+fn minimise_on_plane<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    n0: &Vector3<f64>,
+    t0: f64,
+    tol: f64,
+) -> (Vector3<f64>, f64) {
+    let (u, v) = tangents(n0);
+    let chart = Chart { n0: *n0, u, v, t0 };
+    let grad = |x: [f64; 2]| energy_plane(hood, weight, &chart, x).1;
+    let mut x = [0.0; 2];
+    let mut g = grad(x);
+    let mut d = [-g[0], -g[1]];
+    for _ in 0..MAX_CG_STEPS {
+        let mut slope0 = dot(g, d);
+        if !(slope0 < 0.0) {
+            // Not a descent direction: restart along the steepest descent.
+            d = [-g[0], -g[1]];
+            slope0 = -dot(g, g);
+            if !(slope0 < 0.0) {
+                break;
+            }
+        }
+        let len = dot(d, d).sqrt();
+        // The largest α with ‖x + α d‖ ≤ CHART_MAX.
+        let (xd, xx) = (dot(x, d), dot(x, x));
+        let alpha_max = ((xd * xd + len * len * (CHART_MAX * CHART_MAX - xx))
+            .max(0.0)
+            .sqrt()
+            - xd)
+            / (len * len);
+        if !(alpha_max > 0.0) {
+            break;
+        }
+        let phi = |alpha: f64| dot(grad([x[0] + alpha * d[0], x[1] + alpha * d[1]]), d);
+        let mut hi = (INITIAL_STEP / len).min(alpha_max);
+        let mut slope_hi = phi(hi);
+        while slope_hi < 0.0 && hi < alpha_max {
+            hi = (2.0 * hi).min(alpha_max);
+            slope_hi = phi(hi);
+        }
+        let alpha = if slope_hi < 0.0 {
+            hi
+        } else {
+            find_root(phi, (0.0, slope0), (hi, slope_hi), tol / len)
+        };
+        x = [x[0] + alpha * d[0], x[1] + alpha * d[1]];
+        let g_new = grad(x);
+        let beta = (dot(g_new, [g_new[0] - g[0], g_new[1] - g[1]]) / dot(g, g)).max(0.0);
+        d = [-g_new[0] + beta * d[0], -g_new[1] + beta * d[1]];
+        g = g_new;
+        if alpha * len < tol || alpha >= alpha_max {
+            break;
+        }
+    }
+    let m = chart.n0 + chart.u * x[0] + chart.v * x[1];
+    let s = m.norm();
+    (m / s, t0 * s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::QueryPoint;
+    use crate::weight::{CompactCubic, Gaussian};
+
+    fn hood_data() -> (Vec<Vector3<f64>>, Vec<usize>) {
+        // A bumpy patch around r = 0, with r 0.1 above it.
+        let mut o = Vec::new();
+        for i in -8..=8 {
+            for j in -8..=8 {
+                let (x, y) = (i as f64 * 0.2 + 0.01 * j as f64, j as f64 * 0.2);
+                o.push(Vector3::new(
+                    x,
+                    y,
+                    0.2 * x * x - 0.1 * x * y + 0.05 * y - 0.1,
+                ));
+            }
+        }
+        let idx = (0..o.len()).collect();
+        (o, idx)
+    }
+
+    #[test]
+    fn analytic_gradients_match_finite_differences() {
+        let (o, idx) = hood_data();
+        let w = Gaussian::new(0.6f64).unwrap();
+        let hood = Neighbourhood {
+            at: QueryPoint::new([0.0; 3]),
+            offsets: &o,
+            indices: &idx,
+            hint: None,
+            h: 0.6,
+            radius: w.radius(),
+        };
+        let n = Vector3::new(0.1, -0.2, 1.0).normalize();
+        for t in [-0.2, 0.0, 0.13] {
+            let e = |t| energy_t(&hood, &w, &n, t).unwrap();
+            let step = 1e-6;
+            let num = (e(t + step).0 - e(t - step).0) / (2.0 * step);
+            // Central differences: O(step²) ≈ 1e-12 truncation plus ~1e-10 cancellation.
+            assert!((num - e(t).1).abs() < 1e-7, "t {t}: {num} vs {}", e(t).1);
+            let (u, v) = tangents(&n);
+            let chart = Chart { n0: n, u, v, t0: t };
+            let x = [0.05, -0.03];
+            let (_, g) = energy_plane(&hood, &w, &chart, x);
+            for i in 0..2 {
+                let mut xp = x;
+                let mut xm = x;
+                xp[i] += step;
+                xm[i] -= step;
+                let num = (energy_plane(&hood, &w, &chart, xp).0
+                    - energy_plane(&hood, &w, &chart, xm).0)
+                    / (2.0 * step);
+                assert!(
+                    (num - g[i]).abs() < 1e-7,
+                    "t {t} axis {i}: {num} vs {}",
+                    g[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn finds_a_tilted_plane_from_above_it() {
+        // Points on the plane z = 0.1x − 0.2y − 0.05; r = 0 is above it.
+        let mut o = Vec::new();
+        for i in -10..=10 {
+            for j in -10..=10 {
+                let (x, y) = (i as f64 * 0.1, j as f64 * 0.1);
+                o.push(Vector3::new(x, y, 0.1 * x - 0.2 * y - 0.05));
+            }
+        }
+        let idx: Vec<usize> = (0..o.len()).collect();
+        let w = CompactCubic::new(0.8f64).unwrap();
+        let hood = Neighbourhood {
+            at: QueryPoint::new([0.0; 3]),
+            offsets: &o,
+            indices: &idx,
+            hint: None,
+            h: 0.8,
+            radius: 0.8,
+        };
+        let plane =
+            <ThesisSolver as ReferenceDomain<f64>>::find(&ThesisSolver::default(), &hood, &w)
+                .unwrap();
+        let exact = Vector3::new(-0.1, 0.2, 1.0).normalize();
+        assert!(plane.converged, "{plane:?}");
+        // The plane is a zero of E, found to the tolerance 1.5e-10·h.
+        assert!((plane.normal - exact).norm() < 1e-8, "{plane:?}");
+        let q = plane.offset;
+        assert!(
+            (q.z - (0.1 * q.x - 0.2 * q.y - 0.05)).abs() < 1e-9,
+            "{plane:?}"
+        );
+        // q − r is along the normal: q is the foot of r on the plane.
+        assert!(q.cross(&exact).norm() < 1e-9);
+    }
+}

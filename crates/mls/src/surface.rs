@@ -1,0 +1,421 @@
+//! The MLS projection operator P (section 2.2.1) and the differential quantities of its
+//! local polynomial.
+
+use nalgebra::Vector3 as V3;
+use pss_core::{Neighbour, Point3, Real, SpatialIndex, Vector3, mean_spacing_with};
+use rayon::prelude::*;
+
+use crate::basis::{Degree, Polynomial};
+use crate::domain::{Neighbourhood, ReferenceDomain};
+use crate::error::{MlsError, QueryPoint};
+use crate::fit::{FitOptions, LocalSample, fit_polynomial};
+use crate::frame::Frame;
+use crate::weight::Weight;
+
+/// The default neglect radius is this many mean spacings: 3.6 (see [`default_radius`]).
+pub const DEFAULT_RADIUS_FACTOR: f64 = 3.6;
+
+/// Neighbours per point in the mean spacing of [`default_radius`] (CGAL's choice).
+pub const SPACING_NEIGHBOURS: usize = 6;
+
+/// The default neglect (or support) radius of the weight for a cloud:
+/// [`DEFAULT_RADIUS_FACTOR`] × the mean distance from each point to its
+/// [`SPACING_NEIGHBOURS`] nearest others.
+///
+/// On a surface sampled at density ρ, the mean 6-neighbour distance s is ≈ 0.98/√ρ for
+/// uniform random samples and ≈ 1.14/√ρ on a square grid, so a disc of radius 3.6·s holds
+/// π(3.6 s)²ρ ≈ 38 to 52 points: within the 20–60 neighbours that MLS fits want. Build the
+/// weight from it with [`crate::Gaussian::from_radius`] (h = radius/2.63) or
+/// [`crate::CompactCubic::new`] (h = radius). `index` must be built over `points`.
+pub fn default_radius<S: Real, I: SpatialIndex<S> + ?Sized>(
+    points: &[Point3<S>],
+    index: &I,
+) -> Result<S, MlsError> {
+    let spacing = mean_spacing_with(points, index, SPACING_NEIGHBOURS)
+        .map(|s| s.as_f64())
+        .filter(|s| *s > 0.0)
+        .ok_or(MlsError::InvalidParameter {
+            name: "point count",
+            value: points.len().to_string(),
+            reason: "the mean spacing needs at least two distinct points",
+        })?;
+    Ok(S::of_f64(DEFAULT_RADIUS_FACTOR * spacing))
+}
+
+/// Principal curvatures and directions, mean and Gaussian curvature of the MLS surface at
+/// the projected point, from the polynomial's first and second derivatives at the origin.
+///
+/// Signs follow the surface normal: curvature is positive where the surface bends away from
+/// the normal, so a sphere with outward normals has k1 = k2 = 1/R.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Curvature<S: Real> {
+    /// The larger principal curvature.
+    pub k1: S,
+    /// The smaller principal curvature.
+    pub k2: S,
+    /// The unit principal direction of `k1`, tangent to the surface.
+    pub d1: Vector3<S>,
+    /// The unit principal direction of `k2`.
+    pub d2: Vector3<S>,
+    /// The mean curvature (k1 + k2)/2.
+    pub mean: S,
+    /// The Gaussian curvature k1·k2.
+    pub gaussian: S,
+}
+
+/// How a projection went.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Diagnostics {
+    /// Neighbours with non-zero weight in the polynomial fit.
+    pub neighbours: usize,
+    /// Iterations of the reference domain.
+    pub iterations: usize,
+    /// Whether the reference domain met its tolerance.
+    pub converged: bool,
+    /// The 1-norm condition number of the fit's scaled normal equations.
+    pub condition: f64,
+    /// The polynomial degree used: lower than asked only with
+    /// [`FitOptions::degree_fallback`].
+    pub degree: Degree,
+}
+
+/// The result of projecting a point r onto the MLS surface: the local model (frame and
+/// polynomial, as PCL's `MLSResult`, for later stages to reuse) and what follows from it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projection<S: Real> {
+    /// P(r) = q + g(0, 0)·n (section 2.2.1).
+    pub point: Point3<S>,
+    /// The unit surface normal at P(r), from the polynomial's gradient:
+    /// (n − g_x u − g_y v)/‖·‖, oriented like the frame's normal.
+    pub normal: Vector3<S>,
+    /// The reference domain H: origin q, normal n, tangents u, v.
+    pub frame: Frame<S>,
+    /// The local polynomial g over the frame (Eq. 2.3).
+    pub polynomial: Polynomial<S>,
+    /// Curvature at P(r).
+    pub curvature: Curvature<S>,
+    /// How the projection went.
+    pub diagnostics: Diagnostics,
+}
+
+/// Per-thread buffers of a projection, reused from one point to the next so that the hot
+/// path allocates nothing once they have grown.
+#[derive(Clone, Debug, Default)]
+pub struct Scratch<S: Real> {
+    neighbours: Vec<Neighbour<S>>,
+    offsets: Vec<V3<f64>>,
+    indices: Vec<usize>,
+    samples: Vec<LocalSample>,
+}
+
+/// The MLS surface of a point set: composes the points, a [`SpatialIndex`] over them, a
+/// [`Weight`], a [`ReferenceDomain`] and a polynomial [`Degree`] into the projection
+/// operator P of section 2.2.1.
+///
+/// Neighbours are gathered once per query, within the weight's radius plus the domain's
+/// reach of r, and summed in the index's (distance, index) order, so results are
+/// deterministic and independent of the thread count.
+pub struct MlsSurface<'a, S: Real, I: SpatialIndex<S> + ?Sized, W: Weight<S>, D: ReferenceDomain<S>>
+{
+    points: &'a [Point3<S>],
+    index: &'a I,
+    weight: W,
+    domain: D,
+    degree: Degree,
+    fit: FitOptions,
+}
+
+impl<'a, S, I, W, D> MlsSurface<'a, S, I, W, D>
+where
+    S: Real,
+    I: SpatialIndex<S> + ?Sized,
+    W: Weight<S>,
+    D: ReferenceDomain<S>,
+{
+    /// The surface of `points`, with `index` built over exactly those points.
+    ///
+    /// Fails when a point is not finite, the index does not hold every point, or the weight
+    /// rejects the point count.
+    pub fn new(
+        points: &'a [Point3<S>],
+        index: &'a I,
+        weight: W,
+        domain: D,
+        degree: Degree,
+    ) -> Result<Self, MlsError> {
+        if let Some(i) = points
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite_value()))
+        {
+            return Err(MlsError::NonFinite {
+                what: "data point",
+                at: QueryPoint {
+                    index: Some(i),
+                    position: to_f64(&points[i].coords).into(),
+                },
+            });
+        }
+        if index.len() != points.len() {
+            return Err(MlsError::InvalidParameter {
+                name: "spatial index",
+                value: format!("{} points", index.len()),
+                reason: "must be built over exactly the surface's points",
+            });
+        }
+        weight.check(points.len())?;
+        Ok(MlsSurface {
+            points,
+            index,
+            weight,
+            domain,
+            degree,
+            fit: FitOptions::default(),
+        })
+    }
+
+    /// Replaces the fit options (condition limit, degree fallback).
+    pub fn with_fit_options(mut self, fit: FitOptions) -> Self {
+        self.fit = fit;
+        self
+    }
+
+    /// The weight.
+    pub fn weight(&self) -> &W {
+        &self.weight
+    }
+
+    /// The reference domain.
+    pub fn domain(&self) -> &D {
+        &self.domain
+    }
+
+    /// Projects `r` onto the surface (section 2.2.1).
+    pub fn project(&self, r: &Point3<S>) -> Result<Projection<S>, MlsError> {
+        self.project_with(r, None, None, &mut Scratch::default())
+    }
+
+    /// Projects `r`, with a normal known there: the thesis solver starts from it and every
+    /// domain orients its plane along it.
+    pub fn project_with_normal(
+        &self,
+        r: &Point3<S>,
+        normal: &Vector3<S>,
+    ) -> Result<Projection<S>, MlsError> {
+        self.project_with(r, Some(normal), None, &mut Scratch::default())
+    }
+
+    /// Projects every query, in parallel (rayon), with an optional normal per query. The
+    /// outer error is a length mismatch; each inner result names its query's index. The
+    /// bits are the same at any thread count.
+    #[allow(clippy::type_complexity)]
+    pub fn project_all(
+        &self,
+        queries: &[Point3<S>],
+        normals: Option<&[Vector3<S>]>,
+    ) -> Result<Vec<Result<Projection<S>, MlsError>>, MlsError> {
+        if let Some(n) = normals
+            && n.len() != queries.len()
+        {
+            return Err(MlsError::InvalidParameter {
+                name: "normals",
+                value: format!("{} for {} queries", n.len(), queries.len()),
+                reason: "must have one normal per query",
+            });
+        }
+        Ok(queries
+            .par_iter()
+            .enumerate()
+            .map_init(Scratch::default, |scratch, (i, r)| {
+                self.project_with(r, normals.map(|n| &n[i]), Some(i), scratch)
+            })
+            .collect())
+    }
+
+    /// Projects `r` with an optional normal, reusing `scratch`; `index` is the query's
+    /// position in a batch, for error messages.
+    pub fn project_with(
+        &self,
+        r: &Point3<S>,
+        normal: Option<&Vector3<S>>,
+        index: Option<usize>,
+        scratch: &mut Scratch<S>,
+    ) -> Result<Projection<S>, MlsError> {
+        let r64 = to_f64(&r.coords);
+        let at = QueryPoint {
+            index,
+            position: r64.into(),
+        };
+        if !r64.iter().all(|c| c.is_finite()) {
+            return Err(MlsError::NonFinite {
+                what: "query point",
+                at,
+            });
+        }
+        let hint = match normal {
+            Some(n) => {
+                let n = to_f64(n);
+                let len = n.norm();
+                if !(len.is_finite() && len > 0.0) {
+                    return Err(MlsError::NonFinite { what: "normal", at });
+                }
+                Some(n / len)
+            }
+            None => None,
+        };
+        let h = self.weight.h().as_f64();
+        let radius = self.weight.radius().as_f64();
+        // Enlarged by a relative 1e-5 so that rounding of distances in S cannot drop a point
+        // that is within the radius of q in f64.
+        let gather = (radius + self.domain.reach() * h) * (1.0 + 1e-5);
+        self.index
+            .radius(r, S::of_f64(gather), &mut scratch.neighbours);
+        scratch.offsets.clear();
+        scratch.indices.clear();
+        for nb in &scratch.neighbours {
+            scratch
+                .offsets
+                .push(to_f64(&self.points[nb.index].coords) - r64);
+            scratch.indices.push(nb.index);
+        }
+        let hood = Neighbourhood {
+            at,
+            offsets: &scratch.offsets,
+            indices: &scratch.indices,
+            hint,
+            h,
+            radius,
+        };
+        let plane = self.domain.find(&hood, &self.weight)?;
+        let frame = Frame::new(nalgebra::Point3::from(r64 + plane.offset), plane.normal);
+        scratch.samples.clear();
+        for (k, o) in scratch.offsets.iter().enumerate() {
+            let d = o - plane.offset;
+            let (_, w, _) = hood.weight_at(&self.weight, k, &d);
+            scratch.samples.push(LocalSample {
+                x: frame.u.dot(&d),
+                y: frame.v.dot(&d),
+                f: frame.normal.dot(&d),
+                w,
+            });
+        }
+        let neighbours = scratch.samples.iter().filter(|s| s.w > 0.0).count();
+        let fit = fit_polynomial(&scratch.samples, self.degree, h, &self.fit, at)?;
+        let g = &fit.polynomial;
+        let c = &g.coefficients;
+        let point = frame.origin + frame.normal * c[0];
+        let normal = (frame.normal - frame.u * c[1] - frame.v * c[2]).normalize();
+        let curvature = curvature(&frame, g);
+        Ok(Projection {
+            point: nalgebra::Point3::from(of_f64(&point.coords)),
+            normal: of_f64(&normal),
+            frame: frame.cast(),
+            polynomial: g.cast(),
+            curvature: Curvature {
+                k1: S::of_f64(curvature.k1),
+                k2: S::of_f64(curvature.k2),
+                d1: of_f64(&curvature.d1),
+                d2: of_f64(&curvature.d2),
+                mean: S::of_f64(curvature.mean),
+                gaussian: S::of_f64(curvature.gaussian),
+            },
+            diagnostics: Diagnostics {
+                neighbours,
+                iterations: plane.iterations,
+                converged: plane.converged,
+                condition: fit.condition,
+                degree: g.degree,
+            },
+        })
+    }
+}
+
+/// Curvature of the height field z = g(x, y) over `frame` at the origin: the principal
+/// curvatures are the eigenvalues of the shape operator I⁻¹·II, with the first fundamental
+/// form I = [[1 + g_x², g_x g_y], [g_x g_y, 1 + g_y²]] and the second II = Hess(g)/√(1 + g_x²
+/// + g_y²), solved as the symmetric problem L⁻¹ II L⁻ᵀ with I = L Lᵀ (Cholesky).
+fn curvature(frame: &Frame<f64>, g: &Polynomial<f64>) -> Curvature<f64> {
+    let [gx, gy] = g.gradient(0.0, 0.0);
+    let [[gxx, gxy], [_, gyy]] = g.hessian(0.0, 0.0);
+    let w = (1.0 + gx * gx + gy * gy).sqrt();
+    // II with the sign flipped, so that bending away from the normal is positive.
+    let (l, m, n) = (-gxx / w, -gxy / w, -gyy / w);
+    let l11 = (1.0 + gx * gx).sqrt();
+    let l21 = gx * gy / l11;
+    let l22 = (1.0 + gy * gy - l21 * l21).sqrt();
+    // A = L⁻¹ II L⁻ᵀ, with L = [[l11, 0], [l21, l22]].
+    let b11 = l / l11;
+    let b21 = (m - l21 * b11) / l22;
+    let b12 = m / l11;
+    let b22 = (n - l21 * b12) / l22;
+    let a11 = b11 / l11;
+    let a12 = (b12 - l21 * a11) / l22;
+    let a22 = (b22 - l21 * b21 / l11) / l22;
+    // The eigen-decomposition of the symmetric 2 × 2 matrix [[a11, a12], [a12, a22]].
+    let mean = 0.5 * (a11 + a22);
+    let rad = (0.5 * (a11 - a22)).hypot(a12);
+    let angle = 0.5 * (2.0 * a12).atan2(a11 - a22);
+    let (s, c) = angle.sin_cos();
+    // Back to parameter space, w = L⁻ᵀ w', then to 3-space tangents (u + g_x n, v + g_y n).
+    let direction = |w0: f64, w1: f64| {
+        let p1 = w1 / l22;
+        let p0 = (w0 - l21 * p1) / l11;
+        (frame.u * p0 + frame.v * p1 + frame.normal * (gx * p0 + gy * p1)).normalize()
+    };
+    let (k1, k2) = (mean + rad, mean - rad);
+    Curvature {
+        k1,
+        k2,
+        d1: direction(c, s),
+        d2: direction(-s, c),
+        mean: 0.5 * (k1 + k2),
+        gaussian: k1 * k2,
+    }
+}
+
+fn to_f64<S: Real>(v: &Vector3<S>) -> V3<f64> {
+    V3::new(v.x.as_f64(), v.y.as_f64(), v.z.as_f64())
+}
+
+fn of_f64<S: Real>(v: &V3<f64>) -> Vector3<S> {
+    Vector3::new(S::of_f64(v.x), S::of_f64(v.y), S::of_f64(v.z))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::MAX_COEFFICIENTS;
+
+    fn poly(c: &[(usize, f64)]) -> Polynomial<f64> {
+        let mut coefficients = [0.0; MAX_COEFFICIENTS];
+        for &(j, v) in c {
+            coefficients[j] = v;
+        }
+        Polynomial {
+            degree: Degree::new(2).unwrap(),
+            coefficients,
+        }
+    }
+
+    #[test]
+    fn curvature_of_a_saddle_and_a_tilted_cylinder() {
+        let frame = Frame::new(nalgebra::Point3::origin(), V3::z());
+        // g = −x²/2 + y²/4: bends away from +z along x (k = 1), towards it along y (−1/2).
+        let k = curvature(&frame, &poly(&[(3, -0.5), (5, 0.25)]));
+        assert!(
+            (k.k1 - 1.0).abs() < 1e-14 && (k.k2 + 0.5).abs() < 1e-14,
+            "{k:?}"
+        );
+        assert!((k.d1.x.abs() - 1.0).abs() < 1e-14 && (k.d2.y.abs() - 1.0).abs() < 1e-14);
+        assert!((k.gaussian + 0.5).abs() < 1e-14 && (k.mean - 0.25).abs() < 1e-14);
+        // A cylinder of radius 2 about the y axis, seen from a point where its slope along x
+        // is 1 (45°): z = −√(4 − x²) shifted, at x0 = √2. The curvature is still 1/2.
+        let x0 = 2f64.sqrt();
+        let gx = x0 / (4.0 - x0 * x0).sqrt();
+        let gxx = 4.0 / (4.0 - x0 * x0).powf(1.5);
+        let k = curvature(&frame, &poly(&[(1, gx), (3, 0.5 * gxx)]));
+        // The cylinder bends towards +z here, so its curvature is −1/2 with this sign rule.
+        assert!((k.k2 + 0.5).abs() < 1e-13 && k.k1.abs() < 1e-13, "{k:?}");
+        let t = k.d2;
+        assert!((t.dot(&V3::new(1.0, 0.0, 1.0).normalize()).abs() - 1.0).abs() < 1e-13);
+    }
+}
