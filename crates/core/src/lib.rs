@@ -17,6 +17,7 @@ pub mod spatial;
 pub use bbox::BoundingBox;
 pub use cloud::{PointCloud, Rgb, ScalarAttribute, mean_spacing_with};
 pub use error::CoreError;
+pub use mesh::{FaceId, HalfEdgeId, HalfEdgeMesh, MeshError, VertexId};
 pub use polygons::Polygons;
 pub use real::Real;
 pub use spatial::{Neighbour, SpatialIndex};
