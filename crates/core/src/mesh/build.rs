@@ -132,10 +132,9 @@ impl<S: Real> HalfEdgeMesh<S> {
             next[b] = after;
             prev[after as usize] = b as u32;
         }
-        for h in 0..interior {
-            let v = origin[h] as usize;
-            if vertex_out[v] == INVALID {
-                vertex_out[v] = h as u32;
+        for (h, &v) in origin[..interior].iter().enumerate() {
+            if vertex_out[v as usize] == INVALID {
+                vertex_out[v as usize] = h as u32;
             }
         }
         let isolated = vertex_out.iter().filter(|&&h| h == INVALID).count();

@@ -189,11 +189,9 @@ fn orient(flat: &mut Flat, report: &mut RepairReport) {
             members.iter().for_each(|&f| flip[f] = !flip[f]);
         }
     }
-    for f in 0..faces {
-        if flip[f] {
-            flat.flip(f);
-            report.flipped_faces.push(flat.source[f] as usize);
-        }
+    for (f, _) in flip.iter().enumerate().filter(|(_, flip)| **flip) {
+        flat.flip(f);
+        report.flipped_faces.push(flat.source[f] as usize);
     }
 }
 

@@ -258,6 +258,7 @@ fn torus_topology_and_volume<S: Real>() {
     assert!(coarse > 0.0 && coarse < 0.01, "relative error {coarse}");
     let fine = error(128, 64);
     let ratio = fine / coarse;
+    println!("{}: torus volume error {coarse:.5} -> {fine:.5}", S::NAME);
     assert!((0.2..0.3).contains(&ratio), "error ratio {ratio}");
 }
 both!(torus_topology_and_volume);
@@ -359,6 +360,11 @@ fn sphere_normals_are_radial<S: Real>() {
     };
     let (coarse, fine) = (worst(15), worst(31));
     let step = PI / 16.0;
+    assert!(fine > 0.4 * coarse, "first order: {fine} vs {coarse}");
+    println!(
+        "{}: worst normal angle {coarse:.5} -> {fine:.5} rad",
+        S::NAME
+    );
     assert!(coarse < step / 4.0, "worst angle {coarse} rad, step {step}");
     assert!(fine < coarse * 0.75, "{fine} vs {coarse}");
 }
@@ -690,6 +696,24 @@ fn bad_indices_and_degenerate_faces<S: Real>() {
     );
 }
 both!(bad_indices_and_degenerate_faces);
+
+/// Two quads glued along their whole boundary form a valid polygon mesh, but both fans use the
+/// diagonal (0, 2): the clash is reported, not papered over.
+fn triangulation_conflict<S: Real>() {
+    let p = points::<S>(&[[0., 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]]);
+    let faces = polygons(&[&[0, 1, 2, 3], &[0, 3, 2, 1]]);
+    assert!(diagnose(4, &faces).is_manifold());
+    let error = HalfEdgeMesh::from_polygons(p, &faces).unwrap_err();
+    assert!(
+        matches!(error, MeshError::TriangulationConflict { a: 0, b: 2, .. }),
+        "{error}"
+    );
+    let report = diagnose(4, &polygons(&[&[0, 1, 2], &[0, 1, 3], &[1, 0]]));
+    let text = report.to_string();
+    assert!(text.starts_with("4 vertices, 3 faces, 0 isolated vertices: not manifold, 2 problems"));
+    assert_eq!(text.lines().count(), 3, "{text}");
+}
+both!(triangulation_conflict);
 
 /// A rotation from three angles, and a translation.
 fn rigid<S: Real>(angles: [f64; 3], shift: [f64; 3]) -> impl Fn(Point3<S>) -> Point3<S> {
