@@ -79,6 +79,17 @@ pub enum MlsError {
         /// Half the bracket, h/2.
         half_bracket: f64,
     },
+    /// The projection moved r farther than the reference domain's assumptions allow: the
+    /// thesis solver assumes r within about h/2 of its projection (section 2.2.3).
+    #[error("projection of {at} moved it by {distance}, beyond the solver's reach {limit}")]
+    OutOfReach {
+        /// The query.
+        at: QueryPoint,
+        /// ‖P(r) − r‖.
+        distance: f64,
+        /// The largest move accepted.
+        limit: f64,
+    },
     /// The weighted least-squares system of the polynomial fit (Eq. 2.3) is too badly
     /// conditioned to trust its solution.
     #[error(

@@ -43,7 +43,7 @@ pub mod weight;
 
 pub use basis::{Degree, Polynomial};
 pub use domain::{
-    FixedPlane, Neighbourhood, PcaPlane, ReferenceDomain, ReferencePlane, ThesisSolver,
+    FixedPlane, Neighbourhood, NormalStep, PcaPlane, ReferenceDomain, ReferencePlane, ThesisSolver,
 };
 pub use error::{MlsError, QueryPoint};
 pub use fit::FitOptions;

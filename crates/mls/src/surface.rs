@@ -303,6 +303,16 @@ where
         let g = &fit.polynomial;
         let c = &g.coefficients;
         let point = frame.origin + frame.normal * c[0];
+        if let Some(limit) = self.domain.max_displacement() {
+            let distance = (point.coords - r64).norm();
+            if distance > limit * h {
+                return Err(MlsError::OutOfReach {
+                    at,
+                    distance,
+                    limit: limit * h,
+                });
+            }
+        }
         let normal = (frame.normal - frame.u * c[1] - frame.v * c[2]).normalize();
         let curvature = curvature(&frame, g);
         Ok(Projection {

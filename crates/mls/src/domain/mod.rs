@@ -14,7 +14,7 @@ mod thesis;
 
 pub use fixed::FixedPlane;
 pub use pca::PcaPlane;
-pub use thesis::ThesisSolver;
+pub use thesis::{NormalStep, ThesisSolver};
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use pss_core::Real;
@@ -97,6 +97,13 @@ pub trait ReferenceDomain<S: Real>: Send + Sync {
     /// How far q can move from r (≥ 0), in units of h: neighbours are gathered within
     /// `radius + reach·h` of r, so that every point within `radius` of any q is seen.
     fn reach(&self) -> f64;
+
+    /// The largest ‖P(r) − r‖, in units of h, for which the domain's assumptions hold; a
+    /// projection that moves r farther is [`MlsError::OutOfReach`]. `None` (the default)
+    /// accepts any move.
+    fn max_displacement(&self) -> Option<f64> {
+        None
+    }
 
     /// The plane for the neighbourhood. Errors say why no plane exists (too few neighbours,
     /// degenerate covariance, no minimum) and name `hood.at`.

@@ -38,11 +38,21 @@ const INITIAL_STEP: f64 = 0.05;
 ///    q = r + t·(n + a u + b v), (u, v) the tangents of n: this is the thesis's point
 ///    q + t·(a u + b v) on H, written in units of t, so that it stays well defined at t = 0,
 ///    where H shrinks to r and the step is Eq. 2.6's minimisation over the normal.
+///
+///    That is the thesis's scheme ([`NormalStep::OnPlane`], the default). It is not an exact
+///    projection: the stationarity it reaches depends on r through the chart (q moves with
+///    the normal by t·δn), so the plane found from P(r) differs slightly from the one found
+///    from r (as Amenta and Kil, "Defining point-set surfaces", 2004, observed of this
+///    definition). The tests measure ‖P(P(r)) − P(r)‖ ≲ 2·10⁻⁸·h. [`NormalStep::AtQ`]
+///    instead minimises over n with q fixed (weights and lever arm both at q), whose fixed
+///    points depend on q alone: an exact projection, to the solver tolerance.
 /// 4. Steps 2–3 repeat until t, n (times h) and q each change by less than the tolerance ε,
 ///    or `max_iterations` is reached (reported, not an error: see
 ///    [`ReferencePlane::converged`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ThesisSolver {
+    /// How step 3 moves the normal. Default [`NormalStep::OnPlane`], the thesis's.
+    pub normal_step: NormalStep,
     /// Most outer iterations (steps 2–3). Default 50.
     pub max_iterations: usize,
     /// ε as a fraction of h. `None` (the default) takes 0.01·√ε_S of the scalar type:
@@ -53,8 +63,30 @@ pub struct ThesisSolver {
 impl Default for ThesisSolver {
     fn default() -> Self {
         ThesisSolver {
+            normal_step: NormalStep::OnPlane,
             max_iterations: 50,
             tolerance: None,
+        }
+    }
+}
+
+/// How the thesis solver's step 3 minimises over the normal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NormalStep {
+    /// q moves on the current plane H = (t, n) and the normal follows it,
+    /// n = (q − r)/‖q − r‖ (section 2.2.3, literally).
+    OnPlane,
+    /// n turns about the current q, which stays fixed; the next t-step then moves q along
+    /// the new normal. An exact projection.
+    AtQ,
+}
+
+impl ThesisSolver {
+    /// The solver with [`NormalStep::AtQ`]: an exact projection.
+    pub fn exact_projection() -> Self {
+        ThesisSolver {
+            normal_step: NormalStep::AtQ,
+            ..Self::default()
         }
     }
 }
@@ -63,6 +95,12 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
     fn reach(&self) -> f64 {
         // |t| ≤ h/2 and the chart's ‖(a, b)‖ ≤ CHART_MAX.
         0.5 * (1.0 + CHART_MAX * CHART_MAX).sqrt()
+    }
+
+    fn max_displacement(&self) -> Option<f64> {
+        // The bracket assumes r within h/2 of its projection; the chart lets q reach a
+        // little farther, and so may P(r).
+        Some(<Self as ReferenceDomain<S>>::reach(self))
     }
 
     fn find<W: Weight<S> + ?Sized>(
@@ -90,7 +128,10 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
                 at: hood.at,
                 half_bracket: 0.5 * h,
             })?;
-            let (n2, t2) = minimise_on_plane(hood, weight, &n, t1, rel);
+            let (n2, t2) = match self.normal_step {
+                NormalStep::OnPlane => minimise_on_plane(hood, weight, &n, t1, rel, false),
+                NormalStep::AtQ => minimise_on_plane(hood, weight, &n, t1, rel, true),
+            };
             let dq = (n2 * t2 - n * t).norm();
             let dn = (n2 - n).norm() * h;
             let dt = (t2 - t).abs();
@@ -177,7 +218,8 @@ fn minimise_t<S: Real, W: Weight<S> + ?Sized>(
 }
 
 /// E and its gradient over the chart (a, b) of the plane through r + t0·n0: the normal is
-/// n = m/‖m‖ and q = r + t0·m, with m = n0 + a u + b v.
+/// n = m/‖m‖ and q = base + t0·m, with m = n0 + a u + b v (base = r for the plane search;
+/// base = the current q and t0 = 0 to turn n about q).
 fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
     hood: &Neighbourhood<'_>,
     weight: &W,
@@ -187,7 +229,7 @@ fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
     let m = chart.n0 + chart.u * x[0] + chart.v * x[1];
     let s = m.norm();
     let n = m / s;
-    let c = m * chart.t0;
+    let c = chart.base + m * chart.t0;
     // ⟨n, u⟩ and ⟨n, v⟩: u, v are orthonormal and orthogonal to n0.
     let (nu, nv) = (x[0] / s, x[1] / s);
     let (mut sw, mut sn) = (0.0, 0.0);
@@ -221,8 +263,9 @@ fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
     (sn / sw, [g(0), g(1)])
 }
 
-/// The chart of the current plane H = (t0, n0).
+/// The chart of the current plane H = (t0, n0), about `base` (an offset from r).
 struct Chart {
+    base: Vector3<f64>,
     n0: Vector3<f64>,
     u: Vector3<f64>,
     v: Vector3<f64>,
@@ -234,16 +277,35 @@ fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 /// Minimises E over q on the plane H = (t0, n0) by Polak–Ribière conjugate gradients in the
-/// chart (a, b), to steps shorter than `tol` (radians). Returns the new (n, t).
+/// chart (a, b), to steps shorter than `tol` (radians); with `at_q`, turns n about the
+/// fixed q = r + t0·n0 instead. Returns the new (n, t), t the signed distance from r to q
+/// along n.
 fn minimise_on_plane<S: Real, W: Weight<S> + ?Sized>(
     hood: &Neighbourhood<'_>,
     weight: &W,
     n0: &Vector3<f64>,
     t0: f64,
     tol: f64,
+    at_q: bool,
 ) -> (Vector3<f64>, f64) {
     let (u, v) = tangents(n0);
-    let chart = Chart { n0: *n0, u, v, t0 };
+    let chart = if at_q {
+        Chart {
+            base: n0 * t0,
+            n0: *n0,
+            u,
+            v,
+            t0: 0.0,
+        }
+    } else {
+        Chart {
+            base: Vector3::zeros(),
+            n0: *n0,
+            u,
+            v,
+            t0,
+        }
+    };
     let grad = |x: [f64; 2]| energy_plane(hood, weight, &chart, x).1;
     let mut x = [0.0; 2];
     let mut g = grad(x);
@@ -292,7 +354,12 @@ fn minimise_on_plane<S: Real, W: Weight<S> + ?Sized>(
     }
     let m = chart.n0 + chart.u * x[0] + chart.v * x[1];
     let s = m.norm();
-    (m / s, t0 * s)
+    let n = m / s;
+    if at_q {
+        (n, t0 * n0.dot(&n))
+    } else {
+        (n, t0 * s)
+    }
 }
 
 #[cfg(test)]
@@ -338,7 +405,13 @@ mod tests {
             // Central differences: O(step²) ≈ 1e-12 truncation plus ~1e-10 cancellation.
             assert!((num - e(t).1).abs() < 1e-7, "t {t}: {num} vs {}", e(t).1);
             let (u, v) = tangents(&n);
-            let chart = Chart { n0: n, u, v, t0: t };
+            let chart = Chart {
+                base: Vector3::new(0.01, 0.02, -0.03),
+                n0: n,
+                u,
+                v,
+                t0: t,
+            };
             let x = [0.05, -0.03];
             let (_, g) = energy_plane(&hood, &w, &chart, x);
             for i in 0..2 {
