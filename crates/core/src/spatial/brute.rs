@@ -1,20 +1,28 @@
 //! A linear scan over all points: the reference index in tests, and the fastest choice for a
 //! few dozen points.
 
-use super::{Neighbour, SpatialIndex, sort_neighbours, valid_point, valid_radius_query};
+use super::{
+    Neighbour, SpatialIndex, keep_nearest, sort_neighbours, valid_point, valid_radius_query,
+};
 use crate::{Point3, Real};
 
 /// Brute-force search: every query visits every point.
 #[derive(Clone, Debug)]
 pub struct BruteForce<S: Real> {
-    points: Vec<Point3<S>>,
+    /// The finite points, with their index in the caller's slice.
+    points: Vec<(usize, Point3<S>)>,
 }
 
 impl<S: Real> BruteForce<S> {
-    /// An index over a copy of `points`. Non-finite points are never returned.
+    /// An index over a copy of `points`. Non-finite points are left out and never returned.
     pub fn new(points: &[Point3<S>]) -> Self {
         BruteForce {
-            points: points.to_vec(),
+            points: points
+                .iter()
+                .copied()
+                .enumerate()
+                .filter(|(_, p)| valid_point(p))
+                .collect(),
         }
     }
 }
@@ -30,7 +38,7 @@ impl<S: Real> SpatialIndex<S> for BruteForce<S> {
             return;
         }
         let r2 = radius * radius;
-        for (index, p) in self.points.iter().enumerate() {
+        for &(index, p) in &self.points {
             let dist2 = (p - query).norm_squared();
             if dist2 <= r2 {
                 out.push(Neighbour { index, dist2 });
@@ -44,13 +52,10 @@ impl<S: Real> SpatialIndex<S> for BruteForce<S> {
         if k == 0 || !valid_point(query) {
             return;
         }
-        for (index, p) in self.points.iter().enumerate() {
-            let dist2 = (p - query).norm_squared();
-            if dist2.is_finite_value() {
-                out.push(Neighbour { index, dist2 });
-            }
-        }
-        sort_neighbours(out);
-        out.truncate(k);
+        out.extend(self.points.iter().map(|&(index, p)| Neighbour {
+            index,
+            dist2: (p - query).norm_squared(),
+        }));
+        keep_nearest(out, k);
     }
 }

@@ -1,88 +1,87 @@
 //! The thesis's uniform grid (section 2.2.4): cells of side 2·d_n, so that a query of radius
 //! d_n touches at most 2×2×2 cells.
 
-use std::collections::HashMap;
-
-use super::{Neighbour, SpatialIndex, sort_neighbours, valid_point, valid_radius_query};
+use super::cells::{
+    Bounds, Cell, CellGeometry, CellKey, CellMap, CellStore, knn_query, radius_query,
+};
+use super::{Neighbour, SpatialIndex, valid_point};
 use crate::{CoreError, Point3, Real};
 
-/// Integer cell coordinates.
-type Cell = [i64; 3];
-
-/// A regular grid over the points. Points are stored sorted by cell, each occupied cell maps
-/// to its range (compressed rows), so memory is one index per point plus one entry per
-/// occupied cell, whatever the extent of the set.
+/// A regular grid over the points, in compressed rows: the points are stored sorted by cell
+/// (x, then y, then z), so the cells of one row `(x, y, ·)` are contiguous, and so are their
+/// points. A hash map from each occupied row to its cells, and per cell its `z` and its first
+/// point, are all the structure there is: memory is one entry per point, per occupied cell
+/// and per occupied row, whatever the extent of the set.
 ///
-/// Any radius can be queried; the grid is fastest when the radius is about half the cell
-/// size, the thesis's choice. k-nearest queries grow a shell of cells until the k-th
-/// distance is certain.
+/// A radius query makes one lookup per row it touches (2×2 for the thesis's radius of half a
+/// cell), a binary search of the row's few cells, and one linear pass over the points of the
+/// cells in range. Any radius can be queried; one of many cells (a cell size much too small
+/// for the radius) falls back to a scan of every point rather than of every cell.
+///
+/// k-nearest queries scan growing rings of cells until the k-th distance is certain.
+#[derive(Clone, Debug)]
 pub struct UniformGrid<S: Real> {
     cell_size: S,
-    inv_cell: f64,
+    geometry: CellGeometry,
+    /// The finite points, sorted by cell.
     points: Vec<Point3<S>>,
-    /// Point indices sorted by cell.
-    order: Vec<usize>,
-    /// Occupied cell → range in `order`.
-    cells: HashMap<Cell, (usize, usize)>,
-    /// Bounds of the occupied cells, to stop k-nearest searches.
-    lo: Cell,
-    hi: Cell,
-    live: usize,
+    /// `ids[i]` is the caller's index of `points[i]`.
+    ids: Vec<usize>,
+    /// Per occupied cell, in sorted order: its `z` coordinate.
+    cell_z: Vec<i64>,
+    /// Per occupied cell, the start of its points; one more entry, `points.len()`, at the end.
+    cell_start: Vec<usize>,
+    /// Occupied row `(x, y)` → its range in `cell_z`.
+    rows: CellMap<2, (usize, usize)>,
+    /// Bounds of the occupied cells.
+    bounds: Bounds,
 }
 
 impl<S: Real> UniformGrid<S> {
     /// A grid of cells of side `cell_size` over a copy of `points`. Non-finite points are
-    /// never returned. Fails when `cell_size` is not positive and finite, or so small for
-    /// the set's extent that cell coordinates would overflow.
+    /// left out and never returned. Fails when `cell_size` is not positive and finite, or so
+    /// small for the set's extent that a cell coordinate would exceed 2^52.
     pub fn new(points: &[Point3<S>], cell_size: S) -> Result<Self, CoreError> {
-        let cs = cell_size.as_f64();
-        if !(cs > 0.0 && cs.is_finite()) {
-            return Err(CoreError::InvalidParameter {
-                name: "cell size",
-                value: cs.to_string(),
-                reason: "must be positive and finite",
-            });
-        }
-        let inv_cell = 1.0 / cs;
+        let geometry = CellGeometry::new(cell_size.as_f64())?;
         let mut keyed: Vec<(Cell, usize)> = Vec::with_capacity(points.len());
         for (i, p) in points.iter().enumerate() {
-            if !valid_point(p) {
-                continue;
+            if valid_point(p) {
+                keyed.push((geometry.cell_of(p).ok_or_else(|| geometry.too_far())?, i));
             }
-            let c = cell_of(p, inv_cell).ok_or(CoreError::InvalidParameter {
-                name: "cell size",
-                value: cs.to_string(),
-                reason: "too small for the extent of the points",
-            })?;
-            keyed.push((c, i));
         }
         keyed.sort_unstable();
-        let mut cells = HashMap::new();
-        let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
-        let mut start = 0;
-        while start < keyed.len() {
-            let c = keyed[start].0;
-            let mut end = start + 1;
-            while end < keyed.len() && keyed[end].0 == c {
-                end += 1;
-            }
-            cells.insert(c, (start, end));
-            for a in 0..3 {
-                lo[a] = lo[a].min(c[a]);
-                hi[a] = hi[a].max(c[a]);
-            }
-            start = end;
-        }
-        Ok(UniformGrid {
+        let mut grid = UniformGrid {
             cell_size,
-            inv_cell,
-            points: points.to_vec(),
-            live: keyed.len(),
-            order: keyed.into_iter().map(|(_, i)| i).collect(),
-            cells,
-            lo,
-            hi,
-        })
+            geometry,
+            points: keyed.iter().map(|&(_, i)| points[i]).collect(),
+            ids: keyed.iter().map(|&(_, i)| i).collect(),
+            cell_z: Vec::new(),
+            cell_start: Vec::new(),
+            rows: CellMap::default(),
+            bounds: Bounds::EMPTY,
+        };
+        let mut previous: Option<Cell> = None;
+        let mut row_start = 0;
+        for (i, &(c, _)) in keyed.iter().enumerate() {
+            if previous == Some(c) {
+                continue;
+            }
+            if let Some(p) = previous.filter(|p| p[..2] != c[..2]) {
+                grid.rows
+                    .insert(CellKey([p[0], p[1]]), (row_start, grid.cell_z.len()));
+                row_start = grid.cell_z.len();
+            }
+            grid.cell_z.push(c[2]);
+            grid.cell_start.push(i);
+            grid.bounds.include(&c);
+            previous = Some(c);
+        }
+        if let Some(p) = previous {
+            grid.rows
+                .insert(CellKey([p[0], p[1]]), (row_start, grid.cell_z.len()));
+        }
+        grid.cell_start.push(keyed.len());
+        Ok(grid)
     }
 
     /// The thesis's grid for an MLS neglect distance `d_n`: cells of side `2·d_n`.
@@ -97,113 +96,79 @@ impl<S: Real> UniformGrid<S> {
 
     /// Number of occupied cells.
     pub fn occupied_cells(&self) -> usize {
-        self.cells.len()
+        self.cell_z.len()
     }
 
-    /// Appends the points of the cells in `[a, b]` (inclusive, per axis) that pass the exact
-    /// predicate `dist2 <= r2`.
-    fn scan(&self, q: &Point3<S>, a: Cell, b: Cell, r2: S, out: &mut Vec<Neighbour<S>>) {
-        for x in a[0]..=b[0] {
-            for y in a[1]..=b[1] {
-                for z in a[2]..=b[2] {
-                    if let Some(&(s, e)) = self.cells.get(&[x, y, z]) {
-                        for &index in &self.order[s..e] {
-                            let dist2 = (self.points[index] - q).norm_squared();
-                            if dist2 <= r2 {
-                                out.push(Neighbour { index, dist2 });
-                            }
-                        }
-                    }
-                }
+    /// Appends the points `points[range]` that pass `dist2 <= r2`.
+    fn scan_points(
+        &self,
+        q: &Point3<S>,
+        start: usize,
+        end: usize,
+        r2: S,
+        out: &mut Vec<Neighbour<S>>,
+    ) {
+        for (p, &index) in self.points[start..end].iter().zip(&self.ids[start..end]) {
+            let dist2 = (p - q).norm_squared();
+            if dist2 <= r2 {
+                out.push(Neighbour { index, dist2 });
             }
         }
     }
-
-    /// The cell range covering the ball (q, r), clamped to the occupied bounds.
-    fn cell_range(&self, q: &Point3<S>, r: f64) -> Option<(Cell, Cell)> {
-        let mut a = [0i64; 3];
-        let mut b = [0i64; 3];
-        for ax in 0..3 {
-            let c = q[ax].as_f64();
-            let lo = ((c - r) * self.inv_cell).floor();
-            let hi = ((c + r) * self.inv_cell).floor();
-            a[ax] = clamp_cell(lo).max(self.lo[ax]);
-            b[ax] = clamp_cell(hi).min(self.hi[ax]);
-            if a[ax] > b[ax] {
-                return None;
-            }
-        }
-        Some((a, b))
-    }
 }
 
-fn clamp_cell(v: f64) -> i64 {
-    v.clamp(-(1i64 << 52) as f64, (1i64 << 52) as f64) as i64
-}
-
-fn cell_of<S: Real>(p: &Point3<S>, inv_cell: f64) -> Option<Cell> {
-    let mut c = [0i64; 3];
-    for a in 0..3 {
-        let v = (p[a].as_f64() * inv_cell).floor();
-        if v.abs() > (1i64 << 52) as f64 {
-            return None;
-        }
-        c[a] = v as i64;
+impl<S: Real> CellStore<S> for UniformGrid<S> {
+    fn geometry(&self) -> &CellGeometry {
+        &self.geometry
     }
-    Some(c)
+
+    fn bounds(&self) -> Bounds {
+        self.bounds
+    }
+
+    fn scan_row(
+        &self,
+        q: &Point3<S>,
+        x: i64,
+        y: i64,
+        z: (i64, i64),
+        r2: S,
+        out: &mut Vec<Neighbour<S>>,
+    ) {
+        let Some(&(first, end)) = self.rows.get(&CellKey([x, y])) else {
+            return;
+        };
+        let cells = &self.cell_z[first..end];
+        let a = first + cells.partition_point(|&c| c < z.0);
+        let b = first + cells.partition_point(|&c| c <= z.1);
+        if a < b {
+            self.scan_points(q, self.cell_start[a], self.cell_start[b], r2, out);
+        }
+    }
+
+    fn row_cost(&self, _z: (i64, i64)) -> f64 {
+        1.0
+    }
+
+    fn scan_all(&self, q: &Point3<S>, r2: S, out: &mut Vec<Neighbour<S>>) {
+        self.scan_points(q, 0, self.points.len(), r2, out);
+    }
+
+    fn scan_all_cost(&self) -> f64 {
+        self.points.len() as f64
+    }
 }
 
 impl<S: Real> SpatialIndex<S> for UniformGrid<S> {
     fn len(&self) -> usize {
-        self.live
+        self.points.len()
     }
 
     fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
-        out.clear();
-        if !valid_radius_query(query, radius) || self.live == 0 {
-            return;
-        }
-        // The cell range is widened by a rounding margin; the exact predicate decides.
-        let r = radius.as_f64() * (1.0 + 1e-9) + 1e-12 * self.cell_size.as_f64();
-        if let Some((a, b)) = self.cell_range(query, r) {
-            self.scan(query, a, b, radius * radius, out);
-        }
-        sort_neighbours(out);
+        radius_query(self, query, radius, out);
     }
 
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>) {
-        out.clear();
-        if k == 0 || !valid_point(query) || self.live == 0 {
-            return;
-        }
-        // Grow the search radius by one cell at a time until k points lie within it; the
-        // k-th distance is then certain, since every closer point lies inside the ball.
-        let cs = self.cell_size.as_f64();
-        let mut r = cs;
-        loop {
-            self.radius(query, S::of_f64(r), out);
-            let covers_all = self.cell_range(query, r).is_some_and(|(a, b)| {
-                (0..3).all(|ax| a[ax] <= self.lo[ax] && b[ax] >= self.hi[ax])
-            });
-            if out.len() >= k || covers_all {
-                if out.len() < k && !covers_all {
-                    continue;
-                }
-                if covers_all && out.len() < k {
-                    // The ball spans the occupied cells but not every point: take all.
-                    let far = (0..3)
-                        .map(|ax| {
-                            let span = (self.hi[ax] - self.lo[ax] + 2) as f64 * cs;
-                            span + (query[ax].as_f64() - self.lo[ax] as f64 * cs).abs()
-                        })
-                        .fold(0.0f64, |m, v| m + v * v)
-                        .sqrt();
-                    self.radius(query, S::of_f64(far), out);
-                }
-                out.truncate(k);
-                return;
-            }
-            r *= 2.0;
-        }
+        knn_query(self, query, k, out);
     }
 }

@@ -4,78 +4,87 @@ use std::num::NonZeroUsize;
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
-use super::{Neighbour, SpatialIndex, sort_neighbours, valid_point, valid_radius_query};
+use super::{
+    Neighbour, SpatialIndex, dist2_upper, keep_nearest, sort_neighbours, valid_point,
+    valid_radius_query,
+};
 use crate::{Point3, Real};
 
 /// A static kd-tree: the default index for MLS neighbourhoods.
 ///
 /// kiddo's tree is built over `f64` copies of the coordinates, so one code path serves both
-/// precisions; it only proposes candidates, from a slightly enlarged radius, and the final
-/// membership and order use the exact predicate in `S` shared by every index (see the
-/// [module documentation](super)).
+/// precisions; it only proposes candidates, from a radius widened by the rounding error of a
+/// distance in `S`, and the final membership and order use the exact predicate in `S` shared
+/// by every index (see the [module documentation](super)).
+///
+/// Radius queries stream kiddo's candidates through a visitor, so they allocate nothing
+/// beyond the caller's buffer. A k-nearest query asks kiddo for `k + 1` candidates (kiddo
+/// returns them in a `Vec`, the one allocation per query); when the `k`-th and `(k + 1)`-th
+/// are further apart than rounding can blur, the `k` are certain, otherwise a radius pass
+/// settles ties.
+#[derive(Debug)]
 pub struct KdTreeIndex<S: Real> {
+    /// `None` when there are no finite points, or when kiddo cannot build a tree (more
+    /// than `u32::MAX` points); queries then scan `points`.
     tree: Option<ImmutableKdTree<f64, 3>>,
-    /// The indexed points, in `S`, for the exact predicate.
+    /// The finite points, in tree item order, for the exact predicate.
     points: Vec<Point3<S>>,
-    /// Tree item → index in the caller's slice (non-finite points are left out of the tree).
+    /// Tree item → index in the caller's slice (non-finite points are left out).
     items: Vec<usize>,
-    /// Bound on the rounding error of a distance in `S` at this set's coordinate scale.
-    slack: f64,
+}
+
+fn coords<S: Real>(p: &Point3<S>) -> [f64; 3] {
+    [p.x.as_f64(), p.y.as_f64(), p.z.as_f64()]
 }
 
 impl<S: Real> KdTreeIndex<S> {
-    /// Builds the tree over a copy of `points`. Non-finite points are never returned.
+    /// Builds the tree over a copy of `points`. Non-finite points are left out and never
+    /// returned.
     pub fn new(points: &[Point3<S>]) -> Self {
-        let mut coords = Vec::with_capacity(points.len());
-        let mut items = Vec::with_capacity(points.len());
-        let mut scale = 0.0f64;
-        for (i, p) in points.iter().enumerate() {
-            if valid_point(p) {
-                let c = [p.x.as_f64(), p.y.as_f64(), p.z.as_f64()];
-                scale = c.iter().fold(scale, |m, v| m.max(v.abs()));
-                coords.push(c);
-                items.push(i);
-            }
-        }
-        let tree = if coords.is_empty() {
+        let (items, points): (Vec<usize>, Vec<Point3<S>>) = points
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|(_, p)| valid_point(p))
+            .unzip();
+        let flat: Vec<[f64; 3]> = points.iter().map(coords).collect();
+        let tree = if flat.is_empty() {
             None
         } else {
-            ImmutableKdTree::new_from_slice(&coords).ok()
+            ImmutableKdTree::new_from_slice(&flat).ok()
         };
         KdTreeIndex {
             tree,
-            points: points.to_vec(),
+            points,
             items,
-            slack: 8.0 * S::EPSILON.as_f64() * scale.max(f64::MIN_POSITIVE),
         }
     }
 
-    /// The candidate search radius, squared, for an exact radius `r`: enlarged by the rounding
-    /// error of a distance in `S`, so no point the exact predicate accepts is missed.
-    fn candidate_radius2(&self, r: f64) -> f64 {
-        let r = r * (1.0 + 1e-6) + self.slack;
-        r * r
+    /// The candidate for tree item `item`, with its squared distance in `S`.
+    fn neighbour(&self, item: usize, query: &Point3<S>) -> Neighbour<S> {
+        Neighbour {
+            index: self.items[item],
+            dist2: (self.points[item] - query).norm_squared(),
+        }
     }
 
-    /// Exact-predicate filter of the tree's candidates within `radius` (in `S`).
-    fn collect_within(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
-        out.clear();
-        let Some(tree) = &self.tree else { return };
-        let q = [query.x.as_f64(), query.y.as_f64(), query.z.as_f64()];
-        let r2 = radius * radius;
-        let found = tree
-            .query(&q)
-            .within::<SquaredEuclidean<f64>>(self.candidate_radius2(radius.as_f64()))
-            .unsorted()
-            .execute();
-        for hit in found {
-            let index = self.items[hit.item as usize];
-            let dist2 = (self.points[index] - query).norm_squared();
-            if dist2 <= r2 {
-                out.push(Neighbour { index, dist2 });
+    /// Appends every point whose `f64` squared distance (kiddo's) is at most `reach2` and
+    /// whose squared distance in `S` is at most `r2`.
+    fn collect_within(&self, query: &Point3<S>, reach2: f64, r2: S, out: &mut Vec<Neighbour<S>>) {
+        let mut keep = |item: usize| {
+            let n = self.neighbour(item, query);
+            if n.dist2 <= r2 {
+                out.push(n);
             }
+        };
+        match &self.tree {
+            Some(tree) => tree
+                .query(&coords(query))
+                .within::<SquaredEuclidean<f64>>(reach2)
+                .unsorted()
+                .visit(|hit| keep(hit.item as usize)),
+            None => (0..self.points.len()).for_each(keep),
         }
-        sort_neighbours(out);
     }
 }
 
@@ -89,29 +98,68 @@ impl<S: Real> SpatialIndex<S> for KdTreeIndex<S> {
         if !valid_radius_query(query, radius) {
             return;
         }
-        self.collect_within(query, radius, out);
+        let r2 = radius * radius;
+        let reach2 = if r2.is_finite_value() {
+            dist2_upper::<S>(r2.as_f64())
+        } else {
+            f64::INFINITY
+        };
+        self.collect_within(query, reach2, r2, out);
+        sort_neighbours(out);
     }
 
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>) {
         out.clear();
-        let (Some(tree), Some(k_nz)) = (&self.tree, NonZeroUsize::new(k)) else {
-            return;
-        };
-        if !valid_point(query) {
+        if k == 0 || !valid_point(query) {
             return;
         }
-        let q = [query.x.as_f64(), query.y.as_f64(), query.z.as_f64()];
-        let nearest = tree
-            .query(&q)
-            .nearest_n::<SquaredEuclidean<f64>>(k_nz)
-            .execute();
-        let Some(kth) = nearest.iter().map(|n| n.distance).reduce(f64::max) else {
+        let everything = S::of_f64(f64::INFINITY);
+        let tree = match &self.tree {
+            Some(tree) if k < self.points.len() => tree,
+            // Every point is among the k nearest (or there is no tree to ask).
+            _ => {
+                self.collect_within(query, f64::INFINITY, everything, out);
+                keep_nearest(out, k);
+                return;
+            }
+        };
+        let Some(k1) = NonZeroUsize::new(k + 1) else {
             return;
         };
-        // Gather every point that could tie with, or under exact arithmetic in `S` beat,
-        // the k-th candidate; then the shared order decides.
-        let reach = S::of_f64(kth.sqrt() * (1.0 + 1e-6) + self.slack);
-        self.collect_within(query, reach, out);
-        out.truncate(k);
+        let mut nearest = tree
+            .query(&coords(query))
+            .nearest_n::<SquaredEuclidean<f64>>(k1)
+            .unsorted()
+            .execute();
+        // Split off the (k + 1)-th: kiddo's k nearest are the rest.
+        let Some(last) =
+            (0..nearest.len()).max_by(|&a, &b| nearest[a].distance.total_cmp(&nearest[b].distance))
+        else {
+            return;
+        };
+        let next = nearest.swap_remove(last).distance;
+        let kth = nearest.iter().map(|n| n.distance).fold(0.0f64, f64::max);
+        // In S, a point of kiddo's k is at most `upper(kth)` and any other point at least
+        // `lower(next)`: when these are apart, kiddo's k are the k nearest in S too (unless
+        // their distances overflow S, where they would tie at +inf).
+        let reach2 = dist2_upper::<S>(dist2_upper::<S>(kth));
+        let reach2 = if reach2 < S::MAX.as_f64() {
+            reach2
+        } else {
+            f64::INFINITY
+        };
+        if reach2 < super::dist2_lower::<S>(next) {
+            out.extend(
+                nearest
+                    .iter()
+                    .map(|n| self.neighbour(n.item as usize, query)),
+            );
+            sort_neighbours(out);
+        } else {
+            // Near-ties at the k-th distance: gather every point that could rank among the
+            // k nearest in S, and let the shared order decide.
+            self.collect_within(query, reach2, everything, out);
+            keep_nearest(out, k);
+        }
     }
 }

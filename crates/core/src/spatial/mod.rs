@@ -14,13 +14,21 @@
 //!   computed in `S` as `(p − q).norm_squared()`. All indexes use this one predicate, so they
 //!   return the same sets, bit for bit.
 //! - A k-nearest query returns the `k` smallest points under the order (squared distance,
-//!   index); ties at the k-th distance are broken by the smaller index.
+//!   index); ties at the k-th distance are broken by the smaller index. Every finite indexed
+//!   point is a candidate, whatever its distance (a squared distance that overflows `S` is
+//!   `+∞` and sorts last).
 //! - Results are written into the caller's buffer (cleared first), sorted by (squared
 //!   distance, index): a deterministic order, whatever the index or the thread count.
-//! - A query point that is not finite, a negative or NaN radius, or `k = 0` gives an empty
-//!   result; nothing panics.
+//! - A query point that is not finite, a negative, infinite or NaN radius, or `k = 0` gives an
+//!   empty result; nothing panics. Non-finite points are never indexed nor returned.
+//!
+//! The indexes search in `f64` (kiddo's tree, the grid's cell coordinates) and widen their
+//! search by a bound on the rounding error of a distance in `S`, so their
+//! candidates always include every point the exact predicate accepts; the predicate in `S`
+//! then decides. This is what makes every index return the same bits.
 
 mod brute;
+mod cells;
 mod dynamic;
 mod grid;
 mod kdtree;
@@ -61,18 +69,73 @@ pub trait SpatialIndex<S: Real>: Send + Sync {
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>);
 }
 
-/// Sorts neighbours into the shared deterministic order: squared distance, then index.
-/// Squared distances of finite points are never NaN, so the order is total.
-pub fn sort_neighbours<S: Real>(out: &mut [Neighbour<S>]) {
-    out.sort_unstable_by(|a, b| {
-        a.dist2
-            .partial_cmp(&b.dist2)
-            .unwrap_or(std::cmp::Ordering::Equal)
-            .then(a.index.cmp(&b.index))
-    });
+/// The shared deterministic order: squared distance, then index. Squared distances between
+/// finite points are never NaN (at worst `+∞`), so the order is total.
+pub fn neighbour_order<S: Real>(a: &Neighbour<S>, b: &Neighbour<S>) -> std::cmp::Ordering {
+    a.dist2
+        .partial_cmp(&b.dist2)
+        .unwrap_or(std::cmp::Ordering::Equal)
+        .then(a.index.cmp(&b.index))
 }
 
-/// True when a query point and radius can return anything at all.
+/// Sorts neighbours into the shared deterministic order: squared distance, then index.
+pub fn sort_neighbours<S: Real>(out: &mut [Neighbour<S>]) {
+    out.sort_unstable_by(neighbour_order);
+}
+
+/// Keeps the `k` first neighbours of `out` in the shared order, sorted: a selection, then a
+/// sort of the `k` kept.
+pub(crate) fn keep_nearest<S: Real>(out: &mut Vec<Neighbour<S>>, k: usize) {
+    if out.len() > k {
+        if k == 0 {
+            out.clear();
+            return;
+        }
+        out.select_nth_unstable_by(k - 1, neighbour_order);
+        out.truncate(k);
+    }
+    sort_neighbours(out);
+}
+
+/// Relative bound on the rounding error of a squared distance computed in `S` (or in `f64`
+/// by kiddo): each coordinate difference is rounded once, each square and sum once more, so
+/// the error is below `5·ε_S/2` of the exact value; 32·ε leaves a wide margin.
+fn dist2_rel_error<S: Real>() -> f64 {
+    32.0 * S::EPSILON.as_f64()
+}
+
+/// Absolute bound for squared distances that underflow into `S`'s subnormals.
+fn dist2_abs_error<S: Real>() -> f64 {
+    4.0 / S::MAX.as_f64()
+}
+
+/// An upper bound, in exact arithmetic, on the squared distance of any point whose squared
+/// distance computed in `S` (or in `f64`) is at most `d2`. Searching up to it in `f64` finds
+/// every point that the exact predicate `dist2 <= d2` accepts.
+pub(crate) fn dist2_upper<S: Real>(d2: f64) -> f64 {
+    d2 * (1.0 + dist2_rel_error::<S>()) + dist2_abs_error::<S>()
+}
+
+/// A lower bound, in `S`, on the computed squared distance of any point at exact squared
+/// distance at least `d2`: the converse of [`dist2_upper`].
+pub(crate) fn dist2_lower<S: Real>(d2: f64) -> f64 {
+    d2 * (1.0 - dist2_rel_error::<S>()) - dist2_abs_error::<S>()
+}
+
+/// The exact distance to search, in `f64`, for a radius query of `radius` in `S`: every point
+/// with `dist2 <= radius²` (both in `S`) lies within it. Infinite when `radius²` overflows
+/// `S`, as the predicate then accepts every point.
+pub(crate) fn search_reach<S: Real>(radius: S) -> f64 {
+    let r2 = radius * radius;
+    if r2.is_finite_value() {
+        dist2_upper::<S>(r2.as_f64()).sqrt()
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// True when a query point and radius can return anything at all: the point is finite and
+/// the radius finite and non-negative.
 pub(crate) fn valid_radius_query<S: Real>(query: &Point3<S>, radius: S) -> bool {
     query.iter().all(|c| c.is_finite_value()) && radius >= S::zero() && radius.is_finite_value()
 }
