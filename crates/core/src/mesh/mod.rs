@@ -100,6 +100,28 @@ handle!(
 /// slice indexing does); handles from the mesh's own iterators and circulators are always
 /// valid. Nothing built from a user's data panics: construction reports problems as
 /// [`MeshError`].
+///
+/// ```
+/// use pss_core::{HalfEdgeMesh, Point3, Polygons, VertexId};
+///
+/// // A unit square given as one quad, triangulated as a fan.
+/// let positions = vec![
+///     Point3::new(0.0, 0.0, 0.0),
+///     Point3::new(1.0, 0.0, 0.0),
+///     Point3::new(1.0, 1.0, 0.0),
+///     Point3::new(0.0, 1.0, 0.0),
+/// ];
+/// let mut quad = Polygons::new();
+/// quad.push(&[0, 1, 2, 3]);
+/// let mesh = HalfEdgeMesh::from_polygons(positions, &quad)?;
+/// assert_eq!(mesh.face_count(), 2);
+/// // Counter-clockwise about +z, from one boundary neighbour to the other.
+/// let ring: Vec<VertexId> = mesh.neighbours(VertexId(0)).collect();
+/// assert_eq!(ring, [VertexId(1), VertexId(2), VertexId(3)]);
+/// // The boundary runs clockwise, starting at the origin of its first boundary half-edge.
+/// assert_eq!(mesh.boundary_loops(), [[VertexId(1), VertexId(0), VertexId(3), VertexId(2)]]);
+/// # Ok::<(), pss_core::MeshError>(())
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct HalfEdgeMesh<S: Real> {
     positions: Vec<Point3<S>>,

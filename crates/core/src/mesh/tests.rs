@@ -789,6 +789,30 @@ proptest! {
         prop_assert_eq!(plain.is_ok(), diagnose(49, &polys).is_manifold());
     }
 
+    /// Repair turns any soup of triangles into a valid mesh, changing nothing when the soup
+    /// was already manifold.
+    #[test]
+    fn repair_makes_any_triangle_soup_manifold(
+        soup in proptest::collection::vec((0u32..8, 0u32..8, 0u32..8), 1..24),
+    ) {
+        let triangles: Vec<[u32; 3]> = soup
+            .into_iter()
+            .filter(|(a, b, c)| a != b && b != c && a != c)
+            .map(|(a, b, c)| [a, b, c])
+            .collect();
+        let polys = Polygons::from_triangles(&triangles);
+        let p: Vec<Point3<f64>> = (0..8).map(|k| Point3::new(k as f64, (k * k) as f64, 1.0)).collect();
+        let (m, repair) = HalfEdgeMesh::from_polygons_repaired(p, &polys).unwrap();
+        check_structure(&m);
+        prop_assert_eq!(m.face_count(), triangles.len());
+        prop_assert!(diagnose(m.vertex_count(), &Polygons::from_triangles(&faces_of(&m))).is_manifold());
+        prop_assert_eq!(repair.is_unchanged(), diagnose(8, &polys).is_manifold());
+        for v in m.vertices() {
+            prop_assert_eq!(m.position(v), m.position(VertexId(repair.original_of(v) as u32)));
+        }
+        prop_assert!(m.genus().is_some());
+    }
+
     #[test]
     fn rigid_motion_keeps_valences_and_rotates_normals(
         a in -3.0..3.0f64, b in -1.5..1.5f64, c in -3.0..3.0f64,
