@@ -1,0 +1,286 @@
+//! Quality metrics of a denoised mesh against its ground truth (issue 5, "Metrics"):
+//!
+//! - the mean angular error of the face normals, in degrees, between two meshes of the same
+//!   connectivity ([`normal_error`]);
+//! - the mean and the largest distance from the denoised vertices to the ground-truth
+//!   *surface*, point to triangle, not vertex to vertex ([`SurfaceDistance`]);
+//! - the change of enclosed volume, in percent ([`volume_change_percent`]).
+//!
+//! [`compare`] gathers all three in one [`Metrics`] value, as `pss compare` prints it.
+
+use pss_core::{Point3, Polygons, Real, Vector3};
+use rayon::prelude::*;
+use rstar::{AABB, PointDistance, RTree, RTreeObject};
+
+use crate::error::DenoiseError;
+use crate::surface::{self, point_triangle_distance2, polygon_area_vector};
+
+/// The mean angle, in degrees, between the face normals of `denoised` and of `truth`, two
+/// position sets over the same `faces`.
+///
+/// Each face's normal is its Newell normal (the cross product of two edges, for a triangle).
+/// Faces that are degenerate (zero area) in either mesh have no normal and are left out; at
+/// least one face must remain.
+pub fn normal_error<S: Real>(
+    denoised: &[Point3<S>],
+    truth: &[Point3<S>],
+    faces: &Polygons,
+) -> Result<f64, DenoiseError> {
+    if denoised.len() != truth.len() {
+        return Err(DenoiseError::ConnectivityMismatch {
+            what: "vertices".into(),
+            expected: truth.len(),
+            found: denoised.len(),
+        });
+    }
+    let angles: Vec<Option<f64>> = faces
+        .iter()
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|f| {
+            let a = to_f64(&polygon_area_vector(denoised, f));
+            let b = to_f64(&polygon_area_vector(truth, f));
+            let (na, nb) = (a.norm(), b.norm());
+            (na > 0.0 && nb > 0.0).then(|| {
+                // atan2 of |a×b| and a·b is accurate at small angles, where acos is not.
+                a.cross(&b).norm().atan2(a.dot(&b)).to_degrees()
+            })
+        })
+        .collect();
+    let (sum, count) = angles
+        .iter()
+        .flatten()
+        .fold((0.0, 0usize), |(s, c), a| (s + a, c + 1));
+    if count == 0 {
+        return Err(DenoiseError::Empty(
+            "no face has a normal in both meshes: every face is degenerate",
+        ));
+    }
+    Ok(sum / count as f64)
+}
+
+fn to_f64<S: Real>(v: &Vector3<S>) -> Vector3<f64> {
+    v.map(|c| c.as_f64())
+}
+
+/// One triangle of the ground truth, in `f64`, as the R-tree stores it.
+struct Triangle {
+    corners: [Point3<f64>; 3],
+}
+
+impl RTreeObject for Triangle {
+    type Envelope = AABB<[f64; 3]>;
+
+    fn envelope(&self) -> Self::Envelope {
+        let [a, b, c] = &self.corners;
+        AABB::from_points([&[a.x, a.y, a.z], &[b.x, b.y, b.z], &[c.x, c.y, c.z]])
+    }
+}
+
+impl PointDistance for Triangle {
+    fn distance_2(&self, point: &[f64; 3]) -> f64 {
+        let [a, b, c] = &self.corners;
+        point_triangle_distance2(&Point3::from(*point), a, b, c)
+    }
+}
+
+/// The ground-truth surface as triangles in an R-tree (rstar), for exact point-to-surface
+/// distances: the nearest triangle is found by its bounding box and then measured exactly
+/// ([`surface::point_triangle_distance2`]).
+pub struct SurfaceDistance {
+    tree: RTree<Triangle>,
+}
+
+/// Summary of the distances from a set of points to a surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DistanceStats {
+    /// The mean distance.
+    pub mean: f64,
+    /// The root mean square distance.
+    pub rms: f64,
+    /// The largest distance.
+    pub max: f64,
+}
+
+impl SurfaceDistance {
+    /// Indexes the triangles of `faces` over `positions` (polygons fanned into triangles).
+    /// Fails when there is no triangle, or when a face names a vertex that does not exist.
+    pub fn new<S: Real>(positions: &[Point3<S>], faces: &Polygons) -> Result<Self, DenoiseError> {
+        let tris = surface::triangles(faces);
+        let mut objects = Vec::with_capacity(tris.len());
+        for t in &tris {
+            let Some(c) = surface::corners(positions, t) else {
+                return Err(DenoiseError::VertexOutOfRange {
+                    vertex: t.iter().copied().max().unwrap_or(0) as usize,
+                    count: positions.len(),
+                });
+            };
+            objects.push(Triangle {
+                corners: c.map(|p| p.map(|x| x.as_f64())),
+            });
+        }
+        if objects.is_empty() {
+            return Err(DenoiseError::Empty(
+                "the ground-truth surface has no triangle",
+            ));
+        }
+        Ok(SurfaceDistance {
+            tree: RTree::bulk_load(objects),
+        })
+    }
+
+    /// The distance from `p` to the surface.
+    pub fn distance<S: Real>(&self, p: &Point3<S>) -> f64 {
+        self.tree
+            .nearest_neighbor_with_distance_2([p.x.as_f64(), p.y.as_f64(), p.z.as_f64()])
+            .map_or(f64::INFINITY, |(_, d2)| d2.sqrt())
+    }
+
+    /// The mean, RMS and largest distance of `points` to the surface; in parallel, summed in
+    /// point order, so the result does not depend on the thread count.
+    pub fn stats<S: Real>(&self, points: &[Point3<S>]) -> Result<DistanceStats, DenoiseError> {
+        if points.is_empty() {
+            return Err(DenoiseError::Empty("no points to measure"));
+        }
+        let d: Vec<f64> = points.par_iter().map(|p| self.distance(p)).collect();
+        let n = d.len() as f64;
+        Ok(DistanceStats {
+            mean: d.iter().sum::<f64>() / n,
+            rms: (d.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
+            max: d.iter().copied().fold(0.0, f64::max),
+        })
+    }
+}
+
+/// The change of enclosed volume from `before` to `after`, in percent of `before`
+/// (negative: the mesh shrank). Fails when `before` is too close to zero to divide by.
+pub fn volume_change_percent(before: f64, after: f64) -> Result<f64, DenoiseError> {
+    if !(before.abs() > f64::MIN_POSITIVE) || !before.is_finite() || !after.is_finite() {
+        return Err(DenoiseError::DegenerateVolume {
+            volume: before,
+            action: "compare",
+        });
+    }
+    Ok(100.0 * (after - before) / before)
+}
+
+/// The enclosed volume of a closed surface, or `None` when `faces` is not closed and
+/// consistently oriented ([`surface::is_closed`]), where the volume is not defined.
+pub fn enclosed_volume<S: Real>(positions: &[Point3<S>], faces: &Polygons) -> Option<f64> {
+    surface::is_closed(faces)
+        .then(|| surface::volume_and_centroid(positions, &surface::triangles(faces)).0)
+}
+
+/// Every metric of a denoised mesh against its ground truth, as `pss compare` reports it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Metrics {
+    /// Mean angular error of the face normals, degrees; `None` when the two meshes do not
+    /// share their connectivity.
+    pub normal_error_deg: Option<f64>,
+    /// Distances from the denoised vertices to the ground-truth surface.
+    pub distance: DistanceStats,
+    /// The ground truth's bounding-box diagonal, to read the distances relative to size.
+    pub truth_diagonal: f64,
+    /// Enclosed volume change from the ground truth to the denoised mesh, percent; `None`
+    /// when either is not closed.
+    pub volume_change_percent: Option<f64>,
+}
+
+/// Measures `denoised` against `truth` (see [`Metrics`]). The face normal error needs the
+/// same faces in both; the distances and the volume do not.
+pub fn compare<S: Real>(
+    denoised: (&[Point3<S>], &Polygons),
+    truth: (&[Point3<S>], &Polygons),
+) -> Result<Metrics, DenoiseError> {
+    let same_connectivity = denoised.0.len() == truth.0.len() && denoised.1 == truth.1;
+    let normal_error_deg = if same_connectivity {
+        Some(normal_error(denoised.0, truth.0, truth.1)?)
+    } else {
+        None
+    };
+    let distance = SurfaceDistance::new(truth.0, truth.1)?.stats(denoised.0)?;
+    let volume_change_percent = match (
+        enclosed_volume(truth.0, truth.1),
+        enclosed_volume(denoised.0, denoised.1),
+    ) {
+        (Some(before), Some(after)) => Some(volume_change_percent(before, after)?),
+        _ => None,
+    };
+    Ok(Metrics {
+        normal_error_deg,
+        distance,
+        truth_diagonal: diagonal(truth.0),
+        volume_change_percent,
+    })
+}
+
+/// The length of the bounding-box diagonal of `points` (zero when empty).
+pub fn diagonal<S: Real>(points: &[Point3<S>]) -> f64 {
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    for p in points {
+        let q = p.coords.map(|c| c.as_f64());
+        lo = lo.inf(&q);
+        hi = hi.sup(&q);
+    }
+    if points.is_empty() {
+        0.0
+    } else {
+        (hi - lo).norm()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square() -> (Vec<Point3<f64>>, Polygons) {
+        let p = vec![
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(1.0, 0.0, 0.0),
+            Point3::new(1.0, 1.0, 0.0),
+            Point3::new(0.0, 1.0, 0.0),
+        ];
+        (p, Polygons::from_triangles(&[[0, 1, 2], [0, 2, 3]]))
+    }
+
+    #[test]
+    fn normal_error_of_a_tilted_face() {
+        let (p, f) = square();
+        let mut q = p.clone();
+        assert_eq!(normal_error(&q, &p, &f).unwrap(), 0.0);
+        // Lift corner 3 so that the second triangle tilts by 45 degrees about the diagonal
+        // direction: its normal turns by atan(√2) ≈ 54.7°, the first stays; the mean is half.
+        q[3].z = 1.0;
+        let e = normal_error(&q, &p, &f).unwrap();
+        let expected = 2f64.sqrt().atan().to_degrees() / 2.0;
+        assert!((e - expected).abs() < 1e-9, "{e} vs {expected}");
+        assert!(normal_error(&q[..3], &p, &f).is_err());
+    }
+
+    #[test]
+    fn distance_is_to_the_surface_not_the_vertices() {
+        let (p, f) = square();
+        let s = SurfaceDistance::new(&p, &f).unwrap();
+        // Above the middle of the square: 0.1 from the surface, ~0.71 from every vertex.
+        assert!((s.distance(&Point3::new(0.5, 0.5, 0.1)) - 0.1).abs() < 1e-12);
+        let st = s
+            .stats(&[Point3::new(0.5, 0.5, 0.1), Point3::new(0.5, 0.5, -0.3)])
+            .unwrap();
+        assert!((st.mean - 0.2).abs() < 1e-12 && (st.max - 0.3).abs() < 1e-12);
+        assert!(SurfaceDistance::new(&p, &Polygons::new()).is_err());
+        assert!(SurfaceDistance::new(&p[..2], &f).is_err());
+    }
+
+    #[test]
+    fn volume_change() {
+        assert_eq!(volume_change_percent(2.0, 1.0).unwrap(), -50.0);
+        assert!(volume_change_percent(0.0, 1.0).is_err());
+        let (p, f) = square();
+        assert_eq!(
+            enclosed_volume(&p, &f),
+            None,
+            "an open square has no volume"
+        );
+    }
+}

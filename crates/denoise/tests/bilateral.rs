@@ -1,0 +1,338 @@
+//! Behaviour of the bilateral mesh denoiser (thesis section 4.2): the sign of the update,
+//! noise reduction, Jacobi updates, boundaries, parameter picking, determinism.
+
+mod common;
+
+use common::*;
+use pss_core::mesh::HalfEdgeMesh;
+use pss_core::{Point3, Real};
+use pss_denoise::metrics::{SurfaceDistance, normal_error};
+use pss_denoise::{
+    BilateralDenoiser, BilateralKernel, BilateralParams, DenoiseError, Smoother, UniformLaplacian,
+    pick_parameters,
+};
+
+fn rms_z<S: Real>(p: &[Point3<S>]) -> f64 {
+    (p.iter().map(|q| q.z.as_f64().powi(2)).sum::<f64>() / p.len() as f64).sqrt()
+}
+
+fn displaced_vertex_moves_back_in<S: Real>() {
+    let mut mesh = grid::<S>(9);
+    let centre = 4 * 9 + 4;
+    let delta = 0.3;
+    mesh.positions_mut()[centre].z = S::of_f64(delta);
+    let params = BilateralParams {
+        iterations: 1,
+        ..BilateralParams::new(S::one(), S::of_f64(0.1))
+    };
+    let out = BilateralDenoiser::new(params)
+        .unwrap()
+        .smooth(&mesh)
+        .unwrap();
+    let z = out[centre].z.as_f64();
+    // The literal pseudo-code sign would send it to 2δ = 0.6; the right one brings it back
+    // to the plane, up to what its tilted-free normal and the flat neighbours allow.
+    assert!(z.abs() < 0.1 * delta, "{}: z = {z}", S::NAME);
+    // The neighbours see the bump as an outlier (offset 0.3 = 3σ_s, weight e^-4.5) and
+    // move little: only as much as the bump tilts their normals.
+    let moved = out
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| i != centre)
+        .map(|(_, p)| p.z.as_f64().abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "{}: centre {z:.5}, largest neighbour move {moved:.5}",
+        S::NAME
+    );
+    assert!(
+        moved < 0.2 * delta,
+        "{}: a neighbour moved by {moved}",
+        S::NAME
+    );
+}
+
+#[test]
+fn displaced_vertex_moves_back() {
+    displaced_vertex_moves_back_in::<f32>();
+    displaced_vertex_moves_back_in::<f64>();
+}
+
+fn noisy_plane_gets_flatter_in<S: Real>() {
+    // Noise along the normals (z) of 0.3 × mean edge on a 30 × 30 grid.
+    let clean = grid::<S>(30);
+    let mesh = noisy(&clean, 0.3, 11);
+    let params = BilateralParams::from_mesh(&mesh).unwrap();
+    let out = BilateralDenoiser::new(params)
+        .unwrap()
+        .smooth(&mesh)
+        .unwrap();
+    let (before, after) = (rms_z(mesh.positions()), rms_z(&out));
+    // Averaging ~12 neighbours over 3 passes: a correct filter cuts the RMS height by more
+    // than half (measured ≈ 0.3×); a wrong sign would grow it.
+    assert!(
+        after < 0.5 * before,
+        "{}: rms z {before} -> {after}",
+        S::NAME
+    );
+}
+
+#[test]
+fn noisy_plane_gets_flatter() {
+    noisy_plane_gets_flatter_in::<f32>();
+    noisy_plane_gets_flatter_in::<f64>();
+}
+
+fn noisy_sphere_in<S: Real>() -> (f64, f64, f64, f64) {
+    let clean = sphere::<S>(4);
+    let mesh = noisy(&clean, 0.4, 5);
+    let params = BilateralParams::from_mesh(&mesh).unwrap();
+    let out = BilateralDenoiser::new(params)
+        .unwrap()
+        .smooth(&mesh)
+        .unwrap();
+    let f = faces(&clean);
+    let truth = SurfaceDistance::new(clean.positions(), &f).unwrap();
+    let e0 = normal_error(mesh.positions(), clean.positions(), &f).unwrap();
+    let e1 = normal_error(&out, clean.positions(), &f).unwrap();
+    let d0 = truth.stats(mesh.positions()).unwrap().mean;
+    let d1 = truth.stats(&out).unwrap().mean;
+    eprintln!(
+        "sphere {}: normal error {e0:.2}° -> {e1:.2}°, distance {d0:.5} -> {d1:.5}",
+        S::NAME
+    );
+    (e0, e1, d0, d1)
+}
+
+#[test]
+fn noise_reduction_on_a_sphere_in_both_precisions() {
+    let (e0, e1, d0, d1) = noisy_sphere_in::<f64>();
+    // Measured: 32.9° -> ~3°, distance halved or better. The bounds leave room for seeds
+    // and precision, and still fail for a filter that does nothing or amplifies.
+    assert!(e1 < e0 / 4.0, "normal error {e0} -> {e1}");
+    assert!(d1 < d0 / 2.0, "distance {d0} -> {d1}");
+    let (f0, f1, g0, g1) = noisy_sphere_in::<f32>();
+    // The two precisions run the same arithmetic: they agree to f32 rounding.
+    assert!(
+        (f0 - e0).abs() < 1e-2 && (f1 - e1).abs() < 1e-2,
+        "{f1} vs {e1}"
+    );
+    assert!(
+        (g0 - d0).abs() < 1e-5 && (g1 - d1).abs() < 1e-5,
+        "{g1} vs {d1}"
+    );
+}
+
+#[test]
+fn updates_are_jacobi() {
+    // One pass, checked by hand at one vertex from the *input* positions alone.
+    let mesh = noisy(&grid::<f64>(12), 0.3, 2);
+    let params = BilateralParams {
+        iterations: 1,
+        preserve_volume: false,
+        ..BilateralParams::new(1.0, 0.2)
+    };
+    let out = BilateralDenoiser::new(params)
+        .unwrap()
+        .smooth(&mesh)
+        .unwrap();
+    let kernel = BilateralKernel::new(1.0, 0.2).unwrap();
+    let mut buf = pss_core::mesh::Neighbourhood::new();
+    for v in [0usize, 13, 50, 77] {
+        let id = pss_core::mesh::VertexId(v as u32);
+        let n = mesh.vertex_normal(id);
+        mesh.radius_neighbourhood(id, 2.0, &mut buf);
+        let p = mesh.position(id);
+        let q = buf.vertices()[1..].iter().map(|&u| mesh.position(u));
+        let expected = p + n * kernel.offset(&p, &n, q);
+        assert_eq!(out[v], expected, "vertex {v}");
+    }
+}
+
+/// For the border vertices of a `n × n` grid (corners left out): the mean in-plane
+/// displacement length, the mean inward displacement (positive: the border shrank), and
+/// the RMS height before and after.
+fn border_change(mesh: &HalfEdgeMesh<f64>, out: &[Point3<f64>], n: usize) -> (f64, f64, f64, f64) {
+    let last = (n - 1) as f64;
+    let before = mesh.positions();
+    let (mut drift, mut inward, mut r0, mut r1, mut count) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for v in mesh.vertices().filter(|&v| mesh.is_boundary_vertex(v)) {
+        let (p, q) = (before[v.index()], out[v.index()]);
+        let (dx, dy) = (q.x - p.x, q.y - p.y);
+        // The inward direction of the side the vertex lies on.
+        let side = match (p.x, p.y) {
+            (x, y) if (x == 0.0 || x == last) && (y == 0.0 || y == last) => continue,
+            (x, _) if x == 0.0 => dx,
+            (x, _) if x == last => -dx,
+            (_, y) if y == 0.0 => dy,
+            _ => -dy,
+        };
+        drift += (dx * dx + dy * dy).sqrt();
+        inward += side;
+        r0 += p.z * p.z;
+        r1 += q.z * q.z;
+        count += 1.0;
+    }
+    (
+        drift / count,
+        inward / count,
+        (r0 / count).sqrt(),
+        (r1 / count).sqrt(),
+    )
+}
+
+#[test]
+fn open_border_neither_shrinks_nor_frays() {
+    let n = 30;
+    let mesh = noisy(&grid::<f64>(n), 0.3, 4);
+    let params = BilateralParams::from_mesh(&mesh).unwrap();
+    let denoiser = BilateralDenoiser::new(params).unwrap();
+    assert!(
+        !denoiser.preserves_volume_of(&mesh),
+        "an open grid has no volume"
+    );
+    let out = denoiser.smooth(&mesh).unwrap();
+    let (drift, inward, r0, r1) = border_change(&mesh, &out, n);
+    eprintln!(
+        "bilateral border: drift {drift:.4}, inward {inward:.4} (edge 1), roughness {r0:.3} -> {r1:.3}"
+    );
+    // Border vertices move along their normals only. Those tilt with the noise, so the
+    // vertices drift sideways by about (move ≈ 0.3) × sin(tilt ≈ 15°) ≈ 0.08 edge, in no
+    // preferred direction: the mean inward motion, the shrinkage, is a few hundredths.
+    assert!(drift < 0.1, "border drift {drift}");
+    assert!(inward.abs() < 0.02, "border moved inwards by {inward}");
+    // No fraying: the border is smoothed like the interior, not left rough or roughened.
+    assert!(r1 < 0.8 * r0, "border roughness {r0} -> {r1}");
+    // The check can fail: a Laplacian that moves its border pulls it in far more.
+    let free = UniformLaplacian {
+        fix_boundary: false,
+        ..UniformLaplacian::new(3)
+    };
+    let (_, lap_inward, _, _) = border_change(&mesh, &free.smooth(&mesh).unwrap(), n);
+    eprintln!("free-border laplacian: inward {lap_inward:.4}");
+    assert!(lap_inward > 0.1, "laplacian inward {lap_inward}");
+}
+
+#[test]
+fn picks_parameters_from_a_known_neighbourhood() {
+    // The parabolic cylinder z = c x² over the grid: at the centre the normal is +z, and the
+    // offsets of the neighbours within r are c x_i², whose deviation the test computes by
+    // brute force over the grid points (all connected to the centre within r).
+    let n = 21;
+    let c = 0.05;
+    let mut mesh = grid::<f64>(n);
+    let centre = (n / 2) * n + n / 2;
+    let mid = (n / 2) as f64;
+    for p in mesh.positions_mut() {
+        p.z = c * (p.x - mid).powi(2);
+    }
+    let r = 3.2;
+    let picked = pick_parameters(&mesh, centre, r).unwrap();
+    let o = mesh.position(pss_core::mesh::VertexId(centre as u32));
+    let offsets: Vec<f64> = mesh
+        .positions()
+        .iter()
+        .enumerate()
+        .filter(|&(i, p)| i != centre && (p - o).norm() <= r)
+        .map(|(_, p)| p.z - o.z)
+        .collect();
+    let mean = offsets.iter().sum::<f64>() / offsets.len() as f64;
+    let sd =
+        (offsets.iter().map(|h| (h - mean).powi(2)).sum::<f64>() / offsets.len() as f64).sqrt();
+    assert_eq!(picked.sigma_c, r);
+    assert_eq!(picked.neighbours, offsets.len());
+    assert!((picked.mean_offset - mean).abs() < 1e-12);
+    assert!(
+        (picked.sigma_s - sd).abs() < 1e-12,
+        "{} vs {sd}",
+        picked.sigma_s
+    );
+    // Errors: no such vertex, a bad radius, too few neighbours, a flat neighbourhood.
+    assert!(matches!(
+        pick_parameters(&mesh, n * n, r),
+        Err(DenoiseError::VertexOutOfRange { .. })
+    ));
+    assert!(pick_parameters(&mesh, centre, -1.0).is_err());
+    assert!(matches!(
+        pick_parameters(&mesh, centre, 0.5),
+        Err(DenoiseError::TooFewNeighbours { .. })
+    ));
+    assert!(
+        pick_parameters(&grid::<f64>(5), 12, 2.0).is_err(),
+        "flat: σ_s would be 0"
+    );
+}
+
+#[test]
+fn defaults_follow_the_mesh() {
+    let clean = grid::<f64>(30);
+    let mesh = noisy(&clean, 0.4, 9);
+    let d = BilateralParams::from_mesh(&mesh).unwrap();
+    assert_eq!(d.sigma_c, mesh.mean_edge_length());
+    // σ_s estimates the noise: the median deviation of the offsets within 2σ_c. With
+    // noise σ = 0.4 × edge it measures ≈ 1.15σ here (curvature-free, so noise alone: the
+    // neighbours' own noise and the normal's tilt); the bounds allow a factor of two.
+    let sigma = 0.4 * clean.mean_edge_length();
+    eprintln!("default sigma-s / noise sigma = {:.3}", d.sigma_s / sigma);
+    assert!(
+        d.sigma_s > 0.5 * sigma && d.sigma_s < 2.6 * sigma,
+        "{} vs {sigma}",
+        d.sigma_s
+    );
+    assert!((d.iterations, d.normal_rings, d.preserve_volume) == (3, 1, true));
+    assert!(
+        BilateralDenoiser::new(BilateralParams {
+            normal_rings: 0,
+            ..d
+        })
+        .is_err()
+    );
+    assert!(BilateralDenoiser::new(BilateralParams { sigma_s: 0.0, ..d }).is_err());
+}
+
+#[test]
+fn same_bits_at_one_and_many_threads() {
+    let mesh = noisy(&sphere::<f64>(3), 0.5, 3);
+    let run = |threads: usize, rings: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let params = BilateralParams {
+                normal_rings: rings,
+                ..BilateralParams::from_mesh(&mesh).unwrap()
+            };
+            BilateralDenoiser::new(params)
+                .unwrap()
+                .smooth(&mesh)
+                .unwrap()
+        })
+    };
+    for rings in [1, 2] {
+        let one = run(1, rings);
+        assert_eq!(one, run(4, rings), "rings {rings}");
+        assert_eq!(one, run(3, rings), "rings {rings}");
+    }
+}
+
+#[test]
+fn k_ring_normals_help_on_very_noisy_data() {
+    // Section 4.2.5: "For extremely noisy data, the normal to a vertex is computed using the
+    // k-ring". On a sphere at noise 0.7 × edge the 2-ring normals give the lower error.
+    let clean = sphere::<f64>(4);
+    let mesh = noisy(&clean, 0.7, 8);
+    let f = faces(&clean);
+    let base = BilateralParams::from_mesh(&mesh).unwrap();
+    let error = |rings| {
+        let p = BilateralParams {
+            normal_rings: rings,
+            ..base
+        };
+        let out = BilateralDenoiser::new(p).unwrap().smooth(&mesh).unwrap();
+        normal_error(&out, clean.positions(), &f).unwrap()
+    };
+    let (one, two) = (error(1), error(2));
+    eprintln!("sphere at 0.7: 1-ring normals {one:.2}°, 2-ring {two:.2}°");
+    assert!(two < one, "{two} vs {one}");
+}
