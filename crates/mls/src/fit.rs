@@ -110,7 +110,7 @@ fn solve_degree(
         limit: max_condition,
     };
     let (scaled, condition) = solved.ok_or_else(|| ill(f64::INFINITY))?;
-    if !(condition <= max_condition) {
+    if condition.is_nan() || condition > max_condition {
         return Err(ill(condition));
     }
     // Undo the scaling: g(x, y) = h·g'(x/h, y/h), so c_j = c'_j·h^(1 − a − b).

@@ -53,6 +53,21 @@ pub trait Weight<S: Real>: Send + Sync {
     }
 }
 
+impl<S: Real, W: Weight<S> + ?Sized> Weight<S> for &W {
+    fn h(&self) -> S {
+        (**self).h()
+    }
+    fn radius(&self) -> S {
+        (**self).radius()
+    }
+    fn eval(&self, d2: S, index: usize) -> (S, S) {
+        (**self).eval(d2, index)
+    }
+    fn check(&self, points: usize) -> Result<(), MlsError> {
+        (**self).check(points)
+    }
+}
+
 impl<S: Real, W: Weight<S> + ?Sized> Weight<S> for Box<W> {
     fn h(&self) -> S {
         (**self).h()

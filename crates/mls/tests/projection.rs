@@ -11,7 +11,7 @@ use pss_core::prelude::{BruteForce, KdTreeIndex};
 use pss_core::{Point3, Real, SpatialIndex, Vector3};
 use pss_mls::{
     CompactCubic, Degree, Epsilon, FixedPlane, Gaussian, Interpolating, MlsError, MlsSurface,
-    NormalStep, PcaPlane, ReferenceDomain, ThesisSolver, Weight, default_radius,
+    PcaPlane, ReferenceDomain, ThesisSolver, Weight, default_radius,
 };
 
 /// The unit sphere sampled by 3000 points (spacing ≈ 0.065) and the default radius.
@@ -42,13 +42,13 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
 
     /// P(P(r)) = P(r) for the thesis solver with each weight. With the normal turned about
-    /// q ([`NormalStep::AtQ`]) the plane found for r is a fixed point for P(r) too, so only
+    /// q (`NormalStep::AtQ`) the plane found for r is a fixed point for P(r) too, so only
     /// the solver tolerance (1.5e-10·h, of which the point sees far less) and f64 sums
     /// remain: measured ≤ 1e-13·h, asserted 1e-11·h. The thesis's literal plane search
-    /// ([`NormalStep::OnPlane`]) is not an exact projection (see its docs): measured up to
+    /// (`NormalStep::OnPlane`) is not an exact projection (see its docs): measured up to
     /// 1.4e-8·h, asserted 1e-7·h.
     #[test]
-    fn thesis_projection_is_idempotent(theta in 0.1f64..3.0, phi in 0.0f64..6.28, off in -0.3f64..0.3, w in 0usize..3, exact in proptest::bool::ANY) {
+    fn thesis_projection_is_idempotent(theta in 0.1f64..3.0, phi in 0.0f64..6.2, off in -0.3f64..0.3, w in 0usize..3, exact in proptest::bool::ANY) {
         let (pts, radius) = sphere_setup();
         let index = KdTreeIndex::new(&pts);
         let gauss = Gaussian::from_radius(radius).unwrap();
@@ -74,7 +74,7 @@ proptest! {
     /// moved coordinates (1e-16 relative) is amplified by the solver at most to its tolerance
     /// 1.5e-10·h; 1e-8·h is the bound.
     #[test]
-    fn rigid_motion_invariance(ax in -1.0f64..1.0, ay in -1.0f64..1.0, az in -1.0f64..1.0, angle in 0.0f64..3.1, tx in -5.0f64..5.0, theta in 0.1f64..3.0, phi in 0.0f64..6.28) {
+    fn rigid_motion_invariance(ax in -1.0f64..1.0, ay in -1.0f64..1.0, az in -1.0f64..1.0, angle in 0.0f64..3.1, tx in -5.0f64..5.0, theta in 0.1f64..3.0, phi in 0.0f64..6.2) {
         let (pts, radius) = sphere_setup();
         let axis = Vector3::new(ax, ay, az + 1e-3);
         let iso = Isometry3::from_parts(Translation3::new(tx, -2.0 * tx, 0.5), UnitQuaternion::from_scaled_axis(axis.normalize() * angle));
@@ -94,7 +94,7 @@ proptest! {
     /// projection up to the summation order of ties (1e-16 relative), amplified at most to
     /// the solver tolerance.
     #[test]
-    fn point_order_invariance(seed in 0u64..1000, theta in 0.1f64..3.0, phi in 0.0f64..6.28) {
+    fn point_order_invariance(seed in 0u64..1000, theta in 0.1f64..3.0, phi in 0.0f64..6.2) {
         let (pts, radius) = sphere_setup();
         let mut perm: Vec<usize> = (0..pts.len()).collect();
         let mut g = common::rng(seed);
@@ -259,8 +259,8 @@ fn sphere_is_reproduced_to_the_order_of_the_polynomial() {
 
 /// f32 and f64 clouds give the same projections to f32 precision: all work is in f64 and
 /// only the input (rounded by 6e-8 relative) and the weights (evaluated in f32, 1e-7
-/// relative) differ; the f32 solver tolerance is 3.5e-6·h. Asserted: 2e-6 on the unit
-/// sphere (h ≈ 0.09).
+/// relative) differ; the f32 solver tolerance is 3.5e-6·h but the point is far less
+/// sensitive to it. Measured 7e-8 on the unit sphere (h ≈ 0.09); asserted 5e-7.
 #[test]
 fn f32_agrees_with_f64() {
     let pts = sphere(3000, 1.0);
@@ -298,7 +298,7 @@ fn f32_agrees_with_f64() {
     for d in 0..3 {
         let e = run(d);
         println!("domain {d}: max |P32 − P64| = {e:.2e}");
-        assert!(e < 2e-6, "domain {d}: {e:e}");
+        assert!(e < 5e-7, "domain {d}: {e:e}");
     }
 }
 

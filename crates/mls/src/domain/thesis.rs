@@ -312,11 +312,11 @@ fn minimise_on_plane<S: Real, W: Weight<S> + ?Sized>(
     let mut d = [-g[0], -g[1]];
     for _ in 0..MAX_CG_STEPS {
         let mut slope0 = dot(g, d);
-        if !(slope0 < 0.0) {
+        if slope0.is_nan() || slope0 >= 0.0 {
             // Not a descent direction: restart along the steepest descent.
             d = [-g[0], -g[1]];
             slope0 = -dot(g, g);
-            if !(slope0 < 0.0) {
+            if slope0.is_nan() || slope0 >= 0.0 {
                 break;
             }
         }
@@ -328,7 +328,7 @@ fn minimise_on_plane<S: Real, W: Weight<S> + ?Sized>(
             .sqrt()
             - xd)
             / (len * len);
-        if !(alpha_max > 0.0) {
+        if alpha_max.is_nan() || alpha_max <= 0.0 {
             break;
         }
         let phi = |alpha: f64| dot(grad([x[0] + alpha * d[0], x[1] + alpha * d[1]]), d);

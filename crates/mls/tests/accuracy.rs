@@ -1,0 +1,106 @@
+//! Accuracy on noisy data: a sphere and a torus with Gaussian noise of known σ (seeded),
+//! projected with each weight and each reference domain. Prints the table of mean
+//! distances to the true surface and asserts that projection reduces it at least 2×.
+
+mod common;
+
+use common::{add_noise, sphere, torus, torus_distance};
+use pss_core::Point3;
+use pss_core::prelude::KdTreeIndex;
+use pss_mls::{
+    CompactCubic, Degree, Epsilon, FixedPlane, Gaussian, Interpolating, MlsSurface, PcaPlane,
+    ReferenceDomain, ThesisSolver, Weight, default_radius,
+};
+
+/// Mean distance to the true surface of the projections of every third noisy point, and
+/// the number of projections that failed.
+fn projected_error<W: Weight<f64>, D: ReferenceDomain<f64>>(
+    noisy: &[Point3<f64>],
+    index: &KdTreeIndex<f64>,
+    weight: W,
+    domain: D,
+    distance: &dyn Fn(&Point3<f64>) -> f64,
+) -> (f64, usize) {
+    let s = MlsSurface::new(noisy, index, weight, domain, Degree::new(2).unwrap()).unwrap();
+    let queries: Vec<_> = noisy.iter().step_by(3).copied().collect();
+    let res = s.project_all(&queries, None).unwrap();
+    let ok: Vec<f64> = res
+        .iter()
+        .filter_map(|r| r.as_ref().ok())
+        .map(|p| distance(&p.point).abs())
+        .collect();
+    (
+        ok.iter().sum::<f64>() / ok.len() as f64,
+        res.len() - ok.len(),
+    )
+}
+
+fn table(name: &str, clean: &[Point3<f64>], sigma: f64, distance: &dyn Fn(&Point3<f64>) -> f64) {
+    let noisy = add_noise(clean, sigma, 2024);
+    let index = KdTreeIndex::new(&noisy);
+    // The default radius (≈ 40 neighbours) is tuned for clean scans; with noise a wider one
+    // averages more of it: twice the default (≈ 150 neighbours) here.
+    let radius = 2.0 * default_radius(&noisy, &index).unwrap();
+    let gauss = Gaussian::from_radius(radius).unwrap();
+    let h = gauss.h();
+    let input = noisy
+        .iter()
+        .step_by(3)
+        .map(|p| distance(p).abs())
+        .sum::<f64>()
+        / noisy.iter().step_by(3).count() as f64;
+    println!(
+        "\n{name}: {} points, σ = {sigma}, radius {radius:.4}, degree 2; mean distance of the noisy input {input:.3e}",
+        noisy.len()
+    );
+    println!("weight              | domain           | mean distance | reduction | failed");
+    let weights: [(&str, Box<dyn Weight<f64>>); 3] = [
+        ("gaussian", Box::new(gauss)),
+        (
+            "compact cubic",
+            Box::new(CompactCubic::new(radius).unwrap()),
+        ),
+        (
+            "interpolating ε=0.5",
+            Box::new(Interpolating::new(h, Epsilon::Constant(0.5)).unwrap()),
+        ),
+    ];
+    for (wname, w) in &weights {
+        for dname in ["thesis", "thesis (at q)", "fixed", "pca"] {
+            let (err, failed) = match dname {
+                "thesis" => projected_error(&noisy, &index, w, ThesisSolver::default(), distance),
+                "thesis (at q)" => projected_error(
+                    &noisy,
+                    &index,
+                    w,
+                    ThesisSolver::exact_projection(),
+                    distance,
+                ),
+                "fixed" => projected_error(&noisy, &index, w, FixedPlane, distance),
+                _ => projected_error(&noisy, &index, w, PcaPlane, distance),
+            };
+            println!(
+                "{wname:<19} | {dname:<16} | {err:>13.3e} | {:>8.2}× | {failed}",
+                input / err
+            );
+            // Noise of σ puts the input at mean distance σ·√(2/π) ≈ 0.8σ; averaging over
+            // ~150 weighted neighbours should cut that well over 2× for every combination.
+            assert!(
+                input / err >= 2.0,
+                "{name}, {wname}, {dname}: only {:.2}×",
+                input / err
+            );
+            assert_eq!(failed, 0, "{name}, {wname}, {dname}");
+        }
+    }
+}
+
+#[test]
+fn projection_removes_noise_on_a_sphere_and_a_torus() {
+    let sphere_pts = sphere(6000, 1.0);
+    table("unit sphere", &sphere_pts, 0.01, &|p| p.coords.norm() - 1.0);
+    let torus_pts = torus(150, 1.0, 0.35);
+    table("torus (1, 0.35)", &torus_pts, 0.008, &|p| {
+        torus_distance(p, 1.0, 0.35)
+    });
+}
