@@ -33,6 +33,8 @@
 //! All numerical work is in `f64`, whatever the cloud's scalar type `S` (`f32` input is
 //! converted exactly); results are rounded once to `S`.
 
+#![deny(missing_docs)]
+
 pub mod basis;
 pub mod domain;
 pub mod error;
