@@ -1,0 +1,79 @@
+//! `pss compare DENOISED GROUND_TRUTH`: the quality metrics of chapter 4's benchmarks —
+//! face-normal error, vertex-to-surface distance, volume change.
+
+use std::path::PathBuf;
+
+use pss_denoise::metrics;
+use serde::Serialize;
+
+use super::progress;
+
+/// Arguments of `pss compare`.
+#[derive(clap::Args, Debug)]
+pub struct CompareArgs {
+    /// The denoised (or noisy) mesh.
+    pub denoised: PathBuf,
+    /// The ground-truth mesh.
+    pub ground_truth: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What `pss compare` prints.
+#[derive(Serialize, Debug)]
+struct Report {
+    /// Mean angle between face normals, degrees (same connectivity only).
+    normal_error_deg: Option<f64>,
+    /// Mean vertex-to-surface distance.
+    mean_distance: f64,
+    /// RMS vertex-to-surface distance.
+    rms_distance: f64,
+    /// Largest vertex-to-surface distance.
+    max_distance: f64,
+    /// The ground truth's bounding-box diagonal.
+    truth_diagonal: f64,
+    /// Enclosed volume change from the ground truth, percent (closed meshes only).
+    volume_change_percent: Option<f64>,
+}
+
+/// `pss compare`.
+pub fn run(args: &CompareArgs, quiet: bool) -> Result<(), String> {
+    let ours = progress::read::<f64>(&args.denoised, quiet).map_err(|e| e.to_string())?;
+    let truth = progress::read::<f64>(&args.ground_truth, quiet).map_err(|e| e.to_string())?;
+    let m = metrics::compare(
+        (ours.model.points.positions(), &ours.model.faces),
+        (truth.model.points.positions(), &truth.model.faces),
+    )
+    .map_err(|e| e.to_string())?;
+    let report = Report {
+        normal_error_deg: m.normal_error_deg,
+        mean_distance: m.distance.mean,
+        rms_distance: m.distance.rms,
+        max_distance: m.distance.max,
+        truth_diagonal: m.truth_diagonal,
+        volume_change_percent: m.volume_change_percent,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?);
+        return Ok(());
+    }
+    match report.normal_error_deg {
+        Some(e) => println!("normal error:   {e:.4} degrees (mean over faces)"),
+        None => println!("normal error:   n/a (the meshes do not share their faces)"),
+    }
+    let rel = |d: f64| 100.0 * d / report.truth_diagonal.max(f64::MIN_POSITIVE);
+    println!(
+        "distance:       mean {:.6e} ({:.4}% of the diagonal), rms {:.6e}, max {:.6e} ({:.4}%)",
+        report.mean_distance,
+        rel(report.mean_distance),
+        report.rms_distance,
+        report.max_distance,
+        rel(report.max_distance)
+    );
+    match report.volume_change_percent {
+        Some(v) => println!("volume change:  {v:+.4}%"),
+        None => println!("volume change:  n/a (a mesh is not closed)"),
+    }
+    Ok(())
+}

@@ -1,0 +1,284 @@
+//! `pss denoise IN -o OUT`: bilateral mesh denoising (thesis chapter 4), or a baseline, and
+//! the point-cloud variant for files without faces. Also the demo's denoising stage.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use pss_core::PointCloud;
+use pss_core::mesh::HalfEdgeMesh;
+use pss_denoise::{
+    BilateralDenoiser, BilateralParams, CloudDenoiser, CloudParams, NoiseParams, Smoother,
+    Taubin, UniformLaplacian, add_noise, metrics, pick_parameters,
+};
+use pss_io::{Model, WriteOptions};
+use serde::Serialize;
+
+use super::progress;
+
+/// Which smoother `pss denoise` runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Method {
+    /// The bilateral filter of section 4.2 (the default).
+    Bilateral,
+    /// The uniform Laplacian baseline (λ = 0.5, boundary fixed).
+    Laplacian,
+    /// Taubin's λ|μ baseline (λ = 0.33, μ = −0.34, boundary fixed).
+    Taubin,
+}
+
+/// Arguments of `pss denoise`.
+#[derive(clap::Args, Debug)]
+pub struct DenoiseArgs {
+    /// The noisy mesh (or point cloud) to read.
+    pub input: PathBuf,
+    /// Where to write the result; the format follows the extension.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// σ_c, the spatial scale (default: the mean edge length, or --radius with --pick).
+    #[arg(long)]
+    pub sigma_c: Option<f64>,
+    /// σ_s, the offset scale (default: from the data, or from --pick/--radius).
+    #[arg(long)]
+    pub sigma_s: Option<f64>,
+    /// Filtering passes (for the baselines: steps, or λ|μ pairs).
+    #[arg(long, default_value_t = pss_denoise::bilateral::DEFAULT_ITERATIONS)]
+    pub iterations: usize,
+    /// Pick σ_c and σ_s at this vertex (section 4.2.5): σ_c = --radius, σ_s = the deviation
+    /// of the offsets within it.
+    #[arg(long, requires = "radius")]
+    pub pick: Option<usize>,
+    /// The radius of the --pick neighbourhood.
+    #[arg(long, requires = "pick")]
+    pub radius: Option<f64>,
+    /// Normals from the k-ring's faces (1 for the 1-ring; 2 or more for very noisy data).
+    #[arg(long, default_value_t = 1)]
+    pub normals_ring: usize,
+    /// Do not restore the enclosed volume after each pass of a closed mesh.
+    #[arg(long)]
+    pub no_volume: bool,
+    /// The smoother to run.
+    #[arg(long, value_enum, default_value_t = Method::Bilateral)]
+    pub method: Method,
+}
+
+/// Builds the half-edge mesh of a model, through pss-core's documented repair step when the
+/// faces are not manifold (saying so unless quiet).
+pub(crate) fn mesh_of(model: &Model<f64>, quiet: bool) -> Result<HalfEdgeMesh<f64>, String> {
+    let positions = model.points.positions().to_vec();
+    match HalfEdgeMesh::from_polygons(positions.clone(), &model.faces) {
+        Ok(mesh) => Ok(mesh),
+        Err(problem) => {
+            let (mesh, report) = HalfEdgeMesh::from_polygons_repaired(positions, &model.faces)
+                .map_err(|e| format!("the faces cannot form a mesh: {e}"))?;
+            if !quiet {
+                eprintln!(
+                    "note: {problem}; repaired: {} faces dropped, {} flipped, {} detached, {} vertices split",
+                    report.dropped_faces.len(),
+                    report.flipped_faces.len(),
+                    report.detached_faces.len(),
+                    report.split_vertices.len()
+                );
+            }
+            Ok(mesh)
+        }
+    }
+}
+
+/// The model of a mesh: its positions, vertex normals and triangles.
+pub(crate) fn model_of(mesh: &HalfEdgeMesh<f64>) -> Result<Model<f64>, String> {
+    let mut points = PointCloud::new(mesh.positions().to_vec()).map_err(|e| e.to_string())?;
+    points
+        .set_normals(Some(mesh.vertex_normals()))
+        .map_err(|e| e.to_string())?;
+    let triangles: Vec<[u32; 3]> = mesh
+        .faces()
+        .map(|f| mesh.face_vertices(f).map(|v| v.0))
+        .collect();
+    Ok(Model {
+        points,
+        faces: pss_core::Polygons::from_triangles(&triangles),
+    })
+}
+
+/// The bilateral parameters from the command line, the picked vertex, or the mesh.
+fn bilateral_params(
+    args: &DenoiseArgs,
+    mesh: &HalfEdgeMesh<f64>,
+    quiet: bool,
+) -> Result<BilateralParams<f64>, String> {
+    let mut params = match (args.pick, args.radius) {
+        (Some(vertex), Some(radius)) => {
+            let picked = pick_parameters(mesh, vertex, radius).map_err(|e| e.to_string())?;
+            if !quiet {
+                eprintln!(
+                    "picked at vertex {vertex}, radius {radius}: sigma-c = {:.6}, sigma-s = {:.6} ({} neighbours)",
+                    picked.sigma_c, picked.sigma_s, picked.neighbours
+                );
+            }
+            BilateralParams::new(picked.sigma_c, picked.sigma_s)
+        }
+        _ if args.sigma_c.is_some() && args.sigma_s.is_some() => BilateralParams::new(0.0, 0.0),
+        _ => {
+            let d = BilateralParams::from_mesh(mesh).map_err(|e| e.to_string())?;
+            if !quiet {
+                eprintln!(
+                    "defaults: sigma-c = {:.6} (mean edge length), sigma-s = {:.6} (median deviation of the offsets within 2 sigma-c)",
+                    d.sigma_c, d.sigma_s
+                );
+            }
+            d
+        }
+    };
+    if let Some(c) = args.sigma_c {
+        params.sigma_c = c;
+    }
+    if let Some(s) = args.sigma_s {
+        params.sigma_s = s;
+    }
+    params.iterations = args.iterations;
+    params.normal_rings = args.normals_ring;
+    params.preserve_volume = !args.no_volume;
+    Ok(params)
+}
+
+/// `pss denoise`.
+pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
+    let loaded = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
+    let model = loaded.model;
+    if model.faces.is_empty() {
+        return run_cloud(args, model, quiet);
+    }
+    let mesh = mesh_of(&model, quiet)?;
+    let smoother: Box<dyn Smoother<f64>> = match args.method {
+        Method::Bilateral => {
+            let denoiser = BilateralDenoiser::new(bilateral_params(args, &mesh, quiet)?)
+                .map_err(|e| e.to_string())?;
+            if !quiet && !args.no_volume && !denoiser.preserves_volume_of(&mesh) {
+                eprintln!("note: the mesh has a boundary, so there is no volume to preserve");
+            }
+            Box::new(denoiser)
+        }
+        Method::Laplacian => Box::new(UniformLaplacian::new(args.iterations)),
+        Method::Taubin => Box::new(Taubin::new(args.iterations)),
+    };
+    let start = Instant::now();
+    let positions = smoother.smooth(&mesh).map_err(|e| e.to_string())?;
+    let seconds = start.elapsed().as_secs_f64();
+    let before = mesh.is_closed().then(|| mesh.signed_volume());
+    let mut out = mesh;
+    out.set_positions(positions).map_err(|e| e.to_string())?;
+    if !quiet {
+        eprintln!(
+            "{}: {} vertices in {seconds:.3} s ({:.2} M vertex-iterations/s)",
+            smoother.name(),
+            out.vertex_count(),
+            (out.vertex_count() * args.iterations) as f64 / seconds.max(1e-9) / 1e6
+        );
+        if let Some(v0) = before {
+            if let Ok(change) = metrics::volume_change_percent(v0, out.signed_volume()) {
+                eprintln!("volume change: {change:+.4}%");
+            }
+        }
+    }
+    pss_io::write(&args.output, &model_of(&out)?, &WriteOptions::default())
+        .map_err(|e| e.to_string())
+}
+
+/// `pss denoise` on a file without faces: the point-cloud variant.
+fn run_cloud(args: &DenoiseArgs, model: Model<f64>, quiet: bool) -> Result<(), String> {
+    if args.method != Method::Bilateral || args.pick.is_some() {
+        return Err("a point cloud (no faces) supports only the bilateral method, without --pick".into());
+    }
+    let mut params = CloudParams::from_cloud(&model.points).map_err(|e| e.to_string())?;
+    if !quiet && (args.sigma_c.is_none() || args.sigma_s.is_none()) {
+        eprintln!(
+            "point cloud defaults: sigma-c = {:.6} (mean spacing), sigma-s = {:.6} (median deviation of the offsets within sigma-c)",
+            params.sigma_c, params.sigma_s
+        );
+    }
+    params.sigma_c = args.sigma_c.unwrap_or(params.sigma_c);
+    params.sigma_s = args.sigma_s.unwrap_or(params.sigma_s);
+    params.iterations = args.iterations;
+    let positions = CloudDenoiser::new(params)
+        .and_then(|d| d.denoise(&model.points))
+        .map_err(|e| e.to_string())?;
+    let mut points = model.points;
+    points.set_positions(positions).map_err(|e| e.to_string())?;
+    points.set_normals(None).map_err(|e| e.to_string())?;
+    let out = Model {
+        points,
+        faces: model.faces,
+    };
+    pss_io::write(&args.output, &out, &WriteOptions::default()).map_err(|e| e.to_string())
+}
+
+/// What the demo's denoising stage reports.
+#[derive(Serialize, Debug)]
+pub struct DemoStage {
+    /// The clean model.
+    pub model: String,
+    /// Noise σ as a fraction of the mean edge, and its seed.
+    pub noise_sigma: f64,
+    /// The seed.
+    pub seed: u64,
+    /// Mean face-normal error of the noisy mesh, degrees.
+    pub noisy_normal_error_deg: f64,
+    /// Mean face-normal error after denoising, degrees.
+    pub denoised_normal_error_deg: f64,
+    /// Mean vertex-to-surface distance after denoising, over the clean model's diagonal.
+    pub denoised_mean_distance_rel: f64,
+    /// Volume change against the clean model, percent (closed models only).
+    pub volume_change_percent: Option<f64>,
+    /// Seconds spent denoising.
+    pub seconds: f64,
+}
+
+/// The demo's denoising stage: adds the protocol's noise (0.4 × mean edge along the
+/// normals, seed 1) to the mesh in `input`, denoises it with the defaults, writes
+/// `noisy.ply` and `denoised.ply` into `output_dir`, and measures both against the input.
+pub fn demo_stage(input: &Path, output_dir: &Path, quiet: bool) -> Result<DemoStage, String> {
+    let loaded = progress::read::<f64>(input, quiet).map_err(|e| e.to_string())?;
+    let clean = mesh_of(&loaded.model, quiet)?;
+    let noise = NoiseParams {
+        sigma: 0.4,
+        seed: 1,
+        ..NoiseParams::default()
+    };
+    let noisy_positions = add_noise(
+        clean.positions(),
+        &clean.vertex_normals(),
+        clean.mean_edge_length(),
+        &noise,
+    )
+    .map_err(|e| e.to_string())?;
+    let mut noisy = clean.clone();
+    noisy.set_positions(noisy_positions).map_err(|e| e.to_string())?;
+    let params = BilateralParams::from_mesh(&noisy).map_err(|e| e.to_string())?;
+    let start = Instant::now();
+    let denoised = BilateralDenoiser::new(params)
+        .and_then(|d| d.smooth(&noisy))
+        .map_err(|e| e.to_string())?;
+    let seconds = start.elapsed().as_secs_f64();
+    let mut out = clean.clone();
+    out.set_positions(denoised).map_err(|e| e.to_string())?;
+    let clean_model = model_of(&clean)?;
+    let truth = (clean.positions(), &clean_model.faces);
+    let before = metrics::compare((noisy.positions(), &clean_model.faces), truth)
+        .map_err(|e| e.to_string())?;
+    let after = metrics::compare((out.positions(), &clean_model.faces), truth)
+        .map_err(|e| e.to_string())?;
+    for (name, mesh) in [("noisy.ply", &noisy), ("denoised.ply", &out)] {
+        pss_io::write(&output_dir.join(name), &model_of(mesh)?, &WriteOptions::default())
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(DemoStage {
+        model: input.display().to_string(),
+        noise_sigma: noise.sigma,
+        seed: noise.seed,
+        noisy_normal_error_deg: before.normal_error_deg.unwrap_or(f64::NAN),
+        denoised_normal_error_deg: after.normal_error_deg.unwrap_or(f64::NAN),
+        denoised_mean_distance_rel: after.distance.mean / after.truth_diagonal,
+        volume_change_percent: after.volume_change_percent,
+        seconds,
+    })
+}
