@@ -1,1 +1,207 @@
-//! pss-io. TO BE WRITTEN by the io helper.
+//! pss-io: point clouds and meshes in and out of files.
+//!
+//! | format | read | write | module |
+//! |---|---|---|---|
+//! | PLY, ascii and binary of both byte orders, any vertex properties | yes | yes | [`ply`] |
+//! | OFF, COFF, NOFF, CNOFF | yes | yes | `off` |
+//! | OBJ (geometry) | yes | yes | `obj` |
+//! | XYZ (`x y z` or `x y z nx ny nz`) | yes | yes | `xyz` |
+//! | PCD v0.7, ascii, binary, binary_compressed | yes | yes | [`pcd`] |
+//! | LAS, LAZ | yes | no | `las` |
+//! | Stanford scan set (`.conf`) | yes | no | [`scanset`] |
+//!
+//! Everything reads into a [`Model`]: a [`PointCloud`] (positions, normals, colours,
+//! confidence, named scalars) and [`Polygons`] (empty for point sets), together with a
+//! [`FileInfo`] that says what the file held and what was dropped or skipped.
+//!
+//! No reader panics or allocates without bound on a malformed file: every allocation is
+//! bounded by the bytes actually present, and every error says where it is (line for text,
+//! byte offset for binary). A point with a NaN or infinite value is dropped and counted in
+//! [`FileInfo::dropped_non_finite`] when the file has no faces; with faces it is an error,
+//! since dropping it would renumber the vertices the faces refer to.
+//!
+//! Writers write to a temporary file beside the target and rename it into place, so a
+//! failed write never leaves a half-written file over a good one.
+//!
+//! ```no_run
+//! use std::path::Path;
+//! let loaded = pss_io::read::<f32>(Path::new("bunny.ply"))?;
+//! println!("{} points, {} faces", loaded.model.points.len(), loaded.model.faces.len());
+//! pss_io::write(Path::new("bunny.pcd"), &loaded.model, &pss_io::WriteOptions::default())?;
+//! # Ok::<(), pss_io::IoError>(())
+//! ```
+
+use std::borrow::Cow;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+pub use pss_core::{PointCloud, Polygons};
+use pss_core::Real;
+
+mod binary;
+mod builder;
+mod error;
+mod format;
+mod las;
+mod model;
+mod obj;
+mod off;
+pub mod pcd;
+pub mod ply;
+mod progress;
+pub mod scanset;
+mod text;
+mod xyz;
+
+pub use error::{IoError, Location};
+pub use format::{Format, detect_format};
+pub use model::{FileInfo, Loaded, Model};
+pub use pcd::PcdEncoding;
+pub use ply::PlyEncoding;
+
+use progress::Progress;
+
+/// Bytes of a file's start that [`detect_format`] looks at.
+const HEAD: usize = 512;
+
+/// Reads the model in the file at `path`, in the format its content or extension says
+/// ([`detect_format`]).
+pub fn read<S: Real>(path: &Path) -> Result<Loaded<S>, IoError> {
+    read_with_progress(path, &mut |_, _| {})
+}
+
+/// [`read`], calling `progress(bytes done, bytes in all)` about every 1% as it decodes
+/// (for a scan set, over the `.conf` and all its scans), and once at the end.
+pub fn read_with_progress<S: Real>(
+    path: &Path,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<Loaded<S>, IoError> {
+    let bytes = std::fs::read(path).map_err(|e| IoError::io(path, e))?;
+    let format = detect_format(path, &bytes[..bytes.len().min(HEAD)])?;
+    if format == Format::ScanSet {
+        return scanset::read(path, &bytes, progress);
+    }
+    let total = bytes.len() as u64;
+    let mut progress = Progress::new(progress, total);
+    let loaded = parse(bytes.into(), format, &mut progress).map_err(|e| e.with_path(path))?;
+    progress.finish();
+    Ok(loaded)
+}
+
+/// Reads a model of `format` from bytes in memory. A [`Format::ScanSet`] refers to other
+/// files and needs a path: it is an error here.
+pub fn read_bytes<S: Real>(bytes: &[u8], format: Format) -> Result<Loaded<S>, IoError> {
+    if format == Format::ScanSet {
+        return Err(IoError::unsupported(
+            "a scan set refers to other files: read it from its path",
+        ));
+    }
+    let mut none = |_, _| {};
+    parse(bytes.into(), format, &mut Progress::new(&mut none, bytes.len() as u64))
+}
+
+/// Decodes a file's bytes of any format but a scan set.
+fn parse<S: Real>(
+    bytes: Cow<'_, [u8]>,
+    format: Format,
+    progress: &mut Progress,
+) -> Result<Loaded<S>, IoError> {
+    match format {
+        Format::Ply => ply::read(&bytes, progress),
+        Format::Off => off::read(&bytes, progress),
+        Format::Obj => obj::read(&bytes, progress),
+        Format::Xyz => xyz::read(&bytes, progress),
+        Format::Pcd => pcd::read(&bytes, progress),
+        // The las crate wants an owned, 'static reader.
+        Format::Las => las::read(bytes.into_owned(), progress),
+        Format::ScanSet => Err(IoError::unsupported(
+            "a scan set refers to other files: read it from its path",
+        )),
+    }
+}
+
+/// Choices for the writers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WriteOptions {
+    /// The encoding of PLY files (default: binary little-endian).
+    pub ply_encoding: PlyEncoding,
+    /// The encoding of PCD files (default: binary).
+    pub pcd_encoding: PcdEncoding,
+}
+
+/// Writes `model` to `path`, in the format its extension names.
+///
+/// The model is checked first ([`Model::validate`]); the data goes to a temporary file in
+/// the same folder, which is renamed over `path` only once complete, so a failed write
+/// leaves any old file at `path` as it was. Attributes the format cannot hold are left
+/// out: faces in XYZ and PCD; confidence and scalars in OFF, OBJ and XYZ; colours in XYZ.
+pub fn write<S: Real>(path: &Path, model: &Model<S>, options: &WriteOptions) -> Result<(), IoError> {
+    let format = Format::from_path(path).ok_or_else(|| {
+        IoError::unsupported("cannot tell the format to write from the file's extension")
+            .with_path(path)
+    })?;
+    check_writable(format).map_err(|e| e.with_path(path))?;
+    model.validate().map_err(|e| e.with_path(path))?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".pss-io-");
+    if let Some(p) = new_file_permissions(path) {
+        builder.permissions(p);
+    }
+    let mut tmp = builder.tempfile_in(dir).map_err(|e| IoError::io(path, e))?;
+    write_to(tmp.as_file_mut(), format, model, options).map_err(|e| e.with_path(path))?;
+    tmp.as_file().sync_all().map_err(|e| IoError::io(path, e))?;
+    tmp.persist(path).map_err(|e| IoError::io(path, e.error))?;
+    Ok(())
+}
+
+/// The permissions for a file written over `path`: those of the file already there, or
+/// else (on Unix) the usual `rw-r--r--`, since a temporary file alone would be `rw-------`.
+fn new_file_permissions(path: &Path) -> Option<std::fs::Permissions> {
+    if let Ok(meta) = std::fs::metadata(path) {
+        return Some(meta.permissions());
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        Some(std::fs::Permissions::from_mode(0o644))
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
+}
+
+fn check_writable(format: Format) -> Result<(), IoError> {
+    if format.is_writable() {
+        Ok(())
+    } else {
+        Err(IoError::unsupported(format!("pss-io cannot write {format} files")))
+    }
+}
+
+/// Writes `model` in `format` to `w` (buffered internally), after checking it
+/// ([`Model::validate`]).
+pub fn write_to<S: Real, W: Write>(
+    w: W,
+    format: Format,
+    model: &Model<S>,
+    options: &WriteOptions,
+) -> Result<(), IoError> {
+    check_writable(format)?;
+    model.validate()?;
+    let mut w = BufWriter::with_capacity(1 << 16, w);
+    match format {
+        Format::Ply => ply::write(&mut w, model, options.ply_encoding)?,
+        Format::Off => off::write(&mut w, model)?,
+        Format::Obj => obj::write(&mut w, model)?,
+        Format::Xyz => xyz::write(&mut w, model)?,
+        Format::Pcd => pcd::write(&mut w, model, options.pcd_encoding)?,
+        Format::Las | Format::ScanSet => unreachable!("checked by check_writable"),
+    }
+    w.flush()?;
+    Ok(())
+}

@@ -1,0 +1,205 @@
+//! The PLY writer: positions, normals, colours, confidence, scalars and faces.
+
+use std::io::Write;
+
+use pss_core::Real;
+
+use super::header::{PlyEncoding, type_name};
+use crate::binary::ScalarType;
+use crate::error::IoError;
+use crate::model::Model;
+
+/// Property names that the reader maps to positions, normals, colours or confidence: a
+/// scalar attribute of one of these names would not read back as a scalar.
+const RESERVED: [&str; 13] = [
+    "x",
+    "y",
+    "z",
+    "nx",
+    "ny",
+    "nz",
+    "red",
+    "green",
+    "blue",
+    "diffuse_red",
+    "diffuse_green",
+    "diffuse_blue",
+    "confidence",
+];
+
+/// Checks that a scalar's name can be written as one word that reads back as that scalar.
+pub(crate) fn check_scalar_name(name: &str, reserved: &[&str]) -> Result<(), IoError> {
+    if name.is_empty() || name.chars().any(|c| c.is_whitespace() || c.is_control()) {
+        return Err(IoError::invalid(format!(
+            "scalar attribute `{name}` cannot be written: a name must be one word"
+        )));
+    }
+    if reserved.contains(&name) {
+        return Err(IoError::invalid(format!(
+            "scalar attribute `{name}` cannot be written: the name is reserved by the format"
+        )));
+    }
+    Ok(())
+}
+
+/// One encoded value sink: text or bytes of either order.
+struct Sink<'a, W: Write> {
+    w: &'a mut W,
+    encoding: PlyEncoding,
+    /// Ascii: true before the first value of a line.
+    line_start: bool,
+}
+
+impl<W: Write> Sink<'_, W> {
+    fn sep(&mut self) -> std::io::Result<()> {
+        if !self.line_start {
+            self.w.write_all(b" ")?;
+        }
+        self.line_start = false;
+        Ok(())
+    }
+
+    fn real<S: Real>(&mut self, v: S) -> std::io::Result<()> {
+        match self.encoding {
+            PlyEncoding::Ascii => {
+                self.sep()?;
+                // `Display` of f32 and f64 is the shortest text that reads back exactly.
+                write!(self.w, "{v}")
+            }
+            PlyEncoding::BinaryLittleEndian if S::NAME == "f32" => {
+                self.w.write_all(&v.as_f32().to_le_bytes())
+            }
+            PlyEncoding::BinaryBigEndian if S::NAME == "f32" => {
+                self.w.write_all(&v.as_f32().to_be_bytes())
+            }
+            PlyEncoding::BinaryLittleEndian => self.w.write_all(&v.as_f64().to_le_bytes()),
+            PlyEncoding::BinaryBigEndian => self.w.write_all(&v.as_f64().to_be_bytes()),
+        }
+    }
+
+    fn u8(&mut self, v: u8) -> std::io::Result<()> {
+        match self.encoding {
+            PlyEncoding::Ascii => {
+                self.sep()?;
+                write!(self.w, "{v}")
+            }
+            _ => self.w.write_all(&[v]),
+        }
+    }
+
+    fn u32(&mut self, v: u32) -> std::io::Result<()> {
+        match self.encoding {
+            PlyEncoding::Ascii => {
+                self.sep()?;
+                write!(self.w, "{v}")
+            }
+            PlyEncoding::BinaryLittleEndian => self.w.write_all(&v.to_le_bytes()),
+            PlyEncoding::BinaryBigEndian => self.w.write_all(&v.to_be_bytes()),
+        }
+    }
+
+    fn end_line(&mut self) -> std::io::Result<()> {
+        if self.encoding == PlyEncoding::Ascii {
+            self.w.write_all(b"\n")?;
+            self.line_start = true;
+        }
+        Ok(())
+    }
+}
+
+/// Writes `model` as PLY. The model must be valid ([`Model::validate`]).
+pub(crate) fn write<S: Real, W: Write>(
+    w: &mut W,
+    model: &Model<S>,
+    encoding: PlyEncoding,
+) -> Result<(), IoError> {
+    let cloud = &model.points;
+    for s in cloud.scalars() {
+        check_scalar_name(&s.name, &RESERVED)?;
+    }
+    let real = if S::NAME == "f32" {
+        type_name(ScalarType::F32)
+    } else {
+        type_name(ScalarType::F64)
+    };
+    let longest = model.faces.iter().map(<[u32]>::len).max().unwrap_or(0);
+    let count_type = if longest <= 255 { "uchar" } else { "uint" };
+    let index_type = match model.faces.max_index() {
+        Some(m) if m > i32::MAX as u32 => "uint",
+        _ => "int",
+    };
+
+    let mut h = String::new();
+    h.push_str("ply\n");
+    h.push_str(&format!("format {} 1.0\n", encoding.name()));
+    h.push_str("comment written by pss-io\n");
+    h.push_str(&format!("element vertex {}\n", cloud.len()));
+    for n in ["x", "y", "z"] {
+        h.push_str(&format!("property {real} {n}\n"));
+    }
+    if cloud.normals().is_some() {
+        for n in ["nx", "ny", "nz"] {
+            h.push_str(&format!("property {real} {n}\n"));
+        }
+    }
+    if cloud.colors().is_some() {
+        for n in ["red", "green", "blue"] {
+            h.push_str(&format!("property uchar {n}\n"));
+        }
+    }
+    if cloud.confidence().is_some() {
+        h.push_str(&format!("property {real} confidence\n"));
+    }
+    for s in cloud.scalars() {
+        h.push_str(&format!("property {real} {}\n", s.name));
+    }
+    if !model.faces.is_empty() {
+        h.push_str(&format!("element face {}\n", model.faces.len()));
+        h.push_str(&format!(
+            "property list {count_type} {index_type} vertex_indices\n"
+        ));
+    }
+    h.push_str("end_header\n");
+    w.write_all(h.as_bytes())?;
+
+    let mut sink = Sink {
+        w,
+        encoding,
+        line_start: true,
+    };
+    let (normals, colors, confidence) = (cloud.normals(), cloud.colors(), cloud.confidence());
+    for (i, p) in cloud.positions().iter().enumerate() {
+        for a in 0..3 {
+            sink.real(p[a])?;
+        }
+        if let Some(n) = normals {
+            for a in 0..3 {
+                sink.real(n[i][a])?;
+            }
+        }
+        if let Some(c) = colors {
+            for a in 0..3 {
+                sink.u8(c[i][a])?;
+            }
+        }
+        if let Some(c) = confidence {
+            sink.real(c[i])?;
+        }
+        for s in cloud.scalars() {
+            sink.real(s.values[i])?;
+        }
+        sink.end_line()?;
+    }
+    for face in model.faces.iter() {
+        if count_type == "uchar" {
+            sink.u8(face.len() as u8)?;
+        } else {
+            sink.u32(face.len() as u32)?;
+        }
+        for &v in face {
+            sink.u32(v)?;
+        }
+        sink.end_line()?;
+    }
+    Ok(())
+}
