@@ -40,6 +40,7 @@ pub mod domain;
 pub mod error;
 pub mod fit;
 pub mod frame;
+pub mod normals;
 pub mod surface;
 pub mod weight;
 
