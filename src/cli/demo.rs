@@ -51,7 +51,7 @@ pub fn run(output: &Path, data: Option<&Path>, quiet: bool) -> Result<(), String
     let report = Report { models };
     let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     let path = output.join("report.json");
-    pss_io::write_file_atomically(&path, text.as_bytes()).map_err(|e| e.to_string())?;
+    std::fs::write(&path, text.as_bytes()).map_err(|e| e.to_string())?;
     if !quiet {
         eprintln!("wrote {}", path.display());
     }

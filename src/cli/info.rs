@@ -48,7 +48,7 @@ pub struct MeshSummary {
     pub boundary_loops: Option<usize>,
     pub components: Option<usize>,
     pub euler_characteristic: Option<i64>,
-    pub genus: Option<i64>,
+    pub genus: Option<usize>,
     pub closed: Option<bool>,
     pub volume: Option<f64>,
     pub mean_edge_length: Option<f64>,
@@ -94,7 +94,7 @@ fn summarise_mesh(loaded: &Loaded<f64>) -> MeshSummary {
     let cloud = &loaded.model.points;
     let faces = &loaded.model.faces;
     let report = diagnose(cloud.len(), faces);
-    let problems: Vec<String> = report.problems().map(|p| p.to_string()).collect();
+    let problems: Vec<String> = report.problems.iter().map(|p| p.to_string()).collect();
     let mut summary = MeshSummary {
         faces: faces.len(),
         triangles: faces.all_triangles(),
@@ -115,12 +115,12 @@ fn summarise_mesh(loaded: &Loaded<f64>) -> MeshSummary {
         let closed = mesh.is_closed();
         summary.edges = Some(mesh.edge_count());
         summary.boundary_loops = Some(mesh.boundary_loops().len());
-        summary.components = Some(mesh.connected_components());
+        summary.components = Some(mesh.connected_components().count);
         summary.euler_characteristic = Some(mesh.euler_characteristic());
         summary.genus = mesh.genus();
         summary.closed = Some(closed);
-        summary.volume = closed.then(|| mesh.volume());
-        summary.mean_edge_length = mesh.mean_edge_length();
+        summary.volume = closed.then(|| mesh.signed_volume());
+        summary.mean_edge_length = Some(mesh.mean_edge_length());
     }
     summary
 }

@@ -1,8 +1,11 @@
 //! Argument parsing and dispatch for the `pss` binary.
 
+mod compare;
 mod convert;
 mod demo;
+mod denoise;
 mod info;
+mod noise;
 mod progress;
 
 use std::path::PathBuf;
@@ -42,6 +45,12 @@ pub enum Command {
         #[arg(long, value_enum, default_value_t = Encoding::Binary)]
         encoding: Encoding,
     },
+    /// Bilateral mesh denoising (thesis chapter 4).
+    Denoise(denoise::DenoiseArgs),
+    /// Add seeded Gaussian noise to a mesh or cloud.
+    Noise(noise::NoiseArgs),
+    /// Compare a denoised mesh with its ground truth: normal error, distance, volume.
+    Compare(compare::CompareArgs),
     /// Run the project's main job on the bundled data and report on each stage.
     Demo {
         /// Where to write the demo's outputs.
@@ -76,6 +85,9 @@ pub fn run(args: Args) -> Result<(), String> {
             output,
             encoding,
         } => convert::run(&input, &output, encoding, quiet),
+        Command::Denoise(a) => denoise::run(&a, quiet),
+        Command::Noise(a) => noise::run(&a, quiet),
+        Command::Compare(a) => compare::run(&a, quiet),
         Command::Demo { output, data } => demo::run(&output, data.as_deref(), quiet),
     }
 }

@@ -1,0 +1,161 @@
+//! The `pss` binary end to end: `info`, `convert`, and one-line errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn pss(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pss"))
+        .args(args)
+        .output()
+        .expect("the pss binary runs")
+}
+
+fn shared(rel: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(rel);
+    if p.is_file() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} is absent", p.display());
+        None
+    }
+}
+
+fn bundled(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(name)
+}
+
+fn info_json(path: &Path) -> serde_json::Value {
+    let out = pss(&["info", "--json", path.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("info --json prints JSON")
+}
+
+/// The one line `pss` prints on failure.
+fn error_line(out: &Output) -> String {
+    assert!(!out.status.success(), "expected a failure");
+    let err = String::from_utf8(out.stderr.clone()).unwrap();
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "one line expected, got: {err}");
+    assert!(lines[0].starts_with("pss: error: "), "{err}");
+    lines[0].to_string()
+}
+
+#[test]
+fn info_reports_the_bundled_models() {
+    let bunny = info_json(&bundled("bunny.ply"));
+    assert_eq!(bunny["points"], 35947);
+    assert_eq!(bunny["encoding"], "binary_little_endian");
+    assert_eq!(bunny["mesh"]["faces"], 69451);
+    assert_eq!(bunny["mesh"]["boundary_loops"], 5);
+    assert_eq!(bunny["mesh"]["genus"], 0);
+    let attrs = bunny["attributes"].as_array().unwrap();
+    assert!(attrs.iter().any(|a| a == "confidence"));
+    assert!(attrs.iter().any(|a| a == "intensity"));
+    let diag = bunny["bounding_box"]["diagonal"].as_f64().unwrap();
+    assert!((diag - 0.250246).abs() < 1e-5, "{diag}");
+    let spacing = bunny["mean_spacing"].as_f64().unwrap();
+    assert!(spacing > 0.001 && spacing < 0.002, "{spacing}");
+
+    let fandisk = info_json(&bundled("fandisk.off"));
+    assert_eq!(fandisk["points"], 6475);
+    assert_eq!(fandisk["mesh"]["faces"], 12946);
+    assert_eq!(fandisk["mesh"]["manifold"], true);
+    assert_eq!(fandisk["mesh"]["closed"], true);
+    assert_eq!(fandisk["mesh"]["euler_characteristic"], 2);
+}
+
+#[test]
+fn info_reads_the_merged_scan_set_and_a_compressed_pcd() {
+    if let Some(conf) = shared("bunny/scans/bun.conf") {
+        let scans = info_json(&conf);
+        assert_eq!(scans["points"], 362272);
+        assert!(scans["mesh"].is_null());
+    }
+    if let Some(pcd) = shared("points/milk.pcd") {
+        let milk = info_json(&pcd);
+        assert_eq!(milk["encoding"], "binary_compressed");
+        let kept = milk["points"].as_u64().unwrap();
+        let dropped = milk["dropped_non_finite"].as_u64().unwrap();
+        assert_eq!(kept + dropped, 13704);
+    }
+}
+
+#[test]
+fn info_text_names_non_manifold_vertices() {
+    let Some(scan) = shared("bunny/bun000_meshed.ply") else {
+        return;
+    };
+    let out = pss(&["info", scan.to_str().unwrap()]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("manifold      no: 4 problems"), "{text}");
+    assert!(text.contains("bow-tie"), "{text}");
+}
+
+#[test]
+fn convert_round_trips_through_every_writable_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = bundled("fandisk.off");
+    let reference = info_json(&src);
+    for (name, encoding) in [
+        ("a.ply", "ascii"),
+        ("b.ply", "binary"),
+        ("c.ply", "binary-big-endian"),
+        ("d.obj", "ascii"),
+        ("e.off", "ascii"),
+    ] {
+        let out = dir.path().join(name);
+        let r = pss(&[
+            "convert",
+            src.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--encoding",
+            encoding,
+            "--quiet",
+        ]);
+        assert!(r.status.success(), "{name}: {}", String::from_utf8_lossy(&r.stderr));
+        let back = info_json(&out);
+        assert_eq!(back["points"], reference["points"], "{name}");
+        assert_eq!(back["mesh"]["faces"], reference["mesh"]["faces"], "{name}");
+        assert_eq!(back["mesh"]["genus"], 0, "{name}");
+        assert_eq!(back["bounding_box"], reference["bounding_box"], "{name}");
+    }
+    for (name, encoding) in [("f.pcd", "compressed"), ("g.pcd", "ascii"), ("h.xyz", "ascii")] {
+        let out = dir.path().join(name);
+        let r = pss(&["convert", src.to_str().unwrap(), "-o", out.to_str().unwrap(), "--encoding", encoding]);
+        assert!(r.status.success(), "{name}: {}", String::from_utf8_lossy(&r.stderr));
+        let back = info_json(&out);
+        assert_eq!(back["points"], 6475, "{name}");
+        assert_eq!(back["bounding_box"], reference["bounding_box"], "{name}");
+    }
+}
+
+#[test]
+fn errors_are_one_line_and_leave_outputs_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nothing.ply");
+    let line = error_line(&pss(&["info", missing.to_str().unwrap()]));
+    assert!(line.contains("nothing.ply"), "{line}");
+
+    // A PLY whose header promises more vertices than the file holds.
+    let lying = dir.path().join("lying.ply");
+    std::fs::write(
+        &lying,
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 0 0\n",
+    )
+    .unwrap();
+    let line = error_line(&pss(&["info", lying.to_str().unwrap()]));
+    assert!(line.contains("lying.ply") && line.contains("line"), "{line}");
+
+    // A failed conversion leaves the file already at the output path as it was.
+    let good = dir.path().join("good.ply");
+    std::fs::write(&good, b"precious").unwrap();
+    error_line(&pss(&["convert", lying.to_str().unwrap(), "-o", good.to_str().unwrap()]));
+    assert_eq!(std::fs::read(&good).unwrap(), b"precious");
+
+    let line = error_line(&pss(&["convert", bundled("fandisk.off").to_str().unwrap(), "-o", dir.path().join("x.unknown").to_str().unwrap()]));
+    assert!(line.contains("x.unknown"), "{line}");
+}
