@@ -4,6 +4,7 @@ use std::path::Path;
 
 use pss_io::{PcdEncoding, PlyEncoding, WriteOptions};
 
+use super::output::{self, Precision};
 use super::{Encoding, progress};
 
 /// `pss convert`.
@@ -21,13 +22,15 @@ pub fn run(input: &Path, output: &Path, encoding: Encoding, quiet: bool) -> Resu
             Encoding::Binary | Encoding::BinaryBigEndian => PcdEncoding::Binary,
         },
     };
-    pss_io::write(output, &loaded.model, &options).map_err(|e| e.to_string())?;
+    let precision = Precision::of(&loaded.model);
+    output::write(output, &loaded.model, precision, &options)?;
     if !quiet {
         eprintln!(
-            "wrote {} ({} points, {} faces)",
+            "wrote {} ({} points, {} faces, {:?} precision)",
             output.display(),
             loaded.model.points.len(),
-            loaded.model.faces.len()
+            loaded.model.faces.len(),
+            precision
         );
     }
     Ok(())

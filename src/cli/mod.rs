@@ -6,6 +6,7 @@ mod demo;
 mod denoise;
 mod info;
 mod noise;
+mod output;
 mod progress;
 
 use std::path::PathBuf;

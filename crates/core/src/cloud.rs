@@ -232,6 +232,52 @@ impl<S: Real> PointCloud<S> {
         self.positions.extend_from_slice(&other.positions);
     }
 
+    /// The same cloud in another precision: every value converted through `f64` (exact from
+    /// `f32` to `f64`; rounded to nearest the other way).
+    pub fn cast<T: Real>(&self) -> PointCloud<T> {
+        fn real<S: Real, T: Real>(v: S) -> T {
+            T::of_f64(v.as_f64())
+        }
+        let point = |p: &Point3<S>| Point3::new(real(p.x), real(p.y), real(p.z));
+        let vector = |v: &Vector3<S>| Vector3::new(real(v.x), real(v.y), real(v.z));
+        PointCloud {
+            positions: self.positions.iter().map(point).collect(),
+            normals: self.normals.as_ref().map(|n| n.iter().map(vector).collect()),
+            colors: self.colors.clone(),
+            confidence: self
+                .confidence
+                .as_ref()
+                .map(|c| c.iter().map(|&v| real(v)).collect()),
+            scalars: self
+                .scalars
+                .iter()
+                .map(|a| ScalarAttribute {
+                    name: a.name.clone(),
+                    values: a.values.iter().map(|&v| real(v)).collect(),
+                })
+                .collect(),
+        }
+    }
+
+    /// True when every position, normal and attribute value is exactly an `f32`, or is
+    /// the decimal number an `f32` prints as (text files of single-precision data), so that
+    /// writing the cloud in single precision loses nothing that the source held.
+    pub fn fits_f32(&self) -> bool {
+        fn fits(v: f64) -> bool {
+            let single = v as f32;
+            single as f64 == v || format!("{single}").parse::<f64>() == Ok(v)
+        }
+        let coords = self.positions.iter().flat_map(|p| p.iter().copied());
+        let normals = self.normals.iter().flatten().flat_map(|n| n.iter().copied());
+        let confidence = self.confidence.iter().flatten().copied();
+        let scalars = self.scalars.iter().flat_map(|a| a.values.iter().copied());
+        coords
+            .chain(normals)
+            .chain(confidence)
+            .chain(scalars)
+            .all(|v| fits(v.as_f64()))
+    }
+
     /// Applies a rigid motion (or any isometry) to positions and normals.
     pub fn transform(&mut self, iso: &nalgebra::Isometry3<S>) {
         for p in &mut self.positions {
@@ -378,6 +424,25 @@ mod tests {
         assert_eq!(a.len(), 8);
         assert!(a.confidence().is_none());
         assert_eq!(a.scalar("k").unwrap()[7], 3.0);
+    }
+
+    #[test]
+    fn cast_and_single_precision_check() {
+        let mut c = grid_cloud::<f64>(2, 0.1);
+        c.set_scalar("k", vec![0.25; 4]).unwrap();
+        // 0.1 is not an f32, but it is the decimal an f32 prints as: a text file of floats.
+        assert!(c.fits_f32());
+        let single: PointCloud<f32> = c.cast();
+        assert_eq!(single.positions()[3], Point3::new(0.1f32, 0.1, 0.0));
+        assert_eq!(single.scalar("k"), Some(&[0.25f32; 4][..]));
+        // A value with more digits than an f32 holds does not fit.
+        let mut d = c.clone();
+        d.set_scalar("k", vec![0.123456789012; 4]).unwrap();
+        assert!(!d.fits_f32());
+        // f32 -> f64 -> f32 is exact.
+        let back: PointCloud<f32> = single.cast::<f64>().cast();
+        assert_eq!(back, single);
+        assert!(single.cast::<f64>().fits_f32());
     }
 
     #[test]
