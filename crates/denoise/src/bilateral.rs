@@ -5,9 +5,11 @@ use pss_core::mesh::{HalfEdgeMesh, Neighbourhood, VertexId};
 use pss_core::{Point3, Real, Vector3};
 use rayon::prelude::*;
 
+use crate::adjacency::Adjacency;
 use crate::error::{DenoiseError, positive};
 use crate::kernel::{BilateralKernel, offset_statistics};
-use crate::params::median;
+use crate::parallel::Scratch;
+use crate::params::{greater, median};
 use crate::smoother::{Smoother, check_finite};
 use crate::volume::restore_volume;
 
@@ -64,20 +66,18 @@ impl<S: Real> BilateralParams<S> {
     /// Fails when the mesh has no edge, or no vertex has two neighbours within 2ℓ.
     pub fn from_mesh(mesh: &HalfEdgeMesh<S>) -> Result<Self, DenoiseError> {
         let edge = mesh.mean_edge_length();
-        if mesh.edge_count() == 0 || !(edge > S::zero()) {
+        if mesh.edge_count() == 0 || !greater(edge, S::zero()) {
             return Err(DenoiseError::Empty(
                 "the mesh has no edge of positive length to take defaults from",
             ));
         }
         let normals = mesh.vertex_normals();
-        let sds: Vec<Option<f64>> = (0..mesh.vertex_count())
-            .into_par_iter()
-            .map_init(Neighbourhood::new, |buf, i| {
+        let sds: Vec<Option<f64>> =
+            Scratch::new(Neighbourhood::new).map(mesh.vertex_count(), |i, buf| {
                 neighbourhood_spread(mesh, VertexId(i as u32), &normals[i], edge + edge, buf)
                     .ok()
                     .map(|(_, sd, _)| sd.as_f64())
-            })
-            .collect();
+            });
         let sd = median(sds.into_iter().flatten().filter(|s| *s > 0.0).collect()).ok_or(
             DenoiseError::Empty(
                 "no vertex has two neighbours within twice the mean edge length to set sigma-s",
@@ -128,7 +128,7 @@ pub fn pick_parameters<S: Real>(
     let n = mesh.vertex_normal(v);
     let (mean_offset, sigma_s, neighbours) =
         neighbourhood_spread(mesh, v, &n, radius, &mut Neighbourhood::new())?;
-    if !(sigma_s > S::zero()) {
+    if !greater(sigma_s, S::zero()) {
         return Err(DenoiseError::InvalidParameter {
             name: "sigma-s",
             value: sigma_s.to_string(),
@@ -175,6 +175,9 @@ fn neighbourhood_spread<S: Real>(
     let (mean, sd) = offset_statistics(&p, n, others).ok_or(too_few)?;
     Ok((mean, sd, found))
 }
+
+/// Scratch of one worker: the k-ring buffer and the radius neighbourhood.
+type Buffers<S> = (Neighbourhood<S>, Vec<u32>);
 
 /// The bilateral mesh denoiser of section 4.2.2, with the normals of section 4.2.5 and the
 /// volume preservation of section 4.2.3.
@@ -230,7 +233,12 @@ impl<S: Real> BilateralDenoiser<S> {
     }
 
     /// One pass over `mesh`'s current positions: the new position of every vertex.
-    fn pass(&self, mesh: &HalfEdgeMesh<S>) -> Vec<Point3<S>> {
+    fn pass(
+        &self,
+        mesh: &HalfEdgeMesh<S>,
+        adjacency: &Adjacency,
+        scratch: &Scratch<Buffers<S>>,
+    ) -> Vec<Point3<S>> {
         let area_vectors: Vec<Vector3<S>> = mesh
             .faces()
             .collect::<Vec<_>>()
@@ -239,33 +247,29 @@ impl<S: Real> BilateralDenoiser<S> {
             .collect();
         let rings = self.params.normal_rings;
         let rho = self.kernel.radius();
-        (0..mesh.vertex_count())
-            .into_par_iter()
-            .map_init(
-                || (Neighbourhood::new(), Neighbourhood::new()),
-                |(ring, near), i| {
-                    let v = VertexId(i as u32);
-                    let p = mesh.position(v);
-                    let sum = if rings == 1 {
-                        mesh.vertex_faces(v)
-                            .fold(Vector3::zeros(), |s, f| s + area_vectors[f.index()])
-                    } else {
-                        mesh.k_ring(v, rings, ring);
-                        ring.faces()
-                            .iter()
-                            .fold(Vector3::zeros(), |s, f| s + area_vectors[f.index()])
-                    };
-                    let len = sum.norm();
-                    if !(len > S::zero()) {
-                        return p;
-                    }
-                    let n = sum / len;
-                    mesh.radius_neighbourhood(v, rho, near);
-                    let others = near.vertices()[1..].iter().map(|&u| mesh.position(u));
-                    p + n * self.kernel.offset(&p, &n, others)
-                },
-            )
-            .collect()
+        let positions = mesh.positions();
+        scratch.map(mesh.vertex_count(), |i, (ring, near)| {
+            let p = positions[i];
+            let sum = if rings == 1 {
+                adjacency
+                    .faces(i)
+                    .iter()
+                    .fold(Vector3::zeros(), |s, &f| s + area_vectors[f as usize])
+            } else {
+                mesh.k_ring(VertexId(i as u32), rings, ring);
+                ring.faces()
+                    .iter()
+                    .fold(Vector3::zeros(), |s, f| s + area_vectors[f.index()])
+            };
+            let len = sum.norm();
+            if !greater(len, S::zero()) {
+                return p;
+            }
+            let n = sum / len;
+            adjacency.within(positions, i, rho, near);
+            let others = near[1..].iter().map(|&u| positions[u as usize]);
+            p + n * self.kernel.offset(&p, &n, others)
+        })
     }
 }
 
@@ -294,9 +298,11 @@ impl<S: Real> Smoother<S> for BilateralDenoiser<S> {
             Vec::new()
         };
         let target = crate::surface::volume_and_centroid(mesh.positions(), &triangles).0;
+        let adjacency = Adjacency::new(mesh);
+        let scratch = Scratch::new(|| (Neighbourhood::new(), Vec::new()));
         let mut work = mesh.clone();
         for iteration in 1..=self.params.iterations {
-            let mut next = self.pass(&work);
+            let mut next = self.pass(&work, &adjacency, &scratch);
             check_finite(&next, iteration)?;
             if !triangles.is_empty() {
                 restore_volume(&mut next, &triangles, target)?;

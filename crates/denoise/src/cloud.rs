@@ -15,7 +15,7 @@ use rayon::prelude::*;
 
 use crate::error::{DenoiseError, positive};
 use crate::kernel::{BilateralKernel, offset_statistics};
-use crate::params::median;
+use crate::params::{greater, median};
 
 /// Fewest neighbours (the point itself not counted) that define a PCA normal: a plane needs
 /// three points, the point and two others.
@@ -119,7 +119,7 @@ pub fn pca_normal<S: Real>(
     });
     let (l0, l1) = (eig.eigenvalues[order[0]], eig.eigenvalues[order[1]]);
     // A line (or a point) has two vanishing eigenvalues: no plane, no normal.
-    if !(l1 > l0) || !(l1 > S::EPSILON * eig.eigenvalues[order[2]].abs()) {
+    if !greater(l1, l0) || !greater(l1, S::EPSILON * eig.eigenvalues[order[2]].abs()) {
         return None;
     }
     let n: Vector3<S> = eig.eigenvectors.column(order[0]).into_owned();

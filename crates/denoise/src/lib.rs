@@ -19,6 +19,7 @@
 //! # Ok(()) }
 //! ```
 
+mod adjacency;
 pub mod bilateral;
 pub mod cloud;
 pub mod error;
@@ -26,6 +27,7 @@ pub mod kernel;
 pub mod laplacian;
 pub mod metrics;
 pub mod noise;
+mod parallel;
 mod params;
 pub mod smoother;
 pub mod surface;

@@ -13,6 +13,7 @@ use rayon::prelude::*;
 use rstar::{AABB, PointDistance, RTree, RTreeObject};
 
 use crate::error::DenoiseError;
+use crate::params::greater;
 use crate::surface::{self, point_triangle_distance2, polygon_area_vector};
 
 /// The mean angle, in degrees, between the face normals of `denoised` and of `truth`, two
@@ -155,7 +156,7 @@ impl SurfaceDistance {
 /// The change of enclosed volume from `before` to `after`, in percent of `before`
 /// (negative: the mesh shrank). Fails when `before` is too close to zero to divide by.
 pub fn volume_change_percent(before: f64, after: f64) -> Result<f64, DenoiseError> {
-    if !(before.abs() > f64::MIN_POSITIVE) || !before.is_finite() || !after.is_finite() {
+    if !greater(before.abs(), f64::MIN_POSITIVE) || !before.is_finite() || !after.is_finite() {
         return Err(DenoiseError::DegenerateVolume {
             volume: before,
             action: "compare",

@@ -1,5 +1,12 @@
 //! Shared helpers for picking parameters (section 4.2.5).
 
+/// `a > b`, false when the two are incomparable (a NaN): the test that a value is usable,
+/// written as a call so that its negation reads plainly.
+#[inline]
+pub(crate) fn greater<T: PartialOrd>(a: T, b: T) -> bool {
+    a > b
+}
+
 /// The median of `values` (the mean of the two middle values for an even count), or `None`
 /// for an empty list. Values are compared with `total_cmp`, so the result is deterministic.
 pub(crate) fn median(mut values: Vec<f64>) -> Option<f64> {

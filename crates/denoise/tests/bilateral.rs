@@ -160,12 +160,19 @@ fn border_change(mesh: &HalfEdgeMesh<f64>, out: &[Point3<f64>], n: usize) -> (f6
         let (p, q) = (before[v.index()], out[v.index()]);
         let (dx, dy) = (q.x - p.x, q.y - p.y);
         // The inward direction of the side the vertex lies on.
-        let side = match (p.x, p.y) {
-            (x, y) if (x == 0.0 || x == last) && (y == 0.0 || y == last) => continue,
-            (x, _) if x == 0.0 => dx,
-            (x, _) if x == last => -dx,
-            (_, y) if y == 0.0 => dy,
-            _ => -dy,
+        let on_x = p.x == 0.0 || p.x == last;
+        let on_y = p.y == 0.0 || p.y == last;
+        if on_x && on_y {
+            continue;
+        }
+        let side = if p.x == 0.0 {
+            dx
+        } else if p.x == last {
+            -dx
+        } else if p.y == 0.0 {
+            dy
+        } else {
+            -dy
         };
         drift += (dx * dx + dy * dy).sqrt();
         inward += side;
