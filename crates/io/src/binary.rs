@@ -115,8 +115,14 @@ mod tests {
         assert_eq!(ScalarType::F32.decode(&1.5f32.to_be_bytes(), true), 1.5);
         assert_eq!(ScalarType::I8.decode(&[0x80], true), -128.0);
         assert_eq!(ScalarType::I8.decode_index(&[0x80], true), None);
-        assert_eq!(ScalarType::F32.decode_index(&0.5f32.to_le_bytes(), false), None);
-        assert_eq!(ScalarType::U32.decode_index(&7u32.to_le_bytes(), false), Some(7));
+        assert_eq!(
+            ScalarType::F32.decode_index(&0.5f32.to_le_bytes(), false),
+            None
+        );
+        assert_eq!(
+            ScalarType::U32.decode_index(&7u32.to_le_bytes(), false),
+            Some(7)
+        );
     }
 
     #[test]

@@ -132,7 +132,9 @@ impl<S: Real> CloudBuilder<S> {
             points.set_colors(Some(self.colors)).map_err(invalid)?;
         }
         if self.layout.confidence {
-            points.set_confidence(Some(self.confidence)).map_err(invalid)?;
+            points
+                .set_confidence(Some(self.confidence))
+                .map_err(invalid)?;
         }
         for (name, values) in self.layout.scalars.iter().zip(self.scalars) {
             points.set_scalar(name, values).map_err(invalid)?;
@@ -170,7 +172,12 @@ mod tests {
         b.push(&v, Location::Line(1));
         v.normal[2] = f64::INFINITY;
         b.push(&v, Location::Line(7));
-        let e = b.finish(Polygons::from_triangles(&[[0, 0, 0]])).unwrap_err();
-        assert!(e.to_string().starts_with("line 7: vertex 1 has a NaN"), "{e}");
+        let e = b
+            .finish(Polygons::from_triangles(&[[0, 0, 0]]))
+            .unwrap_err();
+        assert!(
+            e.to_string().starts_with("line 7: vertex 1 has a NaN"),
+            "{e}"
+        );
     }
 }

@@ -158,8 +158,11 @@ mod tests {
 
     #[test]
     fn one_line_with_path_and_position() {
-        let e = IoError::parse(Location::Byte(1234), "vertex 17 of 35947: unexpected end of file")
-            .with_path(Path::new("bunny.ply"));
+        let e = IoError::parse(
+            Location::Byte(1234),
+            "vertex 17 of 35947: unexpected end of file",
+        )
+        .with_path(Path::new("bunny.ply"));
         assert_eq!(
             e.to_string(),
             "bunny.ply: byte 1234: vertex 17 of 35947: unexpected end of file"

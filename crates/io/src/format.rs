@@ -172,15 +172,30 @@ mod tests {
     #[test]
     fn magic_first_then_extension_then_content() {
         let p = Path::new;
-        assert_eq!(detect_format(p("a.ply"), b"ply\nformat").unwrap(), Format::Ply);
-        assert_eq!(detect_format(p("a.txt"), b"ply\r\nformat").unwrap(), Format::Ply);
-        assert_eq!(detect_format(p("a.xyz"), b"OFF\n3 1 0").unwrap(), Format::Off);
+        assert_eq!(
+            detect_format(p("a.ply"), b"ply\nformat").unwrap(),
+            Format::Ply
+        );
+        assert_eq!(
+            detect_format(p("a.txt"), b"ply\r\nformat").unwrap(),
+            Format::Ply
+        );
+        assert_eq!(
+            detect_format(p("a.xyz"), b"OFF\n3 1 0").unwrap(),
+            Format::Off
+        );
         assert_eq!(detect_format(p("a"), b"LASF....").unwrap(), Format::Las);
         assert_eq!(detect_format(p("a"), b"# .PCD v0.7").unwrap(), Format::Pcd);
         assert_eq!(detect_format(p("a.LAZ"), b"").unwrap(), Format::Las);
         assert_eq!(detect_format(p("a.conf"), b"").unwrap(), Format::ScanSet);
-        assert_eq!(detect_format(p("a"), b"# c\nv 1 2 3\n").unwrap(), Format::Obj);
-        assert_eq!(detect_format(p("a"), b"bmesh a.ply 0").unwrap(), Format::ScanSet);
+        assert_eq!(
+            detect_format(p("a"), b"# c\nv 1 2 3\n").unwrap(),
+            Format::Obj
+        );
+        assert_eq!(
+            detect_format(p("a"), b"bmesh a.ply 0").unwrap(),
+            Format::ScanSet
+        );
         assert_eq!(detect_format(p("a"), b"1.0, 2 3\n").unwrap(), Format::Xyz);
         assert!(detect_format(p("a.bin"), b"\x00\x01").is_err());
         for f in Format::ALL {

@@ -14,11 +14,11 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use las::PointDataBuilder;
 use pss_core::{Polygons, Real};
 
+use crate::Format;
 use crate::builder::{CloudBuilder, Layout};
 use crate::error::{IoError, Location};
 use crate::model::{FileInfo, Loaded};
 use crate::progress::Progress;
-use crate::Format;
 
 /// Bytes of point records decoded a batch, so no buffer is sized from the header's point
 /// count (nor from a point count times a 64 KiB record length).
@@ -34,13 +34,23 @@ fn u64_at(b: &[u8], at: usize) -> Option<u64> {
 /// Checks the header fields that would otherwise size allocations unchecked.
 fn check_sizes(bytes: &[u8]) -> Result<(), IoError> {
     let len = bytes.len() as u64;
-    let short = |at: usize| IoError::parse(Location::Byte(at as u64), "unexpected end of file in the LAS header");
-    let (major, minor) = (*bytes.get(24).ok_or_else(|| short(24))?, *bytes.get(25).ok_or_else(|| short(25))?);
+    let short = |at: usize| {
+        IoError::parse(
+            Location::Byte(at as u64),
+            "unexpected end of file in the LAS header",
+        )
+    };
+    let (major, minor) = (
+        *bytes.get(24).ok_or_else(|| short(24))?,
+        *bytes.get(25).ok_or_else(|| short(25))?,
+    );
     let offset_to_points = u32_at(bytes, 96).ok_or_else(|| short(96))? as usize;
     if offset_to_points as u64 > len {
         return Err(IoError::parse(
             Location::Byte(96),
-            format!("the point data is said to start at byte {offset_to_points}, past the end of the file"),
+            format!(
+                "the point data is said to start at byte {offset_to_points}, past the end of the file"
+            ),
         ));
     }
     // LAS 1.4: the extended VLRs after the points, each with a 64-bit length.
@@ -48,7 +58,9 @@ fn check_sizes(bytes: &[u8]) -> Result<(), IoError> {
         let start = u64_at(bytes, 235).ok_or_else(|| short(235))?;
         let count = u32_at(bytes, 243).ok_or_else(|| short(243))?;
         if count > 0 {
-            let length = usize::try_from(start).ok().and_then(|s| u64_at(bytes, s + 20));
+            let length = usize::try_from(start)
+                .ok()
+                .and_then(|s| u64_at(bytes, s + 20));
             match length {
                 Some(l) if start.saturating_add(60).saturating_add(l) <= len => {}
                 _ => {
@@ -66,7 +78,9 @@ fn check_sizes(bytes: &[u8]) -> Result<(), IoError> {
         let table = u64_at(bytes, offset_to_points)
             .filter(|&t| t > offset_to_points as u64)
             .or_else(|| u64_at(bytes, bytes.len().saturating_sub(8)));
-        if let Some(chunks) = table.and_then(|t| usize::try_from(t).ok()).and_then(|t| u32_at(bytes, t + 4))
+        if let Some(chunks) = table
+            .and_then(|t| usize::try_from(t).ok())
+            .and_then(|t| u32_at(bytes, t + 4))
             && u64::from(chunks) > len
         {
             return Err(IoError::parse(
@@ -83,7 +97,10 @@ pub(crate) fn read<S: Real>(bytes: Vec<u8>, progress: &mut Progress) -> Result<L
     check_sizes(&bytes)?;
     match catch_unwind(AssertUnwindSafe(|| decode::<S>(bytes, progress))) {
         Ok(result) => result,
-        Err(_) => Err(IoError::parse(Location::Byte(0), "the LAS/LAZ decoder failed on malformed data")),
+        Err(_) => Err(IoError::parse(
+            Location::Byte(0),
+            "the LAS/LAZ decoder failed on malformed data",
+        )),
     }
 }
 
@@ -95,10 +112,15 @@ fn decode<S: Real>(bytes: Vec<u8>, progress: &mut Progress) -> Result<Loaded<S>,
     let format = *header.point_format();
     let total = header.number_of_points();
     let record = u64::from(format.len()).max(1);
-    let mut info = FileInfo::new(Format::Las, if format.is_compressed { "laz" } else { "las" }, file_len as u64);
+    let mut info = FileInfo::new(
+        Format::Las,
+        if format.is_compressed { "laz" } else { "las" },
+        file_len as u64,
+    );
     info.vertex_properties = ["x", "y", "z", "intensity"].map(String::from).to_vec();
     if format.has_color {
-        info.vertex_properties.extend(["red", "green", "blue"].map(String::from));
+        info.vertex_properties
+            .extend(["red", "green", "blue"].map(String::from));
     }
     let layout = Layout {
         colors: format.has_color,
@@ -111,12 +133,20 @@ fn decode<S: Real>(bytes: Vec<u8>, progress: &mut Progress) -> Result<Loaded<S>,
     let batch = (BATCH_BYTES / record).max(1);
     let mut done = 0u64;
     while done < total {
-        let n = reader.fill_points(batch.min(total - done), &mut data).map_err(las_error)?;
+        let n = reader
+            .fill_points(batch.min(total - done), &mut data)
+            .map_err(las_error)?;
         if n == 0 {
             break;
         }
         let colors = data.rgb().map(|c| c.collect::<Vec<_>>());
-        for (k, (((x, y), z), intensity)) in data.x().zip(data.y()).zip(data.z()).zip(data.intensity()).enumerate() {
+        for (k, (((x, y), z), intensity)) in data
+            .x()
+            .zip(data.y())
+            .zip(data.z())
+            .zip(data.intensity())
+            .enumerate()
+        {
             vertex.position = [x, y, z];
             vertex.scalars[0] = f64::from(intensity);
             if let Some(c) = &colors {

@@ -31,12 +31,14 @@
 //! # Ok::<(), pss_io::IoError>(())
 //! ```
 
+#![warn(missing_docs)]
+
 use std::borrow::Cow;
 use std::io::{BufWriter, Write};
 use std::path::Path;
 
-pub use pss_core::{PointCloud, Polygons};
 use pss_core::Real;
+pub use pss_core::{PointCloud, Polygons};
 
 mod binary;
 mod builder;
@@ -97,7 +99,11 @@ pub fn read_bytes<S: Real>(bytes: &[u8], format: Format) -> Result<Loaded<S>, Io
         ));
     }
     let mut none = |_, _| {};
-    parse(bytes.into(), format, &mut Progress::new(&mut none, bytes.len() as u64))
+    parse(
+        bytes.into(),
+        format,
+        &mut Progress::new(&mut none, bytes.len() as u64),
+    )
 }
 
 /// Decodes a file's bytes of any format but a scan set.
@@ -135,7 +141,11 @@ pub struct WriteOptions {
 /// the same folder, which is renamed over `path` only once complete, so a failed write
 /// leaves any old file at `path` as it was. Attributes the format cannot hold are left
 /// out: faces in XYZ and PCD; confidence and scalars in OFF, OBJ and XYZ; colours in XYZ.
-pub fn write<S: Real>(path: &Path, model: &Model<S>, options: &WriteOptions) -> Result<(), IoError> {
+pub fn write<S: Real>(
+    path: &Path,
+    model: &Model<S>,
+    options: &WriteOptions,
+) -> Result<(), IoError> {
     let format = Format::from_path(path).ok_or_else(|| {
         IoError::unsupported("cannot tell the format to write from the file's extension")
             .with_path(path)
@@ -179,7 +189,9 @@ fn check_writable(format: Format) -> Result<(), IoError> {
     if format.is_writable() {
         Ok(())
     } else {
-        Err(IoError::unsupported(format!("pss-io cannot write {format} files")))
+        Err(IoError::unsupported(format!(
+            "pss-io cannot write {format} files"
+        )))
     }
 }
 

@@ -12,25 +12,23 @@ use std::io::Write;
 
 use pss_core::{Point3, PointCloud, Polygons, Real, Rgb, Vector3};
 
+use crate::Format;
 use crate::error::{IoError, Location};
 use crate::model::{FileInfo, Loaded, Model, face_range_message};
 use crate::progress::Progress;
 use crate::text::{Lines, bad_number, parse_real, unit_to_channel};
-use crate::Format;
 
 /// Resolves a 1-based or negative (relative) OBJ index against `count` items so far.
 fn resolve(token: &str, count: usize) -> Option<Result<usize, i64>> {
     let i = token.parse::<i64>().ok()?;
-    let resolved = if i > 0 {
-        i - 1
-    } else {
-        count as i64 + i
-    };
-    Some(if i != 0 && resolved >= 0 && (resolved as u64) < count as u64 {
-        Ok(resolved as usize)
-    } else {
-        Err(resolved)
-    })
+    let resolved = if i > 0 { i - 1 } else { count as i64 + i };
+    Some(
+        if i != 0 && resolved >= 0 && (resolved as u64) < count as u64 {
+            Ok(resolved as usize)
+        } else {
+            Err(resolved)
+        },
+    )
 }
 
 /// Reads an OBJ file.
@@ -121,10 +119,8 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
         .collect();
     let dropped = keep.iter().filter(|k| !**k).count();
     if dropped > 0 && !faces.is_empty() {
-        let (index, at) = first_non_finite.unwrap_or((
-            keep.iter().position(|k| !k).unwrap_or(0),
-            Location::Line(1),
-        ));
+        let (index, at) = first_non_finite
+            .unwrap_or((keep.iter().position(|k| !k).unwrap_or(0), Location::Line(1)));
         return Err(IoError::parse(
             at,
             format!(
@@ -137,11 +133,17 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
     let to_s = |v: &[f64; 3]| v.map(S::of_f64);
     let invalid = |e: pss_core::CoreError| IoError::invalid(e.to_string());
     let mut cloud = PointCloud::new(
-        (0..n).filter(kept).map(|i| Point3::from(to_s(&positions[i]))).collect(),
+        (0..n)
+            .filter(kept)
+            .map(|i| Point3::from(to_s(&positions[i])))
+            .collect(),
     )
     .map_err(invalid)?;
     if use_normals {
-        let ns = (0..n).filter(kept).map(|i| Vector3::from(to_s(&normals[i]))).collect();
+        let ns = (0..n)
+            .filter(kept)
+            .map(|i| Vector3::from(to_s(&normals[i])))
+            .collect();
         cloud.set_normals(Some(ns)).map_err(invalid)?;
     }
     if use_colors {
@@ -151,14 +153,19 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
     let mut info = FileInfo::new(Format::Obj, "ascii", bytes.len() as u64);
     info.vertex_properties = ["x", "y", "z"].map(String::from).to_vec();
     if use_normals {
-        info.vertex_properties.extend(["nx", "ny", "nz"].map(String::from));
+        info.vertex_properties
+            .extend(["nx", "ny", "nz"].map(String::from));
     }
     if use_colors {
-        info.vertex_properties.extend(["red", "green", "blue"].map(String::from));
+        info.vertex_properties
+            .extend(["red", "green", "blue"].map(String::from));
     }
     info.dropped_non_finite = dropped;
     Ok(Loaded {
-        model: Model { points: cloud, faces },
+        model: Model {
+            points: cloud,
+            faces,
+        },
         info,
     })
 }
@@ -218,15 +225,19 @@ mod tests {
         assert_eq!(l.model.faces.get(1), Some(&[1, 3, 2][..]));
         assert_eq!(l.model.faces.get(2).map(<[u32]>::len), Some(4));
         // A corner whose normal is not its vertex's: normals are not per vertex.
-        let l = read64("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nf 1//2 2//1 3//3\n")
-            .unwrap();
+        let l =
+            read64("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nf 1//2 2//1 3//3\n")
+                .unwrap();
         assert!(l.model.points.normals().is_none());
     }
 
     #[test]
     fn errors_say_where() {
         let e = read64("v 0 0 0\nf 1 2 3\n").unwrap_err();
-        assert_eq!(e.to_string(), "line 2: face 0 refers to vertex 1 but there are 1 vertices");
+        assert_eq!(
+            e.to_string(),
+            "line 2: face 0 refers to vertex 1 but there are 1 vertices"
+        );
         assert!(read64("v 0 0\n").is_err());
         assert!(read64("v 0 0 0\nf 0 1 1\n").is_err());
         let l = read64("v 0 0 0\nv inf 0 0\n").unwrap();

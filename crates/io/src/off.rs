@@ -10,12 +10,12 @@ use std::io::Write;
 
 use pss_core::{Polygons, Real};
 
+use crate::Format;
 use crate::builder::{CloudBuilder, Layout};
 use crate::error::IoError;
 use crate::model::{FileInfo, Loaded, Model, face_range_message};
 use crate::progress::Progress;
 use crate::text::{Lines, bad_number, parse_channel, parse_real};
-use crate::Format;
 
 /// The vertex layout a keyword announces.
 struct Variant {
@@ -47,38 +47,51 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
     let text = crate::text::utf8(bytes, 1)?;
     let mut lines = Lines::new(text, 0, 1);
     let eof = |lines: &Lines, what: &str| {
-        IoError::parse(lines.at(), format!("unexpected end of file: expected {what}"))
+        IoError::parse(
+            lines.at(),
+            format!("unexpected end of file: expected {what}"),
+        )
     };
-    let first = lines.next_data_line(Some('#')).ok_or_else(|| eof(&lines, "`OFF`"))?;
+    let first = lines
+        .next_data_line(Some('#'))
+        .ok_or_else(|| eof(&lines, "`OFF`"))?;
     let mut words = first.split_ascii_whitespace();
     let keyword = words.next().unwrap_or("");
     let v = variant(keyword).ok_or_else(|| {
         let shown: String = keyword.chars().take(20).collect();
-        IoError::parse(lines.at(), format!("`{shown}` is not an OFF keyword (OFF, COFF, NOFF, CNOFF)"))
+        IoError::parse(
+            lines.at(),
+            format!("`{shown}` is not an OFF keyword (OFF, COFF, NOFF, CNOFF)"),
+        )
     })?;
     let mut counts: Vec<&str> = words.collect();
     if counts.first() == Some(&"BINARY") {
         return Err(IoError::parse(lines.at(), "binary OFF is not supported"));
     }
     if counts.is_empty() {
-        let line = lines.next_data_line(Some('#')).ok_or_else(|| eof(&lines, "the counts"))?;
+        let line = lines
+            .next_data_line(Some('#'))
+            .ok_or_else(|| eof(&lines, "the counts"))?;
         counts = line.split_ascii_whitespace().collect();
     }
     let count = |i: usize| -> Result<u64, IoError> {
         let t = counts.get(i).ok_or_else(|| {
             IoError::parse(lines.at(), "expected the counts `VERTICES FACES EDGES`")
         })?;
-        t.parse::<u64>().map_err(|_| bad_number(lines.at(), "count", t))
+        t.parse::<u64>()
+            .map_err(|_| bad_number(lines.at(), "count", t))
     };
     let (nv, nf) = (count(0)?, count(1)?);
 
     let mut info = FileInfo::new(Format::Off, "ascii", bytes.len() as u64);
     info.vertex_properties = ["x", "y", "z"].map(String::from).to_vec();
     if v.normals {
-        info.vertex_properties.extend(["nx", "ny", "nz"].map(String::from));
+        info.vertex_properties
+            .extend(["nx", "ny", "nz"].map(String::from));
     }
     if v.colors {
-        info.vertex_properties.extend(["red", "green", "blue"].map(String::from));
+        info.vertex_properties
+            .extend(["red", "green", "blue"].map(String::from));
     }
     let layout = Layout {
         normals: v.normals,
@@ -101,18 +114,21 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
         };
         for a in 0..3 {
             let t = next("a coordinate")?;
-            vertex.position[a] = parse_real::<S>(t).ok_or_else(|| bad_number(lines.at(), "coordinate", t))?;
+            vertex.position[a] =
+                parse_real::<S>(t).ok_or_else(|| bad_number(lines.at(), "coordinate", t))?;
         }
         if v.normals {
             for a in 0..3 {
                 let t = next("a normal")?;
-                vertex.normal[a] = parse_real::<S>(t).ok_or_else(|| bad_number(lines.at(), "normal", t))?;
+                vertex.normal[a] =
+                    parse_real::<S>(t).ok_or_else(|| bad_number(lines.at(), "normal", t))?;
             }
         }
         if v.colors {
             for a in 0..3 {
                 let t = next("a colour")?;
-                vertex.color[a] = parse_channel(t).ok_or_else(|| bad_number(lines.at(), "colour", t))?;
+                vertex.color[a] =
+                    parse_channel(t).ok_or_else(|| bad_number(lines.at(), "colour", t))?;
             }
         }
         // Alpha and texture coordinates, if any, are ignored.
@@ -127,15 +143,25 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
             .ok_or_else(|| eof(&lines, &format!("face {f} of {nf}")))?;
         let mut tokens = line.split_ascii_whitespace();
         let n = tokens.next().unwrap_or("");
-        let n = n.parse::<usize>().map_err(|_| bad_number(lines.at(), "corner count", n))?;
+        let n = n
+            .parse::<usize>()
+            .map_err(|_| bad_number(lines.at(), "corner count", n))?;
         corners.clear();
         for _ in 0..n {
             let t = tokens.next().ok_or_else(|| {
-                IoError::parse(lines.at(), format!("face {f} of {nf}: fewer than {n} corners"))
+                IoError::parse(
+                    lines.at(),
+                    format!("face {f} of {nf}: fewer than {n} corners"),
+                )
             })?;
-            let i = t.parse::<u64>().map_err(|_| bad_number(lines.at(), "vertex index", t))?;
+            let i = t
+                .parse::<u64>()
+                .map_err(|_| bad_number(lines.at(), "vertex index", t))?;
             if i >= nv {
-                return Err(IoError::parse(lines.at(), face_range_message(f as usize, i, nv as usize)));
+                return Err(IoError::parse(
+                    lines.at(),
+                    face_range_message(f as usize, i, nv as usize),
+                ));
             }
             corners.push(i as u32);
         }
@@ -191,8 +217,10 @@ mod tests {
 
     #[test]
     fn variants_comments_and_face_colours() {
-        let l = read64("# c\r\nCOFF 3 1 0\r\n0 0 0 255 0 0 255\r\n1 0 0 0.5 0.5 0.5 1 # x\r\n\
-0 1 0 0 0 255 255\r\n3 0 1 2 0.1 0.2 0.3\r\n")
+        let l = read64(
+            "# c\r\nCOFF 3 1 0\r\n0 0 0 255 0 0 255\r\n1 0 0 0.5 0.5 0.5 1 # x\r\n\
+0 1 0 0 0 255 255\r\n3 0 1 2 0.1 0.2 0.3\r\n",
+        )
         .unwrap();
         assert_eq!(l.model.points.len(), 3);
         assert_eq!(l.model.points.colors().unwrap()[1], [128, 128, 128]);
@@ -204,7 +232,10 @@ mod tests {
     #[test]
     fn errors_say_where() {
         let e = read64("OFF\n2 1 0\n0 0 0\n1 1 1\n3 0 1 9\n").unwrap_err();
-        assert_eq!(e.to_string(), "line 5: face 0 refers to vertex 9 but there are 2 vertices");
+        assert_eq!(
+            e.to_string(),
+            "line 5: face 0 refers to vertex 9 but there are 2 vertices"
+        );
         let e = read64("OFF\n3 0 0\n0 0 0\n1 x 1\n").unwrap_err();
         assert_eq!(e.to_string(), "line 4: coordinate: `x` is not a number");
         let e = read64("OFF\n3 0 0\n0 0 0\n").unwrap_err();

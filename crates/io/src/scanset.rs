@@ -57,14 +57,21 @@ pub fn parse_conf(bytes: &[u8]) -> Result<Vec<ScanEntry>, IoError> {
             "camera" => {}
             "bmesh" | "mesh" => {
                 if words.len() != 9 {
-                    return Err(IoError::parse(at, "expected `bmesh FILE tx ty tz qx qy qz qw`"));
+                    return Err(IoError::parse(
+                        at,
+                        "expected `bmesh FILE tx ty tz qx qy qz qw`",
+                    ));
                 }
                 let mut v = [0.0f64; 7];
                 for (x, t) in v.iter_mut().zip(&words[2..]) {
-                    *x = t.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| bad_number(at, "transform", t))?;
+                    *x = t
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|x| x.is_finite())
+                        .ok_or_else(|| bad_number(at, "transform", t))?;
                 }
                 let norm = v[3..].iter().map(|x| x * x).sum::<f64>().sqrt();
-                if !(norm > 1e-9) {
+                if norm <= 1e-9 {
                     return Err(IoError::parse(at, "the rotation quaternion is zero"));
                 }
                 scans.push(ScanEntry {
@@ -75,18 +82,28 @@ pub fn parse_conf(bytes: &[u8]) -> Result<Vec<ScanEntry>, IoError> {
             }
             other => {
                 let shown: String = other.chars().take(30).collect();
-                return Err(IoError::parse(at, format!("unknown scan-set keyword `{shown}`")));
+                return Err(IoError::parse(
+                    at,
+                    format!("unknown scan-set keyword `{shown}`"),
+                ));
             }
         }
     }
     if scans.is_empty() {
-        return Err(IoError::parse(Location::Line(lines.line().max(1)), "the scan set lists no `bmesh` scans"));
+        return Err(IoError::parse(
+            Location::Line(lines.line().max(1)),
+            "the scan set lists no `bmesh` scans",
+        ));
     }
     Ok(scans)
 }
 
 /// Reads the scan set whose `.conf` at `path` holds `conf`.
-pub(crate) fn read<S: Real>(path: &Path, conf: &[u8], report: &mut dyn FnMut(u64, u64)) -> Result<Loaded<S>, IoError> {
+pub(crate) fn read<S: Real>(
+    path: &Path,
+    conf: &[u8],
+    report: &mut dyn FnMut(u64, u64),
+) -> Result<Loaded<S>, IoError> {
     let scans = parse_conf(conf).map_err(|e| e.with_path(path))?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let files: Vec<_> = scans.iter().map(|s| dir.join(&s.file)).collect();
@@ -103,10 +120,13 @@ pub(crate) fn read<S: Real>(path: &Path, conf: &[u8], report: &mut dyn FnMut(u64
         let bytes = std::fs::read(file).map_err(|e| IoError::io(file, e))?;
         let format = detect_format(file, &bytes[..bytes.len().min(512)])?;
         if format == Format::ScanSet {
-            return Err(IoError::unsupported("a scan set cannot list another scan set").with_path(file));
+            return Err(
+                IoError::unsupported("a scan set cannot list another scan set").with_path(file),
+            );
         }
         progress.start_file(base);
-        let mut part: Loaded<S> = crate::parse(bytes.into(), format, &mut progress).map_err(|e| e.with_path(file))?;
+        let mut part: Loaded<S> =
+            crate::parse(bytes.into(), format, &mut progress).map_err(|e| e.with_path(file))?;
         base += part.info.bytes;
         part.model.points.transform(&scan.isometry::<S>());
         append(&mut model, &part.model);
@@ -154,9 +174,16 @@ mod tests {
         assert!((p - pss_core::Point3::new(-1.0, 0.0, 0.0)).norm() < 1e-12);
         // A quarter turn about z, q = (0, 0, sin 45°, cos 45°), turns the points by -90°.
         let h = std::f64::consts::FRAC_1_SQRT_2;
-        let e = ScanEntry { file: String::new(), translation: [0.0; 3], rotation: [0.0, 0.0, h, h] };
+        let e = ScanEntry {
+            file: String::new(),
+            translation: [0.0; 3],
+            rotation: [0.0, 0.0, h, h],
+        };
         let p = e.isometry::<f64>() * pss_core::Point3::new(1.0, 0.0, 0.0);
-        assert!((p - pss_core::Point3::new(0.0, -1.0, 0.0)).norm() < 1e-12, "{p}");
+        assert!(
+            (p - pss_core::Point3::new(0.0, -1.0, 0.0)).norm() < 1e-12,
+            "{p}"
+        );
         let e = parse_conf(b"bmesh a.ply 1 2 3 0 0 0\n").unwrap_err();
         assert!(e.to_string().starts_with("line 1: expected"), "{e}");
         assert!(parse_conf(b"bmesh a.ply 1 2 3 0 0 0 0\n").is_err());

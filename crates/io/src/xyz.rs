@@ -6,12 +6,12 @@ use std::io::Write;
 
 use pss_core::Real;
 
+use crate::Format;
 use crate::builder::{CloudBuilder, Layout};
 use crate::error::IoError;
 use crate::model::{FileInfo, Loaded, Model};
 use crate::progress::Progress;
 use crate::text::{Lines, bad_number, parse_real};
-use crate::Format;
 
 fn columns(line: &str) -> impl Iterator<Item = &str> {
     line.split(|c: char| c == ',' || c.is_ascii_whitespace())
@@ -42,7 +42,10 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
                 if n != 3 && n != 6 {
                     return Err(IoError::parse(
                         at,
-                        format!("expected 3 columns (x y z) or 6 (x y z nx ny nz), found {}", columns(line).count()),
+                        format!(
+                            "expected 3 columns (x y z) or 6 (x y z nx ny nz), found {}",
+                            columns(line).count()
+                        ),
                     ));
                 }
                 width = n;
@@ -57,7 +60,10 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
         if n != width {
             return Err(IoError::parse(
                 at,
-                format!("expected {width} columns like the first line, found {}", columns(line).count()),
+                format!(
+                    "expected {width} columns like the first line, found {}",
+                    columns(line).count()
+                ),
             ));
         }
         let mut v = b.blank();
@@ -113,7 +119,10 @@ mod tests {
     #[test]
     fn column_counts_must_agree() {
         let e = read32("1 2 3\n1 2 3 4 5 6\n").unwrap_err();
-        assert_eq!(e.to_string(), "line 2: expected 3 columns like the first line, found 6");
+        assert_eq!(
+            e.to_string(),
+            "line 2: expected 3 columns like the first line, found 6"
+        );
         assert!(read32("1 2\n").is_err());
         assert!(read32("1 2 3 4 5 6 7\n").is_err());
         let l = read32("1 2 3\nnan 2 3\n").unwrap();

@@ -8,7 +8,10 @@ use pss_io::read;
 fn bundled_bunny_is_binary_with_confidence_and_intensity() {
     let l = read::<f32>(&common::bundled_data().join("bunny.ply")).unwrap();
     assert_eq!(l.info.encoding, "binary_little_endian");
-    assert_eq!((l.model.points.len(), l.model.faces.len()), (35_947, 69_451));
+    assert_eq!(
+        (l.model.points.len(), l.model.faces.len()),
+        (35_947, 69_451)
+    );
     assert!(l.model.points.confidence().is_some());
     assert!(l.model.points.scalar("intensity").is_some());
     // Identical to the shared ascii original, where that is present.

@@ -23,7 +23,10 @@ fn truncated_binary_ply_names_byte_and_vertex() {
     let head = PLY_HEAD.len();
     assert_eq!(
         err(&bytes, Format::Ply),
-        format!("byte {}: vertex 2 of 3: unexpected end of file", head + 24 + 4)
+        format!(
+            "byte {}: vertex 2 of 3: unexpected end of file",
+            head + 24 + 4
+        )
     );
 }
 
@@ -31,15 +34,24 @@ fn truncated_binary_ply_names_byte_and_vertex() {
 fn huge_counts_fail_without_allocating() {
     let text = PLY_HEAD.replace("vertex 3", "vertex 18446744073709551615");
     let e = err(text.as_bytes(), Format::Ply);
-    assert!(e.contains("vertex 0 of 18446744073709551615: unexpected end of file"), "{e}");
+    assert!(
+        e.contains("vertex 0 of 18446744073709551615: unexpected end of file"),
+        "{e}"
+    );
     let text = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uint int vertex_indices\nend_header\n0 0 0\n4000000000 0 0 0\n";
     let e = err(text.as_bytes(), Format::Ply);
     assert!(e.starts_with("line 11: face 0 of 1:"), "{e}");
     let e = err(b"OFF\n99999999999 1 0\n0 0 0\n", Format::Off);
-    assert!(e.starts_with("line 3: unexpected end of file: expected vertex 1 of 99999999999"), "{e}");
+    assert!(
+        e.starts_with("line 3: unexpected end of file: expected vertex 1 of 99999999999"),
+        "{e}"
+    );
     let pcd = b"# .PCD v0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 4294967295\nDATA binary\n\0\0\0\0\0\0\0\0\0\0\0\0";
     let e = err(pcd, Format::Pcd);
-    assert!(e.contains("point 1 of 4294967295: unexpected end of file"), "{e}");
+    assert!(
+        e.contains("point 1 of 4294967295: unexpected end of file"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -53,8 +65,14 @@ fn face_index_out_of_range() {
 
 #[test]
 fn non_utf8_text_and_garbage() {
-    assert_eq!(err(b"1 2 3\n4 5 \xff\n", Format::Xyz), "line 2: text is not valid UTF-8");
-    assert_eq!(err(b"v 0 0 0\n\xc3\x28\n", Format::Obj), "line 2: text is not valid UTF-8");
+    assert_eq!(
+        err(b"1 2 3\n4 5 \xff\n", Format::Xyz),
+        "line 2: text is not valid UTF-8"
+    );
+    assert_eq!(
+        err(b"v 0 0 0\n\xc3\x28\n", Format::Obj),
+        "line 2: text is not valid UTF-8"
+    );
     assert!(err(b"\x00\x01\x02", Format::Ply).contains("end_header"));
     assert!(err(b"garbage", Format::Las).contains("LAS"));
     assert!(err(b"nonsense", Format::Pcd).contains("DATA"));
@@ -67,7 +85,13 @@ fn errors_carry_the_path() {
     let path = dir.path().join("bad.off");
     std::fs::write(&path, "OFF\n1 0 0\n0 zero 0\n").unwrap();
     let e = read::<f64>(&path).unwrap_err();
-    assert_eq!(e.to_string(), format!("{}: line 3: coordinate: `zero` is not a number", path.display()));
+    assert_eq!(
+        e.to_string(),
+        format!(
+            "{}: line 3: coordinate: `zero` is not a number",
+            path.display()
+        )
+    );
     let e = read::<f64>(Path::new("/no/such/file.ply")).unwrap_err();
     assert!(matches!(e, IoError::Io { .. }) && e.to_string().starts_with("/no/such/file.ply: "));
 }
@@ -76,7 +100,12 @@ fn errors_carry_the_path() {
 fn failed_write_leaves_the_old_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("model.ply");
-    let cloud = PointCloud::new(vec![Point3::<f32>::origin(), Point3::new(1.0, 0.0, 0.0), Point3::new(0.0, 1.0, 0.0)]).unwrap();
+    let cloud = PointCloud::new(vec![
+        Point3::<f32>::origin(),
+        Point3::new(1.0, 0.0, 0.0),
+        Point3::new(0.0, 1.0, 0.0),
+    ])
+    .unwrap();
     let mut good = Model::from_points(cloud);
     good.faces.push(&[0, 1, 2]);
     write(&path, &good, &WriteOptions::default()).unwrap();
@@ -91,7 +120,11 @@ fn failed_write_leaves_the_old_file() {
     let mut bad = good.clone();
     bad.faces.push(&[0, 1, 5]);
     let e = write(&path, &bad, &WriteOptions::default()).unwrap_err();
-    assert!(e.to_string().ends_with("face 1 refers to vertex 5 but there are 3 vertices"), "{e}");
+    assert!(
+        e.to_string()
+            .ends_with("face 1 refers to vertex 5 but there are 3 vertices"),
+        "{e}"
+    );
     // A scalar name the format cannot hold fails mid-way, after the temporary file exists.
     let mut bad = good.clone();
     bad.points.set_scalar("bad name", vec![0.0; 3]).unwrap();
@@ -100,7 +133,14 @@ fn failed_write_leaves_the_old_file() {
     // No temporary file is left behind.
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     assert!(write(&dir.path().join("m.las"), &good, &WriteOptions::default()).is_err());
-    assert!(write(&dir.path().join("m.unknown"), &good, &WriteOptions::default()).is_err());
+    assert!(
+        write(
+            &dir.path().join("m.unknown"),
+            &good,
+            &WriteOptions::default()
+        )
+        .is_err()
+    );
     assert_eq!(read::<f32>(&path).unwrap().model, good);
 }
 
@@ -109,27 +149,69 @@ fn non_finite_vertices_dropped_or_rejected() {
     let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\nnan 0 0\n1 inf 1\n";
     let l = read_bytes::<f64>(text.as_bytes(), Format::Ply).unwrap();
     assert_eq!((l.model.points.len(), l.info.dropped_non_finite), (1, 2));
-    let with_faces = text.replace("end_header", "element face 1\nproperty list uchar int vertex_indices\nend_header") + "3 0 1 2\n";
+    let with_faces = text.replace(
+        "end_header",
+        "element face 1\nproperty list uchar int vertex_indices\nend_header",
+    ) + "3 0 1 2\n";
     let e = err(with_faces.as_bytes(), Format::Ply);
-    assert!(e.starts_with("line 11: vertex 1 has a NaN or infinite value"), "{e}");
+    assert!(
+        e.starts_with("line 11: vertex 1 has a NaN or infinite value"),
+        "{e}"
+    );
 }
 
 /// The same content in all three PLY encodings, with unusual types, an unknown element
 /// with lists, an unknown list on the vertices and extra face properties.
 #[test]
 fn every_ply_encoding_skips_unknown_elements() {
-    let header = |enc: &str| format!(
-        "ply\nformat {enc} 1.0\nelement vertex 2\nproperty double x\nproperty short y\nproperty uint8 z\nproperty list uchar int tags\nproperty float red\nproperty float green\nproperty float blue\nproperty ushort intensity\nelement range_grid 3\nproperty list ushort uint vertex_indices\nelement face 1\nproperty uchar flags\nproperty list uint16 uint32 vertex_index\nproperty float quality\nend_header\n"
-    );
-    let ascii = header("ascii") + "0.5 -2 7 2 9 9 1 0 0.5 300\n-1.25 3 0 0 0 0 1 65535\n1 0\n0\n1 1\n5 3 0 1 1 0.5\n";
+    let header = |enc: &str| {
+        format!(
+            "ply\nformat {enc} 1.0\nelement vertex 2\nproperty double x\nproperty short y\nproperty uint8 z\nproperty list uchar int tags\nproperty float red\nproperty float green\nproperty float blue\nproperty ushort intensity\nelement range_grid 3\nproperty list ushort uint vertex_indices\nelement face 1\nproperty uchar flags\nproperty list uint16 uint32 vertex_index\nproperty float quality\nend_header\n"
+        )
+    };
+    let ascii = header("ascii")
+        + "0.5 -2 7 2 9 9 1 0 0.5 300\n-1.25 3 0 0 0 0 1 65535\n1 0\n0\n1 1\n5 3 0 1 1 0.5\n";
     let mut body = Vec::new();
     let mut bin = |big: bool| {
         body.clear();
-        macro_rules! put { ($v:expr) => { if big { body.extend_from_slice(&$v.to_be_bytes()) } else { body.extend_from_slice(&$v.to_le_bytes()) } } }
-        put!(0.5f64); put!(-2i16); put!(7u8); put!(2u8); put!(9i32); put!(9i32); put!(1f32); put!(0f32); put!(0.5f32); put!(300u16);
-        put!(-1.25f64); put!(3i16); put!(0u8); put!(0u8); put!(0f32); put!(0f32); put!(1f32); put!(65535u16);
-        put!(1u16); put!(0u32); put!(0u16); put!(1u16); put!(1u32);
-        put!(5u8); put!(3u16); put!(0u32); put!(1u32); put!(1u32); put!(0.5f32);
+        macro_rules! put {
+            ($v:expr) => {
+                if big {
+                    body.extend_from_slice(&$v.to_be_bytes())
+                } else {
+                    body.extend_from_slice(&$v.to_le_bytes())
+                }
+            };
+        }
+        put!(0.5f64);
+        put!(-2i16);
+        put!(7u8);
+        put!(2u8);
+        put!(9i32);
+        put!(9i32);
+        put!(1f32);
+        put!(0f32);
+        put!(0.5f32);
+        put!(300u16);
+        put!(-1.25f64);
+        put!(3i16);
+        put!(0u8);
+        put!(0u8);
+        put!(0f32);
+        put!(0f32);
+        put!(1f32);
+        put!(65535u16);
+        put!(1u16);
+        put!(0u32);
+        put!(0u16);
+        put!(1u16);
+        put!(1u32);
+        put!(5u8);
+        put!(3u16);
+        put!(0u32);
+        put!(1u32);
+        put!(1u32);
+        put!(0.5f32);
         body.clone()
     };
     let le = [header("binary_little_endian").into_bytes(), bin(false)].concat();
@@ -137,10 +219,19 @@ fn every_ply_encoding_skips_unknown_elements() {
     let read = |b: &[u8]| read_bytes::<f64>(b, Format::Ply).unwrap_or_else(|e| panic!("{e}"));
     let a = read(ascii.as_bytes());
     assert_eq!(a.model.points.positions()[1], Point3::new(-1.25, 3.0, 0.0));
-    assert_eq!(a.model.points.colors().unwrap(), &[[255, 0, 128], [0, 0, 255]]);
-    assert_eq!(a.model.points.scalar("intensity"), Some(&[300.0, 65535.0][..]));
+    assert_eq!(
+        a.model.points.colors().unwrap(),
+        &[[255, 0, 128], [0, 0, 255]]
+    );
+    assert_eq!(
+        a.model.points.scalar("intensity"),
+        Some(&[300.0, 65535.0][..])
+    );
     assert_eq!(a.model.faces.get(0), Some(&[0, 1, 1][..]));
-    assert_eq!(a.info.skipped_elements, vec!["vertex.tags".to_string(), "range_grid".to_string()]);
+    assert_eq!(
+        a.info.skipped_elements,
+        vec!["vertex.tags".to_string(), "range_grid".to_string()]
+    );
     for (name, bytes) in [("le", le), ("be", be)] {
         let b = read(&bytes);
         assert_eq!(b.model, a.model, "{name}");
@@ -158,7 +249,10 @@ fn progress_reaches_the_total() {
     let l = pss_io::read_with_progress::<f32>(&path, &mut |d, t| seen.push((d, t))).unwrap();
     assert_eq!(l.model.points.len(), 100_000);
     assert!(seen.len() > 5, "{seen:?}");
-    assert_eq!(*seen.last().unwrap(), (text.len() as u64, text.len() as u64));
+    assert_eq!(
+        *seen.last().unwrap(),
+        (text.len() as u64, text.len() as u64)
+    );
 }
 
 #[test]
@@ -168,7 +262,11 @@ fn las_and_laz_read_with_the_las_crate() {
         builder.point_format = las::point::Format::new(3).unwrap();
         builder.point_format.is_compressed = compressed;
         let bytes = {
-            let mut w = las::Writer::new(std::io::Cursor::new(Vec::new()), builder.into_header().unwrap()).unwrap();
+            let mut w = las::Writer::new(
+                std::io::Cursor::new(Vec::new()),
+                builder.into_header().unwrap(),
+            )
+            .unwrap();
             for i in 0..1000 {
                 w.write_point(las::Point {
                     x: i as f64 * 0.01,

@@ -152,9 +152,18 @@ fn check(bytes: &[u8], format: Format) -> Result<(), TestCaseError> {
     if let (Ok(a), Ok(b)) = (&a, &b) {
         prop_assert!(a <= b);
     }
-    prop_assert!(t.elapsed().as_secs() < 2, "{format}: {:?} for {} bytes", t.elapsed(), bytes.len());
+    prop_assert!(
+        t.elapsed().as_secs() < 2,
+        "{format}: {:?} for {} bytes",
+        t.elapsed(),
+        bytes.len()
+    );
     let largest = LARGEST.with(Cell::get);
-    prop_assert!(largest <= LIMIT, "an allocation of {largest} bytes for {} input bytes", bytes.len());
+    prop_assert!(
+        largest <= LIMIT,
+        "an allocation of {largest} bytes for {} input bytes",
+        bytes.len()
+    );
     Ok(())
 }
 

@@ -14,12 +14,28 @@ struct Keeps {
 }
 
 fn keeps(format: Format) -> Keeps {
-    let all = Keeps { normals: true, colors: true, confidence_and_scalars: true, faces: true };
+    let all = Keeps {
+        normals: true,
+        colors: true,
+        confidence_and_scalars: true,
+        faces: true,
+    };
     match format {
         Format::Ply => all,
-        Format::Pcd => Keeps { faces: false, ..all },
-        Format::Off | Format::Obj => Keeps { confidence_and_scalars: false, ..all },
-        _ => Keeps { colors: false, confidence_and_scalars: false, faces: false, ..all },
+        Format::Pcd => Keeps {
+            faces: false,
+            ..all
+        },
+        Format::Off | Format::Obj => Keeps {
+            confidence_and_scalars: false,
+            ..all
+        },
+        _ => Keeps {
+            colors: false,
+            confidence_and_scalars: false,
+            faces: false,
+            ..all
+        },
     }
 }
 
@@ -43,7 +59,9 @@ fn model<S: Real>() -> impl Strategy<Value = Model<S>> {
         )
             .prop_map(|(p, normals, colors, confidence, scalars, faces)| {
                 let mut cloud = PointCloud::new(p.into_iter().map(Point3::from).collect()).unwrap();
-                cloud.set_normals(normals.map(|v| v.into_iter().map(Vector3::from).collect())).unwrap();
+                cloud
+                    .set_normals(normals.map(|v| v.into_iter().map(Vector3::from).collect()))
+                    .unwrap();
                 cloud.set_colors(colors).unwrap();
                 cloud.set_confidence(confidence).unwrap();
                 for (k, s) in scalars.into_iter().enumerate() {
@@ -53,7 +71,10 @@ fn model<S: Real>() -> impl Strategy<Value = Model<S>> {
                 for f in &faces {
                     polygons.push(f);
                 }
-                Model { points: cloud, faces: polygons }
+                Model {
+                    points: cloud,
+                    faces: polygons,
+                }
             })
     })
 }
@@ -80,24 +101,53 @@ fn expected<S: Real>(m: &Model<S>, k: Keeps) -> Model<S> {
     e
 }
 
-fn round_trip<S: Real>(m: &Model<S>, format: Format, options: WriteOptions) -> Result<(), TestCaseError> {
+fn round_trip<S: Real>(
+    m: &Model<S>,
+    format: Format,
+    options: WriteOptions,
+) -> Result<(), TestCaseError> {
     let mut bytes = Vec::new();
     write_to(&mut bytes, format, m, &options).unwrap();
     let back = read_bytes::<S>(&bytes, format).map_err(|e| TestCaseError::fail(e.to_string()))?;
     let want = expected(m, keeps(format));
     // A model without faces compares equal to one with an empty polygon list.
     prop_assert_eq!(back.model.points, want.points);
-    prop_assert_eq!(back.model.faces.iter().collect::<Vec<_>>(), want.faces.iter().collect::<Vec<_>>());
+    prop_assert_eq!(
+        back.model.faces.iter().collect::<Vec<_>>(),
+        want.faces.iter().collect::<Vec<_>>()
+    );
     prop_assert_eq!(back.info.dropped_non_finite, 0);
     Ok(())
 }
 
 fn all_cases<S: Real>(m: &Model<S>) -> Result<(), TestCaseError> {
-    for e in [PlyEncoding::Ascii, PlyEncoding::BinaryLittleEndian, PlyEncoding::BinaryBigEndian] {
-        round_trip(m, Format::Ply, WriteOptions { ply_encoding: e, ..Default::default() })?;
+    for e in [
+        PlyEncoding::Ascii,
+        PlyEncoding::BinaryLittleEndian,
+        PlyEncoding::BinaryBigEndian,
+    ] {
+        round_trip(
+            m,
+            Format::Ply,
+            WriteOptions {
+                ply_encoding: e,
+                ..Default::default()
+            },
+        )?;
     }
-    for e in [PcdEncoding::Ascii, PcdEncoding::Binary, PcdEncoding::BinaryCompressed] {
-        round_trip(m, Format::Pcd, WriteOptions { pcd_encoding: e, ..Default::default() })?;
+    for e in [
+        PcdEncoding::Ascii,
+        PcdEncoding::Binary,
+        PcdEncoding::BinaryCompressed,
+    ] {
+        round_trip(
+            m,
+            Format::Pcd,
+            WriteOptions {
+                pcd_encoding: e,
+                ..Default::default()
+            },
+        )?;
     }
     for f in [Format::Off, Format::Obj, Format::Xyz] {
         round_trip(m, f, WriteOptions::default())?;

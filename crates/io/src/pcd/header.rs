@@ -85,7 +85,12 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, IoError> {
         }
         start = stop + 1;
     }
-    let end = end.ok_or_else(|| IoError::parse(Location::Byte(0), "no `DATA` line: not a complete PCD header"))?;
+    let end = end.ok_or_else(|| {
+        IoError::parse(
+            Location::Byte(0),
+            "no `DATA` line: not a complete PCD header",
+        )
+    })?;
     let text = crate::text::utf8(&bytes[..end], 1)?;
     let mut lines = Lines::new(text, 0, 1);
     let (mut names, mut sizes, mut types, mut counts) = (None, None, None, None);
@@ -114,14 +119,20 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, IoError> {
                     Some("binary_compressed") => PcdEncoding::BinaryCompressed,
                     other => {
                         let shown: String = other.unwrap_or("").chars().take(30).collect();
-                        return Err(IoError::parse(lines.at(), format!("unknown DATA encoding `{shown}`")));
+                        return Err(IoError::parse(
+                            lines.at(),
+                            format!("unknown DATA encoding `{shown}`"),
+                        ));
                     }
                 });
                 break;
             }
             other => {
                 let shown: String = other.chars().take(30).collect();
-                return Err(IoError::parse(lines.at(), format!("unknown header keyword `{shown}`")));
+                return Err(IoError::parse(
+                    lines.at(),
+                    format!("unknown header keyword `{shown}`"),
+                ));
             }
         }
     }
@@ -132,21 +143,41 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, IoError> {
     let types = types.ok_or_else(|| missing("TYPE"))?;
     let encoding = encoding.ok_or_else(|| missing("DATA"))?;
     if sizes.len() != names.len() || types.len() != names.len() {
-        return Err(IoError::parse(at, "FIELDS, SIZE and TYPE have different lengths"));
+        return Err(IoError::parse(
+            at,
+            "FIELDS, SIZE and TYPE have different lengths",
+        ));
     }
     let counts: Vec<usize> = match counts {
         None => vec![1; names.len()],
         Some(c) if c.len() == names.len() => c
             .iter()
-            .map(|t| t.parse::<usize>().ok().filter(|&n| (1..=1 << 16).contains(&n)))
+            .map(|t| {
+                t.parse::<usize>()
+                    .ok()
+                    .filter(|&n| (1..=1 << 16).contains(&n))
+            })
             .collect::<Option<_>>()
-            .ok_or_else(|| IoError::parse(at, "COUNT values must be whole numbers from 1 to 65536"))?,
-        Some(_) => return Err(IoError::parse(at, "COUNT and FIELDS have different lengths")),
+            .ok_or_else(|| {
+                IoError::parse(at, "COUNT values must be whole numbers from 1 to 65536")
+            })?,
+        Some(_) => {
+            return Err(IoError::parse(
+                at,
+                "COUNT and FIELDS have different lengths",
+            ));
+        }
     };
     let mut fields = Vec::with_capacity(names.len());
     for (i, name) in names.iter().enumerate() {
         let ty = field_type(types[i], sizes[i]).ok_or_else(|| {
-            IoError::parse(at, format!("field `{name}`: TYPE {} with SIZE {} is not supported", types[i], sizes[i]))
+            IoError::parse(
+                at,
+                format!(
+                    "field `{name}`: TYPE {} with SIZE {} is not supported",
+                    types[i], sizes[i]
+                ),
+            )
         })?;
         if *name != "_" && fields.iter().any(|f: &Field| f.name == *name) {
             return Err(IoError::parse(at, format!("field `{name}` appears twice")));
@@ -191,7 +222,10 @@ WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA binary\nXX";
     fn header_errors() {
         assert!(parse(b"FIELDS x\nSIZE 4\nTYPE F\nPOINTS 1\n").is_err());
         let e = parse(b"FIELDS x y\nSIZE 4\nTYPE F\nPOINTS 1\nDATA ascii\n").unwrap_err();
-        assert_eq!(e.to_string(), "line 5: FIELDS, SIZE and TYPE have different lengths");
+        assert_eq!(
+            e.to_string(),
+            "line 5: FIELDS, SIZE and TYPE have different lengths"
+        );
         assert!(parse(b"FIELDS x\nSIZE 3\nTYPE F\nPOINTS 1\nDATA ascii\n").is_err());
         assert!(parse(b"FIELDS x\nSIZE 4\nTYPE F\nPOINTS -1\nDATA ascii\n").is_err());
     }

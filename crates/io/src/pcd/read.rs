@@ -4,13 +4,13 @@ use pss_core::{Polygons, Real};
 
 use super::header::{self, Header, PcdEncoding};
 use super::lzf;
+use crate::Format;
 use crate::binary::ScalarType;
 use crate::builder::{CloudBuilder, Layout, Vertex};
 use crate::error::{IoError, Location};
 use crate::model::{FileInfo, Loaded};
 use crate::progress::Progress;
 use crate::text::{Lines, bad_number, parse_real};
-use crate::Format;
 
 /// Where one value of a field goes.
 #[derive(Clone, Copy, Debug)]
@@ -36,7 +36,10 @@ struct Component {
 
 const NORMAL: [&str; 3] = ["normal_x", "normal_y", "normal_z"];
 
-fn plan(header: &Header, skipped: &mut Vec<String>) -> Result<(Layout, Vec<(Target, ScalarType)>), IoError> {
+fn plan(
+    header: &Header,
+    skipped: &mut Vec<String>,
+) -> Result<(Layout, Vec<(Target, ScalarType)>), IoError> {
     let names: Vec<&str> = header.fields.iter().map(|f| f.name.as_str()).collect();
     let at = Location::Line(header.data_line.saturating_sub(1).max(1));
     if !["x", "y", "z"].iter().all(|n| names.contains(n)) {
@@ -53,7 +56,10 @@ fn plan(header: &Header, skipped: &mut Vec<String>) -> Result<(Layout, Vec<(Targ
         let single = f.count == 1;
         let name = f.name.as_str();
         if !single && (["x", "y", "z"].contains(&name) || (normals && NORMAL.contains(&name))) {
-            return Err(IoError::parse(at, format!("field `{name}` must have COUNT 1")));
+            return Err(IoError::parse(
+                at,
+                format!("field `{name}` must have COUNT 1"),
+            ));
         }
         for c in 0..f.count {
             let target = match name {
@@ -81,9 +87,16 @@ fn plan(header: &Header, skipped: &mut Vec<String>) -> Result<(Layout, Vec<(Targ
                     Target::Skip
                 }
                 _ => {
-                    let scalar = if single { name.to_string() } else { format!("{name}_{c}") };
+                    let scalar = if single {
+                        name.to_string()
+                    } else {
+                        format!("{name}_{c}")
+                    };
                     if !scalar_names.insert(scalar.clone()) {
-                        return Err(IoError::parse(at, format!("two fields make a scalar named `{scalar}`")));
+                        return Err(IoError::parse(
+                            at,
+                            format!("two fields make a scalar named `{scalar}`"),
+                        ));
                     }
                     layout.scalars.push(scalar);
                     Target::Scalar(layout.scalars.len() - 1)
@@ -124,12 +137,24 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
                 .flat_map(|f| (0..f.count).map(move |_| f.ty.size()))
                 .zip(&targets)
                 .map(|(size, &(target, ty))| {
-                    let c = Component { target, ty, base: header.data_offset + offset, stride: point_size };
+                    let c = Component {
+                        target,
+                        ty,
+                        base: header.data_offset + offset,
+                        stride: point_size,
+                    };
                     offset += size;
                     c
                 })
                 .collect::<Vec<_>>();
-            read_columns::<S>(bytes, &header, header.data_offset, layout, &components, progress)?
+            read_columns::<S>(
+                bytes,
+                &header,
+                header.data_offset,
+                layout,
+                &components,
+                progress,
+            )?
         }
         PcdEncoding::BinaryCompressed => {
             let data = decompress(bytes, &header)?;
@@ -142,7 +167,12 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
                 for c in 0..f.count {
                     let (target, ty) = targets[k];
                     k += 1;
-                    components.push(Component { target, ty, base: block + c * f.ty.size(), stride });
+                    components.push(Component {
+                        target,
+                        ty,
+                        base: block + c * f.ty.size(),
+                        stride,
+                    });
                 }
                 block += stride * n;
             }
@@ -193,7 +223,10 @@ fn read_columns<S: Real>(
             };
             store(&mut v, c.target, c.ty.decode(raw, false), bits);
         }
-        builder.push(&v, Location::Byte((components[0].base + i * components[0].stride) as u64));
+        builder.push(
+            &v,
+            Location::Byte((components[0].base + i * components[0].stride) as u64),
+        );
         progress.at(start.max(header.data_offset) + i * header.point_size());
     }
     Ok(builder)
@@ -206,7 +239,12 @@ fn decompress(bytes: &[u8], header: &Header) -> Result<Vec<u8>, IoError> {
         bytes
             .get(at..at + 4)
             .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
-            .ok_or_else(|| IoError::parse(Location::Byte(at as u64), "unexpected end of file in the compressed sizes"))
+            .ok_or_else(|| {
+                IoError::parse(
+                    Location::Byte(at as u64),
+                    "unexpected end of file in the compressed sizes",
+                )
+            })
     };
     let (packed, unpacked) = (word(start)?, word(start + 4)?);
     let expected = (header.points as usize)
@@ -215,11 +253,18 @@ fn decompress(bytes: &[u8], header: &Header) -> Result<Vec<u8>, IoError> {
         .ok_or_else(|| {
             IoError::parse(
                 Location::Byte(start as u64 + 4),
-                format!("the uncompressed size {unpacked} is not POINTS x point size ({} x {})", header.points, header.point_size()),
+                format!(
+                    "the uncompressed size {unpacked} is not POINTS x point size ({} x {})",
+                    header.points,
+                    header.point_size()
+                ),
             )
         })?;
     let input = bytes.get(start + 8..start + 8 + packed).ok_or_else(|| {
-        IoError::parse(Location::Byte(start as u64), format!("compressed data of {packed} bytes runs past the end of the file"))
+        IoError::parse(
+            Location::Byte(start as u64),
+            format!("compressed data of {packed} bytes runs past the end of the file"),
+        )
     })?;
     lzf::decompress(input, expected)
         .ok_or_else(|| IoError::parse(Location::Byte(start as u64 + 8), "corrupt LZF data"))
@@ -240,27 +285,44 @@ fn read_ascii<S: Real>(
     let mut v = builder.blank();
     for i in 0..header.points {
         let line = lines.next_data_line(None).ok_or_else(|| {
-            IoError::parse(lines.at(), format!("point {i} of {}: unexpected end of file", header.points))
+            IoError::parse(
+                lines.at(),
+                format!("point {i} of {}: unexpected end of file", header.points),
+            )
         })?;
         let at = lines.at();
         let mut tokens = line.split_ascii_whitespace();
         for &(target, ty) in targets {
             let t = tokens.next().ok_or_else(|| {
-                IoError::parse(at, format!("point {i}: fewer values than the fields declare"))
+                IoError::parse(
+                    at,
+                    format!("point {i}: fewer values than the fields declare"),
+                )
             })?;
             let (value, bits) = match (target, ty.is_float()) {
                 (Target::Rgb, true) => {
                     let f = t.parse::<f32>().map_err(|_| bad_number(at, "rgb", t))?;
                     (0.0, f.to_bits())
                 }
-                (Target::Rgb, false) => (0.0, t.parse::<u32>().map_err(|_| bad_number(at, "rgb", t))?),
-                (_, true) => (parse_real::<S>(t).ok_or_else(|| bad_number(at, "value", t))?, 0),
-                (_, false) => (t.parse::<i64>().map_err(|_| bad_number(at, "value", t))? as f64, 0),
+                (Target::Rgb, false) => {
+                    (0.0, t.parse::<u32>().map_err(|_| bad_number(at, "rgb", t))?)
+                }
+                (_, true) => (
+                    parse_real::<S>(t).ok_or_else(|| bad_number(at, "value", t))?,
+                    0,
+                ),
+                (_, false) => (
+                    t.parse::<i64>().map_err(|_| bad_number(at, "value", t))? as f64,
+                    0,
+                ),
             };
             store(&mut v, target, value, bits);
         }
         if tokens.next().is_some() {
-            return Err(IoError::parse(at, format!("point {i}: more values than the fields declare")));
+            return Err(IoError::parse(
+                at,
+                format!("point {i}: more values than the fields declare"),
+            ));
         }
         builder.push(&v, at);
         progress.at(lines.offset());

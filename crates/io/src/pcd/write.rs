@@ -13,7 +13,16 @@ use crate::ply::check_scalar_name;
 
 /// Field names the reader maps to something other than a scalar.
 const RESERVED: [&str; 10] = [
-    "x", "y", "z", "normal_x", "normal_y", "normal_z", "rgb", "rgba", "confidence", "_",
+    "x",
+    "y",
+    "z",
+    "normal_x",
+    "normal_y",
+    "normal_z",
+    "rgb",
+    "rgba",
+    "confidence",
+    "_",
 ];
 
 /// One column to write: a real per point, or the packed colours.
@@ -76,7 +85,9 @@ pub(crate) fn write<S: Real, W: Write>(
     let mut columns: Vec<Column<S>> = Vec::new();
     for (a, name) in ["x", "y", "z"].into_iter().enumerate() {
         names.push(name);
-        columns.push(Column::Real(cloud.positions().iter().map(|p| p[a]).collect()));
+        columns.push(Column::Real(
+            cloud.positions().iter().map(|p| p[a]).collect(),
+        ));
     }
     if let Some(n) = cloud.normals() {
         for (a, name) in ["normal_x", "normal_y", "normal_z"].into_iter().enumerate() {
@@ -99,10 +110,19 @@ pub(crate) fn write<S: Real, W: Write>(
     let sizes: Vec<String> = columns.iter().map(|c| c.size().to_string()).collect();
     let types: Vec<&str> = columns
         .iter()
-        .map(|c| if matches!(c, Column::Rgb(_)) { "U" } else { "F" })
+        .map(|c| {
+            if matches!(c, Column::Rgb(_)) {
+                "U"
+            } else {
+                "F"
+            }
+        })
         .collect();
     let n = cloud.len();
-    writeln!(w, "# .PCD v0.7 - Point Cloud Data file format (written by pss-io)")?;
+    writeln!(
+        w,
+        "# .PCD v0.7 - Point Cloud Data file format (written by pss-io)"
+    )?;
     writeln!(w, "VERSION 0.7")?;
     writeln!(w, "FIELDS {}", names.join(" "))?;
     writeln!(w, "SIZE {}", sizes.join(" "))?;
@@ -144,7 +164,8 @@ pub(crate) fn write<S: Real, W: Write>(
                 }
             }
             let packed = lzf::compress(&data);
-            let too_big = || IoError::invalid("the cloud is too large for binary_compressed PCD (4 GiB)");
+            let too_big =
+                || IoError::invalid("the cloud is too large for binary_compressed PCD (4 GiB)");
             let packed_len = u32::try_from(packed.len()).map_err(|_| too_big())?;
             let data_len = u32::try_from(data.len()).map_err(|_| too_big())?;
             w.write_all(&packed_len.to_le_bytes())?;

@@ -120,14 +120,22 @@ pub(crate) fn type_name(ty: ScalarType) -> &'static str {
 pub(crate) fn parse(bytes: &[u8]) -> Result<Header, IoError> {
     // The header is text; the body may be binary, so only the header is checked as UTF-8.
     let end = find_end_header(bytes).ok_or_else(|| {
-        IoError::parse(Location::Byte(0), "no `end_header` line: not a complete PLY header")
+        IoError::parse(
+            Location::Byte(0),
+            "no `end_header` line: not a complete PLY header",
+        )
     })?;
     let text = crate::text::utf8(&bytes[..end], 1)?;
     let mut lines = Lines::new(text, 0, 1);
     let err = |lines: &Lines, msg: String| IoError::parse(lines.at(), msg);
     match lines.next_line().map(str::trim_end) {
         Some("ply") => {}
-        _ => return Err(err(&lines, "not a PLY file: it does not start with `ply`".into())),
+        _ => {
+            return Err(err(
+                &lines,
+                "not a PLY file: it does not start with `ply`".into(),
+            ));
+        }
     }
     let mut encoding = None;
     let mut elements: Vec<Element> = Vec::new();
@@ -155,7 +163,10 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, IoError> {
                     return Err(err(&lines, "expected `element NAME COUNT`".into()));
                 };
                 let count = count.parse::<u64>().map_err(|_| {
-                    err(&lines, format!("element count `{count}` is not a whole number"))
+                    err(
+                        &lines,
+                        format!("element count `{count}` is not a whole number"),
+                    )
                 })?;
                 if elements.iter().any(|e| e.name == name) {
                     return Err(err(&lines, format!("element `{name}` declared twice")));
@@ -193,7 +204,11 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, IoError> {
                 let Some(element) = elements.last_mut() else {
                     return Err(err(&lines, "property before any element".into()));
                 };
-                if element.properties.iter().any(|p| p.name() == property.name()) {
+                if element
+                    .properties
+                    .iter()
+                    .any(|p| p.name() == property.name())
+                {
                     return Err(err(
                         &lines,
                         format!("property `{}` declared twice", property.name()),
@@ -257,13 +272,17 @@ property float32 x\r\nproperty list uint8 int32 vertex_index\r\nend_header\r\nBO
     #[test]
     fn header_errors_name_the_line() {
         let e = parse(b"ply\nformat ascii 1.0\nelement vertex -3\nend_header\n").unwrap_err();
-        assert_eq!(e.to_string(), "line 3: element count `-3` is not a whole number");
+        assert_eq!(
+            e.to_string(),
+            "line 3: element count `-3` is not a whole number"
+        );
         let e = parse(b"ply\nformat ascii 1.0\nproperty float x\nend_header\n").unwrap_err();
         assert_eq!(e.to_string(), "line 3: property before any element");
         assert!(parse(b"ply\nformat ascii 1.0\n").is_err());
         assert!(parse(b"PLY\nend_header\n").is_err());
-        let e = parse(b"ply\nformat ascii 1.0\nelement v 1\nproperty list float int i\nend_header\n")
-            .unwrap_err();
+        let e =
+            parse(b"ply\nformat ascii 1.0\nelement v 1\nproperty list float int i\nend_header\n")
+                .unwrap_err();
         assert!(e.to_string().contains("bad list count type"), "{e}");
     }
 }

@@ -11,13 +11,13 @@ use pss_core::{Polygons, Real};
 
 use super::decode::{AsciiDecoder, BinaryDecoder, Decoder};
 use super::header::{self, Element, Header, PlyEncoding, Property};
+use crate::Format;
 use crate::binary::{ByteReader, ScalarType};
 use crate::builder::{CloudBuilder, Layout, Vertex};
 use crate::error::{IoError, Location};
 use crate::model::{FileInfo, Loaded, face_range_message};
 use crate::progress::Progress;
 use crate::text::{Lines, unit_to_channel};
-use crate::Format;
 
 /// Where the value of one vertex property goes.
 #[derive(Clone, Copy, Debug)]
@@ -56,7 +56,10 @@ impl VertexPlan {
         if !has(POSITION) {
             return Err(IoError::parse(
                 Location::Line(element.line),
-                format!("element `{}` has no float x, y and z properties", element.name),
+                format!(
+                    "element `{}` has no float x, y and z properties",
+                    element.name
+                ),
             ));
         }
         let normals = has(NORMAL);
@@ -114,7 +117,12 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
         PlyEncoding::BinaryLittleEndian | PlyEncoding::BinaryBigEndian => {
             let big = header.encoding == PlyEncoding::BinaryBigEndian;
             let reader = ByteReader::new(bytes, header.body_offset);
-            read_body::<S, _>(&header, bytes.len(), BinaryDecoder::new(reader, big), progress)
+            read_body::<S, _>(
+                &header,
+                bytes.len(),
+                BinaryDecoder::new(reader, big),
+                progress,
+            )
         }
     }
 }
@@ -237,7 +245,11 @@ fn read_faces<D: Decoder>(
                         for _ in 0..n {
                             let v = dec.index(*item)?;
                             if v >= vertex_count {
-                                return Err(face_range_message(i as usize, v, vertex_count as usize));
+                                return Err(face_range_message(
+                                    i as usize,
+                                    v,
+                                    vertex_count as usize,
+                                ));
                             }
                             // vertex_count came from a header line, so may exceed u32.
                             corners.push(u32::try_from(v).map_err(|_| {

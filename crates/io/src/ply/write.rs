@@ -169,17 +169,17 @@ pub(crate) fn write<S: Real, W: Write>(
     };
     let (normals, colors, confidence) = (cloud.normals(), cloud.colors(), cloud.confidence());
     for (i, p) in cloud.positions().iter().enumerate() {
-        for a in 0..3 {
-            sink.real(p[a])?;
+        for &x in p.coords.iter() {
+            sink.real(x)?;
         }
         if let Some(n) = normals {
-            for a in 0..3 {
-                sink.real(n[i][a])?;
+            for &x in n[i].iter() {
+                sink.real(x)?;
             }
         }
         if let Some(c) = colors {
-            for a in 0..3 {
-                sink.u8(c[i][a])?;
+            for &x in &c[i] {
+                sink.u8(x)?;
             }
         }
         if let Some(c) = confidence {
