@@ -152,6 +152,25 @@ pub fn write<S: Real>(
     })?;
     check_writable(format).map_err(|e| e.with_path(path))?;
     model.validate().map_err(|e| e.with_path(path))?;
+    write_atomically(path, |file| {
+        write_to(file, format, model, options).map_err(|e| e.with_path(path))
+    })
+}
+
+/// Writes `bytes` (a report, say) to `path` the way [`write`] writes models: into a
+/// temporary file beside `path`, renamed over it only once complete.
+pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    write_atomically(path, |file| {
+        file.write_all(bytes).map_err(|e| IoError::io(path, e))
+    })
+}
+
+/// Runs `fill` on a temporary file in `path`'s folder, then syncs it and renames it over
+/// `path`. When `fill` fails, the temporary file is removed and `path` is left as it was.
+fn write_atomically(
+    path: &Path,
+    fill: impl FnOnce(&mut std::fs::File) -> Result<(), IoError>,
+) -> Result<(), IoError> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -162,7 +181,7 @@ pub fn write<S: Real>(
         builder.permissions(p);
     }
     let mut tmp = builder.tempfile_in(dir).map_err(|e| IoError::io(path, e))?;
-    write_to(tmp.as_file_mut(), format, model, options).map_err(|e| e.with_path(path))?;
+    fill(tmp.as_file_mut())?;
     tmp.as_file().sync_all().map_err(|e| IoError::io(path, e))?;
     tmp.persist(path).map_err(|e| IoError::io(path, e.error))?;
     Ok(())

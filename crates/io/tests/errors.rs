@@ -145,6 +145,20 @@ fn failed_write_leaves_the_old_file() {
 }
 
 #[test]
+fn raw_files_are_written_atomically_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("report.json");
+    pss_io::write_file_atomically(&path, b"{}").unwrap();
+    pss_io::write_file_atomically(&path, b"{\"a\": 1}").unwrap();
+    assert_eq!(std::fs::read(&path).unwrap(), b"{\"a\": 1}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    // A folder that does not exist: an error naming the path, nothing written.
+    let missing = dir.path().join("no/such/report.json");
+    let e = pss_io::write_file_atomically(&missing, b"{}").unwrap_err();
+    assert!(e.to_string().contains("no/such/report.json"), "{e}");
+}
+
+#[test]
 fn non_finite_vertices_dropped_or_rejected() {
     let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\nnan 0 0\n1 inf 1\n";
     let l = read_bytes::<f64>(text.as_bytes(), Format::Ply).unwrap();
