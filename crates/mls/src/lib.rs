@@ -41,6 +41,7 @@ pub mod error;
 pub mod fit;
 pub mod frame;
 pub mod normals;
+pub mod resample;
 pub mod surface;
 pub mod weight;
 
