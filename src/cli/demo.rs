@@ -1,19 +1,31 @@
 //! `pss demo`: the project's main job on the bundled data. Each issue that lands adds its
-//! stage; today the stage is reading the default models and reporting on them.
+//! stage:
+//!
+//! 1. read and describe the bundled models (foundation);
+//! 2. project the bunny onto its MLS surface, with normals and curvature (chapter 2.2);
+//! 3. add noise to fandisk and remove it with the bilateral filter (chapter 4).
+//!
+//! Every stage prints what it did and adds its figures to `report.json` in the output
+//! folder, beside the files it writes.
 
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
 use super::info::{self, Summary};
+use super::{denoise, project};
 
-/// The bundled models the demo runs on, in `data/`.
-const MODELS: [&str; 2] = ["bunny.ply", "fandisk.off"];
+/// The bundled point model, in `data/`.
+const BUNNY: &str = "bunny.ply";
+/// The bundled CAD model, in `data/`.
+const FANDISK: &str = "fandisk.off";
 
 /// What the demo writes to `report.json`.
 #[derive(Serialize)]
 struct Report {
     models: Vec<Summary>,
+    mls_projection: serde_json::Value,
+    denoising: denoise::DemoStage,
 }
 
 /// Finds the bundled data: `--data`, else `./data`, else the source tree's `data/`.
@@ -27,10 +39,16 @@ fn data_dir(explicit: Option<&Path>) -> Result<PathBuf, String> {
     ];
     candidates
         .into_iter()
-        .find(|d| MODELS.iter().all(|m| d.join(m).is_file()))
+        .find(|d| [BUNNY, FANDISK].iter().all(|m| d.join(m).is_file()))
         .ok_or_else(|| {
             "bundled models not found in ./data or the source tree; pass --data DIR".to_string()
         })
+}
+
+fn stage(quiet: bool, title: &str) {
+    if !quiet {
+        eprintln!("== {title}");
+    }
 }
 
 /// `pss demo`.
@@ -38,20 +56,40 @@ pub fn run(output: &Path, data: Option<&Path>, quiet: bool) -> Result<(), String
     let dir = data_dir(data)?;
     std::fs::create_dir_all(output)
         .map_err(|e| format!("{}: cannot create the output folder: {e}", output.display()))?;
+    let (bunny, fandisk) = (dir.join(BUNNY), dir.join(FANDISK));
+
+    stage(quiet, "stage 1: read and describe the bundled models");
     let mut models = Vec::new();
-    for name in MODELS {
-        let path = dir.join(name);
-        if !quiet {
-            eprintln!("== stage 1: read and describe {}", path.display());
-        }
-        let summary = info::summarise(&path, quiet)?;
+    for path in [&bunny, &fandisk] {
+        let summary = info::summarise(path, quiet)?;
         info::print_text(&summary);
         models.push(summary);
     }
-    let report = Report { models };
+
+    stage(quiet, "stage 2: MLS projection of the bunny (thesis 2.2)");
+    let mls_projection = project::demo_stage(&bunny, output, quiet)?;
+    println!("mls projection: {mls_projection}");
+
+    stage(quiet, "stage 3: bilateral denoising of a noisy fandisk (thesis 4.2)");
+    let denoising = denoise::demo_stage(&fandisk, output, quiet)?;
+    println!(
+        "denoising: normal error {:.2} deg -> {:.2} deg, volume change {}, {:.3} s",
+        denoising.noisy_normal_error_deg,
+        denoising.denoised_normal_error_deg,
+        denoising
+            .volume_change_percent
+            .map_or("n/a".to_string(), |v| format!("{v:+.3}%")),
+        denoising.seconds
+    );
+
+    let report = Report {
+        models,
+        mls_projection,
+        denoising,
+    };
     let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     let path = output.join("report.json");
-    std::fs::write(&path, text.as_bytes()).map_err(|e| e.to_string())?;
+    pss_io::write_file_atomically(&path, text.as_bytes()).map_err(|e| e.to_string())?;
     if !quiet {
         eprintln!("wrote {}", path.display());
     }
