@@ -36,7 +36,10 @@ fn readers(c: &mut Criterion) {
     let files = [
         ("bun_zipper.ply (ascii)", shared("bunny/bun_zipper.ply")),
         ("data/bunny.ply (binary LE)", root().join("data/bunny.ply")),
-        ("bun000_meshed.ply (binary LE)", shared("bunny/bun000_meshed.ply")),
+        (
+            "bun000_meshed.ply (binary LE)",
+            shared("bunny/bun000_meshed.ply"),
+        ),
         ("bunny_closed.off", shared("bunny/bunny_closed.off")),
         ("kitten.xyz", shared("points/kitten.xyz")),
         ("milk.pcd (binary_compressed)", shared("points/milk.pcd")),
@@ -60,7 +63,11 @@ fn scan_set(c: &mut Criterion) {
         .iter()
         .map(|s| std::fs::metadata(dir.join(&s.file)).map_or(0, |m| m.len()))
         .sum();
-    let points = pss_io::read::<f32>(&conf).expect("readable").model.points.len() as u64;
+    let points = pss_io::read::<f32>(&conf)
+        .expect("readable")
+        .model
+        .points
+        .len() as u64;
     let mut group = c.benchmark_group("scan set bun.conf");
     group.sample_size(10);
     group.throughput(Throughput::Bytes(bytes));

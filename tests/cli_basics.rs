@@ -23,12 +23,18 @@ fn shared(rel: &str) -> Option<PathBuf> {
 }
 
 fn bundled(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data")
+        .join(name)
 }
 
 fn info_json(path: &Path) -> serde_json::Value {
     let out = pss(&["info", "--json", path.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("info --json prints JSON")
 }
 
@@ -116,17 +122,36 @@ fn convert_round_trips_through_every_writable_format() {
             encoding,
             "--quiet",
         ]);
-        assert!(r.status.success(), "{name}: {}", String::from_utf8_lossy(&r.stderr));
+        assert!(
+            r.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
         let back = info_json(&out);
         assert_eq!(back["points"], reference["points"], "{name}");
         assert_eq!(back["mesh"]["faces"], reference["mesh"]["faces"], "{name}");
         assert_eq!(back["mesh"]["genus"], 0, "{name}");
         assert_eq!(back["bounding_box"], reference["bounding_box"], "{name}");
     }
-    for (name, encoding) in [("f.pcd", "compressed"), ("g.pcd", "ascii"), ("h.xyz", "ascii")] {
+    for (name, encoding) in [
+        ("f.pcd", "compressed"),
+        ("g.pcd", "ascii"),
+        ("h.xyz", "ascii"),
+    ] {
         let out = dir.path().join(name);
-        let r = pss(&["convert", src.to_str().unwrap(), "-o", out.to_str().unwrap(), "--encoding", encoding]);
-        assert!(r.status.success(), "{name}: {}", String::from_utf8_lossy(&r.stderr));
+        let r = pss(&[
+            "convert",
+            src.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--encoding",
+            encoding,
+        ]);
+        assert!(
+            r.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
         let back = info_json(&out);
         assert_eq!(back["points"], 6475, "{name}");
         assert_eq!(back["bounding_box"], reference["bounding_box"], "{name}");
@@ -148,14 +173,27 @@ fn errors_are_one_line_and_leave_outputs_alone() {
     )
     .unwrap();
     let line = error_line(&pss(&["info", lying.to_str().unwrap()]));
-    assert!(line.contains("lying.ply") && line.contains("line"), "{line}");
+    assert!(
+        line.contains("lying.ply") && line.contains("line"),
+        "{line}"
+    );
 
     // A failed conversion leaves the file already at the output path as it was.
     let good = dir.path().join("good.ply");
     std::fs::write(&good, b"precious").unwrap();
-    error_line(&pss(&["convert", lying.to_str().unwrap(), "-o", good.to_str().unwrap()]));
+    error_line(&pss(&[
+        "convert",
+        lying.to_str().unwrap(),
+        "-o",
+        good.to_str().unwrap(),
+    ]));
     assert_eq!(std::fs::read(&good).unwrap(), b"precious");
 
-    let line = error_line(&pss(&["convert", bundled("fandisk.off").to_str().unwrap(), "-o", dir.path().join("x.unknown").to_str().unwrap()]));
+    let line = error_line(&pss(&[
+        "convert",
+        bundled("fandisk.off").to_str().unwrap(),
+        "-o",
+        dir.path().join("x.unknown").to_str().unwrap(),
+    ]));
     assert!(line.contains("x.unknown"), "{line}");
 }

@@ -55,7 +55,10 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<(), String> {
         volume_change_percent: m.volume_change_percent,
     };
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?
+        );
         return Ok(());
     }
     match report.normal_error_deg {

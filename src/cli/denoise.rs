@@ -7,8 +7,8 @@ use std::time::Instant;
 use pss_core::PointCloud;
 use pss_core::mesh::HalfEdgeMesh;
 use pss_denoise::{
-    BilateralDenoiser, BilateralParams, CloudDenoiser, CloudParams, NoiseParams, Smoother,
-    Taubin, UniformLaplacian, add_noise, metrics, pick_parameters,
+    BilateralDenoiser, BilateralParams, CloudDenoiser, CloudParams, NoiseParams, Smoother, Taubin,
+    UniformLaplacian, add_noise, metrics, pick_parameters,
 };
 use pss_io::{Model, WriteOptions};
 use serde::Serialize;
@@ -187,7 +187,9 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
 /// `pss denoise` on a file without faces: the point-cloud variant.
 fn run_cloud(args: &DenoiseArgs, model: Model<f64>, quiet: bool) -> Result<(), String> {
     if args.method != Method::Bilateral || args.pick.is_some() {
-        return Err("a point cloud (no faces) supports only the bilateral method, without --pick".into());
+        return Err(
+            "a point cloud (no faces) supports only the bilateral method, without --pick".into(),
+        );
     }
     let mut params = CloudParams::from_cloud(&model.points).map_err(|e| e.to_string())?;
     if !quiet && (args.sigma_c.is_none() || args.sigma_s.is_none()) {
@@ -252,7 +254,9 @@ pub fn demo_stage(input: &Path, output_dir: &Path, quiet: bool) -> Result<DemoSt
     )
     .map_err(|e| e.to_string())?;
     let mut noisy = clean.clone();
-    noisy.set_positions(noisy_positions).map_err(|e| e.to_string())?;
+    noisy
+        .set_positions(noisy_positions)
+        .map_err(|e| e.to_string())?;
     let params = BilateralParams::from_mesh(&noisy).map_err(|e| e.to_string())?;
     let start = Instant::now();
     let denoised = BilateralDenoiser::new(params)
@@ -268,8 +272,12 @@ pub fn demo_stage(input: &Path, output_dir: &Path, quiet: bool) -> Result<DemoSt
     let after = metrics::compare((out.positions(), &clean_model.faces), truth)
         .map_err(|e| e.to_string())?;
     for (name, mesh) in [("noisy.ply", &noisy), ("denoised.ply", &out)] {
-        pss_io::write(&output_dir.join(name), &model_of(mesh)?, &WriteOptions::default())
-            .map_err(|e| e.to_string())?;
+        pss_io::write(
+            &output_dir.join(name),
+            &model_of(mesh)?,
+            &WriteOptions::default(),
+        )
+        .map_err(|e| e.to_string())?;
     }
     Ok(DemoStage {
         model: input.display().to_string(),

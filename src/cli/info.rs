@@ -128,7 +128,10 @@ fn summarise_mesh(loaded: &Loaded<f64>) -> MeshSummary {
 /// Prints the summary as text, one fact a line.
 pub fn print_text(s: &Summary) {
     println!("{}", s.path);
-    println!("  format        {} ({}), {} bytes", s.format, s.encoding, s.bytes);
+    println!(
+        "  format        {} ({}), {} bytes",
+        s.format, s.encoding, s.bytes
+    );
     println!(
         "  points        {} ({} non-finite dropped)",
         s.points, s.dropped_non_finite
@@ -161,7 +164,10 @@ pub fn print_text(s: &Summary) {
             }
         }
         if m.isolated_vertices > 0 {
-            println!("  isolated      {} vertices in no face", m.isolated_vertices);
+            println!(
+                "  isolated      {} vertices in no face",
+                m.isolated_vertices
+            );
         }
         if let (Some(e), Some(b), Some(c), Some(chi)) = (
             m.edges,

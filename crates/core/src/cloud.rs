@@ -89,7 +89,10 @@ impl<S: Real> PointCloud<S> {
     pub fn set_normals(&mut self, normals: Option<Vec<Vector3<S>>>) -> Result<(), CoreError> {
         if let Some(n) = &normals {
             check_len("normal", self.len(), n.len())?;
-            if let Some(index) = n.iter().position(|v| !v.iter().all(|c| c.is_finite_value())) {
+            if let Some(index) = n
+                .iter()
+                .position(|v| !v.iter().all(|c| c.is_finite_value()))
+            {
                 return Err(CoreError::NonFinite {
                     what: "normal".into(),
                     index,
@@ -242,7 +245,10 @@ impl<S: Real> PointCloud<S> {
         let vector = |v: &Vector3<S>| Vector3::new(real(v.x), real(v.y), real(v.z));
         PointCloud {
             positions: self.positions.iter().map(point).collect(),
-            normals: self.normals.as_ref().map(|n| n.iter().map(vector).collect()),
+            normals: self
+                .normals
+                .as_ref()
+                .map(|n| n.iter().map(vector).collect()),
             colors: self.colors.clone(),
             confidence: self
                 .confidence
@@ -268,7 +274,11 @@ impl<S: Real> PointCloud<S> {
             single as f64 == v || format!("{single}").parse::<f64>() == Ok(v)
         }
         let coords = self.positions.iter().flat_map(|p| p.iter().copied());
-        let normals = self.normals.iter().flatten().flat_map(|n| n.iter().copied());
+        let normals = self
+            .normals
+            .iter()
+            .flatten()
+            .flat_map(|n| n.iter().copied());
         let confidence = self.confidence.iter().flatten().copied();
         let scalars = self.scalars.iter().flat_map(|a| a.values.iter().copied());
         coords
@@ -400,7 +410,11 @@ mod tests {
         let mut c = grid_cloud::<f32>(3, 1.0);
         assert!(matches!(
             c.set_normals(Some(vec![Vector3::z(); 2])),
-            Err(CoreError::LengthMismatch { found: 2, expected: 9, .. })
+            Err(CoreError::LengthMismatch {
+                found: 2,
+                expected: 9,
+                ..
+            })
         ));
         c.set_normals(Some(vec![Vector3::z(); 9])).unwrap();
         c.set_scalar("curvature", vec![0.5; 9]).unwrap();
