@@ -5,9 +5,9 @@ use pss_core::mesh::{HalfEdgeMesh, Neighbourhood, VertexId};
 use pss_core::{Point3, Real, Vector3};
 use rayon::prelude::*;
 
-use crate::adjacency::Adjacency;
 use crate::error::{DenoiseError, positive};
-use crate::kernel::{BilateralKernel, offset_statistics};
+use crate::kernel::{Accumulator, BilateralKernel, offset_statistics};
+use crate::layout::{Layout, Visits, k_ring_face_sum};
 use crate::parallel::Scratch;
 use crate::params::{greater, median};
 use crate::smoother::{Smoother, check_finite};
@@ -176,9 +176,6 @@ fn neighbourhood_spread<S: Real>(
     Ok((mean, sd, found))
 }
 
-/// Scratch of one worker: the k-ring buffer and the radius neighbourhood.
-type Buffers<S> = (Neighbourhood<S>, Vec<u32>);
-
 /// The bilateral mesh denoiser of section 4.2.2, with the normals of section 4.2.5 and the
 /// volume preservation of section 4.2.3.
 ///
@@ -232,44 +229,64 @@ impl<S: Real> BilateralDenoiser<S> {
         self.params.preserve_volume && mesh.is_closed()
     }
 
-    /// One pass over `mesh`'s current positions: the new position of every vertex.
+    /// One pass: the new position of every vertex from `positions` (Jacobi), written to
+    /// `next`; both in `layout`'s numbering.
     fn pass(
         &self,
-        mesh: &HalfEdgeMesh<S>,
-        adjacency: &Adjacency,
-        scratch: &Scratch<Buffers<S>>,
-    ) -> Vec<Point3<S>> {
-        let area_vectors: Vec<Vector3<S>> = mesh
-            .faces()
-            .collect::<Vec<_>>()
+        layout: &Layout,
+        positions: &[Point3<S>],
+        scratch: &Scratch<Visits>,
+        next: &mut [Point3<S>],
+    ) {
+        let area_vectors: Vec<Vector3<S>> = layout
+            .triangles()
             .par_iter()
-            .map(|&f| mesh.face_area_vector(f))
+            .map(|t| {
+                let [a, b, c] = t.map(|i| positions[i as usize]);
+                (b - a).cross(&(c - a))
+            })
             .collect();
         let rings = self.params.normal_rings;
         let rho = self.kernel.radius();
-        let positions = mesh.positions();
-        scratch.map(mesh.vertex_count(), |i, (ring, near)| {
+        let limit = rho * rho;
+        scratch.fill(next, |i, visits| {
             let p = positions[i];
             let sum = if rings == 1 {
-                adjacency
+                layout
                     .faces(i)
                     .iter()
                     .fold(Vector3::zeros(), |s, &f| s + area_vectors[f as usize])
             } else {
-                mesh.k_ring(VertexId(i as u32), rings, ring);
-                ring.faces()
-                    .iter()
-                    .fold(Vector3::zeros(), |s, f| s + area_vectors[f.index()])
+                k_ring_face_sum(layout, i, rings, &area_vectors, visits)
             };
             let len = sum.norm();
             if !greater(len, S::zero()) {
                 return p;
             }
             let n = sum / len;
-            adjacency.within(positions, i, rho, near);
-            let others = near[1..].iter().map(|&u| positions[u as usize]);
-            p + n * self.kernel.offset(&p, &n, others)
-        })
+            // The radius neighbourhood (HalfEdgeMesh::radius_neighbourhood: breadth-first
+            // through vertices within ρ), each neighbour filtered as the search accepts it.
+            visits.begin(layout);
+            visits.visit_vertex(i as u32);
+            visits.queue.push(i as u32);
+            let mut acc = Accumulator::new();
+            let mut head = 0;
+            while head < visits.queue.len() {
+                let u = visits.queue[head] as usize;
+                for &w in layout.ring(u) {
+                    if visits.visit_vertex(w) {
+                        let d = positions[w as usize] - p;
+                        let d2 = d.norm_squared();
+                        if d2 <= limit {
+                            visits.queue.push(w);
+                            acc.add(&self.kernel, &n, &d, d2);
+                        }
+                    }
+                }
+                head += 1;
+            }
+            p + n * acc.offset()
+        });
     }
 }
 
@@ -290,25 +307,30 @@ impl<S: Real> Smoother<S> for BilateralDenoiser<S> {
     }
 
     fn smooth(&self, mesh: &HalfEdgeMesh<S>) -> Result<Vec<Point3<S>>, DenoiseError> {
-        let triangles: Vec<[u32; 3]> = if self.preserves_volume_of(mesh) {
-            mesh.faces()
-                .map(|f| mesh.face_vertices(f).map(|v| v.0))
-                .collect()
+        let layout = Layout::new(mesh);
+        let mut work = layout.gather(mesh.positions());
+        let triangles = if self.preserves_volume_of(mesh) {
+            layout.mesh_triangles()
         } else {
-            Vec::new()
+            &[]
         };
-        let target = crate::surface::volume_and_centroid(mesh.positions(), &triangles).0;
-        let adjacency = Adjacency::new(mesh);
-        let scratch = Scratch::new(|| (Neighbourhood::new(), Vec::new()));
-        let mut work = mesh.clone();
+        let target = crate::surface::volume_and_centroid(&work, triangles).0;
+        let scratch = Scratch::new(Visits::default);
+        let mut next = work.clone();
         for iteration in 1..=self.params.iterations {
-            let mut next = self.pass(&work, &adjacency, &scratch);
-            check_finite(&next, iteration)?;
+            self.pass(&layout, &work, &scratch, &mut next);
+            check_finite(&next, iteration).map_err(|e| match e {
+                DenoiseError::NonFinite { vertex, iteration } => DenoiseError::NonFinite {
+                    vertex: layout.mesh_vertex(vertex),
+                    iteration,
+                },
+                other => other,
+            })?;
             if !triangles.is_empty() {
-                restore_volume(&mut next, &triangles, target)?;
+                restore_volume(&mut next, triangles, target)?;
             }
-            work.set_positions(next)?;
+            std::mem::swap(&mut work, &mut next);
         }
-        Ok(work.into_positions())
+        Ok(layout.scatter(&work))
     }
 }

@@ -75,20 +75,59 @@ impl<S: Real> BilateralKernel<S> {
     where
         I: IntoIterator<Item = Point3<S>>,
     {
-        let mut sum = S::zero();
-        let mut normaliser = S::zero();
+        let mut acc = Accumulator::new();
         for q in neighbours {
             let d = q - v;
-            let h = n.dot(&d);
-            let w = self.weight(d.norm_squared(), h);
-            sum += w * h;
-            normaliser += w;
+            acc.add(self, n, &d, d.norm_squared());
         }
-        if normaliser > S::zero() {
-            sum / normaliser
+        acc.offset()
+    }
+}
+
+/// The running sums of [`BilateralKernel::offset`], for callers that meet the neighbours one
+/// at a time (the mesh filter adds each as its breadth-first search accepts it). Adding the
+/// same neighbours in the same order gives the same bits as [`BilateralKernel::offset`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Accumulator<S: Real> {
+    sum: S,
+    normaliser: S,
+}
+
+impl<S: Real> Accumulator<S> {
+    /// Empty sums.
+    #[inline]
+    pub fn new() -> Self {
+        Accumulator {
+            sum: S::zero(),
+            normaliser: S::zero(),
+        }
+    }
+
+    /// Adds the neighbour at `d = q − v` from the vertex, with `dist2 = ‖d‖²`, over the
+    /// tangent plane of unit normal `n`.
+    #[inline]
+    pub fn add(&mut self, kernel: &BilateralKernel<S>, n: &Vector3<S>, d: &Vector3<S>, dist2: S) {
+        let h = n.dot(d);
+        let w = kernel.weight(dist2, h);
+        self.sum += w * h;
+        self.normaliser += w;
+    }
+
+    /// The filtered offset `Σ w_i h_i / Σ w_i`; zero when nothing was added (or every weight
+    /// underflowed).
+    #[inline]
+    pub fn offset(&self) -> S {
+        if self.normaliser > S::zero() {
+            self.sum / self.normaliser
         } else {
             S::zero()
         }
+    }
+}
+
+impl<S: Real> Default for Accumulator<S> {
+    fn default() -> Self {
+        Self::new()
     }
 }
 

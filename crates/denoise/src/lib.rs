@@ -19,12 +19,12 @@
 //! # Ok(()) }
 //! ```
 
-mod adjacency;
 pub mod bilateral;
 pub mod cloud;
 pub mod error;
 pub mod kernel;
 pub mod laplacian;
+mod layout;
 pub mod metrics;
 pub mod noise;
 mod parallel;

@@ -48,4 +48,22 @@ impl<T: Send> Scratch<T> {
             })
             .collect()
     }
+
+    /// `out[i] = f(i, scratch)` for every `i`, in parallel, writing in place. Like
+    /// [`map`](Self::map), each result depends only on `i` and what `f` reads.
+    pub(crate) fn fill<R, F>(&self, out: &mut [R], f: F)
+    where
+        R: Send,
+        F: Fn(usize, &mut T) -> R + Sync,
+    {
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                let slot = rayon::current_thread_index().unwrap_or(0) % self.slots.len();
+                let mut guard = self.slots[slot].lock().unwrap_or_else(|e| e.into_inner());
+                for (k, r) in chunk.iter_mut().enumerate() {
+                    *r = f(c * CHUNK + k, &mut guard);
+                }
+            });
+    }
 }

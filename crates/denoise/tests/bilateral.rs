@@ -149,6 +149,77 @@ fn updates_are_jacobi() {
     }
 }
 
+/// One pass from the mesh's own queries, vertex by vertex: the definition that the
+/// filter's renumbered, fused inner loop must reproduce bit for bit.
+fn reference_pass(
+    mesh: &HalfEdgeMesh<f64>,
+    kernel: &BilateralKernel<f64>,
+    rings: usize,
+) -> Vec<Point3<f64>> {
+    let mut buf = pss_core::mesh::Neighbourhood::new();
+    (0..mesh.vertex_count())
+        .map(|v| {
+            let id = pss_core::mesh::VertexId(v as u32);
+            mesh.k_ring(id, rings, &mut buf);
+            let sum = buf
+                .faces()
+                .iter()
+                .fold(pss_core::Vector3::zeros(), |s, &f| {
+                    s + mesh.face_area_vector(f)
+                });
+            let p = mesh.position(id);
+            if sum.norm() == 0.0 {
+                return p;
+            }
+            let n = sum / sum.norm();
+            mesh.radius_neighbourhood(id, kernel.radius(), &mut buf);
+            let q = buf.vertices()[1..].iter().map(|&u| mesh.position(u));
+            p + n * kernel.offset(&p, &n, q)
+        })
+        .collect()
+}
+
+#[test]
+fn matches_the_mesh_queries_bit_for_bit() {
+    for mesh in [
+        noisy(&grid::<f64>(15), 0.4, 4),
+        noisy(&sphere::<f64>(3), 0.5, 5),
+    ] {
+        let d = BilateralParams::from_mesh(&mesh).unwrap();
+        let kernel = BilateralKernel::new(d.sigma_c, d.sigma_s).unwrap();
+        for rings in 1..=3 {
+            let params = BilateralParams {
+                iterations: 1,
+                normal_rings: rings,
+                preserve_volume: false,
+                ..d
+            };
+            let out = BilateralDenoiser::new(params)
+                .unwrap()
+                .smooth(&mesh)
+                .unwrap();
+            assert_eq!(out, reference_pass(&mesh, &kernel, rings), "rings {rings}");
+        }
+    }
+    // Three passes with the volume restored after each, on a closed mesh.
+    let mesh = noisy(&sphere::<f64>(3), 0.5, 5);
+    let d = BilateralParams::from_mesh(&mesh).unwrap();
+    let kernel = BilateralKernel::new(d.sigma_c, d.sigma_s).unwrap();
+    let tris: Vec<[u32; 3]> = mesh
+        .faces()
+        .map(|f| mesh.face_vertices(f).map(|v| v.0))
+        .collect();
+    let target = pss_denoise::surface::volume_and_centroid(mesh.positions(), &tris).0;
+    let mut work = mesh.clone();
+    for _ in 0..3 {
+        let mut next = reference_pass(&work, &kernel, 1);
+        pss_denoise::volume::restore_volume(&mut next, &tris, target).unwrap();
+        work.set_positions(next).unwrap();
+    }
+    let out = BilateralDenoiser::new(d).unwrap().smooth(&mesh).unwrap();
+    assert_eq!(out, work.positions());
+}
+
 /// For the border vertices of a `n × n` grid (corners left out): the mean in-plane
 /// displacement length, the mean inward displacement (positive: the border shrank), and
 /// the RMS height before and after.

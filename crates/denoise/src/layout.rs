@@ -1,0 +1,339 @@
+//! The mesh's connectivity as flat arrays in a cache-friendly vertex order, for the inner loop
+//! of the bilateral filter (section 4.2.2).
+//!
+//! The filter visits, for every vertex and every pass, the vertices within ρ = 2σ_c (about
+//! twenty on a typical scan) through the mesh's edges. Walking half-edges for that, and
+//! keeping the visited set in a list searched linearly, cost about 16 000 instructions per
+//! vertex-iteration (callgrind, the closed bunny). Here:
+//!
+//! - the vertices are renumbered in breadth-first order over the edges (per connected
+//!   component, each started at its lowest-numbered vertex), so that a vertex's neighbours
+//!   lie close to it in memory — the reverse Cuthill–McKee idea without the reversal;
+//! - the 1-rings and the faces around each vertex are stored as compressed sparse rows in
+//!   that numbering, in the mesh's own counter-clockwise order;
+//! - the faces are renumbered in the order they are first met walking the vertices in the
+//!   new order.
+//!
+//! Nothing the filter sums changes order: a vertex's ring and faces keep the mesh's order,
+//! so a breadth-first search from a vertex meets the same vertices in the same order under
+//! either numbering, and each face's corners keep their order. The results are therefore the
+//! same bits as over the mesh's own numbering (the unit tests check it against
+//! [`HalfEdgeMesh::radius_neighbourhood`] and [`HalfEdgeMesh::k_ring`]).
+
+use pss_core::Point3;
+use pss_core::Real;
+use pss_core::mesh::{HalfEdgeMesh, VertexId};
+
+/// The connectivity of a mesh, renumbered (see the [module documentation](self)).
+#[derive(Clone, Debug)]
+pub(crate) struct Layout {
+    /// `order[i]` is the mesh vertex stored at internal index `i`.
+    order: Vec<u32>,
+    ring_start: Vec<u32>,
+    /// Internal indices of the 1-rings, each counter-clockwise as in the mesh.
+    ring: Vec<u32>,
+    face_start: Vec<u32>,
+    /// Internal face indices around each vertex, counter-clockwise as in the mesh.
+    faces: Vec<u32>,
+    /// The corners of the internal faces, as internal vertex indices, in the mesh's corner
+    /// order.
+    triangles: Vec<[u32; 3]>,
+    /// The corners of the mesh's faces in the mesh's face order, as internal vertex indices
+    /// (for sums that must run in the mesh's face order, such as the volume).
+    mesh_triangles: Vec<[u32; 3]>,
+}
+
+impl Layout {
+    /// The layout of `mesh`.
+    pub(crate) fn new<S: Real>(mesh: &HalfEdgeMesh<S>) -> Self {
+        let n = mesh.vertex_count();
+        const UNSEEN: u32 = u32::MAX;
+        // Breadth-first order over the edges, component by component.
+        let mut order: Vec<u32> = Vec::with_capacity(n);
+        let mut internal = vec![UNSEEN; n];
+        for root in 0..n {
+            if internal[root] != UNSEEN {
+                continue;
+            }
+            internal[root] = order.len() as u32;
+            order.push(root as u32);
+            let mut head = order.len() - 1;
+            while head < order.len() {
+                let u = VertexId(order[head]);
+                for w in mesh.neighbours(u) {
+                    if internal[w.index()] == UNSEEN {
+                        internal[w.index()] = order.len() as u32;
+                        order.push(w.0);
+                    }
+                }
+                head += 1;
+            }
+        }
+        // Faces numbered as first met around the vertices in the new order.
+        let mut face_internal = vec![UNSEEN; mesh.face_count()];
+        let mut triangles = Vec::with_capacity(mesh.face_count());
+        let mut layout = Layout {
+            order: Vec::new(),
+            ring_start: Vec::with_capacity(n + 1),
+            ring: Vec::with_capacity(mesh.half_edge_count()),
+            face_start: Vec::with_capacity(n + 1),
+            faces: Vec::with_capacity(3 * mesh.face_count()),
+            triangles: Vec::new(),
+            mesh_triangles: Vec::new(),
+        };
+        let relabel =
+            |f: pss_core::mesh::FaceId| mesh.face_vertices(f).map(|v| internal[v.index()]);
+        layout.ring_start.push(0);
+        layout.face_start.push(0);
+        for &v in &order {
+            let v = VertexId(v);
+            layout
+                .ring
+                .extend(mesh.neighbours(v).map(|u| internal[u.index()]));
+            for f in mesh.vertex_faces(v) {
+                if face_internal[f.index()] == UNSEEN {
+                    face_internal[f.index()] = triangles.len() as u32;
+                    triangles.push(relabel(f));
+                }
+                layout.faces.push(face_internal[f.index()]);
+            }
+            layout.ring_start.push(layout.ring.len() as u32);
+            layout.face_start.push(layout.faces.len() as u32);
+        }
+        layout.mesh_triangles = mesh.faces().map(relabel).collect();
+        layout.triangles = triangles;
+        layout.order = order;
+        layout
+    }
+
+    /// The number of vertices.
+    #[inline]
+    pub(crate) fn vertex_count(&self) -> usize {
+        self.order.len()
+    }
+
+    /// The mesh vertex at internal index `i`.
+    #[inline]
+    pub(crate) fn mesh_vertex(&self, i: usize) -> usize {
+        self.order[i] as usize
+    }
+
+    /// The 1-ring of internal vertex `v`.
+    #[inline]
+    pub(crate) fn ring(&self, v: usize) -> &[u32] {
+        &self.ring[self.ring_start[v] as usize..self.ring_start[v + 1] as usize]
+    }
+
+    /// The internal faces around internal vertex `v`.
+    #[inline]
+    pub(crate) fn faces(&self, v: usize) -> &[u32] {
+        &self.faces[self.face_start[v] as usize..self.face_start[v + 1] as usize]
+    }
+
+    /// The corners of every internal face.
+    pub(crate) fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// The mesh's faces, in the mesh's order, with internal corners.
+    pub(crate) fn mesh_triangles(&self) -> &[[u32; 3]] {
+        &self.mesh_triangles
+    }
+
+    /// `positions` (in the mesh's numbering) in the internal numbering.
+    pub(crate) fn gather<S: Real>(&self, positions: &[Point3<S>]) -> Vec<Point3<S>> {
+        self.order.iter().map(|&v| positions[v as usize]).collect()
+    }
+
+    /// `internal` positions back in the mesh's numbering.
+    pub(crate) fn scatter<S: Real>(&self, internal: &[Point3<S>]) -> Vec<Point3<S>> {
+        let mut out = vec![Point3::origin(); internal.len()];
+        for (p, &v) in internal.iter().zip(&self.order) {
+            out[v as usize] = *p;
+        }
+        out
+    }
+}
+
+/// Per-thread visit marks for breadth-first searches over a [`Layout`]: a stamp per vertex
+/// and per face, so that a search costs only what it visits (no clearing, no hashing).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Visits {
+    vertex_stamp: Vec<u32>,
+    face_stamp: Vec<u32>,
+    stamp: u32,
+    /// The search's queue; its first entries are the vertices accepted so far.
+    pub(crate) queue: Vec<u32>,
+}
+
+impl Visits {
+    /// Starts a new search over `layout`: every vertex and face unvisited.
+    #[inline]
+    pub(crate) fn begin(&mut self, layout: &Layout) {
+        self.queue.clear();
+        if self.vertex_stamp.len() != layout.vertex_count() {
+            self.vertex_stamp = vec![0; layout.vertex_count()];
+            self.face_stamp = vec![0; layout.triangles.len()];
+            self.stamp = 0;
+        }
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.vertex_stamp.fill(0);
+            self.face_stamp.fill(0);
+            self.stamp = 1;
+        }
+    }
+
+    /// Marks vertex `v` visited; true when it was not visited yet in this search.
+    #[inline]
+    pub(crate) fn visit_vertex(&mut self, v: u32) -> bool {
+        let s = &mut self.vertex_stamp[v as usize];
+        let fresh = *s != self.stamp;
+        *s = self.stamp;
+        fresh
+    }
+
+    /// Marks face `f` visited; true when it was not visited yet in this search.
+    #[inline]
+    pub(crate) fn visit_face(&mut self, f: u32) -> bool {
+        let s = &mut self.face_stamp[f as usize];
+        let fresh = *s != self.stamp;
+        *s = self.stamp;
+        fresh
+    }
+}
+
+/// The sum of `area[f]` over the faces of the `k`-ring of internal vertex `v` (`k ≥ 1`): the
+/// faces around the vertices at most `k − 1` edges from `v`, each once, in the order
+/// [`HalfEdgeMesh::k_ring`] lists them (vertices breadth-first, each one's faces
+/// counter-clockwise), so the sum has the same bits as over that list.
+pub(crate) fn k_ring_face_sum<S: Real>(
+    layout: &Layout,
+    v: usize,
+    k: usize,
+    area: &[pss_core::Vector3<S>],
+    visits: &mut Visits,
+) -> pss_core::Vector3<S> {
+    visits.begin(layout);
+    visits.visit_vertex(v as u32);
+    visits.queue.push(v as u32);
+    let mut sum = pss_core::Vector3::zeros();
+    let (mut start, mut end) = (0, 1);
+    for ring in 0..k {
+        for i in start..end {
+            let u = visits.queue[i] as usize;
+            for &f in layout.faces(u) {
+                if visits.visit_face(f) {
+                    sum += area[f as usize];
+                }
+            }
+            if ring + 1 < k {
+                for &w in layout.ring(u) {
+                    if visits.visit_vertex(w) {
+                        visits.queue.push(w);
+                    }
+                }
+            }
+        }
+        (start, end) = (end, visits.queue.len());
+        if start == end {
+            break;
+        }
+    }
+    sum
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pss_core::mesh::{HalfEdgeMesh, Neighbourhood, VertexId};
+
+    /// A bumpy open grid with a hole, so that boundaries and several fronts are exercised.
+    fn mesh() -> HalfEdgeMesh<f64> {
+        let n = 12;
+        let mut p = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let z = 0.3 * ((i * 7 + j * 3) % 5) as f64;
+                p.push(Point3::new(i as f64, j as f64, z));
+            }
+        }
+        let mut t = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                if (i, j) == (5, 5) {
+                    continue;
+                }
+                let a = (j * n + i) as u32;
+                t.push([a, a + 1, a + n as u32 + 1]);
+                t.push([a, a + n as u32 + 1, a + n as u32]);
+            }
+        }
+        HalfEdgeMesh::from_triangles(p, &t).unwrap()
+    }
+
+    #[test]
+    fn renumbering_keeps_rings_faces_and_positions() {
+        let mesh = mesh();
+        let layout = Layout::new(&mesh);
+        let mut seen = vec![false; mesh.vertex_count()];
+        for i in 0..layout.vertex_count() {
+            let v = VertexId(layout.mesh_vertex(i) as u32);
+            assert!(!std::mem::replace(&mut seen[v.index()], true));
+            let ring: Vec<usize> = layout
+                .ring(i)
+                .iter()
+                .map(|&u| layout.mesh_vertex(u as usize))
+                .collect();
+            let expected: Vec<usize> = mesh.neighbours(v).map(|u| u.index()).collect();
+            assert_eq!(ring, expected);
+            let faces: Vec<[usize; 3]> = layout
+                .faces(i)
+                .iter()
+                .map(|&f| layout.triangles()[f as usize].map(|c| layout.mesh_vertex(c as usize)))
+                .collect();
+            let expected: Vec<[usize; 3]> = mesh
+                .vertex_faces(v)
+                .map(|f| mesh.face_vertices(f).map(|c| c.index()))
+                .collect();
+            assert_eq!(faces, expected);
+        }
+        let internal = layout.gather(mesh.positions());
+        assert_eq!(layout.scatter(&internal), mesh.positions());
+        for (t, f) in layout.mesh_triangles().iter().zip(mesh.faces()) {
+            assert_eq!(
+                t.map(|c| layout.mesh_vertex(c as usize) as u32),
+                mesh.face_vertices(f).map(|v| v.0)
+            );
+        }
+    }
+
+    #[test]
+    fn k_ring_sums_match_the_mesh() {
+        let mesh = mesh();
+        let layout = Layout::new(&mesh);
+        let positions = layout.gather(mesh.positions());
+        let area: Vec<_> = layout
+            .triangles()
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| positions[i as usize]);
+                (b - a).cross(&(c - a))
+            })
+            .collect();
+        let (mut visits, mut buf) = (Visits::default(), Neighbourhood::new());
+        for i in 0..layout.vertex_count() {
+            let v = VertexId(layout.mesh_vertex(i) as u32);
+            for k in 1..=3 {
+                mesh.k_ring(v, k, &mut buf);
+                let expected = buf
+                    .faces()
+                    .iter()
+                    .fold(pss_core::Vector3::zeros(), |s, &f| {
+                        s + mesh.face_area_vector(f)
+                    });
+                assert_eq!(k_ring_face_sum(&layout, i, k, &area, &mut visits), expected);
+            }
+        }
+    }
+}
