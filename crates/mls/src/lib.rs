@@ -40,6 +40,7 @@ pub mod domain;
 pub mod error;
 pub mod fit;
 pub mod frame;
+pub mod hierarchy;
 pub mod normals;
 pub mod resample;
 pub mod surface;

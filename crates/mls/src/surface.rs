@@ -2,14 +2,15 @@
 //! local polynomial.
 
 use nalgebra::Vector3 as V3;
-use pss_core::{Neighbour, Point3, Real, SpatialIndex, Vector3, mean_spacing_with};
+use pss_core::{Point3, Real, SpatialIndex, Vector3, mean_spacing_with};
 use rayon::prelude::*;
 
 use crate::basis::{Degree, Polynomial};
-use crate::domain::{Neighbourhood, ReferenceDomain};
+use crate::domain::{Neighbourhood, ReferenceDomain, ReferencePlane};
 use crate::error::{MlsError, QueryPoint};
-use crate::fit::{FitOptions, LocalSample, fit_polynomial};
+use crate::fit::{Fit, FitOptions, LocalSample, fit_polynomial};
 use crate::frame::Frame;
+use crate::hierarchy::{Exact, Gathered, NeighbourSource};
 use crate::weight::Weight;
 
 /// The default neglect radius is this many mean spacings: 3.6 (see [`default_radius`]).
@@ -40,6 +41,32 @@ pub fn default_radius<S: Real, I: SpatialIndex<S> + ?Sized>(
             reason: "the mean spacing needs at least two distinct points",
         })?;
     Ok(S::of_f64(DEFAULT_RADIUS_FACTOR * spacing))
+}
+
+/// The radius holding about `k` neighbours: the mean, over the points, of the distance to
+/// the `k`-th nearest other point. A weight whose neglect distance it is
+/// ([`crate::Gaussian::from_radius`]) sees about `k` points around each data point. `index`
+/// must be built over `points`; fails for `k = 0` or fewer than `k + 1` points.
+pub fn neighbour_radius<S: Real, I: SpatialIndex<S> + ?Sized>(
+    points: &[Point3<S>],
+    index: &I,
+    k: usize,
+) -> Result<S, MlsError> {
+    if k == 0 || points.len() <= k {
+        return Err(MlsError::InvalidParameter {
+            name: "neighbour count",
+            value: k.to_string(),
+            reason: "must be at least 1 and below the point count",
+        });
+    }
+    let mut found = Vec::with_capacity(k + 1);
+    let mut total = 0.0;
+    for p in points {
+        // The point itself is the nearest, at distance 0.
+        index.knn(p, k + 1, &mut found);
+        total += found.last().map_or(0.0, |n| n.dist2.as_f64().sqrt());
+    }
+    Ok(S::of_f64(total / points.len() as f64))
 }
 
 /// Principal curvatures and directions, mean and Gaussian curvature of the MLS surface at
@@ -102,10 +129,48 @@ pub struct Projection<S: Real> {
 /// path allocates nothing once they have grown.
 #[derive(Clone, Debug, Default)]
 pub struct Scratch<S: Real> {
-    neighbours: Vec<Neighbour<S>>,
-    offsets: Vec<V3<f64>>,
-    indices: Vec<usize>,
+    gathered: Gathered<S>,
+    /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`].
+    terms: Vec<usize>,
     samples: Vec<LocalSample>,
+}
+
+/// A weight times each gathered term's multiplicity: count·θ(d) for a cluster of `count`
+/// points at one position (section 2.2.4), θ(d) itself for a single point. Its `index` is
+/// the term's number in the gathered lists, mapped to the data point's index for the inner
+/// weight.
+struct Counted<'g, W> {
+    weight: &'g W,
+    indices: &'g [usize],
+    counts: &'g [f64],
+}
+
+impl<S: Real, W: Weight<S>> Weight<S> for Counted<'_, W> {
+    fn h(&self) -> S {
+        self.weight.h()
+    }
+    fn radius(&self) -> S {
+        self.weight.radius()
+    }
+    #[inline]
+    fn eval(&self, d2: S, term: usize) -> (S, S) {
+        let (w, dw) = self.weight.eval(d2, self.indices[term]);
+        let count = self.counts[term];
+        if count == 1.0 {
+            (w, dw)
+        } else {
+            let c = S::of_f64(count);
+            (w * c, dw * c)
+        }
+    }
+}
+
+/// The local model found for one query: the domain's plane, the frame on it and the fit.
+struct LocalModel {
+    plane: ReferencePlane,
+    frame: Frame<f64>,
+    fit: Fit,
+    neighbours: usize,
 }
 
 /// The MLS surface of a point set: composes the points, a [`SpatialIndex`] over them, a
@@ -113,12 +178,16 @@ pub struct Scratch<S: Real> {
 /// operator P of section 2.2.1.
 ///
 /// Neighbours are gathered once per query, within the weight's radius plus the domain's
-/// reach of r, and summed in the index's (distance, index) order, so results are
-/// deterministic and independent of the thread count.
+/// reach of r, through a [`NeighbourSource`]: exactly from the index by default
+/// ([`Exact`]), or from another source such as the hierarchical
+/// [`crate::hierarchy::Octree`] ([`MlsSurface::with_source`]). They are summed in the
+/// source's (distance, index) order, so results are deterministic and independent of the
+/// thread count.
 pub struct MlsSurface<'a, S: Real, I: SpatialIndex<S> + ?Sized, W: Weight<S>, D: ReferenceDomain<S>>
 {
     points: &'a [Point3<S>],
     index: &'a I,
+    source: Option<&'a dyn NeighbourSource<S>>,
     weight: W,
     domain: D,
     degree: Degree,
@@ -166,11 +235,27 @@ where
         Ok(MlsSurface {
             points,
             index,
+            source: None,
             weight,
             domain,
             degree,
             fit: FitOptions::default(),
         })
+    }
+
+    /// Gathers neighbourhoods from `source` instead of exactly from the index: the
+    /// hierarchical [`crate::hierarchy::Octree`] (section 2.2.4), say. Fails unless the
+    /// source was built over as many points as the surface has.
+    pub fn with_source(mut self, source: &'a dyn NeighbourSource<S>) -> Result<Self, MlsError> {
+        if source.len() != self.points.len() {
+            return Err(MlsError::InvalidParameter {
+                name: "neighbour source",
+                value: format!("{} points", source.len()),
+                reason: "must be built over exactly the surface's points",
+            });
+        }
+        self.source = Some(source);
+        Ok(self)
     }
 
     /// Replaces the fit options (condition limit, degree fallback).
@@ -213,20 +298,38 @@ where
         queries: &[Point3<S>],
         normals: Option<&[Vector3<S>]>,
     ) -> Result<Vec<Result<Projection<S>, MlsError>>, MlsError> {
-        if let Some(n) = normals
-            && n.len() != queries.len()
-        {
-            return Err(MlsError::InvalidParameter {
-                name: "normals",
-                value: format!("{} for {} queries", n.len(), queries.len()),
-                reason: "must have one normal per query",
-            });
-        }
+        check_normals(queries, normals)?;
         Ok(queries
             .par_iter()
             .enumerate()
             .map_init(Scratch::default, |scratch, (i, r)| {
                 self.project_with(r, normals.map(|n| &n[i]), Some(i), scratch)
+            })
+            .collect())
+    }
+
+    /// Projects every query, in parallel (rayon), with an optional normal per query, and
+    /// returns only the projected point and the surface normal of each: the lean batch
+    /// projection (48 bytes a point in `f64` where [`Projection`] takes over 400). The outer
+    /// error is a length mismatch; each inner result names its query's index. The bits are
+    /// those of [`MlsSurface::project_all`], at any thread count.
+    #[allow(clippy::type_complexity)]
+    pub fn project_points(
+        &self,
+        queries: &[Point3<S>],
+        normals: Option<&[Vector3<S>]>,
+    ) -> Result<Vec<Result<(Point3<S>, Vector3<S>), MlsError>>, MlsError> {
+        check_normals(queries, normals)?;
+        Ok(queries
+            .par_iter()
+            .enumerate()
+            .map_init(Scratch::default, |scratch, (i, r)| {
+                let m = self.local_model(r, normals.map(|n| &n[i]), Some(i), scratch)?;
+                let (point, normal) = point_and_normal(&m);
+                Ok((
+                    nalgebra::Point3::from(of_f64(&point.coords)),
+                    of_f64(&normal),
+                ))
             })
             .collect())
     }
@@ -240,6 +343,42 @@ where
         index: Option<usize>,
         scratch: &mut Scratch<S>,
     ) -> Result<Projection<S>, MlsError> {
+        let m = self.local_model(r, normal, index, scratch)?;
+        let (point, normal) = point_and_normal(&m);
+        let g = &m.fit.polynomial;
+        let curvature = curvature(&m.frame, g);
+        Ok(Projection {
+            point: nalgebra::Point3::from(of_f64(&point.coords)),
+            normal: of_f64(&normal),
+            frame: m.frame.cast(),
+            polynomial: g.cast(),
+            curvature: Curvature {
+                k1: S::of_f64(curvature.k1),
+                k2: S::of_f64(curvature.k2),
+                d1: of_f64(&curvature.d1),
+                d2: of_f64(&curvature.d2),
+                mean: S::of_f64(curvature.mean),
+                gaussian: S::of_f64(curvature.gaussian),
+            },
+            diagnostics: Diagnostics {
+                neighbours: m.neighbours,
+                iterations: m.plane.iterations,
+                converged: m.plane.converged,
+                condition: m.fit.condition,
+                degree: g.degree,
+            },
+        })
+    }
+
+    /// Steps 1 and 2 of section 2.2.1 for `r`: gathers its neighbourhood, finds the
+    /// reference plane and fits the polynomial over it, checking the domain's reach.
+    fn local_model(
+        &self,
+        r: &Point3<S>,
+        normal: Option<&Vector3<S>>,
+        index: Option<usize>,
+        scratch: &mut Scratch<S>,
+    ) -> Result<LocalModel, MlsError> {
         let r64 = to_f64(&r.coords);
         let at = QueryPoint {
             index,
@@ -267,44 +406,55 @@ where
         // Enlarged by a relative 1e-5 so that rounding of distances in S cannot drop a point
         // that is within the radius of q in f64.
         let gather = (radius + self.domain.reach() * h) * (1.0 + 1e-5);
-        self.index
-            .radius(r, S::of_f64(gather), &mut scratch.neighbours);
-        scratch.offsets.clear();
-        scratch.indices.clear();
-        for nb in &scratch.neighbours {
-            scratch
-                .offsets
-                .push(to_f64(&self.points[nb.index].coords) - r64);
-            scratch.indices.push(nb.index);
+        let Scratch {
+            gathered,
+            terms,
+            samples,
+        } = scratch;
+        match self.source {
+            Some(source) => source.gather(self.points, r, gather, gathered),
+            None => Exact(self.index).gather(self.points, r, gather, gathered),
         }
+        let count = gathered.len();
+        if terms.len() < count {
+            terms.extend(terms.len()..count);
+        }
+        let weight = Counted {
+            weight: &self.weight,
+            indices: gathered.indices(),
+            counts: gathered.counts(),
+        };
         let hood = Neighbourhood {
             at,
-            offsets: &scratch.offsets,
-            indices: &scratch.indices,
+            offsets: gathered.offsets(),
+            indices: &terms[..count],
             hint,
             h,
             radius,
         };
-        let plane = self.domain.find(&hood, &self.weight)?;
+        let plane = self.domain.find(&hood, &weight)?;
         let frame = Frame::new(nalgebra::Point3::from(r64 + plane.offset), plane.normal);
-        scratch.samples.clear();
-        for (k, o) in scratch.offsets.iter().enumerate() {
+        samples.clear();
+        for (k, o) in hood.offsets.iter().enumerate() {
             let d = o - plane.offset;
-            let (_, w, _) = hood.weight_at(&self.weight, k, &d);
-            scratch.samples.push(LocalSample {
+            let (_, w, _) = hood.weight_at(&weight, k, &d);
+            samples.push(LocalSample {
                 x: frame.u.dot(&d),
                 y: frame.v.dot(&d),
                 f: frame.normal.dot(&d),
                 w,
             });
         }
-        let neighbours = scratch.samples.iter().filter(|s| s.w > 0.0).count();
-        let fit = fit_polynomial(&scratch.samples, self.degree, h, &self.fit, at)?;
-        let g = &fit.polynomial;
-        let c = &g.coefficients;
-        let point = frame.origin + frame.normal * c[0];
+        let neighbours = samples.iter().filter(|s| s.w > 0.0).count();
+        let fit = fit_polynomial(samples, self.degree, h, &self.fit, at)?;
+        let m = LocalModel {
+            plane,
+            frame,
+            fit,
+            neighbours,
+        };
         if let Some(limit) = self.domain.max_displacement() {
-            let distance = (point.coords - r64).norm();
+            let distance = (point_and_normal(&m).0.coords - r64).norm();
             if distance > limit * h {
                 return Err(MlsError::OutOfReach {
                     at,
@@ -313,29 +463,30 @@ where
                 });
             }
         }
-        let normal = (frame.normal - frame.u * c[1] - frame.v * c[2]).normalize();
-        let curvature = curvature(&frame, g);
-        Ok(Projection {
-            point: nalgebra::Point3::from(of_f64(&point.coords)),
-            normal: of_f64(&normal),
-            frame: frame.cast(),
-            polynomial: g.cast(),
-            curvature: Curvature {
-                k1: S::of_f64(curvature.k1),
-                k2: S::of_f64(curvature.k2),
-                d1: of_f64(&curvature.d1),
-                d2: of_f64(&curvature.d2),
-                mean: S::of_f64(curvature.mean),
-                gaussian: S::of_f64(curvature.gaussian),
-            },
-            diagnostics: Diagnostics {
-                neighbours,
-                iterations: plane.iterations,
-                converged: plane.converged,
-                condition: fit.condition,
-                degree: g.degree,
-            },
-        })
+        Ok(m)
+    }
+}
+
+/// P(r) = q + g(0, 0)·n and the surface normal there, (n − g_x u − g_y v)/‖·‖.
+fn point_and_normal(m: &LocalModel) -> (nalgebra::Point3<f64>, V3<f64>) {
+    let (f, c) = (&m.frame, &m.fit.polynomial.coefficients);
+    let point = f.origin + f.normal * c[0];
+    let normal = (f.normal - f.u * c[1] - f.v * c[2]).normalize();
+    (point, normal)
+}
+
+/// Fails unless there is one normal per query.
+fn check_normals<S: Real>(
+    queries: &[Point3<S>],
+    normals: Option<&[Vector3<S>]>,
+) -> Result<(), MlsError> {
+    match normals {
+        Some(n) if n.len() != queries.len() => Err(MlsError::InvalidParameter {
+            name: "normals",
+            value: format!("{} for {} queries", n.len(), queries.len()),
+            reason: "must have one normal per query",
+        }),
+        _ => Ok(()),
     }
 }
 

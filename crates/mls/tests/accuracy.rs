@@ -66,16 +66,14 @@ fn table(name: &str, clean: &[Point3<f64>], sigma: f64, distance: &dyn Fn(&Point
         ),
     ];
     for (wname, w) in &weights {
-        for dname in ["thesis", "thesis (at q)", "fixed", "pca"] {
+        for dname in ["thesis (at q)", "thesis (on plane)", "fixed", "pca"] {
             let (err, failed) = match dname {
-                "thesis" => projected_error(&noisy, &index, w, ThesisSolver::default(), distance),
-                "thesis (at q)" => projected_error(
-                    &noisy,
-                    &index,
-                    w,
-                    ThesisSolver::exact_projection(),
-                    distance,
-                ),
+                "thesis (at q)" => {
+                    projected_error(&noisy, &index, w, ThesisSolver::default(), distance)
+                }
+                "thesis (on plane)" => {
+                    projected_error(&noisy, &index, w, ThesisSolver::literal(), distance)
+                }
                 "fixed" => projected_error(&noisy, &index, w, FixedPlane, distance),
                 _ => projected_error(&noisy, &index, w, PcaPlane, distance),
             };

@@ -42,11 +42,11 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
 
     /// P(P(r)) = P(r) for the thesis solver with each weight. With the normal turned about
-    /// q (`NormalStep::AtQ`) the plane found for r is a fixed point for P(r) too, so only
-    /// the solver tolerance (1.5e-10·h, of which the point sees far less) and f64 sums
-    /// remain: measured ≤ 1e-13·h, asserted 1e-11·h. The thesis's literal plane search
-    /// (`NormalStep::OnPlane`) is not an exact projection (see its docs): measured up to
-    /// 1.4e-8·h, asserted 1e-7·h.
+    /// q (`NormalStep::AtQ`, the default) the plane found for r is a fixed point for P(r)
+    /// too, so only the solver tolerance (1.5e-10·h, of which the point sees far less) and
+    /// f64 sums remain: measured ≤ 1e-13·h, asserted 1e-11·h. The thesis's literal plane
+    /// search (`NormalStep::OnPlane`, `ThesisSolver::literal()`) is not an exact projection
+    /// (see its docs): measured up to 1.4e-8·h, asserted 1e-7·h.
     #[test]
     fn thesis_projection_is_idempotent(theta in 0.1f64..3.0, phi in 0.0f64..6.2, off in -0.3f64..0.3, w in 0usize..3, exact in proptest::bool::ANY) {
         let (pts, radius) = sphere_setup();
@@ -59,7 +59,7 @@ proptest! {
             _ => Box::new(Interpolating::new(h, Epsilon::Constant(0.5)).unwrap()),
         };
         let h = weight.h();
-        let (solver, bound) = if exact { (ThesisSolver::exact_projection(), 1e-11) } else { (ThesisSolver::default(), 1e-7) };
+        let (solver, bound) = if exact { (ThesisSolver::default(), 1e-11) } else { (ThesisSolver::literal(), 1e-7) };
         let s = MlsSurface::new(&pts, &index, weight, solver, Degree::new(2).unwrap()).unwrap();
         let r = polar(theta, phi, 1.0 + off * h);
         let p1 = s.project(&r).unwrap();

@@ -4,8 +4,7 @@ use nalgebra::Vector3;
 use pss_core::Real;
 
 use super::{
-    Neighbourhood, ReferenceDomain, ReferencePlane, covariance, orient, require_plane_neighbours,
-    smallest_eigenvector,
+    Neighbourhood, ReferenceDomain, ReferencePlane, moments, orient, smallest_eigenvector,
 };
 use crate::error::MlsError;
 use crate::weight::Weight;
@@ -32,13 +31,11 @@ impl<S: Real> ReferenceDomain<S> for FixedPlane {
         weight: &W,
     ) -> Result<ReferencePlane, MlsError> {
         let origin = Vector3::zeros();
-        require_plane_neighbours(hood, weight, &origin)?;
+        let m = moments(hood, weight, &origin);
+        m.require_plane(hood.at)?;
         let normal = match hood.hint {
             Some(n) => n,
-            None => orient(
-                smallest_eigenvector(&covariance(hood, weight, &origin), hood.at)?,
-                None,
-            ),
+            None => orient(smallest_eigenvector(&m.second, hood.at)?, None),
         };
         Ok(ReferencePlane {
             offset: origin,

@@ -135,22 +135,53 @@ fn require_plane_neighbours<S: Real, W: Weight<S> + ?Sized>(
     Ok(())
 }
 
-/// The weighted covariance of the offsets about `centre` (an offset from r), with weights
-/// θ(‖p_i − r‖) measured from r: B of Eq. 2.5 for `centre` = 0.
-fn covariance<S: Real, W: Weight<S> + ?Sized>(
+/// Weighted moments of the neighbourhood about c = q − r, weights θ(‖p_i − q‖) measured
+/// from q = r + c: the number of neighbours of non-zero weight, Σ θ_i, Σ θ_i d_i and
+/// B = Σ θ_i d_i d_iᵀ with d_i = p_i − q (Eq. 2.5 about q; about r for c = 0). One pass.
+struct Moments {
+    live: usize,
+    sum: f64,
+    first: Vector3<f64>,
+    second: Matrix3<f64>,
+}
+
+fn moments<S: Real, W: Weight<S> + ?Sized>(
     hood: &Neighbourhood<'_>,
     weight: &W,
-    centre: &Vector3<f64>,
-) -> Matrix3<f64> {
-    let mut b = Matrix3::zeros();
+    c: &Vector3<f64>,
+) -> Moments {
+    let mut m = Moments {
+        live: 0,
+        sum: 0.0,
+        first: Vector3::zeros(),
+        second: Matrix3::zeros(),
+    };
     for (k, o) in hood.offsets.iter().enumerate() {
-        let (_, w, _) = hood.weight_at(weight, k, o);
+        let d = o - c;
+        let (_, w, _) = hood.weight_at(weight, k, &d);
         if w > 0.0 {
-            let d = o - centre;
-            b.ger(w, &d, &d, 1.0);
+            m.live += 1;
+            m.sum += w;
+            m.first += d * w;
+            m.second.ger(w, &d, &d, 1.0);
         }
     }
-    b
+    m
+}
+
+impl Moments {
+    /// Fails unless at least [`MIN_PLANE_NEIGHBOURS`] neighbours have weight.
+    fn require_plane(&self, at: QueryPoint) -> Result<(), MlsError> {
+        if self.live < MIN_PLANE_NEIGHBOURS {
+            return Err(MlsError::TooFewNeighbours {
+                at,
+                found: self.live,
+                needed: MIN_PLANE_NEIGHBOURS,
+                step: "the reference plane".into(),
+            });
+        }
+        Ok(())
+    }
 }
 
 /// The eigenvector of the smallest eigenvalue of a symmetric positive semi-definite `b`
@@ -191,8 +222,9 @@ pub fn orient(n: Vector3<f64>, hint: Option<&Vector3<f64>>) -> Vector3<f64> {
 }
 
 /// Finds a root of `f` between `a` and `b`, where `f(a)` and `f(b)` have opposite signs, to
-/// an interval narrower than `tol`: the Illinois variant of regula falsi, with a bisection
-/// every third step so the interval at least halves every three evaluations.
+/// an interval narrower than `tol`: the Illinois variant of regula falsi (superlinear, about
+/// 1.44 per evaluation), safeguarded by a bisection whenever two steps have not halved the
+/// interval, so that it at least halves every three evaluations (Press et al. §9.2–9.3).
 fn find_root(
     mut f: impl FnMut(f64) -> f64,
     (mut a, mut fa): (f64, f64),
@@ -201,12 +233,17 @@ fn find_root(
 ) -> f64 {
     // 200 steps take any bracket of f64 numbers below any tolerance.
     let mut side = 0;
-    for step in 0..200 {
-        if (b - a).abs() <= tol {
+    // The interval width two steps ago and one step ago.
+    let mut widths = [f64::INFINITY; 2];
+    for _ in 0..200 {
+        let width = (b - a).abs();
+        if width <= tol {
             break;
         }
         let secant = (a * fb - b * fa) / (fb - fa);
-        let c = if step % 3 == 2 || !(secant - a.min(b) > 0.0 && a.max(b) - secant > 0.0) {
+        let stalled = width > 0.5 * widths[0];
+        widths = [widths[1], width];
+        let c = if stalled || !(secant - a.min(b) > 0.0 && a.max(b) - secant > 0.0) {
             0.5 * (a + b)
         } else {
             secant

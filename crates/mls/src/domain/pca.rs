@@ -1,11 +1,10 @@
 //! One weighted-PCA plane at r, as PCL's `MovingLeastSquares` computes it.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
 use super::{
-    Neighbourhood, ReferenceDomain, ReferencePlane, covariance, orient, require_plane_neighbours,
-    smallest_eigenvector,
+    Neighbourhood, ReferenceDomain, ReferencePlane, moments, orient, smallest_eigenvector,
 };
 use crate::error::MlsError;
 use crate::weight::Weight;
@@ -28,17 +27,20 @@ impl<S: Real> ReferenceDomain<S> for PcaPlane {
         hood: &Neighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError> {
-        let origin = Vector3::zeros();
-        require_plane_neighbours(hood, weight, &origin)?;
-        let mut centroid = Vector3::zeros();
-        let mut total = 0.0;
+        let m = moments(hood, weight, &Vector3::zeros());
+        m.require_plane(hood.at)?;
+        let centroid = m.first / m.sum;
+        // The covariance about the centroid in a second pass, Σ θ_i (p_i − c)(p_i − c)ᵀ:
+        // B_r − (Σ θ_i) c cᵀ from the first would cancel, and the down-sampler's error
+        // bounds are sensitive to the last bits of the normal.
+        let mut b = Matrix3::zeros();
         for (k, o) in hood.offsets.iter().enumerate() {
             let (_, w, _) = hood.weight_at(weight, k, o);
-            centroid += o * w;
-            total += w;
+            if w > 0.0 {
+                let d = o - centroid;
+                b.ger(w, &d, &d, 1.0);
+            }
         }
-        centroid /= total;
-        let b = covariance(hood, weight, &centroid);
         let normal = orient(smallest_eigenvector(&b, hood.at)?, hood.hint.as_ref());
         Ok(ReferencePlane {
             offset: normal * normal.dot(&centroid),

@@ -4,7 +4,7 @@ use nalgebra::Vector3;
 use pss_core::Real;
 
 use super::{
-    Neighbourhood, ReferenceDomain, ReferencePlane, covariance, find_root, orient,
+    Neighbourhood, ReferenceDomain, ReferencePlane, find_root, moments, orient,
     require_plane_neighbours, smallest_eigenvector,
 };
 use crate::error::MlsError;
@@ -16,10 +16,13 @@ use crate::weight::Weight;
 const SCAN_INTERVALS: usize = 8;
 /// Conjugate-gradient steps per plane minimisation (the problem is two-dimensional).
 const MAX_CG_STEPS: usize = 8;
-/// Largest tangential move of the normal chart in one plane minimisation, ‖(a, b)‖ ≤ 0.5
-/// (about 27°); a longer move is finished by the next outer iteration.
+/// Largest tangential move of the normal chart in one normal step, ‖(a, b)‖ ≤ 0.5 (about
+/// 27°); a longer move is finished by the next outer iteration.
 const CHART_MAX: f64 = 0.5;
-/// First trial step of a line search, in chart units (radians, near the origin).
+/// Most steps of one t-minimisation before it gives up and scans the bracket.
+const MAX_T_STEPS: usize = 60;
+/// First trial step of the first line search, in chart units (radians, near the origin);
+/// later line searches start from the length of the previous step.
 const INITIAL_STEP: f64 = 0.05;
 
 /// The thesis's solver for the reference plane (section 2.2.3): minimises Eq. 2.2,
@@ -28,30 +31,45 @@ const INITIAL_STEP: f64 = 0.05;
 ///
 /// 1. The initial normal is the hint where one is given, otherwise the eigenvector of the
 ///    smallest eigenvalue of the weighted covariance B about r (Eqs. 2.5, 2.6); t = 0.
-/// 2. With n fixed, t is minimised over the bracket [−h/2, h/2]: ∂E/∂t (Eq. 2.7, here for
-///    any weight and normalised by Σ θ_i) is scanned at 9 points, every sign change from −
-///    to + is refined by a derivative root finder (Illinois regula falsi with bisection
-///    safeguards, in the spirit of Press et al. §10.3), and the local minimum with the
-///    smallest |t| is taken. No minimum in the bracket is [`MlsError::NoMinimum`].
-/// 3. q is moved on the current plane H = (t, n) by Polak–Ribière conjugate gradients, and
-///    the new q gives the new pair (t, n) = (±‖q − r‖, (q − r)/t). The plane is charted as
-///    q = r + t·(n + a u + b v), (u, v) the tangents of n: this is the thesis's point
-///    q + t·(a u + b v) on H, written in units of t, so that it stays well defined at t = 0,
-///    where H shrinks to r and the step is Eq. 2.6's minimisation over the normal.
+/// 2. With n fixed, t is minimised. The first time, over the whole bracket [−h/2, h/2]:
+///    ∂E/∂t (Eq. 2.7, here for any weight and normalised by Σ θ_i) is scanned at 9 points,
+///    every sign change from − to + is refined by a derivative root finder (Illinois regula
+///    falsi with bisection safeguards, in the spirit of Press et al. §10.3), and the local
+///    minimum with the smallest |t| is taken. No minimum in the bracket is
+///    [`MlsError::NoMinimum`]. Afterwards the minimum moves little from one iteration to the
+///    next, so it is tracked: from the previous t, a Newton step with ∂²E/∂t² ≈ 2 (exact
+///    for constant weights) and, if needed, steps doubling in the downhill direction bracket
+///    the sign change of ∂E/∂t, which the same root finder refines. Only if that leaves the
+///    bracket ±h/2 is the whole bracket scanned again.
+/// 3. The normal is minimised with q fixed or on the plane, by [`ThesisSolver::normal_step`]:
 ///
-///    That is the thesis's scheme ([`NormalStep::OnPlane`], the default). It is not an exact
-///    projection: the stationarity it reaches depends on r through the chart (q moves with
-///    the normal by t·δn), so the plane found from P(r) differs slightly from the one found
-///    from r (as Amenta and Kil, "Defining point-set surfaces", 2004, observed of this
-///    definition). The tests measure ‖P(P(r)) − P(r)‖ ≲ 2·10⁻⁸·h. [`NormalStep::AtQ`]
-///    instead minimises over n with q fixed (weights and lever arm both at q), whose fixed
-///    points depend on q alone: an exact projection, to the solver tolerance.
+///    - [`NormalStep::AtQ`] (the default) turns n about the current q: weights θ(‖p_i − q‖)
+///      and lever arms p_i − q are then both fixed, and E is the Rayleigh quotient of the
+///      weighted covariance about q, so its minimiser is Eq. 2.6 with r replaced by q: the
+///      eigenvector of the smallest eigenvalue, found directly. The next t-step moves q
+///      along the new normal. Its fixed points depend on q alone, so P(P(r)) = P(r) to the
+///      solver tolerance: an exact projection, as section 2.2.2 requires (the tests
+///      measure ≤ 10⁻¹³·h).
+///    - [`NormalStep::OnPlane`] is the thesis's literal scheme: q is moved on the current
+///      plane H = (t, n) by Polak–Ribière conjugate gradients, and the new q gives the new
+///      pair (t, n) = (±‖q − r‖, (q − r)/t). The plane is charted as
+///      q = r + t·(n + a u + b v), (u, v) the tangents of n: this is the thesis's point
+///      q + t·(a u + b v) on H, written in units of t, so that it stays well defined at
+///      t = 0. It is not an exact projection: the stationarity it reaches depends on r
+///      through the chart (q moves with the normal by t·δn), so the plane found from P(r)
+///      differs slightly from the one found from r (as Amenta and Kil, "Defining point-set
+///      surfaces", 2004, observed of this definition); the tests measure
+///      ‖P(P(r)) − P(r)‖ ≲ 2·10⁻⁸·h.
+///
+///    Either step turns n by at most atan(0.5) ≈ 27° per iteration.
 /// 4. Steps 2–3 repeat until t, n (times h) and q each change by less than the tolerance ε,
 ///    or `max_iterations` is reached (reported, not an error: see
 ///    [`ReferencePlane::converged`]).
+///
+/// Every step sums over the neighbourhood as given, in its order, and allocates nothing.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ThesisSolver {
-    /// How step 3 moves the normal. Default [`NormalStep::OnPlane`], the thesis's.
+    /// How step 3 moves the normal. Default [`NormalStep::AtQ`], the exact projection.
     pub normal_step: NormalStep,
     /// Most outer iterations (steps 2–3). Default 50.
     pub max_iterations: usize,
@@ -63,7 +81,7 @@ pub struct ThesisSolver {
 impl Default for ThesisSolver {
     fn default() -> Self {
         ThesisSolver {
-            normal_step: NormalStep::OnPlane,
+            normal_step: NormalStep::AtQ,
             max_iterations: 50,
             tolerance: None,
         }
@@ -73,19 +91,25 @@ impl Default for ThesisSolver {
 /// How the thesis solver's step 3 minimises over the normal.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NormalStep {
-    /// q moves on the current plane H = (t, n) and the normal follows it,
-    /// n = (q − r)/‖q − r‖ (section 2.2.3, literally).
-    OnPlane,
-    /// n turns about the current q, which stays fixed; the next t-step then moves q along
-    /// the new normal. An exact projection.
+    /// n turns about the current q, which stays fixed (a direct eigenvector solve); the next
+    /// t-step then moves q along the new normal. An exact projection; the default.
     AtQ,
+    /// q moves on the current plane H = (t, n) and the normal follows it,
+    /// n = (q − r)/‖q − r‖ (section 2.2.3, literally), by conjugate gradients. Not exactly
+    /// idempotent (≲ 2·10⁻⁸·h).
+    OnPlane,
 }
 
 impl ThesisSolver {
-    /// The solver with [`NormalStep::AtQ`]: an exact projection.
+    /// The solver with [`NormalStep::AtQ`], an exact projection: the default.
     pub fn exact_projection() -> Self {
+        Self::default()
+    }
+
+    /// The thesis's literal scheme, [`NormalStep::OnPlane`].
+    pub fn literal() -> Self {
         ThesisSolver {
-            normal_step: NormalStep::AtQ,
+            normal_step: NormalStep::OnPlane,
             ..Self::default()
         }
     }
@@ -93,14 +117,18 @@ impl ThesisSolver {
 
 impl<S: Real> ReferenceDomain<S> for ThesisSolver {
     fn reach(&self) -> f64 {
-        // |t| ≤ h/2 and the chart's ‖(a, b)‖ ≤ CHART_MAX.
-        0.5 * (1.0 + CHART_MAX * CHART_MAX).sqrt()
+        match self.normal_step {
+            // q = r + t n with |t| ≤ h/2: the normal step keeps q where it is.
+            NormalStep::AtQ => 0.5,
+            // |t| ≤ h/2 and the chart's ‖(a, b)‖ ≤ CHART_MAX.
+            NormalStep::OnPlane => 0.5 * (1.0 + CHART_MAX * CHART_MAX).sqrt(),
+        }
     }
 
     fn max_displacement(&self) -> Option<f64> {
-        // The bracket assumes r within h/2 of its projection; the chart lets q reach a
-        // little farther, and so may P(r).
-        Some(<Self as ReferenceDomain<S>>::reach(self))
+        // The bracket assumes r within h/2 of its projection; the polynomial may move P(r)
+        // a little beyond q, as the literal chart may move q itself.
+        Some(0.5 * (1.0 + CHART_MAX * CHART_MAX).sqrt())
     }
 
     fn find<W: Weight<S> + ?Sized>(
@@ -113,24 +141,29 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             .tolerance
             .unwrap_or_else(|| 0.01 * S::EPSILON.as_f64().sqrt());
         let tol = rel * h;
-        let origin = Vector3::zeros();
-        require_plane_neighbours(hood, weight, &origin)?;
+        let start = moments(hood, weight, &Vector3::zeros());
+        start.require_plane(hood.at)?;
         let mut n = match hood.hint {
             Some(n) => n,
-            None => smallest_eigenvector(&covariance(hood, weight, &origin), hood.at)?,
+            None => smallest_eigenvector(&start.second, hood.at)?,
         };
         let mut t = 0.0;
         let mut iterations = 0;
         let mut converged = false;
+        // The length of the last conjugate-gradient step, the next line search's first trial.
+        let mut cg_step = INITIAL_STEP;
         while iterations < self.max_iterations {
+            let t1 = track_t(hood, weight, &n, t, tol);
             iterations += 1;
-            let t1 = minimise_t(hood, weight, &n, tol).ok_or(MlsError::NoMinimum {
-                at: hood.at,
-                half_bracket: 0.5 * h,
-            })?;
+            let t1 =
+                t1.or_else(|| minimise_t(hood, weight, &n, tol))
+                    .ok_or(MlsError::NoMinimum {
+                        at: hood.at,
+                        half_bracket: 0.5 * h,
+                    })?;
             let (n2, t2) = match self.normal_step {
-                NormalStep::OnPlane => minimise_on_plane(hood, weight, &n, t1, rel, false),
-                NormalStep::AtQ => minimise_on_plane(hood, weight, &n, t1, rel, true),
+                NormalStep::AtQ => turn_about_q(hood, weight, &n, t1),
+                NormalStep::OnPlane => minimise_on_plane(hood, weight, &n, t1, rel, &mut cg_step),
             };
             let dq = (n2 * t2 - n * t).norm();
             let dn = (n2 - n).norm() * h;
@@ -217,9 +250,113 @@ fn minimise_t<S: Real, W: Weight<S> + ?Sized>(
     best
 }
 
-/// E and its gradient over the chart (a, b) of the plane through r + t0·n0: the normal is
-/// n = m/‖m‖ and q = base + t0·m, with m = n0 + a u + b v (base = r for the plane search;
-/// base = the current q and t0 = 0 to turn n about q).
+/// The local minimum of E(t) reached downhill from `t0`, to within `tol`: a Newton step
+/// with ∂²E/∂t² ≈ 2 (exact for constant weights, where ∂E/∂t = −2(h̄ − t), h̄ the weighted
+/// mean height), then secant steps on ∂E/∂t (Eq. 2.7), kept inside the bracket of the sign
+/// change from − to + once one is known (bisecting where a secant step leaves it) and
+/// doubling downhill before that. Stops when a step is shorter than `tol`. `None` when the
+/// search leaves [−h/2, h/2] or meets a point without neighbours, for the caller to scan
+/// the whole bracket instead.
+fn track_t<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    n: &Vector3<f64>,
+    t0: f64,
+    tol: f64,
+) -> Option<f64> {
+    let half = 0.5 * hood.h;
+    let slope = |t: f64| energy_t(hood, weight, n, t).map(|e| e.1);
+    // The sign change of a minimum lies in (lo, hi): ∂E/∂t < 0 at lo, > 0 at hi.
+    let (mut lo, mut hi) = (-half, half);
+    let (mut lo_seen, mut hi_seen) = (false, false);
+    let (mut a, mut sa) = (t0, slope(t0)?);
+    let mut x = t0 - 0.5 * sa;
+    for _ in 0..MAX_T_STEPS {
+        if sa == 0.0 {
+            return Some(a);
+        }
+        if sa < 0.0 && a >= lo {
+            (lo, lo_seen) = (a, true);
+        } else if sa > 0.0 && a <= hi {
+            (hi, hi_seen) = (a, true);
+        }
+        let bracketed = lo_seen && hi_seen && lo < hi;
+        if !(x > lo && x < hi) {
+            x = if bracketed {
+                0.5 * (lo + hi)
+            } else if sa < 0.0 {
+                // Downhill is up in t; the bracket's end is a last resort.
+                if lo >= half {
+                    return None;
+                }
+                x.clamp(a, half)
+            } else {
+                if hi <= -half {
+                    return None;
+                }
+                x.clamp(-half, a)
+            };
+        }
+        if (x - a).abs() < tol {
+            return Some(x);
+        }
+        let sx = slope(x)?;
+        let curvature = (sx - sa) / (x - a);
+        let next = if curvature > 0.0 {
+            x - sx / curvature
+        } else {
+            // Not convex here: double the step downhill.
+            x + 2.0 * (x - a).abs() * if sx < 0.0 { 1.0 } else { -1.0 }
+        };
+        (a, sa) = (x, sx);
+        x = next;
+        if (x - a).abs() < tol && (!bracketed || (x > lo && x < hi)) {
+            return Some(x);
+        }
+        if a.abs() >= half && ((a > 0.0 && sa < 0.0) || (a < 0.0 && sa > 0.0)) {
+            // At the bracket's end and still downhill outwards: no minimum inside.
+            return None;
+        }
+    }
+    None
+}
+
+/// The normal step of [`NormalStep::AtQ`]: with q = r + t0·n0 fixed, E(n) is the Rayleigh
+/// quotient nᵀ B_q n / Σ θ_i of the weighted covariance B_q = Σ θ_i (p_i − q)(p_i − q)ᵀ,
+/// θ_i = θ(‖p_i − q‖) (Eq. 2.5 about q), minimised by its eigenvector of the smallest
+/// eigenvalue (Eq. 2.6), turned towards n0 and by at most atan([`CHART_MAX`]) from it.
+/// Returns the new (n, t), t = ⟨q − r, n⟩ the signed distance from r to the new plane. A
+/// degenerate B_q (no single smallest eigenvalue) leaves n as it is.
+fn turn_about_q<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    n0: &Vector3<f64>,
+    t0: f64,
+) -> (Vector3<f64>, f64) {
+    let b = moments(hood, weight, &(n0 * t0)).second;
+    let Ok(mut n) = smallest_eigenvector(&b, hood.at) else {
+        return (*n0, t0);
+    };
+    let cos = n.dot(n0);
+    if cos < 0.0 {
+        n = -n;
+    }
+    // tan of the angle to n0 beyond CHART_MAX: take the chart point at CHART_MAX instead.
+    let tangential = n - n0 * cos.abs();
+    let tan = tangential.norm() / cos.abs();
+    if tan.is_nan() || tan > CHART_MAX {
+        let dir = tangential.normalize();
+        n = if dir.iter().all(|c| c.is_finite()) {
+            (n0 + dir * CHART_MAX).normalize()
+        } else {
+            *n0
+        };
+    }
+    (n, t0 * n0.dot(&n))
+}
+
+/// E and its gradient over the chart (a, b) of the plane H = (t0, n0) through r + t0·n0:
+/// the normal is n = m/‖m‖ and q = r + t0·m, with m = n0 + a u + b v.
 fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
     hood: &Neighbourhood<'_>,
     weight: &W,
@@ -229,7 +366,7 @@ fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
     let m = chart.n0 + chart.u * x[0] + chart.v * x[1];
     let s = m.norm();
     let n = m / s;
-    let c = chart.base + m * chart.t0;
+    let c = m * chart.t0;
     // ⟨n, u⟩ and ⟨n, v⟩: u, v are orthonormal and orthogonal to n0.
     let (nu, nv) = (x[0] / s, x[1] / s);
     let (mut sw, mut sn) = (0.0, 0.0);
@@ -263,9 +400,8 @@ fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
     (sn / sw, [g(0), g(1)])
 }
 
-/// The chart of the current plane H = (t0, n0), about `base` (an offset from r).
+/// The chart of the current plane H = (t0, n0).
 struct Chart {
-    base: Vector3<f64>,
     n0: Vector3<f64>,
     u: Vector3<f64>,
     v: Vector3<f64>,
@@ -276,36 +412,21 @@ fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[0] + a[1] * b[1]
 }
 
-/// Minimises E over q on the plane H = (t0, n0) by Polak–Ribière conjugate gradients in the
-/// chart (a, b), to steps shorter than `tol` (radians); with `at_q`, turns n about the
-/// fixed q = r + t0·n0 instead. Returns the new (n, t), t the signed distance from r to q
-/// along n.
+/// The normal step of [`NormalStep::OnPlane`]: minimises E over q on the plane
+/// H = (t0, n0) by Polak–Ribière conjugate gradients in the chart (a, b), to steps shorter
+/// than `tol` (radians). Each line search starts from the length of the previous step,
+/// `step` (kept across calls), doubling until the directional derivative turns positive,
+/// and the root finder refines it. Returns the new (n, t), t = ‖q − r‖ signed along n.
 fn minimise_on_plane<S: Real, W: Weight<S> + ?Sized>(
     hood: &Neighbourhood<'_>,
     weight: &W,
     n0: &Vector3<f64>,
     t0: f64,
     tol: f64,
-    at_q: bool,
+    step: &mut f64,
 ) -> (Vector3<f64>, f64) {
     let (u, v) = tangents(n0);
-    let chart = if at_q {
-        Chart {
-            base: n0 * t0,
-            n0: *n0,
-            u,
-            v,
-            t0: 0.0,
-        }
-    } else {
-        Chart {
-            base: Vector3::zeros(),
-            n0: *n0,
-            u,
-            v,
-            t0,
-        }
-    };
+    let chart = Chart { n0: *n0, u, v, t0 };
     let grad = |x: [f64; 2]| energy_plane(hood, weight, &chart, x).1;
     let mut x = [0.0; 2];
     let mut g = grad(x);
@@ -332,7 +453,7 @@ fn minimise_on_plane<S: Real, W: Weight<S> + ?Sized>(
             break;
         }
         let phi = |alpha: f64| dot(grad([x[0] + alpha * d[0], x[1] + alpha * d[1]]), d);
-        let mut hi = (INITIAL_STEP / len).min(alpha_max);
+        let mut hi = (step.max(tol) / len).min(alpha_max);
         let mut slope_hi = phi(hi);
         while slope_hi < 0.0 && hi < alpha_max {
             hi = (2.0 * hi).min(alpha_max);
@@ -344,6 +465,7 @@ fn minimise_on_plane<S: Real, W: Weight<S> + ?Sized>(
             find_root(phi, (0.0, slope0), (hi, slope_hi), tol / len)
         };
         x = [x[0] + alpha * d[0], x[1] + alpha * d[1]];
+        *step = (alpha * len).max(INITIAL_STEP * 1e-3);
         let g_new = grad(x);
         let beta = (dot(g_new, [g_new[0] - g[0], g_new[1] - g[1]]) / dot(g, g)).max(0.0);
         d = [-g_new[0] + beta * d[0], -g_new[1] + beta * d[1]];
@@ -354,12 +476,7 @@ fn minimise_on_plane<S: Real, W: Weight<S> + ?Sized>(
     }
     let m = chart.n0 + chart.u * x[0] + chart.v * x[1];
     let s = m.norm();
-    let n = m / s;
-    if at_q {
-        (n, t0 * n0.dot(&n))
-    } else {
-        (n, t0 * s)
-    }
+    (m / s, t0 * s)
 }
 
 #[cfg(test)]
@@ -405,13 +522,7 @@ mod tests {
             // Central differences: O(step²) ≈ 1e-12 truncation plus ~1e-10 cancellation.
             assert!((num - e(t).1).abs() < 1e-7, "t {t}: {num} vs {}", e(t).1);
             let (u, v) = tangents(&n);
-            let chart = Chart {
-                base: Vector3::new(0.01, 0.02, -0.03),
-                n0: n,
-                u,
-                v,
-                t0: t,
-            };
+            let chart = Chart { n0: n, u, v, t0: t };
             let x = [0.05, -0.03];
             let (_, g) = energy_plane(&hood, &w, &chart, x);
             for i in 0..2 {
