@@ -4,10 +4,13 @@ mod compare;
 mod convert;
 mod demo;
 mod denoise;
+mod distance;
+mod downsample;
 mod info;
 mod noise;
 mod output;
 mod progress;
+mod upsample;
 
 use std::path::PathBuf;
 
@@ -52,6 +55,12 @@ pub enum Command {
     Noise(noise::NoiseArgs),
     /// Compare a denoised mesh with its ground truth: normal error, distance, volume.
     Compare(compare::CompareArgs),
+    /// Down-sample by least contribution to the MLS surface (thesis 2.4.1).
+    Downsample(downsample::DownsampleArgs),
+    /// Up-sample at the largest empty circles of local Voronoi diagrams (thesis 2.4.2).
+    Upsample(upsample::UpsampleArgs),
+    /// The sampled distance between two MLS surfaces: mean, RMS, max of the diagonal.
+    Distance(distance::DistanceArgs),
     /// Run the project's main job on the bundled data and report on each stage.
     Demo {
         /// Where to write the demo's outputs.
@@ -89,6 +98,9 @@ pub fn run(args: Args) -> Result<(), String> {
         Command::Denoise(a) => denoise::run(&a, quiet),
         Command::Noise(a) => noise::run(&a, quiet),
         Command::Compare(a) => compare::run(&a, quiet),
+        Command::Downsample(a) => downsample::run(&a, quiet),
+        Command::Upsample(a) => upsample::run(&a, quiet),
+        Command::Distance(a) => distance::run(&a, quiet),
         Command::Demo { output, data } => demo::run(&output, data.as_deref(), quiet),
     }
 }

@@ -1,0 +1,208 @@
+//! `pss distance A B`: the sampled distance between the MLS surfaces of two point sets
+//! (thesis sections 2.3 and 3.5), and the surface options shared by the resampling commands.
+
+use std::path::{Path, PathBuf};
+
+use pss_core::prelude::KdTreeIndex;
+use pss_core::{Point3, PointCloud};
+use pss_mls::resample::{DistanceOptions, SurfaceDistance, Uniformity, distance, uniformity};
+use pss_mls::{Degree, Gaussian, default_radius};
+use serde_json::json;
+
+use super::progress;
+
+/// Which reference domain the resampling commands use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DomainChoice {
+    /// The thesis's solver in its exact-projection mode (Eqs. 2.2, 2.5–2.7).
+    Thesis,
+    /// One weighted-PCA plane at r (PCL's MLS): fast.
+    Pca,
+    /// The plane through r (section 2.2.4's speed trade-off): fastest.
+    Fixed,
+}
+
+/// The MLS surface options of the resampling commands.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct SurfaceArgs {
+    /// The weight's neglect radius (default: 3.6 mean 6-neighbour spacings of the input).
+    #[arg(long)]
+    pub radius: Option<f64>,
+    /// The degree of the local polynomial.
+    #[arg(long, default_value_t = 2)]
+    pub degree: usize,
+}
+
+/// Runs `$body` with `$d` bound to the chosen domain's value.
+macro_rules! with_domain {
+    ($choice:expr, |$d:ident| $body:expr) => {
+        match $choice {
+            $crate::cli::distance::DomainChoice::Thesis => {
+                let $d = pss_mls::ThesisSolver::exact_projection();
+                $body
+            }
+            $crate::cli::distance::DomainChoice::Pca => {
+                let $d = pss_mls::PcaPlane;
+                $body
+            }
+            $crate::cli::distance::DomainChoice::Fixed => {
+                let $d = pss_mls::FixedPlane;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_domain;
+
+/// Reads the positions of a point set.
+pub(crate) fn read_points(path: &Path, quiet: bool) -> Result<PointCloud<f64>, String> {
+    let loaded =
+        progress::read::<f64>(path, quiet).map_err(|e| format!("{}: {e}", path.display()))?;
+    if loaded.model.points.is_empty() {
+        return Err(format!("{}: no points", path.display()));
+    }
+    Ok(loaded.model.points)
+}
+
+/// The Gaussian weight for `points`: from `radius`, or the default, printed unless quiet.
+pub(crate) fn weight_for(
+    points: &[Point3<f64>],
+    radius: Option<f64>,
+    what: &str,
+    quiet: bool,
+) -> Result<Gaussian<f64>, String> {
+    let radius = match radius {
+        Some(r) => r,
+        None => {
+            let r = default_radius(points, &KdTreeIndex::new(points)).map_err(|e| e.to_string())?;
+            if !quiet {
+                eprintln!(
+                    "{what}: radius = {r:.6} (default: {} mean 6-neighbour spacings), h = {:.6}",
+                    pss_mls::DEFAULT_RADIUS_FACTOR,
+                    r / 2.63
+                );
+            }
+            r
+        }
+    };
+    Gaussian::from_radius(radius).map_err(|e| e.to_string())
+}
+
+/// The degree, checked.
+pub(crate) fn degree(d: usize) -> Result<Degree, String> {
+    Degree::new(d).map_err(|e| e.to_string())
+}
+
+/// Uniformity as JSON.
+pub(crate) fn uniformity_json(u: &Uniformity) -> serde_json::Value {
+    json!({
+        "points": u.points,
+        "nn_min": u.min,
+        "nn_median": u.median,
+        "nn_mean": u.mean,
+        "nn_max": u.max,
+        "largest_empty_circle": u.largest_empty_circle,
+        "circle_to_spacing": u.circle_to_spacing,
+    })
+}
+
+/// Uniformity as one line.
+pub(crate) fn uniformity_line(label: &str, u: &Uniformity) -> String {
+    format!(
+        "{label}: {} points, nearest-neighbour distance min {:.3e} median {:.3e} max {:.3e}, largest empty circle {:.3e} = {:.2} mean spacings",
+        u.points, u.min, u.median, u.max, u.largest_empty_circle, u.circle_to_spacing
+    )
+}
+
+/// Uniformity of a set, as a string error.
+pub(crate) fn measure(points: &[Point3<f64>]) -> Result<Uniformity, String> {
+    uniformity(points, pss_mls::resample::DEFAULT_UNIFORMITY_NEIGHBOURS).map_err(|e| e.to_string())
+}
+
+/// The distance between the surfaces of `a` and `b`, each with its own radius unless one
+/// is given, with `domain`.
+pub(crate) fn surface_distance(
+    a: &[Point3<f64>],
+    b: &[Point3<f64>],
+    surface: SurfaceArgs,
+    domain: DomainChoice,
+    options: &DistanceOptions,
+    quiet: bool,
+) -> Result<SurfaceDistance, String> {
+    let wa = weight_for(a, surface.radius, "surface A", quiet)?;
+    let wb = weight_for(b, surface.radius, "surface B", quiet)?;
+    let degree = degree(surface.degree)?;
+    let (ia, ib) = (KdTreeIndex::new(a), KdTreeIndex::new(b));
+    with_domain!(domain, |d| {
+        let sa = pss_mls::MlsSurface::new(a, &ia, wa, d, degree).map_err(|e| e.to_string())?;
+        let sb = pss_mls::MlsSurface::new(b, &ib, wb, d, degree).map_err(|e| e.to_string())?;
+        distance(a, &sa, &sb, options).map_err(|e| e.to_string())
+    })
+}
+
+/// Distance figures as JSON.
+pub(crate) fn distance_json(d: &SurfaceDistance) -> serde_json::Value {
+    let [mean, rms, max] = d.relative();
+    json!({
+        "samples": d.samples,
+        "failed": d.failed,
+        "diagonal": d.diagonal,
+        "mean": d.mean, "rms": d.rms, "max": d.max,
+        "mean_relative": mean, "rms_relative": rms, "max_relative": max,
+    })
+}
+
+/// Arguments of `pss distance`.
+#[derive(clap::Args, Debug)]
+pub struct DistanceArgs {
+    /// The first point set: samples are drawn near its MLS surface.
+    pub a: PathBuf,
+    /// The second point set.
+    pub b: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// The reference domain of both surfaces.
+    #[arg(long, value_enum, default_value_t = DomainChoice::Thesis)]
+    pub domain: DomainChoice,
+    #[command(flatten)]
+    pub surface: SurfaceArgs,
+    /// Samples to draw (default: every point of A).
+    #[arg(long)]
+    pub samples: Option<usize>,
+    /// The seed of the sampling.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// `pss distance`.
+pub fn run(args: &DistanceArgs, quiet: bool) -> Result<(), String> {
+    let a = read_points(&args.a, quiet)?;
+    let b = read_points(&args.b, quiet)?;
+    let options = DistanceOptions {
+        samples: args.samples,
+        seed: args.seed,
+        ..DistanceOptions::default()
+    };
+    let d = surface_distance(
+        a.positions(),
+        b.positions(),
+        args.surface,
+        args.domain,
+        &options,
+        quiet,
+    )?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&distance_json(&d)).map_err(|e| e.to_string())?
+        );
+    } else {
+        let [mean, rms, max] = d.relative();
+        println!(
+            "{} samples ({} failed): mean {mean:.3e}, RMS {rms:.3e}, max {max:.3e} of the diagonal {:.6}",
+            d.samples, d.failed, d.diagonal
+        );
+    }
+    Ok(())
+}

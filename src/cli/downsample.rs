@@ -1,0 +1,212 @@
+//! `pss downsample IN -o OUT (--count N | --error E)`: down-sampling by least contribution
+//! (thesis section 2.4.1); also the demo's resampling stage.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use pss_io::{Model, WriteOptions};
+use pss_mls::resample::{
+    DistanceOptions, DownsampleOptions, Mls, UpsampleOptions, contribution_colors, diagonal,
+    downsample, upsample,
+};
+use serde_json::json;
+
+use super::distance::{
+    DomainChoice, SurfaceArgs, degree, distance_json, measure, read_points, surface_distance,
+    uniformity_json, uniformity_line, weight_for, with_domain,
+};
+
+/// Arguments of `pss downsample`.
+#[derive(clap::Args, Debug)]
+pub struct DownsampleArgs {
+    /// The point set to read.
+    pub input: PathBuf,
+    /// Where to write the kept points.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Stop when this many points remain.
+    #[arg(long, required_unless_present = "error")]
+    pub count: Option<usize>,
+    /// The error bound, as a fraction of the bounding-box diagonal: never move an input
+    /// point's projection by more than this.
+    #[arg(long)]
+    pub error: Option<f64>,
+    /// Project the points onto the MLS surface first (thesis Figure 2.7).
+    #[arg(long)]
+    pub project: bool,
+    /// Colour the kept points by contribution (thesis Figure 2.6): blue → cyan → green →
+    /// yellow → red from 0 to the error bound (or the 95th percentile of the contributions).
+    #[arg(long)]
+    pub colors: bool,
+    /// The reference domain of the contributions.
+    #[arg(long, value_enum, default_value_t = DomainChoice::Pca)]
+    pub domain: DomainChoice,
+    #[command(flatten)]
+    pub surface: SurfaceArgs,
+}
+
+/// `pss downsample`.
+pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
+    let cloud = read_points(&args.input, quiet)?;
+    let points = cloud.positions();
+    let diag = diagonal(points).map_err(|e| e.to_string())?;
+    let weight = weight_for(points, args.surface.radius, "input surface", quiet)?;
+    let degree = degree(args.surface.degree)?;
+    let options = DownsampleOptions {
+        count: args.count,
+        error: args.error.map(|e| e * diag),
+        project_first: args.project,
+    };
+    if !quiet {
+        eprintln!(
+            "defaults: domain {:?}, degree {}{}",
+            args.domain,
+            args.surface.degree,
+            options
+                .error
+                .map(|e| format!(", error bound {e:.3e} (diagonal {diag:.6})"))
+                .unwrap_or_default()
+        );
+        eprintln!("{}", uniformity_line("before", &measure(points)?));
+    }
+    let start = Instant::now();
+    let result = with_domain!(args.domain, |d| downsample(
+        points,
+        &Mls::new(weight, d, degree),
+        &options
+    ))
+    .map_err(|e| e.to_string())?;
+    let seconds = start.elapsed().as_secs_f64();
+    if !quiet {
+        eprintln!(
+            "kept {} of {} points in {seconds:.3} s (stop: {:?}; {} contributions computed, {} removals refused)",
+            result.kept.len(),
+            points.len(),
+            result.stop,
+            result.evaluations,
+            result.refused
+        );
+        eprintln!("{}", uniformity_line("after", &measure(&result.points)?));
+    }
+    let mut out = cloud.select(&result.kept).map_err(|e| e.to_string())?;
+    out.set_positions(result.points.clone())
+        .map_err(|e| e.to_string())?;
+    if args.colors {
+        let scale = options
+            .error
+            .unwrap_or_else(|| percentile(&result.contributions, 0.95));
+        out.set_colors(Some(contribution_colors(&result.contributions, scale)))
+            .map_err(|e| e.to_string())?;
+    }
+    pss_io::write(
+        &args.output,
+        &Model::from_points(out),
+        &WriteOptions::default(),
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// The `q` quantile of the finite values (0 if none).
+fn percentile(values: &[f64], q: f64) -> f64 {
+    let mut v: Vec<f64> = values.iter().copied().filter(|c| c.is_finite()).collect();
+    v.sort_unstable_by(f64::total_cmp);
+    v.get(((v.len() as f64 - 1.0) * q).round().max(0.0) as usize)
+        .copied()
+        .unwrap_or(0.0)
+}
+
+/// The demo's resampling stage: down-samples `input` (the bunny) to 10,000 points with the
+/// fast PCA domain, writing `bunny_10k.ply` coloured by contribution; up-samples the result's
+/// first 2,000 points to a circle bound of one input spacing (`upsampled.ply`); and reports
+/// the surface distance of each to the input, timings and uniformity.
+#[allow(dead_code)] // Called by `pss demo` (src/cli/demo.rs) once its owner wires the stage.
+pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_json::Value, String> {
+    let cloud = read_points(input, quiet)?;
+    let points = cloud.positions();
+    let weight = weight_for(points, None, "bunny surface", quiet)?;
+    let degree = degree(2)?;
+    let mls = Mls::new(weight, pss_mls::PcaPlane, degree);
+    let target = 10_000.min(points.len());
+    let start = Instant::now();
+    let down =
+        downsample(points, &mls, &DownsampleOptions::count(target)).map_err(|e| e.to_string())?;
+    let down_s = start.elapsed().as_secs_f64();
+    let mut out = cloud.select(&down.kept).map_err(|e| e.to_string())?;
+    let scale = percentile(&down.contributions, 0.95);
+    out.set_colors(Some(contribution_colors(&down.contributions, scale)))
+        .map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(out_dir).map_err(|e| e.to_string())?;
+    pss_io::write(
+        &out_dir.join("bunny_10k.ply"),
+        &Model::from_points(out),
+        &WriteOptions::default(),
+    )
+    .map_err(|e| e.to_string())?;
+    let surface = SurfaceArgs {
+        radius: None,
+        degree: 2,
+    };
+    let options = DistanceOptions::default();
+    let down_d = surface_distance(
+        points,
+        &down.points,
+        surface,
+        DomainChoice::Pca,
+        &options,
+        true,
+    )?;
+    // Up-sampling: a sparse subset, filled back to the input's spacing.
+    let sparse: Vec<_> = down.points.iter().step_by(5).copied().collect();
+    let spacing = measure(points)?.mean;
+    let sparse_weight = weight_for(&sparse, None, "sparse surface", true)?;
+    let start = Instant::now();
+    let up = upsample(
+        &sparse,
+        &Mls::new(sparse_weight, pss_mls::PcaPlane, degree),
+        &UpsampleOptions::new(spacing),
+    )
+    .map_err(|e| e.to_string())?;
+    let up_s = start.elapsed().as_secs_f64();
+    let up_cloud = pss_core::PointCloud::new(up.points.clone()).map_err(|e| e.to_string())?;
+    pss_io::write(
+        &out_dir.join("upsampled.ply"),
+        &Model::from_points(up_cloud),
+        &WriteOptions::default(),
+    )
+    .map_err(|e| e.to_string())?;
+    let up_d = surface_distance(
+        points,
+        &up.points,
+        surface,
+        DomainChoice::Pca,
+        &options,
+        true,
+    )?;
+    let report = json!({
+        "downsample": {
+            "input": points.len(), "kept": down.kept.len(), "seconds": down_s,
+            "evaluations": down.evaluations,
+            "distance_to_input": distance_json(&down_d),
+            "uniformity_before": uniformity_json(&measure(points)?),
+            "uniformity_after": uniformity_json(&measure(&down.points)?),
+        },
+        "upsample": {
+            "input": sparse.len(), "output": up.points.len(), "seconds": up_s,
+            "points_per_second": up.inserted as f64 / up_s.max(1e-9),
+            "circle_bound": spacing,
+            "distance_to_input": distance_json(&up_d),
+            "uniformity_before": uniformity_json(&measure(&sparse)?),
+            "uniformity_after": uniformity_json(&measure(&up.points)?),
+        },
+    });
+    if !quiet {
+        eprintln!(
+            "resample: bunny {} → {} in {down_s:.2} s; {} → {} up-sampled in {up_s:.2} s",
+            points.len(),
+            down.kept.len(),
+            sparse.len(),
+            up.points.len()
+        );
+    }
+    Ok(report)
+}

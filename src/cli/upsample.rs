@@ -1,0 +1,83 @@
+//! `pss upsample IN -o OUT --spacing S`: up-sampling at the largest empty circles of local
+//! Voronoi diagrams (thesis section 2.4.2).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use pss_core::PointCloud;
+use pss_io::{Model, WriteOptions};
+use pss_mls::resample::{Mls, UpsampleOptions, upsample};
+
+use super::distance::{
+    DomainChoice, SurfaceArgs, degree, measure, read_points, uniformity_line, weight_for,
+    with_domain,
+};
+
+/// Arguments of `pss upsample`.
+#[derive(clap::Args, Debug)]
+pub struct UpsampleArgs {
+    /// The point set to read.
+    pub input: PathBuf,
+    /// Where to write the input and the inserted points.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Stop when no empty circle on the surface has a radius above this (the thesis's
+    /// threshold); the spacing ends between about S and 1.7·S.
+    #[arg(long)]
+    pub spacing: f64,
+    /// The seed of the random choice of points.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Neighbours in each local Delaunay triangulation.
+    #[arg(long, default_value_t = pss_mls::resample::DEFAULT_UPSAMPLE_NEIGHBOURS)]
+    pub neighbours: usize,
+    /// The reference domain of the projections.
+    #[arg(long, value_enum, default_value_t = DomainChoice::Pca)]
+    pub domain: DomainChoice,
+    #[command(flatten)]
+    pub surface: SurfaceArgs,
+}
+
+/// `pss upsample`.
+pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
+    let cloud = read_points(&args.input, quiet)?;
+    let points = cloud.positions();
+    let weight = weight_for(points, args.surface.radius, "input surface", quiet)?;
+    let degree = degree(args.surface.degree)?;
+    let options = UpsampleOptions {
+        seed: args.seed,
+        neighbours: args.neighbours,
+        ..UpsampleOptions::new(args.spacing)
+    };
+    if !quiet {
+        eprintln!(
+            "defaults: domain {:?}, degree {}, seed {}, {} neighbours",
+            args.domain, args.surface.degree, args.seed, args.neighbours
+        );
+        eprintln!("{}", uniformity_line("before", &measure(points)?));
+    }
+    let start = Instant::now();
+    let result = with_domain!(args.domain, |d| upsample(
+        points,
+        &Mls::new(weight, d, degree),
+        &options
+    ))
+    .map_err(|e| e.to_string())?;
+    let seconds = start.elapsed().as_secs_f64();
+    if !quiet {
+        eprintln!(
+            "inserted {} points in {seconds:.3} s ({:.0} points/s), {} circles left unfilled",
+            result.inserted,
+            result.inserted as f64 / seconds.max(1e-9),
+            result.failed
+        );
+        eprintln!("{}", uniformity_line("after", &measure(&result.points)?));
+    }
+    let out = PointCloud::new(result.points).map_err(|e| e.to_string())?;
+    pss_io::write(
+        &args.output,
+        &Model::from_points(out),
+        &WriteOptions::default(),
+    )
+    .map_err(|e| e.to_string())
+}
