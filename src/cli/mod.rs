@@ -2,14 +2,18 @@
 
 mod compare;
 mod convert;
+mod curvature;
 mod demo;
 mod denoise;
 mod distance;
 mod downsample;
 mod info;
+mod mls_params;
 mod noise;
+mod normals;
 mod output;
 mod progress;
+mod project;
 mod upsample;
 
 use std::path::PathBuf;
@@ -55,6 +59,13 @@ pub enum Command {
     Noise(noise::NoiseArgs),
     /// Compare a denoised mesh with its ground truth: normal error, distance, volume.
     Compare(compare::CompareArgs),
+    /// Project every point onto the MLS surface (smoothing) and write normals, optionally
+    /// curvature; or onto the surface of another point set (--onto).
+    Project(project::ProjectArgs),
+    /// Estimate normals by weighted PCA and orient them consistently (Hoppe's MST).
+    Normals(normals::NormalsArgs),
+    /// Write the MLS surface's curvature at each point (mean, Gaussian, k1, k2), or colours.
+    Curvature(curvature::CurvatureArgs),
     /// Down-sample by least contribution to the MLS surface (thesis 2.4.1).
     Downsample(downsample::DownsampleArgs),
     /// Up-sample at the largest empty circles of local Voronoi diagrams (thesis 2.4.2).
@@ -98,6 +109,9 @@ pub fn run(args: Args) -> Result<(), String> {
         Command::Denoise(a) => denoise::run(&a, quiet),
         Command::Noise(a) => noise::run(&a, quiet),
         Command::Compare(a) => compare::run(&a, quiet),
+        Command::Project(a) => project::run(&a, quiet),
+        Command::Normals(a) => normals::run(&a, quiet),
+        Command::Curvature(a) => curvature::run(&a, quiet),
         Command::Downsample(a) => downsample::run(&a, quiet),
         Command::Upsample(a) => upsample::run(&a, quiet),
         Command::Distance(a) => distance::run(&a, quiet),

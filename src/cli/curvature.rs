@@ -1,0 +1,161 @@
+//! `pss curvature IN -o OUT`: the curvature of the MLS surface at every input point, as
+//! vertex scalars, and optionally as colours.
+
+use std::path::PathBuf;
+
+use pss_core::Rgb;
+use pss_core::prelude::KdTreeIndex;
+use pss_io::{Model, WriteOptions};
+use pss_mls::{MlsError, Projection};
+
+use super::mls_params::{self, MlsArgs};
+use super::output::{self, Precision};
+use super::progress;
+use super::project::{CurvatureScalar, set_curvature};
+
+/// Arguments of `pss curvature`.
+#[derive(clap::Args, Debug)]
+pub struct CurvatureArgs {
+    /// The points (or mesh vertices) to evaluate the curvature at.
+    pub input: PathBuf,
+    /// Where to write them, unmoved, with the scalars mean_curvature, gaussian_curvature,
+    /// k1 and k2 (k1 ≥ k2; positive where the surface bends away from the normal; 0 where
+    /// the projection failed). Normals are added where the input has none, oriented
+    /// consistently, since they fix the curvature's sign.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Also colour the points by mean curvature: a diverging map from blue (59, 76, 192)
+    /// through light grey (221, 221, 221) at zero to red (180, 4, 38), linear in RGB, over
+    /// ±v with v the larger magnitude of the 2nd and 98th percentiles (beyond it, clamped).
+    #[arg(long)]
+    pub colors: bool,
+    #[command(flatten)]
+    pub mls: MlsArgs,
+}
+
+/// The ends and the middle of the colour map: the endpoints of Moreland's "cool to warm"
+/// diverging map ("Diverging color maps for scientific visualization", 2009) and a light
+/// grey between them.
+const COLD: [f64; 3] = [59.0, 76.0, 192.0];
+const ZERO: [f64; 3] = [221.0, 221.0, 221.0];
+const WARM: [f64; 3] = [180.0, 4.0, 38.0];
+
+/// The colour of `value` on the diverging map over [−`range`, `range`].
+pub fn diverging(value: f64, range: f64) -> Rgb {
+    let t = if range > 0.0 && value.is_finite() {
+        (value / range).clamp(-1.0, 1.0)
+    } else {
+        0.0
+    };
+    let end = if t < 0.0 { COLD } else { WARM };
+    let a = t.abs();
+    std::array::from_fn(|c| (ZERO[c] + a * (end[c] - ZERO[c])).round() as u8)
+}
+
+/// The robust half-range of the values: the larger magnitude of their 2nd and 98th
+/// percentiles (nearest rank), 0 for no values.
+pub fn robust_range(values: &[f64]) -> f64 {
+    let mut sorted: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    sorted.sort_unstable_by(f64::total_cmp);
+    let rank =
+        |p: f64| sorted[((p * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1];
+    rank(0.02).abs().max(rank(0.98).abs())
+}
+
+/// The colours of the projections' mean curvature, grey where a projection failed; and
+/// the range v of the map.
+fn colours(projections: &[Result<Projection<f64>, MlsError>]) -> (Vec<Rgb>, f64) {
+    let means: Vec<f64> = projections
+        .iter()
+        .filter_map(|p| p.as_ref().ok().map(|p| p.curvature.mean))
+        .collect();
+    let range = robust_range(&means);
+    let colours = projections
+        .iter()
+        .map(|p| diverging(p.as_ref().map_or(0.0, |p| p.curvature.mean), range))
+        .collect();
+    (colours, range)
+}
+
+/// `pss curvature`.
+pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
+    let input = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
+    let model = mls_params::with_threads(args.mls.threads, || {
+        let cloud = &input.model.points;
+        let index = KdTreeIndex::new(cloud.positions());
+        let h = mls_params::resolve_h(
+            args.mls.h,
+            args.mls.weight,
+            cloud.positions(),
+            &index,
+            quiet,
+        )?;
+        let mut projections =
+            mls_params::project_points(cloud, &index, &args.mls, h, cloud.positions(), quiet)?;
+        mls_params::report_failures(&projections, quiet);
+        let normals = mls_params::orient(cloud.positions(), &mut projections, cloud.normals())?;
+        let mut points = cloud.clone();
+        if points.normals().is_none() {
+            points
+                .set_normals(Some(normals))
+                .map_err(|e| e.to_string())?;
+        }
+        set_curvature(&mut points, &projections, &CurvatureScalar::ALL)?;
+        if args.colors {
+            let (colours, range) = colours(&projections);
+            if !quiet {
+                eprintln!(
+                    "colours: mean curvature over ±{range:.6} (2nd–98th percentile), blue < 0 < red"
+                );
+            }
+            points
+                .set_colors(Some(colours))
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(Model {
+            points,
+            faces: input.model.faces.clone(),
+        })
+    })?;
+    output::write(
+        &args.output,
+        &model,
+        Precision::of(&input.model),
+        &WriteOptions::default(),
+    )?;
+    if !quiet {
+        eprintln!("wrote {}", args.output.display());
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colour_map_ends_and_middle() {
+        assert_eq!(diverging(0.0, 1.0), [221, 221, 221]);
+        assert_eq!(diverging(-5.0, 1.0), [59, 76, 192]);
+        assert_eq!(diverging(1.0, 1.0), [180, 4, 38]);
+        assert_eq!(diverging(f64::NAN, 1.0), [221, 221, 221]);
+        assert_eq!(diverging(3.0, 0.0), [221, 221, 221]);
+    }
+
+    #[test]
+    fn robust_range_ignores_the_tails() {
+        let mut v: Vec<f64> = (0..100).map(|i| i as f64 / 100.0 - 0.3).collect();
+        v[0] = -1e9;
+        v[99] = 1e9;
+        // The 98th value in rank is 0.67 - the 2nd, -0.29; the outliers are ignored.
+        assert!(
+            (robust_range(&v) - 0.67).abs() < 1e-12,
+            "{}",
+            robust_range(&v)
+        );
+        assert_eq!(robust_range(&[]), 0.0);
+    }
+}

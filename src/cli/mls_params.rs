@@ -1,0 +1,331 @@
+//! What `pss project`, `pss normals` and `pss curvature` share: the MLS options and their
+//! defaults from the data, the thread pool, batch projection with a progress bar, and the
+//! orientation of the projected normals.
+
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use pss_core::prelude::KdTreeIndex;
+use pss_core::{Point3, PointCloud, Vector3, mean_spacing_with};
+use pss_mls::normals::{DEFAULT_ORIENTATION_NEIGHBOURS, orient_normals};
+use pss_mls::surface::SPACING_NEIGHBOURS;
+use pss_mls::weight::DEFAULT_NEGLECT_THRESHOLD;
+use pss_mls::{
+    CompactCubic, DEFAULT_RADIUS_FACTOR, Degree, Epsilon, FixedPlane, Gaussian, Interpolating,
+    MlsError, MlsSurface, PcaPlane, Projection, ReferenceDomain, Scratch, ThesisSolver, Weight,
+};
+use rayon::prelude::*;
+
+/// The weight functions θ of the MLS sums.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum WeightKind {
+    /// θ(d) = exp(−d²/h²) (Eq. 2.4), neglected beyond 2.63·h, where θ < 10⁻³.
+    Gaussian,
+    /// θ = 2x³ − 3x² + 1 with x = d/h (Eq. 2.8): zero beyond h.
+    Cubic,
+    /// θ = e^{−d²/h²}/(1 − e^{−d²/h²} + ε) (Eq. 2.9), neglected beyond 2.63·h.
+    Interpolating,
+}
+
+/// The reference domains: how the local plane H is found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FrameKind {
+    /// The thesis's non-linear minimisation of Eq. 2.2 (section 2.2.3): a true projection.
+    Full,
+    /// The plane through the point itself (the fast trade-off of section 2.2.4).
+    Fixed,
+    /// One weighted-PCA plane at the point (as PCL's MLS).
+    Pca,
+}
+
+/// The MLS options of `pss project` and `pss curvature`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct MlsArgs {
+    /// The weight's scale h, in the units of the input. For the Gaussian and the
+    /// interpolating weight θ = exp(−d²/h²)…, and points farther than 2.63·h (where
+    /// θ < 10⁻³) are neglected; for the cubic, h is the support radius. Default: from the
+    /// data, a neglect radius of 3.6 × the mean spacing (the mean distance to the 6 nearest
+    /// neighbours), about 40 neighbours; printed unless --quiet.
+    #[arg(long, value_name = "H")]
+    pub h: Option<f64>,
+    /// The weight function.
+    #[arg(long, value_enum, default_value_t = WeightKind::Gaussian)]
+    pub weight: WeightKind,
+    /// ε of the interpolating weight (Eq. 2.9): smaller interpolates more closely. Divided
+    /// by each point's confidence where the input has positive confidences.
+    #[arg(long, default_value_t = 0.5, value_name = "E")]
+    pub epsilon: f64,
+    /// Total degree of the local polynomial (Eq. 2.3), 0 to 4.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(0..=4))]
+    pub degree: u8,
+    /// How the local reference plane is found.
+    #[arg(long, value_enum, default_value_t = FrameKind::Full)]
+    pub frame: FrameKind,
+    /// Worker threads (default: one per core). The output is the same at any count.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+}
+
+/// √ln(1/τ): the neglect radius of the Gaussian-tailed weights in units of h (≈ 2.63).
+fn neglect_factor() -> f64 {
+    (1.0 / DEFAULT_NEGLECT_THRESHOLD).ln().sqrt()
+}
+
+/// The radius at which `weight` neglects points, in units of its h.
+fn radius_per_h(weight: WeightKind) -> f64 {
+    match weight {
+        WeightKind::Cubic => 1.0,
+        WeightKind::Gaussian | WeightKind::Interpolating => neglect_factor(),
+    }
+}
+
+/// The h of `weight`: `given`, or the default from the data (3.6 mean spacings of neglect
+/// radius, [`pss_mls::default_radius`]), said on stderr unless `quiet`.
+pub fn resolve_h(
+    given: Option<f64>,
+    weight: WeightKind,
+    points: &[Point3<f64>],
+    index: &KdTreeIndex<f64>,
+    quiet: bool,
+) -> Result<f64, String> {
+    if let Some(h) = given {
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(format!("--h must be positive and finite, not {h}"));
+        }
+        return Ok(h);
+    }
+    let spacing = mean_spacing_with(points, index, SPACING_NEIGHBOURS)
+        .filter(|s| *s > 0.0)
+        .ok_or_else(|| {
+            format!(
+                "cannot choose h from {} points: the mean spacing needs at least two distinct points (give --h)",
+                points.len()
+            )
+        })?;
+    let radius = DEFAULT_RADIUS_FACTOR * spacing;
+    let h = radius / radius_per_h(weight);
+    if !quiet {
+        match weight {
+            WeightKind::Cubic => eprintln!(
+                "h = {h:.6} (default: support radius {DEFAULT_RADIUS_FACTOR} × mean spacing {spacing:.6})"
+            ),
+            _ => eprintln!(
+                "h = {h:.6} (default: neglect radius {DEFAULT_RADIUS_FACTOR} × mean spacing {spacing:.6} = {radius:.6}, h = radius / {:.3})",
+                neglect_factor()
+            ),
+        }
+    }
+    Ok(h)
+}
+
+/// Runs `work` on a pool of `threads` workers, or on rayon's global pool.
+pub fn with_threads<T: Send>(
+    threads: Option<usize>,
+    work: impl FnOnce() -> Result<T, String> + Send,
+) -> Result<T, String> {
+    match threads {
+        None => work(),
+        Some(0) => Err("--threads must be at least 1".into()),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| format!("cannot start {n} threads: {e}"))?
+            .install(work),
+    }
+}
+
+/// A progress bar on stderr that appears only once the work has lasted a second.
+pub struct Bar {
+    bar: ProgressBar,
+    start: Instant,
+    shown: bool,
+    quiet: bool,
+}
+
+/// How long work runs before its bar appears.
+const SHOW_AFTER: Duration = Duration::from_secs(1);
+
+impl Bar {
+    /// A hidden bar over `len` steps, labelled `message`; it never shows when `quiet`.
+    pub fn new(len: usize, message: &str, quiet: bool) -> Self {
+        let bar = ProgressBar::with_draw_target(Some(len as u64), ProgressDrawTarget::hidden());
+        bar.set_style(
+            ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} ({eta} left)")
+                .expect("the template is a constant")
+                .progress_chars("=> "),
+        );
+        bar.set_message(message.to_string());
+        Bar {
+            bar,
+            start: Instant::now(),
+            shown: false,
+            quiet,
+        }
+    }
+
+    /// Sets the steps done, showing the bar once the work has lasted long enough.
+    pub fn set(&mut self, done: usize) {
+        self.bar.set_position(done as u64);
+        if !self.quiet && !self.shown && self.start.elapsed() > SHOW_AFTER {
+            self.bar.set_draw_target(ProgressDrawTarget::stderr());
+            self.shown = true;
+        }
+    }
+
+    /// Removes the bar.
+    pub fn finish(self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// Queries projected per progress step.
+const CHUNK: usize = 4096;
+
+/// Projects `queries` onto the MLS surface of `data` (whose kd-tree is `index`) with the
+/// weight, degree and frame of `args` and scale `h`, in parallel, with a progress bar.
+/// Each failure is the operator's error, naming the query's index.
+pub fn project_points(
+    data: &PointCloud<f64>,
+    index: &KdTreeIndex<f64>,
+    args: &MlsArgs,
+    h: f64,
+    queries: &[Point3<f64>],
+    quiet: bool,
+) -> Result<Vec<Result<Projection<f64>, MlsError>>, String> {
+    let points = data.positions();
+    let degree = Degree::new(args.degree.into()).map_err(|e| e.to_string())?;
+    let run = |weight: &dyn Weight<f64>| match args.frame {
+        FrameKind::Full => project_with(
+            points,
+            index,
+            weight,
+            ThesisSolver::default(),
+            degree,
+            queries,
+            quiet,
+        ),
+        FrameKind::Fixed => project_with(points, index, weight, FixedPlane, degree, queries, quiet),
+        FrameKind::Pca => project_with(points, index, weight, PcaPlane, degree, queries, quiet),
+    };
+    let e = |e: MlsError| e.to_string();
+    match args.weight {
+        WeightKind::Gaussian => run(&Gaussian::new(h).map_err(e)?),
+        WeightKind::Cubic => run(&CompactCubic::new(h).map_err(e)?),
+        WeightKind::Interpolating => {
+            let weight = match data.confidence() {
+                Some(c) if c.iter().all(|&c| c > 0.0 && c.is_finite()) => {
+                    Interpolating::from_confidence(h, c, args.epsilon)
+                }
+                _ => Interpolating::new(h, Epsilon::Constant(args.epsilon)),
+            }
+            .map_err(e)?;
+            run(&weight)
+        }
+    }
+}
+
+/// [`project_points`] for one weight and domain.
+fn project_with<D: ReferenceDomain<f64>>(
+    points: &[Point3<f64>],
+    index: &KdTreeIndex<f64>,
+    weight: &dyn Weight<f64>,
+    domain: D,
+    degree: Degree,
+    queries: &[Point3<f64>],
+    quiet: bool,
+) -> Result<Vec<Result<Projection<f64>, MlsError>>, String> {
+    let surface =
+        MlsSurface::new(points, index, weight, domain, degree).map_err(|e| e.to_string())?;
+    let mut bar = Bar::new(queries.len(), "projecting", quiet);
+    let mut out = Vec::with_capacity(queries.len());
+    for (c, chunk) in queries.chunks(CHUNK).enumerate() {
+        let offset = c * CHUNK;
+        let part: Vec<_> = chunk
+            .par_iter()
+            .enumerate()
+            .map_init(Scratch::default, |scratch, (i, r)| {
+                surface.project_with(r, None, Some(offset + i), scratch)
+            })
+            .collect();
+        out.extend(part);
+        bar.set(out.len());
+    }
+    bar.finish();
+    Ok(out)
+}
+
+/// Flips a projection's normal and the curvature that follows its sign: k1, k2 become −k2,
+/// −k1 (with their directions), the mean curvature changes sign, the Gaussian does not.
+pub fn flip(p: &mut Projection<f64>) {
+    p.normal = -p.normal;
+    let k = &mut p.curvature;
+    let (k1, k2, d1, d2) = (k.k1, k.k2, k.d1, k.d2);
+    k.k1 = -k2;
+    k.k2 = -k1;
+    k.d1 = d2;
+    k.d2 = d1;
+    k.mean = -k.mean;
+}
+
+/// Gives the successful projections a consistent orientation, flipping their curvature
+/// with them ([`flip`]), and returns one unit normal per query: along `given` (the input's
+/// normals) where there are any, otherwise by Hoppe's MST propagation over the k-nearest
+/// graph of `positions` (the output points), where failed queries take a neighbour's.
+pub fn orient(
+    positions: &[Point3<f64>],
+    projections: &mut [Result<Projection<f64>, MlsError>],
+    given: Option<&[Vector3<f64>]>,
+) -> Result<Vec<Vector3<f64>>, String> {
+    if let Some(given) = given {
+        let mut normals = Vec::with_capacity(positions.len());
+        for (p, g) in projections.iter_mut().zip(given) {
+            match p {
+                Ok(p) => {
+                    if p.normal.dot(g) < 0.0 {
+                        flip(p);
+                    }
+                    normals.push(p.normal);
+                }
+                Err(_) => normals.push(*g),
+            }
+        }
+        return Ok(normals);
+    }
+    let index = KdTreeIndex::new(positions);
+    let unoriented: Vec<Option<Vector3<f64>>> = projections
+        .iter()
+        .map(|p| p.as_ref().ok().map(|p| p.normal))
+        .collect();
+    let oriented = orient_normals(
+        positions,
+        &index,
+        &unoriented,
+        DEFAULT_ORIENTATION_NEIGHBOURS,
+    )
+    .map_err(|e| format!("cannot orient the normals: {e}"))?;
+    for (p, n) in projections.iter_mut().zip(&oriented.normals) {
+        if let Ok(p) = p
+            && p.normal.dot(n) < 0.0
+        {
+            flip(p);
+        }
+    }
+    Ok(oriented.normals)
+}
+
+/// Counts the failures and says how many there were and the first, unless `quiet`.
+pub fn report_failures(projections: &[Result<Projection<f64>, MlsError>], quiet: bool) -> usize {
+    let failed = projections.iter().filter(|p| p.is_err()).count();
+    if !quiet && failed > 0 {
+        let first = projections
+            .iter()
+            .find_map(|p| p.as_ref().err())
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        eprintln!(
+            "{failed} of {} projections failed (those points keep their position); first: {first}",
+            projections.len()
+        );
+    }
+    failed
+}

@@ -1,0 +1,252 @@
+//! `pss project IN -o OUT`: moves every point onto the MLS surface (section 2.2.1), which
+//! smooths it, and writes the surface normals (and curvature); with `--onto REF`, onto the
+//! surface of another point set. Also the demo's projection stage.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use pss_core::prelude::KdTreeIndex;
+use pss_core::{Point3, PointCloud, Vector3};
+use pss_io::{Model, WriteOptions};
+use pss_mls::{MlsError, Projection};
+
+use super::mls_params::{self, MlsArgs, WeightKind};
+use super::output::{self, Precision};
+use super::progress;
+
+/// Arguments of `pss project`.
+#[derive(clap::Args, Debug)]
+pub struct ProjectArgs {
+    /// The points to project (any format `pss info` reads).
+    pub input: PathBuf,
+    /// Where to write the projected points, with their normals; the format follows the
+    /// extension. Faces and other attributes of the input are kept.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Project onto the MLS surface of this file's points instead of the input's own.
+    #[arg(long, value_name = "REF")]
+    pub onto: Option<PathBuf>,
+    /// Also write the curvature at each projected point as vertex scalars: mean_curvature,
+    /// gaussian_curvature, k1 and k2 (k1 ≥ k2; positive where the surface bends away from
+    /// the normal; 0 where the projection failed).
+    #[arg(long)]
+    pub curvature: bool,
+    #[command(flatten)]
+    pub mls: MlsArgs,
+}
+
+/// What a projection run produced.
+struct Outcome {
+    /// The output model.
+    model: Model<f64>,
+    /// The projections, oriented.
+    projections: Vec<Result<Projection<f64>, MlsError>>,
+    /// Failed projections.
+    failures: usize,
+    /// The weight's h.
+    h: f64,
+    /// Mean distance moved by the successful projections.
+    mean_displacement: f64,
+    /// The seconds the projection took, reading and writing aside.
+    seconds: f64,
+}
+
+/// A curvature quantity written as a vertex scalar.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CurvatureScalar {
+    /// The mean curvature (k1 + k2)/2, `mean_curvature`.
+    Mean,
+    /// The Gaussian curvature k1·k2, `gaussian_curvature`.
+    Gaussian,
+    /// The larger principal curvature, `k1`.
+    K1,
+    /// The smaller principal curvature, `k2`.
+    K2,
+}
+
+impl CurvatureScalar {
+    /// All four, in the order they are written.
+    pub const ALL: [CurvatureScalar; 4] = [Self::Mean, Self::Gaussian, Self::K1, Self::K2];
+
+    /// The scalar's name in the output file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Mean => "mean_curvature",
+            Self::Gaussian => "gaussian_curvature",
+            Self::K1 => "k1",
+            Self::K2 => "k2",
+        }
+    }
+
+    /// The quantity's value at a projection.
+    pub fn of(self, p: &Projection<f64>) -> f64 {
+        let k = &p.curvature;
+        match self {
+            Self::Mean => k.mean,
+            Self::Gaussian => k.gaussian,
+            Self::K1 => k.k1,
+            Self::K2 => k.k2,
+        }
+    }
+}
+
+/// Projects the points of `input` onto the MLS surface of `reference` (or of `input`
+/// itself), orients the normals and builds the output model: `input` with its positions
+/// moved (failed points stay), the normals set, and the curvature `scalars`.
+fn project_model(
+    input: &Model<f64>,
+    reference: Option<&PointCloud<f64>>,
+    args: &MlsArgs,
+    scalars: &[CurvatureScalar],
+    quiet: bool,
+) -> Result<Outcome, String> {
+    let data = reference.unwrap_or(&input.points);
+    let queries = input.points.positions();
+    let index = KdTreeIndex::new(data.positions());
+    let h = mls_params::resolve_h(args.h, args.weight, data.positions(), &index, quiet)?;
+    let start = Instant::now();
+    let mut projections = mls_params::project_points(data, &index, args, h, queries, quiet)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let failures = mls_params::report_failures(&projections, quiet);
+    let positions: Vec<Point3<f64>> = queries
+        .iter()
+        .zip(&projections)
+        .map(|(q, p)| p.as_ref().map_or(*q, |p| p.point))
+        .collect();
+    let normals = mls_params::orient(&positions, &mut projections, input.points.normals())?;
+    let moved: f64 = queries
+        .iter()
+        .zip(&projections)
+        .filter_map(|(q, p)| p.as_ref().ok().map(|p| (p.point - q).norm()))
+        .sum();
+    let mut points = input.points.clone();
+    points.set_positions(positions).map_err(|e| e.to_string())?;
+    points
+        .set_normals(Some(normals))
+        .map_err(|e| e.to_string())?;
+    set_curvature(&mut points, &projections, scalars)?;
+    Ok(Outcome {
+        model: Model {
+            points,
+            faces: input.faces.clone(),
+        },
+        failures,
+        h,
+        mean_displacement: moved / (projections.len() - failures).max(1) as f64,
+        projections,
+        seconds,
+    })
+}
+
+/// Sets the curvature `scalars` of `points` from the projections, 0 where one failed.
+pub fn set_curvature(
+    points: &mut PointCloud<f64>,
+    projections: &[Result<Projection<f64>, MlsError>],
+    scalars: &[CurvatureScalar],
+) -> Result<(), String> {
+    for &scalar in scalars {
+        let values = projections
+            .iter()
+            .map(|p| p.as_ref().map_or(0.0, |p| scalar.of(p)))
+            .collect();
+        points
+            .set_scalar(scalar.name(), values)
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// `pss project`.
+pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
+    let input = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
+    let reference = match &args.onto {
+        Some(path) => Some(
+            progress::read::<f64>(path, quiet)
+                .map_err(|e| e.to_string())?
+                .model
+                .points,
+        ),
+        None => None,
+    };
+    let scalars: &[CurvatureScalar] = if args.curvature {
+        &CurvatureScalar::ALL
+    } else {
+        &[]
+    };
+    let outcome = mls_params::with_threads(args.mls.threads, || {
+        project_model(&input.model, reference.as_ref(), &args.mls, scalars, quiet)
+    })?;
+    output::write(
+        &args.output,
+        &outcome.model,
+        Precision::of(&input.model),
+        &WriteOptions::default(),
+    )?;
+    if !quiet {
+        eprintln!(
+            "projected {} of {} points in {:.2} s (mean displacement {:.3e}); wrote {}",
+            outcome.projections.len() - outcome.failures,
+            outcome.projections.len(),
+            outcome.seconds,
+            outcome.mean_displacement,
+            args.output.display()
+        );
+    }
+    Ok(())
+}
+
+/// The demo's projection stage: projects the points of `input` (the bundled bunny) onto
+/// their own MLS surface with the default parameters, writes
+/// `out_dir/bunny_projected.ply` with normals and mean curvature, and returns a summary:
+/// points, failures, h, the mean displacement relative to the bounding box diagonal, and
+/// the seconds the projection took.
+pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_json::Value, String> {
+    let loaded = progress::read::<f64>(input, quiet).map_err(|e| e.to_string())?;
+    let args = MlsArgs {
+        h: None,
+        weight: WeightKind::Gaussian,
+        epsilon: 0.5,
+        degree: 2,
+        frame: mls_params::FrameKind::Full,
+        threads: None,
+    };
+    let outcome = project_model(&loaded.model, None, &args, &[CurvatureScalar::Mean], quiet)?;
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| format!("{}: cannot create the folder: {e}", out_dir.display()))?;
+    let path = out_dir.join("bunny_projected.ply");
+    output::write(
+        &path,
+        &outcome.model,
+        Precision::of(&loaded.model),
+        &WriteOptions::default(),
+    )?;
+    let diagonal = loaded
+        .model
+        .points
+        .bounding_box()
+        .map_or(0.0, |b| b.diagonal());
+    let normals_unit = outcome.model.points.normals().is_some_and(|n| {
+        n.iter()
+            .all(|n: &Vector3<f64>| (n.norm() - 1.0).abs() < 1e-9)
+    });
+    if !quiet {
+        eprintln!(
+            "projected {} points ({} failed) in {:.2} s, h = {:.6}; wrote {}",
+            outcome.projections.len(),
+            outcome.failures,
+            outcome.seconds,
+            outcome.h,
+            path.display()
+        );
+    }
+    Ok(serde_json::json!({
+        "input": input.display().to_string(),
+        "output": path.display().to_string(),
+        "points": outcome.projections.len(),
+        "failures": outcome.failures,
+        "h": outcome.h,
+        "mean_displacement_over_diagonal": if diagonal > 0.0 { outcome.mean_displacement / diagonal } else { 0.0 },
+        "normals_unit_length": normals_unit,
+        "seconds": outcome.seconds,
+    }))
+}
