@@ -77,6 +77,9 @@ pub enum DenoiseError {
     /// A mesh could not be built or updated by pss-core.
     #[error(transparent)]
     Mesh(#[from] MeshError),
+    /// An error of the MLS surface (the [`crate::MlsProjection`] baseline).
+    #[error(transparent)]
+    Mls(#[from] pss_mls::MlsError),
 }
 
 /// Checks that a parameter is finite and strictly positive.

@@ -6,7 +6,8 @@
 //!   and volume preservation (4.2.3, [`volume`]);
 //! - [`CloudDenoiser`]: the same filter on a point cloud, with radius neighbourhoods and PCA
 //!   normals ([`cloud`]);
-//! - the baselines [`UniformLaplacian`] and [`Taubin`], behind the same [`Smoother`] trait;
+//! - the baselines [`UniformLaplacian`], [`Taubin`] and the MLS projection of chapter 2
+//!   ([`MlsProjection`]), behind the same [`Smoother`] trait;
 //! - [`noise`]: the seeded noise protocol of the benchmarks;
 //! - [`metrics`]: face-normal error, point-to-surface distance, volume change.
 //!
@@ -26,6 +27,7 @@ pub mod kernel;
 pub mod laplacian;
 mod layout;
 pub mod metrics;
+pub mod mls;
 pub mod noise;
 mod parallel;
 mod params;
@@ -41,5 +43,6 @@ pub use error::DenoiseError;
 pub use kernel::BilateralKernel;
 pub use laplacian::{Taubin, UniformLaplacian};
 pub use metrics::{DistanceStats, Metrics, SurfaceDistance, compare};
+pub use mls::{MlsDomain, MlsProjection};
 pub use noise::{NoiseDirection, NoiseParams, add_noise};
 pub use smoother::Smoother;

@@ -10,7 +10,8 @@ use crate::error::DenoiseError;
 /// order), after the smoother's own number of iterations. The connectivity never changes.
 ///
 /// Implementations: [`crate::BilateralDenoiser`] (the thesis's filter, chapter 4),
-/// [`crate::UniformLaplacian`] and [`crate::Taubin`] (the baselines). They take the mesh by
+/// [`crate::UniformLaplacian`], [`crate::Taubin`] and [`crate::MlsProjection`] (the
+/// baselines). They take the mesh by
 /// reference and are `Send + Sync`, so one value can smooth many meshes, from any thread.
 /// Every implementation here gives the same bits at any thread count.
 pub trait Smoother<S: Real>: Send + Sync {
