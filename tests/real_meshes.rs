@@ -103,5 +103,5 @@ fn raw_scan_bow_ties_are_reported_then_split_by_repair() {
         let o = repair.original_of(pss::core::mesh::VertexId(v as u32));
         assert_eq!(mesh.positions()[v], pos[o]);
     }
-    assert!(mesh.boundary_loops().len() >= 1);
+    assert!(!mesh.boundary_loops().is_empty());
 }
