@@ -7,8 +7,8 @@ use std::time::Instant;
 use pss_core::PointCloud;
 use pss_core::mesh::HalfEdgeMesh;
 use pss_denoise::{
-    BilateralDenoiser, BilateralParams, CloudDenoiser, CloudParams, NoiseParams, Smoother, Taubin,
-    UniformLaplacian, add_noise, metrics, pick_parameters,
+    BilateralDenoiser, BilateralParams, CloudDenoiser, CloudParams, MlsProjection, NoiseParams,
+    Smoother, Taubin, UniformLaplacian, add_noise, metrics, pick_parameters,
 };
 use pss_io::{Model, WriteOptions};
 use serde::Serialize;
@@ -24,6 +24,9 @@ pub enum Method {
     Laplacian,
     /// Taubin's λ|μ baseline (λ = 0.33, μ = −0.34, boundary fixed).
     Taubin,
+    /// Projection onto the MLS surface of the vertices (chapter 2; default radius, degree 2,
+    /// the thesis's solver): `--iterations` passes.
+    Mls,
 }
 
 /// Arguments of `pss denoise`.
@@ -160,6 +163,10 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
         }
         Method::Laplacian => Box::new(UniformLaplacian::new(args.iterations)),
         Method::Taubin => Box::new(Taubin::new(args.iterations)),
+        Method::Mls => Box::new(MlsProjection {
+            iterations: args.iterations,
+            ..MlsProjection::default()
+        }),
     };
     let start = Instant::now();
     let positions = smoother.smooth(&mesh).map_err(|e| e.to_string())?;
