@@ -66,11 +66,23 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
     let seconds = start.elapsed().as_secs_f64();
     if !quiet {
         eprintln!(
-            "inserted {} points in {seconds:.3} s ({:.0} points/s), {} circles left unfilled",
+            "inserted {} points in {seconds:.3} s ({:.0} points/s), {} steps, {} centres refused",
             result.inserted,
             result.inserted as f64 / seconds.max(1e-9),
+            result.steps,
             result.failed
         );
+        match result.largest_unfilled() {
+            Some(r) => eprintln!(
+                "{} points keep an empty circle above {}: largest {r:.3e}",
+                result.unfilled.len(),
+                args.spacing
+            ),
+            None => eprintln!("no empty circle above {} is left", args.spacing),
+        }
+        if result.capped {
+            eprintln!("stopped at the packing bound of the bounding box");
+        }
         eprintln!("{}", uniformity_line("after", &measure(&result.points)?));
     }
     let out = PointCloud::new(result.points).map_err(|e| e.to_string())?;

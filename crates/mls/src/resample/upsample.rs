@@ -1,11 +1,11 @@
 //! Up-sampling at the largest empty circles of local Voronoi diagrams (section 2.4.2).
 
 use pss_core::spatial::{DynamicIndex, KdTreeIndex};
-use pss_core::{Point3, Real, SpatialIndex, Vector3};
+use pss_core::{BoundingBox, Point3, Real, SpatialIndex, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::circle::largest_empty_circle;
+use super::circle::{EmptyCircle, largest_empty_circle};
 use super::{Mls, ResampleError, check_finite, of_f64, to_f64};
 use crate::domain::ReferenceDomain;
 use crate::surface::{MlsSurface, Projection, Scratch};
@@ -40,6 +40,11 @@ pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-6;
 /// Most projections of one inserted point while it settles.
 const MAX_SETTLE_STEPS: usize = 12;
 
+/// An inserted point must lie at least this fraction of the bound from every point already
+/// in the set. Together with the bounding box this caps the insertions (see [`upsample`]),
+/// and it refuses a projection that lands back on an existing point.
+const MIN_SEPARATION: f64 = 0.5;
+
 impl UpsampleOptions {
     /// Up-sampling to empty circles of radius at most `max_radius`, seed 0, the default
     /// neighbourhood, no limit.
@@ -66,14 +71,36 @@ pub struct Upsampled<S: Real> {
     pub inserted: usize,
     /// Points picked (each either inserts a point or is found done).
     pub steps: usize,
-    /// Circle centres whose projection failed, did not settle, or left the circle (seen
-    /// along the picked point's normal); the picked point was then taken as done.
+    /// Circle centres whose projection failed, did not settle, left the circle or the
+    /// region, or came within half the bound of an existing point; the picked point was
+    /// then retired.
     pub failed: usize,
+    /// The retired points whose largest empty circle is still above the bound in the final
+    /// set, by index into `points`, largest circle first: the places the up-sampling could
+    /// not fill (a boundary's or a hole's edge where the surface folds away, say).
+    pub unfilled: Vec<UnfilledCircle>,
     /// Input points that could not start a triangulation: their own projection onto S_P
     /// failed.
     pub unprojected: usize,
     /// True when it stopped at [`UpsampleOptions::max_inserted`] with circles left.
     pub capped: bool,
+}
+
+/// A point whose largest empty circle stayed above the bound: its projected centre could
+/// not be inserted (see [`Upsampled::unfilled`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UnfilledCircle {
+    /// The point's index in [`Upsampled::points`].
+    pub point: usize,
+    /// The radius of its largest empty circle in the final set.
+    pub radius: f64,
+}
+
+impl<S: Real> Upsampled<S> {
+    /// The largest circle left unfilled, if any.
+    pub fn largest_unfilled(&self) -> Option<f64> {
+        self.unfilled.first().map(|u| u.radius)
+    }
 }
 
 /// Adds points to `points` until no empty circle on the MLS surface is larger than the
@@ -89,8 +116,24 @@ pub struct Upsampled<S: Real> {
 /// surface of the input, projected again until it moves by at
 /// most [`UpsampleOptions::tolerance`] (one more projection for an exact one, a few for a
 /// fast plane, which is not idempotent), and inserted; otherwise c is done.
-/// Inserting points only shrinks empty circles, so a point once done stays done. It ends
-/// when every point is done.
+/// Inserting points only shrinks empty circles, so a point once done stays done.
+///
+/// A centre is inserted only when its projection lands within the circle's radius of the
+/// centre (in space, so that it is one of c's k nearest and breaks the circle) and at least
+/// half the bound from every point of the set, and within the input's bounding box grown by
+/// the weight's radius; otherwise c is retired (after one attempt:
+/// the same neighbourhood gives the same circle and the same projection again) and counted
+/// in [`Upsampled::failed`]. So every step either inserts a point or retires one, and the
+/// points stay half a bound apart in that box: balls of a quarter of the bound about them
+/// are disjoint, which bounds the insertions by the box's volume (grown by that quarter)
+/// over the volume of one such ball. When every point is done, every point is checked
+/// again and those whose circle is above the bound are reopened (an insertion can widen
+/// a done neighbour's hull); a round that inserts nothing refuses all it reopened, so
+/// there are at most that many rounds plus two, each of at most the set's size plus twice
+/// its insertions steps. The loop is capped at that count, or at
+/// [`UpsampleOptions::max_inserted`] when smaller ([`Upsampled::capped`]). At the end, the
+/// retired points whose circle is still above the bound are reported in
+/// [`Upsampled::unfilled`].
 ///
 /// The process is sequential, so the result depends on the seed only, not on the thread
 /// count. Projections use `mls.domain`: the thesis's solver
@@ -155,6 +198,12 @@ where
         }
     }
     let unprojected = points.len() - active.len();
+    let separation = MIN_SEPARATION * bound;
+    let region = region(points, mls.weight.radius().as_f64());
+    let inside =
+        |p: &nalgebra::Point3<f64>| (0..3).all(|i| region.0[i] <= p[i] && p[i] <= region.1[i]);
+    let packing = packing_bound(&region, separation);
+    let cap = options.max_inserted.map_or(packing, |m| m.min(packing));
     // Cells of about the final k-neighbourhood's radius: √(k/π) spacings of ~√3·bound.
     let cell = S::of_f64(bound * (3.0 * options.neighbours as f64 / std::f64::consts::PI).sqrt());
     let mut dynamic = DynamicIndex::from_points(points, cell)?;
@@ -165,66 +214,170 @@ where
     let mut near = Vec::new();
     let mut scratch = Scratch::default();
     let (mut steps, mut failed, mut capped) = (0, 0, false);
-    while !active.is_empty() {
-        if options
-            .max_inserted
-            .is_some_and(|m| out.len() - points.len() >= m)
-        {
-            capped = true;
+    // Points whose centre was refused; they stay retired.
+    let mut refused = vec![false; points.len()];
+    let on_surface: Vec<bool> = normals
+        .iter()
+        .map(|n| *n != nalgebra::Vector3::zeros())
+        .collect();
+    let mut unfilled = Vec::new();
+    // Rounds: pick until every point is done, then sweep every point and reopen those whose
+    // circle is above the bound again (an insertion can widen a done neighbour's hull). A
+    // round that inserts nothing refuses every point it reopened, so the next sweep reopens
+    // none: at most `cap` + 2 rounds.
+    loop {
+        // Each pass inserts a point or retires one; at most `cap` insertions (see above).
+        while !active.is_empty() {
+            if out.len() - points.len() >= cap {
+                capped = true;
+                break;
+            }
+            steps += 1;
+            let a = rng.random_range(0..active.len());
+            let c = active[a];
+            let circle = circle_at(
+                &dynamic,
+                &positions,
+                &normals,
+                c,
+                options.neighbours,
+                &mut found,
+                &mut near,
+            );
+            let Some(circle) = circle.filter(|e| e.radius > bound) else {
+                active.swap_remove(a);
+                continue;
+            };
+            // The point must land within the circle, so that it is one of c's neighbours and
+            // the circle no longer empty, and away from every point, so that it adds one.
+            let projected = settle(&surface, of_f64(&circle.centre), tolerance, &mut scratch)
+                .filter(|p| {
+                    let q = to_f64(&p.point);
+                    (q - circle.centre).norm() < circle.radius && inside(&q) && {
+                        dynamic.knn(&p.point, 1, &mut found);
+                        found
+                            .first()
+                            .is_none_or(|nb| nb.dist2.as_f64().sqrt() >= separation)
+                    }
+                });
+            let Some(p) = projected else {
+                failed += 1;
+                refused[c] = true;
+                active.swap_remove(a);
+                continue;
+            };
+            let id = dynamic.insert(p.point)?;
+            debug_assert_eq!(id, out.len());
+            out.push(p.point);
+            positions.push(to_f64(&p.point));
+            let n = nalgebra::Vector3::new(
+                p.normal.x.as_f64(),
+                p.normal.y.as_f64(),
+                p.normal.z.as_f64(),
+            );
+            normals.push(n);
+            inserted_normals.push(p.normal);
+            refused.push(false);
+            active.push(id);
+        }
+        unfilled.clear();
+        if capped {
             break;
         }
-        steps += 1;
-        let a = rng.random_range(0..active.len());
-        let c = active[a];
-        dynamic.knn(&out[c], options.neighbours, &mut found);
-        near.clear();
-        near.extend(found.iter().map(|nb| positions[nb.index]));
-        let farthest = found.last().map_or(0.0, |nb| nb.dist2.as_f64().sqrt());
-        // With fewer points than asked for, every point is a neighbour: nothing lies beyond.
-        let reach = if found.len() < options.neighbours {
-            2.0 * farthest
-        } else {
-            farthest
-        };
-        let circle = largest_empty_circle(&positions[c], &normals[c], &near, reach);
-        let Some(circle) = circle.filter(|e| e.radius > bound) else {
-            active.swap_remove(a);
-            continue;
-        };
-        // The point must land inside the circle, seen along c's normal, so that the circle
-        // shrinks: the projection moves it mostly along the normal.
-        let projected =
-            settle(&surface, of_f64(&circle.centre), tolerance, &mut scratch).filter(|p| {
-                let d = to_f64(&p.point) - circle.centre;
-                (d - normals[c] * normals[c].dot(&d)).norm() < circle.radius
-            });
-        let Some(p) = projected else {
-            failed += 1;
-            active.swap_remove(a);
-            continue;
-        };
-        let id = dynamic.insert(p.point)?;
-        debug_assert_eq!(id, out.len());
-        out.push(p.point);
-        positions.push(to_f64(&p.point));
-        let n = nalgebra::Vector3::new(
-            p.normal.x.as_f64(),
-            p.normal.y.as_f64(),
-            p.normal.z.as_f64(),
-        );
-        normals.push(n);
-        inserted_normals.push(p.normal);
-        active.push(id);
+        for c in (0..out.len()).filter(|&c| c >= points.len() || on_surface[c]) {
+            let circle = circle_at(
+                &dynamic,
+                &positions,
+                &normals,
+                c,
+                options.neighbours,
+                &mut found,
+                &mut near,
+            );
+            if let Some(e) = circle.filter(|e| e.radius > bound) {
+                if refused[c] {
+                    unfilled.push(UnfilledCircle {
+                        point: c,
+                        radius: e.radius,
+                    });
+                } else {
+                    active.push(c);
+                }
+            }
+        }
+        if active.is_empty() {
+            break;
+        }
     }
+    unfilled.sort_by(|a, b| b.radius.total_cmp(&a.radius).then(a.point.cmp(&b.point)));
     Ok(Upsampled {
         inserted: out.len() - points.len(),
         points: out,
         normals: inserted_normals,
         steps,
         failed,
+        unfilled,
         unprojected,
         capped,
     })
+}
+
+/// The largest empty circle about point `c` of the current set: its k nearest points on the
+/// plane of its normal, within the disc that they cover (see [`largest_empty_circle`]).
+fn circle_at<S: Real>(
+    dynamic: &DynamicIndex<S>,
+    positions: &[nalgebra::Point3<f64>],
+    normals: &[nalgebra::Vector3<f64>],
+    c: usize,
+    k: usize,
+    found: &mut Vec<pss_core::Neighbour<S>>,
+    near: &mut Vec<nalgebra::Point3<f64>>,
+) -> Option<EmptyCircle> {
+    dynamic.knn(&of_f64(&positions[c]), k, found);
+    near.clear();
+    near.extend(found.iter().map(|nb| positions[nb.index]));
+    let farthest = found.last().map_or(0.0, |nb| nb.dist2.as_f64().sqrt());
+    // With fewer points than asked for, every point is a neighbour: nothing lies beyond.
+    let reach = if found.len() < k {
+        2.0 * farthest
+    } else {
+        farthest
+    };
+    largest_empty_circle(&positions[c], &normals[c], near, reach)
+}
+
+/// The region where points are inserted: the bounding box of `points` grown by `margin` on
+/// every side (the weight's radius: S_P is not defined farther out), as `(min, max)`.
+fn region<S: Real>(
+    points: &[Point3<S>],
+    margin: f64,
+) -> (nalgebra::Point3<f64>, nalgebra::Point3<f64>) {
+    let b = BoundingBox::of_points(points.iter()).map_or(
+        (nalgebra::Point3::origin(), nalgebra::Point3::origin()),
+        |b| (to_f64(&b.min), to_f64(&b.max)),
+    );
+    let m = nalgebra::Vector3::repeat(margin);
+    (b.0 - m, b.1 + m)
+}
+
+/// The most points that fit in `region` `separation` apart: its volume grown by half the
+/// separation on every side over the volume of a ball of that radius, since such balls
+/// about the points are disjoint and lie in the grown box. A bound on the loop, not an
+/// estimate.
+fn packing_bound(
+    region: &(nalgebra::Point3<f64>, nalgebra::Point3<f64>),
+    separation: f64,
+) -> usize {
+    let q = 0.5 * separation;
+    let e = region.1 - region.0;
+    let volume: f64 = e.iter().map(|x| x + 2.0 * q).product();
+    let ball = 4.0 / 3.0 * std::f64::consts::PI * q.powi(3);
+    let n = (volume / ball).ceil();
+    if n.is_finite() && n < usize::MAX as f64 {
+        n as usize
+    } else {
+        usize::MAX
+    }
 }
 
 /// Projects `x` until a projection moves it by at most `tolerance`: the fixed point of the
