@@ -5,11 +5,13 @@
 //! ```text
 //! cargo run --release -p pss-mls --example mls_project -- INPUT OUTPUT \
 //!     [--radius R | --neighbours K] [--degree 2] [--domain fixed|pca|thesis|thesis-onplane]
-//!     [--threads N] [--f32] [--octree THETA] [--repeat N]
+//!     [--h H] [--threads N] [--f32] [--octree THETA] [--repeat N]
 //! ```
 //!
-//! The radius is the weight's neglect distance (the Gaussian's h = R/2.63); `--neighbours K`
-//! takes R as the mean distance to the K-th nearest neighbour. The peak heap in use during
+//! The radius is the weight's neglect distance, by default with the Gaussian's h = R/2.63
+//! (θ = 10⁻³ at R); `--h H` sets h instead, the Gaussian then cut off at R (`--h R` gives
+//! PCL's weight, e^{-d²/R²} within R). `--neighbours K` takes R as the mean distance to the
+//! K-th nearest neighbour. The peak heap in use during
 //! the projection, beyond what was allocated before it (the input, its index and the
 //! surface), is counted by a global allocator and printed per point.
 
@@ -56,6 +58,7 @@ struct Args {
     input: PathBuf,
     output: PathBuf,
     radius: Option<f64>,
+    h: Option<f64>,
     neighbours: usize,
     degree: usize,
     domain: String,
@@ -71,6 +74,7 @@ fn parse() -> Result<Args, String> {
         input: it.next().ok_or("missing INPUT")?.into(),
         output: it.next().ok_or("missing OUTPUT")?.into(),
         radius: None,
+        h: None,
         neighbours: 50,
         degree: 2,
         domain: "thesis".into(),
@@ -84,6 +88,7 @@ fn parse() -> Result<Args, String> {
         let num = |v: String| v.parse::<f64>().map_err(|e| format!("{flag}: {e}"));
         match flag.as_str() {
             "--radius" => args.radius = Some(num(value()?)?),
+            "--h" => args.h = Some(num(value()?)?),
             "--neighbours" => args.neighbours = num(value()?)? as usize,
             "--degree" => args.degree = num(value()?)? as usize,
             "--domain" => args.domain = value()?,
@@ -120,7 +125,13 @@ fn run<S: Real>(args: &Args) -> Result<(), Box<dyn std::error::Error>> {
         Some(r) => S::of_f64(r),
         None => neighbour_radius(&points, &index, args.neighbours)?,
     };
-    let weight = Gaussian::from_radius(radius)?;
+    let weight = match args.h {
+        Some(h) => {
+            let r = radius.as_f64();
+            Gaussian::with_threshold(S::of_f64(h), (-(r * r) / (h * h)).exp())?
+        }
+        None => Gaussian::from_radius(radius)?,
+    };
     let degree = Degree::new(args.degree)?;
     let thesis = |normal_step| ThesisSolver {
         normal_step,

@@ -4,6 +4,7 @@
 //! peer_data sphere OUTPUT N SIGMA SEED   # N Fibonacci points on the unit sphere, Gaussian noise σ
 //! peer_data points INPUT OUTPUT          # positions only, as f32 (for PCL's readers)
 //! peer_data error FILE...                # mean and max |‖p‖ − 1| over each file's points
+//! peer_data radius FILE K                # the radius holding ~K neighbours, and h = R/2.63
 //! ```
 //!
 //! The noise is seeded (ChaCha8), so the same arguments give the same file.
@@ -68,6 +69,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     e.len()
                 );
             }
+            Ok(())
+        }
+        "radius" => {
+            let points = pss_io::read::<f64>(Path::new(arg(1)?))?
+                .model
+                .points
+                .positions()
+                .to_vec();
+            let index = pss_core::prelude::KdTreeIndex::new(&points);
+            let radius = pss_mls::surface::neighbour_radius(&points, &index, arg(2)?.parse()?)?;
+            let h = pss_mls::Weight::h(&pss_mls::Gaussian::from_radius(radius)?);
+            println!("{radius:e} {h:e}");
             Ok(())
         }
         other => Err(format!("unknown command {other}").into()),

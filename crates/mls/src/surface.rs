@@ -130,7 +130,8 @@ pub struct Projection<S: Real> {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch<S: Real> {
     gathered: Gathered<S>,
-    /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`].
+    /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`] for a source other
+    /// than the exact one.
     terms: Vec<usize>,
     samples: Vec<LocalSample>,
 }
@@ -411,33 +412,58 @@ where
             terms,
             samples,
         } = scratch;
-        match self.source {
-            Some(source) => source.gather(self.points, r, gather, gathered),
-            None => Exact(self.index).gather(self.points, r, gather, gathered),
-        }
-        let count = gathered.len();
-        if terms.len() < count {
-            terms.extend(terms.len()..count);
-        }
-        let weight = Counted {
-            weight: &self.weight,
-            indices: gathered.indices(),
-            counts: gathered.counts(),
-        };
-        let hood = Neighbourhood {
+        let hood = |offsets, indices| Neighbourhood {
             at,
-            offsets: gathered.offsets(),
-            indices: &terms[..count],
+            offsets,
+            indices,
             hint,
             h,
             radius,
         };
-        let plane = self.domain.find(&hood, &weight)?;
+        match self.source {
+            None => {
+                Exact(self.index).gather(self.points, r, gather, gathered);
+                // Single points only: the weight as it is, indexed by data point.
+                let hood = hood(gathered.offsets(), gathered.indices());
+                self.model_in(&hood, &self.weight, r64, samples)
+            }
+            Some(source) => {
+                source.gather(self.points, r, gather, gathered);
+                let count = gathered.len();
+                if terms.len() < count {
+                    terms.extend(terms.len()..count);
+                }
+                let weight = Counted {
+                    weight: &self.weight,
+                    indices: gathered.indices(),
+                    counts: gathered.counts(),
+                };
+                self.model_in(
+                    &hood(gathered.offsets(), &terms[..count]),
+                    &weight,
+                    r64,
+                    samples,
+                )
+            }
+        }
+    }
+
+    /// The plane, frame and fit for the neighbourhood `hood` of r (at `r64`) under `weight`,
+    /// with the domain's reach checked.
+    fn model_in<V: Weight<S>>(
+        &self,
+        hood: &Neighbourhood<'_>,
+        weight: &V,
+        r64: V3<f64>,
+        samples: &mut Vec<LocalSample>,
+    ) -> Result<LocalModel, MlsError> {
+        let (at, h) = (hood.at, hood.h);
+        let plane = self.domain.find(hood, weight)?;
         let frame = Frame::new(nalgebra::Point3::from(r64 + plane.offset), plane.normal);
         samples.clear();
         for (k, o) in hood.offsets.iter().enumerate() {
             let d = o - plane.offset;
-            let (_, w, _) = hood.weight_at(&weight, k, &d);
+            let (_, w, _) = hood.weight_at(weight, k, &d);
             samples.push(LocalSample {
                 x: frame.u.dot(&d),
                 y: frame.v.dot(&d),

@@ -31,16 +31,17 @@ const INITIAL_STEP: f64 = 0.05;
 ///
 /// 1. The initial normal is the hint where one is given, otherwise the eigenvector of the
 ///    smallest eigenvalue of the weighted covariance B about r (Eqs. 2.5, 2.6); t = 0.
-/// 2. With n fixed, t is minimised. The first time, over the whole bracket [−h/2, h/2]:
-///    ∂E/∂t (Eq. 2.7, here for any weight and normalised by Σ θ_i) is scanned at 9 points,
-///    every sign change from − to + is refined by a derivative root finder (Illinois regula
-///    falsi with bisection safeguards, in the spirit of Press et al. §10.3), and the local
-///    minimum with the smallest |t| is taken. No minimum in the bracket is
-///    [`MlsError::NoMinimum`]. Afterwards the minimum moves little from one iteration to the
-///    next, so it is tracked: from the previous t, a Newton step with ∂²E/∂t² ≈ 2 (exact
-///    for constant weights) and, if needed, steps doubling in the downhill direction bracket
-///    the sign change of ∂E/∂t, which the same root finder refines. Only if that leaves the
-///    bracket ±h/2 is the whole bracket scanned again.
+/// 2. With n fixed, t is minimised by descending from the current t (0 at first) to the
+///    nearest local minimum of E(t) in [−h/2, h/2]: a Newton step on ∂E/∂t (Eq. 2.7, here
+///    for any weight and normalised by Σ θ_i) with ∂²E/∂t² ≈ 2 (exact for constant
+///    weights), then secant steps kept inside the sign change from − to + once it is
+///    bracketed (the scheme of Press et al. §10.3, using the derivative). Only where that
+///    descent leaves the bracket is the whole bracket searched as the thesis describes:
+///    ∂E/∂t scanned at 9 points, every sign change from − to + refined by a root finder
+///    (Illinois regula falsi with bisection safeguards), and the local minimum with the
+///    smallest |t| taken. No minimum in the bracket is [`MlsError::NoMinimum`]. Since the
+///    thesis finds a single minimum in ±h/2 in practice (section 2.2.3), the descent and the
+///    scan agree there; where there are several, the descent takes the one downhill of t.
 /// 3. The normal is minimised with q fixed or on the plane, by [`ThesisSolver::normal_step`]:
 ///
 ///    - [`NormalStep::AtQ`] (the default) turns n about the current q: weights θ(‖p_i − q‖)
@@ -286,16 +287,14 @@ fn track_t<S: Real, W: Weight<S> + ?Sized>(
                 0.5 * (lo + hi)
             } else if sa < 0.0 {
                 // Downhill is up in t; the bracket's end is a last resort.
-                if lo >= half {
-                    return None;
-                }
                 x.clamp(a, half)
             } else {
-                if hi <= -half {
-                    return None;
-                }
                 x.clamp(-half, a)
             };
+            if x == a {
+                // Pinned at the bracket's end, or a step back uphill: scan instead.
+                return None;
+            }
         }
         if (x - a).abs() < tol {
             return Some(x);
