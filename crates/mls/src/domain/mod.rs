@@ -34,7 +34,9 @@ pub struct Neighbourhood<'a> {
     pub at: QueryPoint,
     /// Offsets p_i − r of every gathered neighbour, sorted by (distance, index).
     pub offsets: &'a [Vector3<f64>],
-    /// The data point index of each offset.
+    /// The index to pass to the weight for each offset: the data point's index for the
+    /// exact gather; the term's number for another [`crate::hierarchy::NeighbourSource`],
+    /// whose weight then maps it to a data point and scales by the term's multiplicity.
     pub indices: &'a [usize],
     /// A unit normal known at r (from the input, say): a starting point or an orientation.
     pub hint: Option<Vector3<f64>>,
