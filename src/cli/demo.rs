@@ -3,7 +3,9 @@
 //!
 //! 1. read and describe the bundled models (foundation);
 //! 2. project the bunny onto its MLS surface, with normals and curvature (chapter 2.2);
-//! 3. add noise to fandisk and remove it with the bilateral filter (chapter 4).
+//! 3. down-sample the bunny to 10,000 points, up-sample a sparse subset, and measure both
+//!    against the input's surface (chapter 2.3–2.4);
+//! 4. add noise to fandisk and remove it with the bilateral filter (chapter 4).
 //!
 //! Every stage prints what it did and adds its figures to `report.json` in the output
 //! folder, beside the files it writes.
@@ -13,7 +15,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::info::{self, Summary};
-use super::{denoise, project};
+use super::{denoise, downsample, project};
 
 /// The bundled point model, in `data/`.
 const BUNNY: &str = "bunny.ply";
@@ -25,6 +27,7 @@ const FANDISK: &str = "fandisk.off";
 struct Report {
     models: Vec<Summary>,
     mls_projection: serde_json::Value,
+    resampling: serde_json::Value,
     denoising: denoise::DemoStage,
 }
 
@@ -70,10 +73,11 @@ pub fn run(output: &Path, data: Option<&Path>, quiet: bool) -> Result<(), String
     let mls_projection = project::demo_stage(&bunny, output, quiet)?;
     println!("mls projection: {mls_projection}");
 
-    stage(
-        quiet,
-        "stage 3: bilateral denoising of a noisy fandisk (thesis 4.2)",
-    );
+    stage(quiet, "stage 3: down- and up-sampling of the bunny (thesis 2.3-2.4)");
+    let resampling = downsample::demo_stage(&bunny, output, quiet)?;
+    println!("resampling: {resampling}");
+
+    stage(quiet, "stage 4: bilateral denoising of a noisy fandisk (4.2)");
     let denoising = denoise::demo_stage(&fandisk, output, quiet)?;
     println!(
         "denoising: normal error {:.2} deg -> {:.2} deg, volume change {}, {:.3} s",
@@ -88,6 +92,7 @@ pub fn run(output: &Path, data: Option<&Path>, quiet: bool) -> Result<(), String
     let report = Report {
         models,
         mls_projection,
+        resampling,
         denoising,
     };
     let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
