@@ -73,11 +73,17 @@ pub fn run(output: &Path, data: Option<&Path>, quiet: bool) -> Result<(), String
     let mls_projection = project::demo_stage(&bunny, output, quiet)?;
     println!("mls projection: {mls_projection}");
 
-    stage(quiet, "stage 3: down- and up-sampling of the bunny (thesis 2.3-2.4)");
+    stage(
+        quiet,
+        "stage 3: down- and up-sampling of the bunny (thesis 2.3-2.4)",
+    );
     let resampling = downsample::demo_stage(&bunny, output, quiet)?;
     println!("resampling: {resampling}");
 
-    stage(quiet, "stage 4: bilateral denoising of a noisy fandisk (4.2)");
+    stage(
+        quiet,
+        "stage 4: bilateral denoising of a noisy fandisk (4.2)",
+    );
     let denoising = denoise::demo_stage(&fandisk, output, quiet)?;
     println!(
         "denoising: normal error {:.2} deg -> {:.2} deg, volume change {}, {:.3} s",
