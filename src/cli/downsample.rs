@@ -47,8 +47,17 @@ pub struct DownsampleArgs {
 
 /// `pss downsample`.
 pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
+    if args.count == Some(0) {
+        return Err("--count 0: must be at least 1".into());
+    }
+    if let Some(e) = args.error.filter(|e| !(e.is_finite() && *e >= 0.0)) {
+        return Err(format!("--error {e}: must be non-negative and finite"));
+    }
     let cloud = read_points(&args.input, quiet)?;
     let points = cloud.positions();
+    if let Some(c) = args.count.filter(|&c| c > points.len()) {
+        return Err(format!("--count {c}: the input holds only {} points", points.len()));
+    }
     let diag = diagonal(points).map_err(|e| e.to_string())?;
     let weight = weight_for(points, args.surface.radius, "input surface", quiet)?;
     let degree = degree(args.surface.degree)?;

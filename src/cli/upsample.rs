@@ -40,6 +40,15 @@ pub struct UpsampleArgs {
 
 /// `pss upsample`.
 pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
+    if !(args.spacing.is_finite() && args.spacing > 0.0) {
+        return Err(format!("--spacing {}: must be positive and finite", args.spacing));
+    }
+    if args.neighbours < 4 {
+        return Err(format!(
+            "--neighbours {}: a triangulation needs the point and at least 3 others",
+            args.neighbours
+        ));
+    }
     let cloud = read_points(&args.input, quiet)?;
     let points = cloud.positions();
     let weight = weight_for(points, args.surface.radius, "input surface", quiet)?;

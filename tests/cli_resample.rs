@@ -1,0 +1,149 @@
+//! `pss downsample`, `pss upsample` and `pss distance` end to end (thesis sections 2.3,
+//! 2.4.1 and 2.4.2) on a deterministic subsample of the bundled bunny (every 7th point of
+//! `data/bunny.ply`, 5,136 points), and their one-line errors. Skipped, with a printed
+//! reason, where the bunny is absent.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use pss_core::PointCloud;
+use pss_io::{Model, WriteOptions};
+
+/// Every this many points of the bunny are used.
+const STRIDE: usize = 7;
+
+fn pss(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pss"))
+        .args(args)
+        .output()
+        .expect("the pss binary runs")
+}
+
+/// Runs `pss` and checks that it succeeded; its standard output.
+fn ok(args: &[&str]) -> String {
+    let out = pss(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "pss {args:?} failed: {err}");
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The one line `pss` prints on failure.
+fn error_line(args: &[&str]) -> String {
+    let out = pss(args);
+    assert!(!out.status.success(), "pss {args:?}: expected a failure");
+    let err = String::from_utf8(out.stderr).unwrap();
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "pss {args:?}: one line expected, got: {err}"
+    );
+    assert!(lines[0].starts_with("pss: error: "), "{err}");
+    lines[0].to_string()
+}
+
+/// Every [`STRIDE`]-th point of the bunny, written as a point set in `dir`.
+fn bunny_subset(dir: &Path) -> Option<PathBuf> {
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/bunny.ply");
+    if !source.is_file() {
+        println!("skipped: {} is absent", source.display());
+        return None;
+    }
+    let cloud = pss_io::read::<f64>(&source).unwrap().model.points;
+    let indices: Vec<usize> = (0..cloud.len()).step_by(STRIDE).collect();
+    let points = cloud.select(&indices).unwrap();
+    let path = dir.join("bunny_subset.ply");
+    pss_io::write(&path, &Model::from_points(points), &WriteOptions::default()).unwrap();
+    Some(path)
+}
+
+fn read(path: &Path) -> PointCloud<f64> {
+    pss_io::read::<f64>(path).unwrap().model.points
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn downsample_upsample_distance() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(input) = bunny_subset(dir.path()) else {
+        return;
+    };
+    let n = read(&input).len();
+    assert_eq!(n, 35_947usize.div_ceil(STRIDE));
+
+    // Down-sampling to a count, with the contributions as colours.
+    let down = dir.path().join("down.ply");
+    ok(&[
+        "downsample",
+        s(&input),
+        "-o",
+        s(&down),
+        "--count",
+        "2000",
+        "--colors",
+    ]);
+    let reduced = read(&down);
+    assert_eq!(reduced.len(), 2000);
+    assert_eq!(reduced.colors().map(<[_]>::len), Some(2000));
+    // Without --colors, none.
+    let plain = dir.path().join("plain.ply");
+    ok(&["downsample", s(&input), "-o", s(&plain), "--count", "2000"]);
+    assert!(read(&plain).colors().is_none());
+
+    // Up-sampling the reduced set back: more points, the input first.
+    let up = dir.path().join("up.ply");
+    ok(&["upsample", s(&down), "-o", s(&up), "--spacing", "0.003"]);
+    let grown = read(&up);
+    assert!(grown.len() > 4000, "{} points", grown.len());
+    assert_eq!(&grown.positions()[..2000], reduced.positions());
+
+    // A surface's distance to itself is about zero.
+    let json = ok(&["distance", s(&input), s(&input), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let max = v["max_relative"].as_f64().unwrap();
+    assert!(max < 1e-6, "{json}");
+    assert!(v["samples"].as_u64().unwrap() > 0, "{json}");
+    // And the reduced set is near the input.
+    let json = ok(&["distance", s(&input), s(&down), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let mean = v["mean_relative"].as_f64().unwrap();
+    assert!(mean > 0.0 && mean < 1e-2, "{json}");
+}
+
+#[test]
+fn bad_arguments_are_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.ply");
+    let missing = dir.path().join("missing.ply");
+    error_line(&["downsample", s(&missing), "-o", s(&out), "--count", "10"]);
+    error_line(&["upsample", s(&missing), "-o", s(&out), "--spacing", "0.01"]);
+    error_line(&["distance", s(&missing), s(&missing)]);
+    let Some(input) = bunny_subset(dir.path()) else {
+        return;
+    };
+    error_line(&["upsample", s(&input), "-o", s(&out), "--spacing=-1"]);
+    error_line(&[
+        "upsample",
+        s(&input),
+        "-o",
+        s(&out),
+        "--spacing",
+        "0.01",
+        "--neighbours",
+        "2",
+    ]);
+    error_line(&["downsample", s(&input), "-o", s(&out), "--count", "0"]);
+    error_line(&[
+        "downsample",
+        s(&input),
+        "-o",
+        s(&out),
+        "--count",
+        "99999999",
+    ]);
+    error_line(&["downsample", s(&input), "-o", s(&out), "--error=-0.5"]);
+    assert!(!out.exists(), "nothing is written on failure");
+}
