@@ -2,8 +2,10 @@
 //!
 //! Headers are looked for in `$OPENMESH_INCLUDE_DIR` (default `/usr/include`), the
 //! libraries `libOpenMeshCore` and `libOpenMeshTools` in `$OPENMESH_LIB_DIR` (default: the
-//! usual system library folders). When either is missing the build fails and says to
-//! install the package.
+//! usual system library folders). When either is missing, the reference tests are left out
+//! with a build warning that says to install the package, so that `cargo test` works on a
+//! machine with only Rust; with `PSS_REQUIRE_OPENMESH=1` (as CI sets) the build fails
+//! instead, so that CI can never skip them silently.
 
 use std::path::{Path, PathBuf};
 
@@ -11,7 +13,18 @@ const INSTALL: &str = "OpenMesh was not found: the OpenMesh reference tests need
     Install it with `apt-get install -y libopenmesh-dev` (Debian/Ubuntu), or point \
     OPENMESH_INCLUDE_DIR and OPENMESH_LIB_DIR at an OpenMesh installation.";
 
+/// Leaves the tests out (cfg `openmesh_missing`) with a warning, or fails when required.
+fn missing(why: String) {
+    if std::env::var_os("PSS_REQUIRE_OPENMESH").is_some_and(|v| v == "1") {
+        panic!("{INSTALL} ({why})");
+    }
+    println!("cargo:warning=OpenMesh reference tests skipped: {INSTALL} ({why})");
+    println!("cargo:rustc-cfg=openmesh_missing");
+}
+
 fn main() {
+    println!("cargo:rustc-check-cfg=cfg(openmesh_missing)");
+    println!("cargo:rerun-if-env-changed=PSS_REQUIRE_OPENMESH");
     println!("cargo:rerun-if-changed=shim/shim.cpp");
     println!("cargo:rerun-if-env-changed=OPENMESH_INCLUDE_DIR");
     println!("cargo:rerun-if-env-changed=OPENMESH_LIB_DIR");
@@ -20,7 +33,7 @@ fn main() {
         .unwrap_or_else(|| PathBuf::from("/usr/include"));
     let header = include.join("OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh");
     if !header.is_file() {
-        panic!("{INSTALL} (no {})", header.display());
+        return missing(format!("no {}", header.display()));
     }
     let lib_dirs: Vec<PathBuf> = match std::env::var_os("OPENMESH_LIB_DIR") {
         Some(d) => vec![PathBuf::from(d)],
@@ -40,7 +53,9 @@ fn main() {
         .iter()
         .find(|d| has(d, "OpenMeshCore") && has(d, "OpenMeshTools"))
     else {
-        panic!("{INSTALL} (no libOpenMeshCore.so and libOpenMeshTools.so in {lib_dirs:?})");
+        return missing(format!(
+            "no libOpenMeshCore.so and libOpenMeshTools.so in {lib_dirs:?}"
+        ));
     };
     cc::Build::new()
         .cpp(true)

@@ -4,6 +4,7 @@
 //! The shim builds an OpenMesh `TriMesh` (double precision) from the same vertex and face
 //! arrays as pss, face by face with `add_face`: OpenMesh's file readers duplicate vertices
 //! around non-manifold faces, which would change the vertex numbering.
+#![cfg(not(openmesh_missing))]
 
 use std::os::raw::c_int;
 

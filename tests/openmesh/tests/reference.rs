@@ -4,6 +4,7 @@
 //!
 //! Meshes: fandisk and the decimated bunny from `../shared/data` (skipped with a message
 //! when absent), and a generated open grid, which is always there.
+#![cfg(not(openmesh_missing))]
 
 use std::path::PathBuf;
 
