@@ -56,7 +56,10 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
     let cloud = read_points(&args.input, quiet)?;
     let points = cloud.positions();
     if let Some(c) = args.count.filter(|&c| c > points.len()) {
-        return Err(format!("--count {c}: the input holds only {} points", points.len()));
+        return Err(format!(
+            "--count {c}: the input holds only {} points",
+            points.len()
+        ));
     }
     let diag = diagonal(points).map_err(|e| e.to_string())?;
     let weight = weight_for(points, args.surface.radius, "input surface", quiet)?;

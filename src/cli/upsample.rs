@@ -41,7 +41,10 @@ pub struct UpsampleArgs {
 /// `pss upsample`.
 pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
     if !(args.spacing.is_finite() && args.spacing > 0.0) {
-        return Err(format!("--spacing {}: must be positive and finite", args.spacing));
+        return Err(format!(
+            "--spacing {}: must be positive and finite",
+            args.spacing
+        ));
     }
     if args.neighbours < 4 {
         return Err(format!(
