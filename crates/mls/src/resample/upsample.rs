@@ -4,6 +4,7 @@ use pss_core::spatial::{DynamicIndex, KdTreeIndex};
 use pss_core::{BoundingBox, Point3, Real, SpatialIndex, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 
 use super::circle::{EmptyCircle, largest_empty_circle};
 use super::{Mls, ResampleError, check_finite, of_f64, to_f64};
@@ -36,6 +37,21 @@ pub struct UpsampleOptions {
 
 /// Default [`UpsampleOptions::tolerance`]: 10⁻⁶·h.
 pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-6;
+
+/// Picks handled together: their circles and projections are computed in parallel against
+/// the set as it was before the batch, then applied in order. A constant, so that results
+/// depend on the seed only, not on the thread count.
+const BATCH: usize = 64;
+
+/// What one pick of a batch found.
+enum Pick<S: Real> {
+    /// No circle above the bound: the point is done.
+    Done,
+    /// The circle's centre could not be inserted.
+    Refused(EmptyCircle),
+    /// The circle and the settled projection of its centre.
+    Insert(EmptyCircle, Projection<S>),
+}
 
 /// Most projections of one inserted point while it settles.
 const MAX_SETTLE_STEPS: usize = 12;
@@ -135,8 +151,11 @@ impl<S: Real> Upsampled<S> {
 /// retired points whose circle is still above the bound are reported in
 /// [`Upsampled::unfilled`].
 ///
-/// The process is sequential, so the result depends on the seed only, not on the thread
-/// count. Projections use `mls.domain`: the thesis's solver
+/// Picks are drawn in batches of a fixed size (64) by the generator; their circles and
+/// projections are computed in parallel (rayon) against the set as it was before the batch,
+/// then applied in draw order, a pick that an earlier insertion of the batch touches
+/// staying open for a later batch. So the result depends on the seed only, not on the
+/// thread count. Projections use `mls.domain`: the thesis's solver
 /// ([`crate::ThesisSolver::exact_projection`]) puts the points on S_P to its tolerance.
 pub fn upsample<S, W, D>(
     points: &[Point3<S>],
@@ -212,7 +231,6 @@ where
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let mut found = Vec::new();
     let mut near = Vec::new();
-    let mut scratch = Scratch::default();
     let (mut steps, mut failed, mut capped) = (0, 0, false);
     // Points whose centre was refused; they stay retired.
     let mut refused = vec![false; points.len()];
@@ -226,59 +244,106 @@ where
     // round that inserts nothing refuses every point it reopened, so the next sweep reopens
     // none: at most `cap` + 2 rounds.
     loop {
-        // Each pass inserts a point or retires one; at most `cap` insertions (see above).
+        // Each batch inserts or retires at least its first pick (nothing inserted before it
+        // in the batch can conflict); at most `cap` insertions (see above).
         while !active.is_empty() {
             if out.len() - points.len() >= cap {
                 capped = true;
                 break;
             }
-            steps += 1;
-            let a = rng.random_range(0..active.len());
-            let c = active[a];
-            let circle = circle_at(
-                &dynamic,
-                &positions,
-                &normals,
-                c,
-                options.neighbours,
-                &mut found,
-                &mut near,
-            );
-            let Some(circle) = circle.filter(|e| e.radius > bound) else {
-                active.swap_remove(a);
-                continue;
-            };
-            // The point must land within the circle, so that it is one of c's neighbours and
-            // the circle no longer empty, and away from every point, so that it adds one.
-            let projected = settle(&surface, of_f64(&circle.centre), tolerance, &mut scratch)
-                .filter(|p| {
-                    let q = to_f64(&p.point);
-                    (q - circle.centre).norm() < circle.radius && inside(&q) && {
-                        dynamic.knn(&p.point, 1, &mut found);
-                        found
-                            .first()
-                            .is_none_or(|nb| nb.dist2.as_f64().sqrt() >= separation)
+            // Draw the batch: a partial Fisher–Yates shuffle of `active` by the seeded
+            // generator, so that the picks depend on the seed only.
+            let b = active.len().min(BATCH);
+            for t in 0..b {
+                let j = rng.random_range(t..active.len());
+                active.swap(t, j);
+            }
+            steps += b;
+            let found_circles: Vec<Pick<S>> = active[..b]
+                .par_iter()
+                .map_init(
+                    || (Vec::new(), Vec::new(), Scratch::default()),
+                    |(found, near, scratch), &c| {
+                        let Some(circle) = circle_at(
+                            &dynamic,
+                            &positions,
+                            &normals,
+                            c,
+                            options.neighbours,
+                            found,
+                            near,
+                        )
+                        .filter(|e| e.radius > bound) else {
+                            return Pick::Done;
+                        };
+                        // The point must land within the circle, so that it is one of c's
+                        // neighbours and the circle no longer empty, and away from every
+                        // point, so that it adds one.
+                        match settle(&surface, of_f64(&circle.centre), tolerance, scratch).filter(
+                            |p| {
+                                let q = to_f64(&p.point);
+                                (q - circle.centre).norm() < circle.radius && inside(&q) && {
+                                    dynamic.knn(&p.point, 1, found);
+                                    found
+                                        .first()
+                                        .is_none_or(|nb| nb.dist2.as_f64().sqrt() >= separation)
+                                }
+                            },
+                        ) {
+                            Some(p) => Pick::Insert(circle, p),
+                            None => Pick::Refused(circle),
+                        }
+                    },
+                )
+                .collect();
+            // Apply in batch order. A pick whose circle (or, for an insertion, whose
+            // separation) an earlier insertion of this batch affects stays active for a
+            // later batch.
+            let batch_start = out.len();
+            let mut retire = Vec::new();
+            for (t, pick) in found_circles.into_iter().enumerate() {
+                let c = active[t];
+                let touched = |centre: &nalgebra::Point3<f64>, r: f64| {
+                    positions[batch_start..]
+                        .iter()
+                        .any(|q| (q - centre).norm() < r)
+                };
+                match pick {
+                    Pick::Done => retire.push(t),
+                    Pick::Refused(e) => {
+                        if !touched(&e.centre, e.radius) {
+                            failed += 1;
+                            refused[c] = true;
+                            retire.push(t);
+                        }
                     }
-                });
-            let Some(p) = projected else {
-                failed += 1;
-                refused[c] = true;
-                active.swap_remove(a);
-                continue;
-            };
-            let id = dynamic.insert(p.point)?;
-            debug_assert_eq!(id, out.len());
-            out.push(p.point);
-            positions.push(to_f64(&p.point));
-            let n = nalgebra::Vector3::new(
-                p.normal.x.as_f64(),
-                p.normal.y.as_f64(),
-                p.normal.z.as_f64(),
-            );
-            normals.push(n);
-            inserted_normals.push(p.normal);
-            refused.push(false);
-            active.push(id);
+                    Pick::Insert(e, p) => {
+                        let q = to_f64(&p.point);
+                        if touched(&e.centre, e.radius) || touched(&q, separation) {
+                            continue;
+                        }
+                        let id = dynamic.insert(p.point)?;
+                        debug_assert_eq!(id, out.len());
+                        out.push(p.point);
+                        positions.push(q);
+                        normals.push(nalgebra::Vector3::new(
+                            p.normal.x.as_f64(),
+                            p.normal.y.as_f64(),
+                            p.normal.z.as_f64(),
+                        ));
+                        inserted_normals.push(p.normal);
+                        refused.push(false);
+                        active.push(id);
+                        if out.len() - points.len() >= cap {
+                            break;
+                        }
+                    }
+                }
+            }
+            // Descending, so that each swap_remove moves in a slot not yet handled.
+            for &t in retire.iter().rev() {
+                active.swap_remove(t);
+            }
         }
         unfilled.clear();
         if capped {
