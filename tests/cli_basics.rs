@@ -100,6 +100,18 @@ fn info_text_names_non_manifold_vertices() {
     assert!(text.contains("bow-tie"), "{text}");
 }
 
+/// The bounding boxes of two `info --json` reports agree once rounded to single precision:
+/// a text source's decimals written as binary floats read back as the nearest float.
+fn assert_same_box_in_f32(a: &serde_json::Value, b: &serde_json::Value, name: &str) {
+    for corner in ["min", "max"] {
+        for axis in 0..3 {
+            let x = a["bounding_box"][corner][axis].as_f64().unwrap() as f32;
+            let y = b["bounding_box"][corner][axis].as_f64().unwrap() as f32;
+            assert_eq!(x, y, "{name}: {corner}[{axis}]");
+        }
+    }
+}
+
 #[test]
 fn convert_round_trips_through_every_writable_format() {
     let dir = tempfile::tempdir().unwrap();
@@ -131,8 +143,12 @@ fn convert_round_trips_through_every_writable_format() {
         assert_eq!(back["points"], reference["points"], "{name}");
         assert_eq!(back["mesh"]["faces"], reference["mesh"]["faces"], "{name}");
         assert_eq!(back["mesh"]["genus"], 0, "{name}");
-        assert_eq!(back["bounding_box"], reference["bounding_box"], "{name}");
+        assert_same_box_in_f32(&back, &reference, name);
     }
+    // fandisk's coordinates are decimals of single precision, so binary outputs hold floats.
+    let header = std::fs::read(dir.path().join("b.ply")).unwrap();
+    let header = String::from_utf8_lossy(&header[..200]);
+    assert!(header.contains("property float x"), "{header}");
     for (name, encoding) in [
         ("f.pcd", "compressed"),
         ("g.pcd", "ascii"),
@@ -154,7 +170,7 @@ fn convert_round_trips_through_every_writable_format() {
         );
         let back = info_json(&out);
         assert_eq!(back["points"], 6475, "{name}");
-        assert_eq!(back["bounding_box"], reference["bounding_box"], "{name}");
+        assert_same_box_in_f32(&back, &reference, name);
     }
 }
 
