@@ -131,7 +131,6 @@ fn percentile(values: &[f64], q: f64) -> f64 {
 /// fast PCA domain, writing `bunny_10k.ply` coloured by contribution; up-samples the result's
 /// first 2,000 points to a circle bound of one input spacing (`upsampled.ply`); and reports
 /// the surface distance of each to the input, timings and uniformity.
-#[allow(dead_code)] // Called by `pss demo` (src/cli/demo.rs) once its owner wires the stage.
 pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_json::Value, String> {
     let cloud = read_points(input, quiet)?;
     let points = cloud.positions();
