@@ -112,11 +112,33 @@ fn assert_same_box_in_f32(a: &serde_json::Value, b: &serde_json::Value, name: &s
     }
 }
 
+/// Runs `pss convert SRC -o DIR/NAME --encoding ENCODING` and returns the output's
+/// `info --json` report.
+fn convert(src: &Path, dir: &Path, name: &str, encoding: &str) -> serde_json::Value {
+    let out = dir.join(name);
+    let r = pss(&[
+        "convert",
+        src.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--encoding",
+        encoding,
+        "--quiet",
+    ]);
+    assert!(
+        r.status.success(),
+        "{name}: {}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    info_json(&out)
+}
+
 #[test]
 fn convert_round_trips_through_every_writable_format() {
     let dir = tempfile::tempdir().unwrap();
     let src = bundled("fandisk.off");
     let reference = info_json(&src);
+    // Formats with faces keep the mesh.
     for (name, encoding) in [
         ("a.ply", "ascii"),
         ("b.ply", "binary"),
@@ -124,22 +146,7 @@ fn convert_round_trips_through_every_writable_format() {
         ("d.obj", "ascii"),
         ("e.off", "ascii"),
     ] {
-        let out = dir.path().join(name);
-        let r = pss(&[
-            "convert",
-            src.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--encoding",
-            encoding,
-            "--quiet",
-        ]);
-        assert!(
-            r.status.success(),
-            "{name}: {}",
-            String::from_utf8_lossy(&r.stderr)
-        );
-        let back = info_json(&out);
+        let back = convert(&src, dir.path(), name, encoding);
         assert_eq!(back["points"], reference["points"], "{name}");
         assert_eq!(back["mesh"]["faces"], reference["mesh"]["faces"], "{name}");
         assert_eq!(back["mesh"]["genus"], 0, "{name}");
@@ -149,27 +156,15 @@ fn convert_round_trips_through_every_writable_format() {
     let header = std::fs::read(dir.path().join("b.ply")).unwrap();
     let header = String::from_utf8_lossy(&header[..200]);
     assert!(header.contains("property float x"), "{header}");
+    // Point formats keep the points.
     for (name, encoding) in [
         ("f.pcd", "compressed"),
         ("g.pcd", "ascii"),
         ("h.xyz", "ascii"),
     ] {
-        let out = dir.path().join(name);
-        let r = pss(&[
-            "convert",
-            src.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--encoding",
-            encoding,
-        ]);
-        assert!(
-            r.status.success(),
-            "{name}: {}",
-            String::from_utf8_lossy(&r.stderr)
-        );
-        let back = info_json(&out);
+        let back = convert(&src, dir.path(), name, encoding);
         assert_eq!(back["points"], 6475, "{name}");
+        assert!(back["mesh"].is_null(), "{name}");
         assert_same_box_in_f32(&back, &reference, name);
     }
 }
