@@ -9,7 +9,9 @@
 // local:   SAMPLE_LOCAL_PLANE, every point of a square grid of step s inside the disc of
 //          radius R/2 (setUpsamplingRadius(R/2), setUpsamplingStepSize(s)) around each
 //          input point, projected onto the local polynomial. s is bisected until the output
-//          count is within 0.5% of TARGET (or the closest after 40 steps).
+//          count is within 0.5% of TARGET (or the closest after 40 steps). Every input point
+//          gets the same grid, so the count is N · k (k grid points in the disc): TARGET can
+//          only be approached to the nearest attainable multiple of N.
 // density: RANDOM_UNIFORM_DENSITY, setPointDensity(D): each input point with k neighbours
 //          adds floor(D / 2 / k) random points of its disc of radius R/2 (or keeps itself,
 //          projected, if that is 0). D is bisected (integers) the same way. PCL seeds this
@@ -101,6 +103,7 @@ int main(int argc, char** argv) {
     if (std::labs(n - target) * 200 <= target) break;
     if (local == (n > target)) lo = param; else hi = param;
     if (!local && hi >= 0 && hi - lo <= 1) break;
+    if (local && hi / lo < 1 + 1e-6) break;  // the count is a step function of s
   }
   double time = 1e300;
   std::size_t count = 0;

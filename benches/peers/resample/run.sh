@@ -17,7 +17,8 @@
 #   error       `pss distance REFERENCE OUTPUT --json`: samples near the reference's MLS
 #               surface (every reference point, jittered, projected onto it), projected
 #               onto both MLS surfaces (thesis solver, degree 2, each set's default radius):
-#               mean / RMS / max distance in % of the reference's bounding-box diagonal.
+#               mean / RMS / max distance in % of the reference's bounding-box diagonal,
+#               and the samples that did not project onto both (left out of the figures).
 #               The reference is the full bunny (35,947 points) for both tasks; for
 #               up-sampling also the sparse input itself.
 #   uniformity  `resample_peer uniformity`: nearest-neighbour distance min / median / max
@@ -86,7 +87,7 @@ metrics() {
     shift
     for ref in "$@"; do
         errs+="$("$pss" distance "$ref" "$out" --json --quiet |
-            jq -r '[.mean_relative, .rms_relative, .max_relative] | map(. * 1e5 | round / 1e3 | tostring) | join(" / ")') | "
+            jq -r '([.mean_relative, .rms_relative, .max_relative] | map(. * 1e5 | round / 1e3 | tostring) | join(" / ")) + " (\(.failed) failed)"') | "
     done
     [ $# -eq 1 ] && errs+="- | "
     u=$("$peer" uniformity "$out")
@@ -165,6 +166,6 @@ done
 
 echo "load average at end: $(uptime | sed 's/.*load average: //')"
 echo
-echo "task | method | time $(echo "$threads" | sed 's/ / thr (s) | time /g') thr (s) | removed or inserted points/s (${threads%% *} thr) | output points | error vs bunny, mean / RMS / max (% diag) | [up: error vs sparse input] | NN distance min / median / max (1e-3 diag) | largest empty circle / mean spacing"
+echo "task | method | time $(echo "$threads" | sed 's/ / thr (s) | time /g') thr (s) | removed or inserted points/s (${threads%% *} thr) | output points | error vs bunny, mean / RMS / max (% diag) | up: error vs sparse input | NN distance min / median / max (1e-3 diag) | largest empty circle / mean spacing"
 echo "--- | --- | --- | --- | --- | --- | --- | --- | --- | ---"
 printf '%s\n' "${table[@]}"

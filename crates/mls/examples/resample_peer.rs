@@ -51,7 +51,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let points = read(arg(1)?)?;
             let n: usize = arg(3)?.parse()?;
             if n == 0 || n > points.len() {
-                return Err(format!("subset of {n}: the input holds {} points", points.len()).into());
+                return Err(
+                    format!("subset of {n}: the input holds {} points", points.len()).into(),
+                );
             }
             let mut rng = ChaCha8Rng::seed_from_u64(arg(4)?.parse()?);
             let mut order: Vec<usize> = (0..points.len()).collect();
