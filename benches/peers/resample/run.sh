@@ -19,6 +19,8 @@
 #               onto both MLS surfaces (thesis solver, degree 2, each set's default radius):
 #               mean / RMS / max distance in % of the reference's bounding-box diagonal,
 #               and the samples that did not project onto both (left out of the figures).
+#               Again with `--domain pca` (PCA-plane surfaces, which almost never fail to
+#               project, so nearly every sample counts).
 #               The reference is the full bunny (35,947 points) for both tasks; for
 #               up-sampling also the sparse input itself.
 #   uniformity  `resample_peer uniformity`: nearest-neighbour distance min / median / max
@@ -80,16 +82,17 @@ bunny="$root/data/bunny.ply"
 diag=$("$pss" distance "$bunny" "$bunny" --json --quiet --samples 1 | jq .diagonal)
 
 # --- measuring ---------------------------------------------------------------------------
-# metrics OUT REF [REF2]: "count | mean / RMS / max error vs REF | the same vs REF2 or - |
-# nn min / median / max | largest empty circle / mean spacing"
+# metrics OUT REF [REF2]: "count | mean / RMS / max error vs REF (thesis solver) | the same
+# with PCA-plane surfaces | the same vs REF2 (thesis solver) or - | nn min / median / max |
+# largest empty circle / mean spacing"
+err() {
+    "$pss" distance "$@" --json --quiet |
+        jq -r '([.mean_relative, .rms_relative, .max_relative] | map(. * 1e5 | round / 1e3 | tostring) | join(" / ")) + " (\(.failed) failed)"'
+}
 metrics() {
-    local out="$1" ref u errs=""
-    shift
-    for ref in "$@"; do
-        errs+="$("$pss" distance "$ref" "$out" --json --quiet |
-            jq -r '([.mean_relative, .rms_relative, .max_relative] | map(. * 1e5 | round / 1e3 | tostring) | join(" / ")) + " (\(.failed) failed)"') | "
-    done
-    [ $# -eq 1 ] && errs+="- | "
+    local out="$1" u errs
+    errs="$(err "$2" "$out") | $(err "$2" "$out" --domain pca) | "
+    if [ $# -gt 2 ]; then errs+="$(err "$3" "$out") | "; else errs+="- | "; fi
     u=$("$peer" uniformity "$out")
     echo "$(echo "$u" | jq .points) | $errs$(echo "$u" | jq -r --argjson d "$diag" \
         '[.nn_min, .nn_median, .nn_max] | map(. / $d * 1e6 | round / 1e3 | tostring) | join(" / ")') | $(echo "$u" |
@@ -166,6 +169,6 @@ done
 
 echo "load average at end: $(uptime | sed 's/.*load average: //')"
 echo
-echo "task | method | time $(echo "$threads" | sed 's/ / thr (s) | time /g') thr (s) | removed or inserted points/s (${threads%% *} thr) | output points | error vs bunny, mean / RMS / max (% diag) | up: error vs sparse input | NN distance min / median / max (1e-3 diag) | largest empty circle / mean spacing"
-echo "--- | --- | --- | --- | --- | --- | --- | --- | --- | ---"
+echo "task | method | time $(echo "$threads" | sed 's/ / thr (s) | time /g') thr (s) | removed or inserted points/s (${threads%% *} thr) | output points | error vs bunny, mean / RMS / max (% diag) | the same, PCA-plane surfaces | up: error vs sparse input | NN distance min / median / max (1e-3 diag) | largest empty circle / mean spacing"
+echo "--- | --- | --- | --- | --- | --- | --- | --- | --- | --- | ---"
 printf '%s\n' "${table[@]}"
