@@ -6,7 +6,7 @@ use pss_core::spatial::KdTreeIndex;
 use pss_core::{Point3, Real, Rgb, SpatialIndex};
 use rayon::prelude::*;
 
-use super::live::LiveIndex;
+use super::live::{LiveIndex, NeighbourCache};
 use super::queue::IndexedHeap;
 use super::{Mls, ResampleError, check_finite, to_f64};
 use crate::domain::ReferenceDomain;
@@ -117,6 +117,22 @@ where
     W: Weight<S> + Clone,
     D: ReferenceDomain<S> + Clone,
 {
+    // On a worker thread of the pool, the sequential loop takes its share of each parallel
+    // step instead of waiting for the workers, and no step hands work across the pool's
+    // boundary.
+    rayon::scope(|_| run(points, mls, options))
+}
+
+fn run<S, W, D>(
+    points: &[Point3<S>],
+    mls: &Mls<W, D>,
+    options: &DownsampleOptions,
+) -> Result<Downsampled<S>, ResampleError>
+where
+    S: Real,
+    W: Weight<S> + Clone,
+    D: ReferenceDomain<S> + Clone,
+{
     let n = points.len();
     check_finite(points)?;
     if options.count.is_none() && options.error.is_none() {
@@ -153,45 +169,56 @@ where
     }
     let index = KdTreeIndex::new(points);
     let reference = mls.surface(points, &index)?;
-    // P_P(p_k), where needed: the positions of a projected set, the targets of the check.
-    let projected: Option<Vec<Option<Point3<S>>>> =
-        if options.project_first || options.error.is_some() {
-            Some(
-                reference
-                    .project_all(points, None)?
-                    .into_iter()
-                    .map(|r| r.ok().map(|p| p.point))
-                    .collect(),
-            )
-        } else {
-            None
-        };
-    let work: Vec<Point3<S>> = match (&projected, options.project_first) {
-        (Some(y), true) => points.iter().zip(y).map(|(p, y)| y.unwrap_or(*p)).collect(),
-        _ => points.to_vec(),
+    let work: Vec<Point3<S>> = if options.project_first {
+        reference
+            .project_points(points, None)?
+            .into_iter()
+            .zip(points)
+            .map(|(r, p)| r.map_or(*p, |(y, _)| y))
+            .collect()
+    } else {
+        points.to_vec()
     };
     let work_tree = options.project_first.then(|| KdTreeIndex::new(&work));
     let work_index = work_tree.as_ref().unwrap_or(&index);
-    let live: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(true)).collect();
-    let others_view = LiveIndex::new(work_index, &live, true);
-    let others = mls.surface(&work, &others_view)?;
-    let current_view = LiveIndex::new(work_index, &live, false);
-    let current = mls.surface(&work, &current_view)?;
     let gather = S::of_f64(mls.gather_radius::<S>());
-
+    // Every contribution is a projection at a point of `work`: its neighbourhood is looked
+    // up rather than searched.
+    let cache = NeighbourCache::new(work_index, &work, gather);
+    let live: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(true)).collect();
+    let others_view = LiveIndex::new(work_index, &live, true).with_cache(&cache);
+    let others = mls.surface(&work, &others_view)?;
     let contribution = |i: usize, scratch: &mut Scratch<S>| -> f64 {
         match others.project_with(&work[i], None, Some(i), scratch) {
             Ok(p) => (to_f64(&p.point) - to_f64(&work[i])).norm(),
             Err(_) => f64::INFINITY,
         }
     };
-    // The error of sample k on the current surface: ‖P_R(p_k) − P_P(p_k)‖.
-    let sample_error = |k: usize, target: &Point3<S>, scratch: &mut Scratch<S>| -> f64 {
-        match current.project_with(&points[k], None, Some(k), scratch) {
-            Ok(p) => (to_f64(&p.point) - to_f64(target)).norm(),
+
+    let checks = match options.error {
+        Some(_) => Some(Checks::new(points, &reference, &work, work_index, gather)?),
+        None => None,
+    };
+    let check_view = checks
+        .as_ref()
+        .map(|c| LiveIndex::new(work_index, &live, false).with_cache(&c.hood));
+    let check_surface = match &check_view {
+        Some(v) => Some(mls.surface(&work, v)?),
+        None => None,
+    };
+    // The error of check sample k on the current surface: ‖P_R(x_k) − P_P(x_k)‖.
+    let sample_error = |k: usize, scratch: &mut Scratch<S>| -> f64 {
+        let (Some(c), Some(surface)) = (&checks, &check_surface) else {
+            return 0.0;
+        };
+        match surface.project_with(&c.positions[k], None, Some(k), scratch) {
+            Ok(p) => (to_f64(&p.point) - to_f64(&c.targets[k])).norm(),
             Err(_) => f64::INFINITY,
         }
     };
+    let mut pool: Vec<Scratch<S>> = (0..rayon::current_num_threads().max(1))
+        .map(|_| Scratch::default())
+        .collect();
 
     let mut contributions: Vec<f64> = (0..n)
         .into_par_iter()
@@ -205,23 +232,20 @@ where
         }
     }
 
-    // Per-sample errors, with the bound.
+    // Per-sample errors: zero for R = P (the same surface, the same bits), measured for a
+    // projected set, whose surface differs from S_P before any removal.
     let mut errors: Option<Vec<f64>> = None;
-    if let (Some(eps), Some(y)) = (options.error, &projected) {
+    if let (Some(eps), Some(c)) = (options.error, &checks) {
         let initial: Vec<f64> = if options.project_first {
-            (0..n)
+            (0..c.positions.len())
                 .into_par_iter()
-                .map_init(Scratch::default, |s, k| match &y[k] {
-                    Some(t) => sample_error(k, t, s),
-                    None => 0.0,
-                })
+                .map_init(Scratch::default, |s, k| sample_error(k, s))
                 .collect()
         } else {
-            // R = P: the same surface, the same bits.
-            vec![0.0; n]
+            vec![0.0; c.positions.len()]
         };
         let worst = initial.iter().copied().fold(0.0, f64::max);
-        if worst > eps {
+        if !(worst <= eps) {
             return Err(ResampleError::InvalidParameter {
                 name: "error bound",
                 value: eps.to_string(),
@@ -233,8 +257,7 @@ where
 
     let mut remaining = n;
     let mut refused = 0;
-    let mut buffer = Vec::new();
-    let mut scratch = Scratch::default();
+    let mut affected = Vec::new();
     let stop = loop {
         if options.count.is_some_and(|c| remaining <= c) {
             break StopReason::Count;
@@ -247,46 +270,31 @@ where
             break StopReason::ErrorBound;
         }
         live[i].store(false, Ordering::Relaxed);
-        if let (Some(eps), Some(errors), Some(y)) = (options.error, errors.as_mut(), &projected) {
-            index.radius(&work[i], gather, &mut buffer);
-            let samples: Vec<(usize, Point3<S>)> = buffer
-                .iter()
-                .filter_map(|nb| y[nb.index].map(|t| (nb.index, t)))
-                .collect();
-            let checked: Vec<f64> = if samples.len() > 1 {
-                samples
-                    .par_iter()
-                    .map_init(Scratch::default, |s, (k, t)| sample_error(*k, t, s))
-                    .collect()
-            } else {
-                samples
-                    .iter()
-                    .map(|(k, t)| sample_error(*k, t, &mut scratch))
-                    .collect()
-            };
-            if checked.iter().any(|e| e.is_nan() || *e > eps) {
+        if let (Some(eps), Some(ch), Some(errors)) = (options.error, &checks, errors.as_mut()) {
+            let near = ch.near.row(i);
+            let checked = evaluate(near, &mut pool, |nb, s| sample_error(nb.index, s));
+            if !checked.iter().all(|e| *e <= eps) {
                 // Undo: the point stays, off the queue until a neighbour's removal
                 // recomputes it.
                 live[i].store(true, Ordering::Relaxed);
                 refused += 1;
                 continue;
             }
-            for ((k, _), e) in samples.iter().zip(checked) {
-                errors[*k] = e;
+            for (nb, e) in near.iter().zip(checked) {
+                errors[nb.index] = e;
             }
         }
         remaining -= 1;
         contributions[i] = f64::NAN;
-        work_index.radius(&work[i], gather, &mut buffer);
-        let affected: Vec<usize> = buffer
-            .iter()
-            .map(|nb| nb.index)
-            .filter(|&j| live[j].load(Ordering::Relaxed))
-            .collect();
-        let updated: Vec<f64> = affected
-            .par_iter()
-            .map_init(Scratch::default, |s, &j| contribution(j, s))
-            .collect();
+        affected.clear();
+        affected.extend(
+            cache
+                .row(i)
+                .iter()
+                .map(|nb| nb.index)
+                .filter(|&j| live[j].load(Ordering::Relaxed)),
+        );
+        let updated = evaluate(&affected, &mut pool, |&j, s| contribution(j, s));
         evaluations += affected.len();
         for (&j, c) in affected.iter().zip(updated) {
             contributions[j] = c;
@@ -310,6 +318,86 @@ where
         refused,
         max_error: errors.map(|e| e.iter().copied().fold(0.0, f64::max)),
     })
+}
+
+/// The samples at which a down-sampling checks its error bound, with their neighbourhoods.
+struct Checks<S: Real> {
+    /// Sample positions x_k.
+    positions: Vec<Point3<S>>,
+    /// P_P(x_k).
+    targets: Vec<Point3<S>>,
+    /// For each point of the set, the samples within the gather radius: the checks its
+    /// removal can change.
+    near: NeighbourCache<S>,
+    /// For each sample, the points of the set within the gather radius.
+    hood: NeighbourCache<S>,
+}
+
+impl<S: Real> Checks<S> {
+    fn new<I, J, W, D>(
+        points: &[Point3<S>],
+        reference: &crate::MlsSurface<'_, S, J, W, D>,
+        work: &[Point3<S>],
+        work_index: &I,
+        gather: S,
+    ) -> Result<Self, ResampleError>
+    where
+        I: SpatialIndex<S> + ?Sized,
+        J: SpatialIndex<S> + ?Sized,
+        W: Weight<S>,
+        D: ReferenceDomain<S>,
+    {
+        let candidates: Vec<Point3<S>> = points.to_vec();
+        let mut positions = Vec::with_capacity(candidates.len());
+        let mut targets = Vec::with_capacity(candidates.len());
+        for (x, r) in candidates
+            .iter()
+            .zip(reference.project_points(&candidates, None)?)
+        {
+            if let Ok((y, _)) = r {
+                positions.push(*x);
+                targets.push(y);
+            }
+        }
+        let sample_tree = KdTreeIndex::new(&positions);
+        let near = NeighbourCache::new(&sample_tree, work, gather);
+        let hood = NeighbourCache::new(work_index, &positions, gather);
+        Ok(Checks {
+            positions,
+            targets,
+            near,
+            hood,
+        })
+    }
+}
+
+/// `f` of every item, in parallel over one chunk per scratch of `pool`, whose buffers are
+/// kept from one call to the next (a down-sampling makes some 26,000 calls of about 35
+/// items each, and fresh buffers per call would be regrown every time). Each value depends
+/// on its item only, so the result is the same for any pool size.
+fn evaluate<T: Sync, R: Send + Default + Clone, S: Real>(
+    items: &[T],
+    pool: &mut [Scratch<S>],
+    f: impl Fn(&T, &mut Scratch<S>) -> R + Sync,
+) -> Vec<R> {
+    let mut out = vec![R::default(); items.len()];
+    if items.len() < 2 || pool.len() < 2 {
+        let s = &mut pool[0];
+        for (o, t) in out.iter_mut().zip(items) {
+            *o = f(t, s);
+        }
+    } else {
+        let chunk = items.len().div_ceil(pool.len());
+        out.par_chunks_mut(chunk)
+            .zip(items.par_chunks(chunk))
+            .zip(pool.par_iter_mut())
+            .for_each(|((o, t), s)| {
+                for (o, t) in o.iter_mut().zip(t) {
+                    *o = f(t, s);
+                }
+            });
+    }
+    out
 }
 
 /// Colours for points by contribution, as in the thesis's Figure 2.6: blue points add

@@ -1,10 +1,80 @@
 //! A view of a fixed index that hides removed points: the changing point set of a
 //! down-sampling, seen through one [`SpatialIndex`] so that one [`crate::MlsSurface`] serves
-//! the whole process.
+//! the whole process; and the neighbour lists of fixed query positions, computed once.
 
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use pss_core::{Neighbour, Point3, Real, SpatialIndex};
+use rayon::prelude::*;
+
+/// The radius neighbourhoods of a fixed list of query positions in a fixed index, computed
+/// once: a memo of [`SpatialIndex::radius`].
+///
+/// A down-sampling projects the same positions (its points) onto a shrinking set again and
+/// again (about 35 times each for the bunny); only the set changes, so the neighbours within
+/// the gather radius, in the index's (squared distance, index) order, can be looked up instead
+/// of searched. The memory is one [`Neighbour`] per neighbour of each query (about 40 for the
+/// default radius, so some 640 bytes a point in `f64`).
+#[derive(Debug)]
+pub struct NeighbourCache<S: Real> {
+    radius: S,
+    /// Row q's neighbours are `entries[starts[q]..starts[q + 1]]`.
+    starts: Vec<usize>,
+    entries: Vec<Neighbour<S>>,
+    /// The row of each query position, by the bits of its coordinates (duplicate positions
+    /// share the first row: their lists are the same).
+    rows: HashMap<[u64; 3], usize>,
+}
+
+fn key<S: Real>(p: &Point3<S>) -> [u64; 3] {
+    [p.x, p.y, p.z].map(|c| c.as_f64().to_bits())
+}
+
+impl<S: Real> NeighbourCache<S> {
+    /// The neighbours in `index` within `radius` of each of `queries` (in parallel; the
+    /// lists are the index's own, so the same at any thread count).
+    pub fn new<I: SpatialIndex<S> + ?Sized>(index: &I, queries: &[Point3<S>], radius: S) -> Self {
+        let lists: Vec<Vec<Neighbour<S>>> = queries
+            .par_iter()
+            .map(|q| {
+                let mut out = Vec::new();
+                index.radius(q, radius, &mut out);
+                out
+            })
+            .collect();
+        let mut starts = Vec::with_capacity(queries.len() + 1);
+        starts.push(0);
+        let mut entries = Vec::with_capacity(lists.iter().map(Vec::len).sum());
+        for list in lists {
+            entries.extend(list);
+            starts.push(entries.len());
+        }
+        let mut rows = HashMap::with_capacity(queries.len());
+        for (q, p) in queries.iter().enumerate() {
+            rows.entry(key(p)).or_insert(q);
+        }
+        NeighbourCache {
+            radius,
+            starts,
+            entries,
+            rows,
+        }
+    }
+
+    /// The neighbours of query `q` within the cache's radius, in the index's order.
+    pub fn row(&self, q: usize) -> &[Neighbour<S>] {
+        &self.entries[self.starts[q]..self.starts[q + 1]]
+    }
+
+    /// The cached row of a query at exactly `query`, if there is one and it covers `radius`.
+    fn lookup(&self, query: &Point3<S>, radius: S) -> Option<&[Neighbour<S>]> {
+        if !(radius <= self.radius) {
+            return None;
+        }
+        self.rows.get(&key(query)).map(|&q| self.row(q))
+    }
+}
 
 /// A [`SpatialIndex`] over the live points of a fixed index: queries return only the points
 /// whose flag in `live` is set, and, with `exclude_query`, not the points at distance zero
@@ -15,39 +85,63 @@ use pss_core::{Neighbour, Point3, Real, SpatialIndex};
 /// position does not see p_i (nor exact duplicates of it, whose removal is then estimated
 /// together, a conservative estimate).
 ///
+/// With a [`NeighbourCache`] ([`LiveIndex::with_cache`]), a radius query at one of its
+/// positions, within its radius, filters the cached row instead of searching: the same
+/// neighbours in the same order, since the row holds the index's answer at a larger radius
+/// in the index's (squared distance, index) order and the smaller radius is the same test
+/// on the same squared distances.
+///
 /// [`SpatialIndex::len`] is the number of ids (live or not), so that an
 /// [`crate::MlsSurface`] accepts the view over the full array of positions, which it
 /// addresses by id. Flags are atomics so that the set can change between queries while a
 /// surface borrows the view; the down-sampling changes them only between parallel phases.
-pub struct LiveIndex<'a, I: ?Sized> {
+pub struct LiveIndex<'a, S: Real, I: ?Sized> {
     inner: &'a I,
     live: &'a [AtomicBool],
     exclude_query: bool,
+    cache: Option<&'a NeighbourCache<S>>,
 }
 
-impl<'a, I: ?Sized> LiveIndex<'a, I> {
+impl<'a, S: Real, I: ?Sized> LiveIndex<'a, S, I> {
     /// The view of `inner` (built over `live.len()` points) through the flags `live`.
     pub fn new(inner: &'a I, live: &'a [AtomicBool], exclude_query: bool) -> Self {
         LiveIndex {
             inner,
             live,
             exclude_query,
+            cache: None,
         }
     }
 
-    fn keeps<S: Real>(&self, n: &Neighbour<S>) -> bool {
+    /// Answers radius queries at the cache's positions from `cache`, which must have been
+    /// built over the same inner index.
+    pub fn with_cache(mut self, cache: &'a NeighbourCache<S>) -> Self {
+        self.cache = Some(cache);
+        self
+    }
+
+    fn keeps(&self, n: &Neighbour<S>) -> bool {
         self.live[n.index].load(Ordering::Relaxed) && !(self.exclude_query && n.dist2 == S::zero())
     }
 }
 
-impl<S: Real, I: SpatialIndex<S> + ?Sized> SpatialIndex<S> for LiveIndex<'_, I> {
+impl<S: Real, I: SpatialIndex<S> + ?Sized> SpatialIndex<S> for LiveIndex<'_, S, I> {
     fn len(&self) -> usize {
         self.live.len()
     }
 
     fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
-        self.inner.radius(query, radius, out);
-        out.retain(|n| self.keeps(n));
+        match self.cache.and_then(|c| c.lookup(query, radius)) {
+            Some(row) => {
+                out.clear();
+                let r2 = radius * radius;
+                out.extend(row.iter().filter(|n| n.dist2 <= r2 && self.keeps(n)));
+            }
+            None => {
+                self.inner.radius(query, radius, out);
+                out.retain(|n| self.keeps(n));
+            }
+        }
     }
 
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>) {
@@ -69,7 +163,7 @@ impl<S: Real, I: SpatialIndex<S> + ?Sized> SpatialIndex<S> for LiveIndex<'_, I> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pss_core::spatial::BruteForce;
+    use pss_core::spatial::{BruteForce, KdTreeIndex};
 
     #[test]
     fn hides_removed_points_and_the_query() {
@@ -85,5 +179,38 @@ mod tests {
         view.knn(&Point3::new(0.0, 0.0, 0.0), 20, &mut out);
         assert_eq!(out.len(), 6);
         assert_eq!(SpatialIndex::<f64>::len(&view), 10);
+    }
+
+    #[test]
+    fn cached_queries_answer_as_the_index_does() {
+        // A jittered grid with a duplicate, so that distances tie and differ in the last bits.
+        let mut points: Vec<Point3<f64>> = (0..400)
+            .map(|i| {
+                let (x, y) = ((i % 20) as f64 * 0.1, (i / 20) as f64 * 0.1);
+                Point3::new(x + 1e-3 * (i as f64 * 0.7).sin(), y, 0.05 * (x * y).sin())
+            })
+            .collect();
+        points.push(points[17]);
+        let index = KdTreeIndex::new(&points);
+        let cache = NeighbourCache::new(&index, &points, 0.35);
+        let live: Vec<AtomicBool> = (0..points.len())
+            .map(|i| AtomicBool::new(i % 7 != 3))
+            .collect();
+        for exclude in [false, true] {
+            let plain = LiveIndex::new(&index, &live, exclude);
+            let cached = LiveIndex::new(&index, &live, exclude).with_cache(&cache);
+            let (mut a, mut b) = (Vec::new(), Vec::new());
+            // At the cache's positions (within and beyond its radius) and elsewhere.
+            let mut queries = points.clone();
+            queries.push(Point3::new(0.55, 0.45, 0.0));
+            for q in &queries {
+                for r in [0.1, 0.25, 0.35, 0.5] {
+                    plain.radius(q, r, &mut a);
+                    cached.radius(q, r, &mut b);
+                    assert_eq!(a, b, "{q:?} {r}");
+                }
+            }
+        }
+        assert_eq!(cache.row(17), cache.row(400));
     }
 }
