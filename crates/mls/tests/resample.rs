@@ -119,11 +119,10 @@ fn downsampling_never_removes_a_point_whose_removal_would_break_the_bound() {
     // It did reduce, and it stopped at the bound.
     assert!(r.kept.len() < points.len() * 3 / 4, "{}", r.kept.len());
     assert_ne!(r.stop, StopReason::Count);
-    // The bound holds at every input point on fresh surfaces, as the result says.
-    let errors = errors_at_inputs(&points, &r.points, &mls);
-    let worst = errors.iter().copied().fold(0.0, f64::max);
-    assert!(worst <= eps, "{worst} > {eps}");
-    assert!((worst - r.max_error.unwrap()).abs() <= 1e-12 * diag);
+    // The bound holds over every check disc on fresh surfaces, as the result says.
+    let fresh = bounded_error(&points, &r.points, &mls).unwrap();
+    assert!(fresh <= eps, "{fresh} > {eps}");
+    assert!((fresh - r.max_error.unwrap()).abs() <= 1e-12 * diag);
     // The bound is tight: removing any of the ten kept points of least contribution
     // breaks it somewhere.
     let mut order: Vec<usize> = (0..r.kept.len()).collect();
@@ -133,16 +132,15 @@ fn downsampling_never_removes_a_point_whose_removal_would_break_the_bound() {
             .filter(|&i| i != j)
             .map(|i| r.points[i])
             .collect();
-        let worst = errors_at_inputs(&points, &fewer, &mls)
-            .into_iter()
-            .fold(0.0, f64::max);
+        let worst = bounded_error(&points, &fewer, &mls).unwrap();
         assert!(
             worst > eps,
             "removing kept point {j} keeps the bound: {worst}"
         );
     }
-    // And an independent, jittered sampling of d(S_P, S_R) agrees on the mean and RMS (its
-    // maximum, between the input points, is printed: the bound is enforced at the inputs).
+    // An independent, jittered sampling of d(S_P, S_R), with a seed of its own, stays
+    // within the bound everywhere (crates/mls/tests/downsample_bound.rs does the same on
+    // the bunny).
     let pi = KdTreeIndex::new(&points);
     let ri = KdTreeIndex::new(&r.points);
     let d = distance(
@@ -156,7 +154,7 @@ fn downsampling_never_removes_a_point_whose_removal_would_break_the_bound() {
     )
     .unwrap();
     println!("independent sampling: {:?} of the diagonal", d.relative());
-    assert!(d.mean < eps && d.rms < eps, "{d:?} vs {eps}");
+    assert!(d.max < eps, "{d:?} vs {eps}");
 }
 
 #[test]

@@ -8,10 +8,12 @@ use rayon::prelude::*;
 
 use super::live::{LiveIndex, NeighbourCache};
 use super::queue::IndexedHeap;
-use super::{Mls, ResampleError, check_finite, to_f64};
+use super::{DistanceOptions, Mls, ResampleError, check_finite, of_f64, to_f64};
 use crate::domain::ReferenceDomain;
-use crate::surface::Scratch;
+use crate::surface::{MlsSurface, Scratch};
 use crate::weight::Weight;
+
+type V3 = nalgebra::Vector3<f64>;
 
 /// When a down-sampling stops: at a point count, at an error bound, or both (whichever
 /// comes first).
@@ -19,10 +21,10 @@ use crate::weight::Weight;
 pub struct DownsampleOptions {
     /// Stop when this many points remain.
     pub count: Option<usize>,
-    /// The bound ε on the error, as an absolute distance: stop when every remaining point's
-    /// contribution exceeds ε, and never remove a point whose removal would move the
-    /// projection of an input point onto the reduced surface farther than ε from its
-    /// projection onto the input's surface S_P.
+    /// The bound ε on the error d(S_P, S_R), as an absolute distance: stop when every
+    /// remaining point's contribution exceeds ε, and never remove a point whose removal
+    /// would raise the first-order bound of ‖P_R(x) − P_P(x)‖ over a check disc above ε
+    /// (see [`bounded_error`]).
     pub error: Option<f64>,
     /// Project the points onto S_P first, as the thesis does (Figure 2.7), so that the
     /// result holds projected points; otherwise the result is a subset of the input.
@@ -76,13 +78,13 @@ pub struct Downsampled<S: Real> {
     pub contributions: Vec<f64>,
     /// Why it stopped.
     pub stop: StopReason,
-    /// Contributions computed (initial ones included).
+    /// Contributions computed (initial ones included); check projections are not counted.
     pub evaluations: usize,
     /// Removals refused because they would break the error bound.
     pub refused: usize,
-    /// With an error bound: the largest distance, over the input points, between their
-    /// projections onto S_P and onto the reduced surface (every one checked when last
-    /// affected).
+    /// With an error bound: the largest first-order bound of ‖P_R(x) − P_P(x)‖ over the
+    /// check discs (every one checked when last affected); [`bounded_error`] recomputes it
+    /// from scratch.
     pub max_error: Option<f64>,
 }
 
@@ -94,15 +96,20 @@ pub struct Downsampled<S: Real> {
 /// (section 2.3). Contributions sit in an [`super::IndexedHeap`]; after each removal only
 /// the points within the gather radius of the removed one ([`Mls::gather_radius`]: the
 /// weight's neglect radius plus the domain's reach) are recomputed, since no other
-/// projection sees the removed point. Recomputations run in parallel and are applied in id
-/// order, so the result is the same at any thread count.
+/// projection sees the removed point. Neighbour lists are found once
+/// ([`super::NeighbourCache`]) and filtered by the live set; recomputations run in
+/// parallel and are applied in id order, so the result is the same at any thread count.
 ///
-/// With an error bound ε, each removal is checked before it is made: every input point p_k
-/// within the gather radius of the removed point is projected onto the reduced surface, and
-/// the removal is undone if any lands farther than ε from its projection onto S_P (or
-/// cannot be projected). No other projection changes, so when it stops every input point
-/// projects within ε, which is the bound for the sampled distance d(S_P, S_R) at the input
-/// points (see [`super::distance`] for an independent check).
+/// With an error bound ε, each removal is checked before it is made, over check discs on
+/// S_P: around each input point, its projection and six points ¼h away on S_P, the region
+/// within which [`super::distance`] samples (see [`bounded_error`]). Every sample within the
+/// gather radius of the removed point is projected onto the reduced surface, and the
+/// removal is undone if the first-order bound of the error over any disc it touches
+/// exceeds ε, or a sample cannot be projected. No other projection changes, so when it
+/// stops the bound holds over every disc; an independent sampling of d(S_P, S_R) then stays
+/// below ε (the tests measure it with seeds of their own, on a torus and the bunny). The
+/// checks cost some seven projections per input point near each tried removal, several
+/// times the contributions' cost.
 ///
 /// The contribution and the check both use `mls.domain`: the thesis's solver
 /// ([`crate::ThesisSolver::exact_projection`]) or a fast plane ([`crate::PcaPlane`],
@@ -195,26 +202,23 @@ where
         }
     };
 
-    let checks = match options.error {
-        Some(_) => Some(Checks::new(points, &reference, &work, work_index, gather)?),
-        None => None,
+    let (positions, targets) = match options.error {
+        Some(_) => check_discs(points, &reference, mls.weight.h().as_f64())?,
+        None => (Vec::new(), Vec::new()),
     };
-    let check_view = checks
-        .as_ref()
-        .map(|c| LiveIndex::new(work_index, &live, false).with_cache(&c.hood));
-    let check_surface = match &check_view {
-        Some(v) => Some(mls.surface(&work, v)?),
-        None => None,
-    };
-    // The error of check sample k on the current surface: ‖P_R(x_k) − P_P(x_k)‖.
-    let sample_error = |k: usize, scratch: &mut Scratch<S>| -> f64 {
-        let (Some(c), Some(surface)) = (&checks, &check_surface) else {
-            return 0.0;
-        };
-        match surface.project_with(&c.positions[k], None, Some(k), scratch) {
-            Ok(p) => (to_f64(&p.point) - to_f64(&c.targets[k])).norm(),
-            Err(_) => f64::INFINITY,
-        }
+    let sample_tree = KdTreeIndex::new(&positions);
+    // The samples each removal can change, and each sample's neighbours in the set.
+    let near = NeighbourCache::new(&sample_tree, &work, gather);
+    let hood = NeighbourCache::new(work_index, &positions, gather);
+    let check_view = LiveIndex::new(work_index, &live, false).with_cache(&hood);
+    let check_surface = mls.surface(&work, &check_view)?;
+    // The error of check sample k on the current surface: P_R(x_k) − P_P(x_k), or `None`
+    // where S_R is undefined at x_k.
+    let sample_error = |k: usize, scratch: &mut Scratch<S>| -> Option<V3> {
+        check_surface
+            .project_with(&positions[k], None, Some(k), scratch)
+            .ok()
+            .map(|p| to_f64(&p.point) - to_f64(&targets[k]))
     };
     let mut pool: Vec<Scratch<S>> = (0..rayon::current_num_threads().max(1))
         .map(|_| Scratch::default())
@@ -234,25 +238,25 @@ where
 
     // Per-sample errors: zero for R = P (the same surface, the same bits), measured for a
     // projected set, whose surface differs from S_P before any removal.
-    let mut errors: Option<Vec<f64>> = None;
-    if let (Some(eps), Some(c)) = (options.error, &checks) {
-        let initial: Vec<f64> = if options.project_first {
-            (0..c.positions.len())
-                .into_par_iter()
-                .map_init(Scratch::default, |s, k| sample_error(k, s))
-                .collect()
-        } else {
-            vec![0.0; c.positions.len()]
-        };
-        let worst = initial.iter().copied().fold(0.0, f64::max);
-        if !(worst <= eps) {
+    let mut errors: Vec<Option<V3>> = if options.project_first && options.error.is_some() {
+        (0..positions.len())
+            .into_par_iter()
+            .map_init(Scratch::default, |s, k| sample_error(k, s))
+            .collect()
+    } else {
+        vec![Some(V3::zeros()); positions.len()]
+    };
+    if let Some(eps) = options.error {
+        let worst = (0..positions.len() / DISC)
+            .map(|d| disc_bound(&errors[d * DISC..(d + 1) * DISC]))
+            .fold(0.0, f64::max);
+        if worst > eps {
             return Err(ResampleError::InvalidParameter {
                 name: "error bound",
                 value: eps.to_string(),
                 reason: "is below the error of the projected set itself (use a larger bound, or keep the input's positions)",
             });
         }
-        errors = Some(initial);
     }
 
     let mut remaining = n;
@@ -270,18 +274,43 @@ where
             break StopReason::ErrorBound;
         }
         live[i].store(false, Ordering::Relaxed);
-        if let (Some(eps), Some(ch), Some(errors)) = (options.error, &checks, errors.as_mut()) {
-            let near = ch.near.row(i);
-            let checked = evaluate(near, &mut pool, |nb, s| sample_error(nb.index, s));
-            if !checked.iter().all(|e| *e <= eps) {
+        if let Some(eps) = options.error {
+            // The centres first: a disc's bound is at least its centre's error, and most
+            // refusals show there, at a seventh of the cost.
+            let (centres, rims): (Vec<usize>, Vec<usize>) = near
+                .row(i)
+                .iter()
+                .map(|nb| nb.index)
+                .partition(|k| k % DISC == 0);
+            let at_centres = evaluate(&centres, &mut pool, |&k, s| sample_error(k, s));
+            let holds = at_centres
+                .iter()
+                .all(|e| e.is_some_and(|e| e.norm() <= eps))
+                && {
+                    let at_rims = evaluate(&rims, &mut pool, |&k, s| sample_error(k, s));
+                    // Tentatively in place, then each disc touched is bounded.
+                    let changed: Vec<usize> = centres.iter().chain(&rims).copied().collect();
+                    let old: Vec<Option<V3>> = changed.iter().map(|&k| errors[k]).collect();
+                    for (&k, e) in changed.iter().zip(at_centres.iter().chain(&at_rims)) {
+                        errors[k] = *e;
+                    }
+                    let holds = changed.iter().all(|&k| {
+                        let d = k / DISC;
+                        disc_bound(&errors[d * DISC..(d + 1) * DISC]) <= eps
+                    });
+                    if !holds {
+                        for (&k, e) in changed.iter().zip(old) {
+                            errors[k] = e;
+                        }
+                    }
+                    holds
+                };
+            if !holds {
                 // Undo: the point stays, off the queue until a neighbour's removal
                 // recomputes it.
                 live[i].store(true, Ordering::Relaxed);
                 refused += 1;
                 continue;
-            }
-            for (nb, e) in near.iter().zip(checked) {
-                errors[nb.index] = e;
             }
         }
         remaining -= 1;
@@ -316,59 +345,157 @@ where
         stop,
         evaluations,
         refused,
-        max_error: errors.map(|e| e.iter().copied().fold(0.0, f64::max)),
+        max_error: options
+            .error
+            .map(|_| errors.chunks(DISC).map(disc_bound).fold(0.0, f64::max)),
     })
 }
 
-/// The samples at which a down-sampling checks its error bound, with their neighbourhoods.
-struct Checks<S: Real> {
-    /// Sample positions x_k.
-    positions: Vec<Point3<S>>,
-    /// P_P(x_k).
-    targets: Vec<Point3<S>>,
-    /// For each point of the set, the samples within the gather radius: the checks its
-    /// removal can change.
-    near: NeighbourCache<S>,
-    /// For each sample, the points of the set within the gather radius.
-    hood: NeighbourCache<S>,
+/// Samples per check disc: the centre and [`RING`] points around it.
+const DISC: usize = 1 + RING;
+
+/// Points on the rim of a check disc, evenly spaced.
+const RING: usize = 6;
+
+/// The check discs of a down-sampling with an error bound, and their targets P_P(x).
+///
+/// The independent measure of d(S_P, S_R) ([`super::distance`]) samples S_P within
+/// `jitter`·h (¼h by default) of each input point; so does the check. Around each input
+/// point p the disc has its centre y = P_P(p) and [`RING`] points P_P(y + ρ t_j) with
+/// ρ = ¼h and t_j unit tangents at angles 2πj/[`RING`] about the normal of S_P at y: the
+/// samples are on S_P (projected), their targets are P_P(x) again (the fast domains are not
+/// idempotent projections, and the independent measure takes the same second step). A disc
+/// any of whose samples fails to project is left out. Positions come in groups of [`DISC`],
+/// centre first.
+#[allow(clippy::type_complexity)]
+fn check_discs<S, I, W, D>(
+    points: &[Point3<S>],
+    reference: &MlsSurface<'_, S, I, W, D>,
+    h: f64,
+) -> Result<(Vec<Point3<S>>, Vec<Point3<S>>), ResampleError>
+where
+    S: Real,
+    I: SpatialIndex<S> + ?Sized,
+    W: Weight<S>,
+    D: ReferenceDomain<S>,
+{
+    let rho = DistanceOptions::default().jitter * h;
+    let centres = reference.project_points(points, None)?;
+    let mut rims = Vec::with_capacity(points.len() * DISC);
+    for (y, n) in centres.iter().flatten() {
+        let (y, n) = (to_f64(y), to_f64(&Point3::from(*n)).coords);
+        // A tangent frame from the axis least aligned with n.
+        let axis = if n.x.abs() <= n.y.abs() && n.x.abs() <= n.z.abs() {
+            V3::x()
+        } else if n.y.abs() <= n.z.abs() {
+            V3::y()
+        } else {
+            V3::z()
+        };
+        let t1 = n.cross(&axis).normalize();
+        let t2 = n.cross(&t1);
+        rims.push(of_f64(&y));
+        for j in 0..RING {
+            let a = std::f64::consts::TAU * j as f64 / RING as f64;
+            rims.push(of_f64(&(y + (t1 * a.cos() + t2 * a.sin()) * rho)));
+        }
+    }
+    // Centres are projected already; the rim points once more, then every target.
+    let on: Vec<Option<Point3<S>>> = reference
+        .project_points(&rims, None)?
+        .into_iter()
+        .enumerate()
+        .map(|(k, r)| {
+            if k % DISC == 0 {
+                Some(rims[k])
+            } else {
+                r.ok().map(|(x, _)| x)
+            }
+        })
+        .collect();
+    let samples: Vec<Point3<S>> = on
+        .chunks(DISC)
+        .filter(|d| d.iter().all(Option::is_some))
+        .flatten()
+        .flatten()
+        .copied()
+        .collect();
+    let targets = reference.project_points(&samples, None)?;
+    let mut positions = Vec::with_capacity(samples.len());
+    let mut goals = Vec::with_capacity(samples.len());
+    for (disc, goal) in samples.chunks(DISC).zip(targets.chunks(DISC)) {
+        if goal.iter().all(Result::is_ok) {
+            positions.extend_from_slice(disc);
+            goals.extend(goal.iter().flatten().map(|(t, _)| *t));
+        }
+    }
+    Ok((positions, goals))
 }
 
-impl<S: Real> Checks<S> {
-    fn new<I, J, W, D>(
-        points: &[Point3<S>],
-        reference: &crate::MlsSurface<'_, S, J, W, D>,
-        work: &[Point3<S>],
-        work_index: &I,
-        gather: S,
-    ) -> Result<Self, ResampleError>
-    where
-        I: SpatialIndex<S> + ?Sized,
-        J: SpatialIndex<S> + ?Sized,
-        W: Weight<S>,
-        D: ReferenceDomain<S>,
-    {
-        let candidates: Vec<Point3<S>> = points.to_vec();
-        let mut positions = Vec::with_capacity(candidates.len());
-        let mut targets = Vec::with_capacity(candidates.len());
-        for (x, r) in candidates
-            .iter()
-            .zip(reference.project_points(&candidates, None)?)
-        {
-            if let Ok((y, _)) = r {
-                positions.push(*x);
-                targets.push(y);
+/// The error that [`downsample`]'s bound holds, computed from scratch: the largest, over the
+/// check discs of `points` (the input, on S_P), of the first-order bound of
+/// ‖P_R(x) − P_P(x)‖ over the disc, where R is `reduced` (the kept positions, with their
+/// own index) and both surfaces are built by `mls`. Infinite where S_R is undefined at a
+/// sample.
+///
+/// A check disc is centred at the projection y = P_P(p) of an input point and has six rim
+/// points P_P(y + ¼h·t_j) about it (unit tangents 60° apart); its bound is the largest error
+/// at its samples plus ⅔ of the largest change from the centre to the rim, a Lipschitz
+/// estimate of the error between samples (exact in its assumptions for an error linear over
+/// the disc). Discs with a sample that does not project onto S_P are left out.
+pub fn bounded_error<S, W, D>(
+    points: &[Point3<S>],
+    reduced: &[Point3<S>],
+    mls: &Mls<W, D>,
+) -> Result<f64, ResampleError>
+where
+    S: Real,
+    W: Weight<S> + Clone,
+    D: ReferenceDomain<S> + Clone,
+{
+    check_finite(points)?;
+    check_finite(reduced)?;
+    let index = KdTreeIndex::new(points);
+    let reference = mls.surface(points, &index)?;
+    let (positions, targets) = check_discs(points, &reference, mls.weight.h().as_f64())?;
+    let reduced_index = KdTreeIndex::new(reduced);
+    let surface = mls.surface(reduced, &reduced_index)?;
+    let errors: Vec<Option<V3>> = surface
+        .project_points(&positions, None)?
+        .into_iter()
+        .zip(&targets)
+        .map(|(r, t)| r.ok().map(|(p, _)| to_f64(&p) - to_f64(t)))
+        .collect();
+    Ok(errors.chunks(DISC).map(disc_bound).fold(0.0, f64::max))
+}
+
+/// A first-order bound on ‖E‖ over a check disc, from E = P_R − P_P at its centre and
+/// rim ([`check_discs`]): max_j ‖E_j‖ + ⅔·max_j ‖E_j − E_0‖, infinite where S_R is undefined
+/// at a sample.
+///
+/// Every point of a disc of radius ρ lies within ρ/√3 of its centre or of one of the six
+/// rim points (the covering radius of the pattern, reached at ρ/√3 from the centre midway
+/// between two rim directions). If E is Lipschitz over the disc with constant L, ‖E‖ is at
+/// most the sampled maximum plus L·ρ/√3; L is estimated by the differences from the centre
+/// along the six directions, max_j ‖E_j − E_0‖/ρ, divided by cos 30° because the direction
+/// of steepest change is within 30° of a sampled one (exact for a linear E). Together:
+/// ρ/√3 · 1/(ρ cos 30°) = ⅔.
+fn disc_bound(disc: &[Option<V3>]) -> f64 {
+    let Some(Some(centre)) = disc.first() else {
+        return f64::INFINITY;
+    };
+    let mut largest = centre.norm();
+    let mut change: f64 = 0.0;
+    for e in &disc[1..] {
+        match e {
+            Some(e) => {
+                largest = largest.max(e.norm());
+                change = change.max((e - centre).norm());
             }
+            None => return f64::INFINITY,
         }
-        let sample_tree = KdTreeIndex::new(&positions);
-        let near = NeighbourCache::new(&sample_tree, work, gather);
-        let hood = NeighbourCache::new(work_index, &positions, gather);
-        Ok(Checks {
-            positions,
-            targets,
-            near,
-            hood,
-        })
     }
+    largest + change * (2.0 / 3.0)
 }
 
 /// `f` of every item, in parallel over one chunk per scratch of `pool`, whose buffers are

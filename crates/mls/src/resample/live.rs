@@ -2,7 +2,6 @@
 //! down-sampling, seen through one [`SpatialIndex`] so that one [`crate::MlsSurface`] serves
 //! the whole process; and the neighbour lists of fixed query positions, computed once.
 
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use pss_core::{Neighbour, Point3, Real, SpatialIndex};
@@ -14,27 +13,28 @@ use rayon::prelude::*;
 /// A down-sampling projects the same positions (its points) onto a shrinking set again and
 /// again (about 35 times each for the bunny); only the set changes, so the neighbours within
 /// the gather radius, in the index's (squared distance, index) order, can be looked up instead
-/// of searched. The memory is one [`Neighbour`] per neighbour of each query (about 40 for the
-/// default radius, so some 640 bytes a point in `f64`).
+/// of searched. A query is recognised as one of the cache's positions by its address: a
+/// reference into the borrowed slice of queries is that element (a lookup by value, hashing
+/// the coordinates, cost as much as filtering the row, in cache misses). The memory is one
+/// [`Neighbour`] per neighbour of each query (about 40 for the default radius, so some
+/// 640 bytes a point in `f64`).
 #[derive(Debug)]
-pub struct NeighbourCache<S: Real> {
+pub struct NeighbourCache<'a, S: Real> {
+    queries: &'a [Point3<S>],
     radius: S,
     /// Row q's neighbours are `entries[starts[q]..starts[q + 1]]`.
     starts: Vec<usize>,
     entries: Vec<Neighbour<S>>,
-    /// The row of each query position, by the bits of its coordinates (duplicate positions
-    /// share the first row: their lists are the same).
-    rows: HashMap<[u64; 3], usize>,
 }
 
-fn key<S: Real>(p: &Point3<S>) -> [u64; 3] {
-    [p.x, p.y, p.z].map(|c| c.as_f64().to_bits())
-}
-
-impl<S: Real> NeighbourCache<S> {
+impl<'a, S: Real> NeighbourCache<'a, S> {
     /// The neighbours in `index` within `radius` of each of `queries` (in parallel; the
     /// lists are the index's own, so the same at any thread count).
-    pub fn new<I: SpatialIndex<S> + ?Sized>(index: &I, queries: &[Point3<S>], radius: S) -> Self {
+    pub fn new<I: SpatialIndex<S> + ?Sized>(
+        index: &I,
+        queries: &'a [Point3<S>],
+        radius: S,
+    ) -> Self {
         let lists: Vec<Vec<Neighbour<S>>> = queries
             .par_iter()
             .map(|q| {
@@ -50,15 +50,11 @@ impl<S: Real> NeighbourCache<S> {
             entries.extend(list);
             starts.push(entries.len());
         }
-        let mut rows = HashMap::with_capacity(queries.len());
-        for (q, p) in queries.iter().enumerate() {
-            rows.entry(key(p)).or_insert(q);
-        }
         NeighbourCache {
+            queries,
             radius,
             starts,
             entries,
-            rows,
         }
     }
 
@@ -67,12 +63,14 @@ impl<S: Real> NeighbourCache<S> {
         &self.entries[self.starts[q]..self.starts[q + 1]]
     }
 
-    /// The cached row of a query at exactly `query`, if there is one and it covers `radius`.
+    /// The cached row of `query` if it is an element of the cache's queries and the row
+    /// covers `radius`.
     fn lookup(&self, query: &Point3<S>, radius: S) -> Option<&[Neighbour<S>]> {
-        if !(radius <= self.radius) {
-            return None;
-        }
-        self.rows.get(&key(query)).map(|&q| self.row(q))
+        let size = std::mem::size_of::<Point3<S>>();
+        let offset =
+            (query as *const Point3<S> as usize).checked_sub(self.queries.as_ptr() as usize)?;
+        let q = offset / size;
+        (radius <= self.radius && offset % size == 0 && q < self.queries.len()).then(|| self.row(q))
     }
 }
 
@@ -86,7 +84,7 @@ impl<S: Real> NeighbourCache<S> {
 /// together, a conservative estimate).
 ///
 /// With a [`NeighbourCache`] ([`LiveIndex::with_cache`]), a radius query at one of its
-/// positions, within its radius, filters the cached row instead of searching: the same
+/// positions (by reference), within its radius, filters the cached row instead of searching: the same
 /// neighbours in the same order, since the row holds the index's answer at a larger radius
 /// in the index's (squared distance, index) order and the smaller radius is the same test
 /// on the same squared distances.
@@ -99,7 +97,7 @@ pub struct LiveIndex<'a, S: Real, I: ?Sized> {
     inner: &'a I,
     live: &'a [AtomicBool],
     exclude_query: bool,
-    cache: Option<&'a NeighbourCache<S>>,
+    cache: Option<&'a NeighbourCache<'a, S>>,
 }
 
 impl<'a, S: Real, I: ?Sized> LiveIndex<'a, S, I> {
@@ -115,7 +113,7 @@ impl<'a, S: Real, I: ?Sized> LiveIndex<'a, S, I> {
 
     /// Answers radius queries at the cache's positions from `cache`, which must have been
     /// built over the same inner index.
-    pub fn with_cache(mut self, cache: &'a NeighbourCache<S>) -> Self {
+    pub fn with_cache(mut self, cache: &'a NeighbourCache<'a, S>) -> Self {
         self.cache = Some(cache);
         self
     }
@@ -200,10 +198,11 @@ mod tests {
             let plain = LiveIndex::new(&index, &live, exclude);
             let cached = LiveIndex::new(&index, &live, exclude).with_cache(&cache);
             let (mut a, mut b) = (Vec::new(), Vec::new());
-            // At the cache's positions (within and beyond its radius) and elsewhere.
-            let mut queries = points.clone();
-            queries.push(Point3::new(0.55, 0.45, 0.0));
-            for q in &queries {
+            // At the cache's positions (within and beyond its radius), at copies of them (not
+            // looked up) and elsewhere.
+            let mut copies = points.clone();
+            copies.push(Point3::new(0.55, 0.45, 0.0));
+            for q in points.iter().chain(&copies) {
                 for r in [0.1, 0.25, 0.35, 0.5] {
                     plain.radius(q, r, &mut a);
                     cached.radius(q, r, &mut b);

@@ -43,8 +43,10 @@ mod upsample;
 
 pub use circle::{EmptyCircle, largest_empty_circle};
 pub use distance::{DistanceOptions, SurfaceDistance, distance};
+pub use downsample::bounded_error;
 pub use downsample::{DownsampleOptions, Downsampled, StopReason, contribution_colors, downsample};
 pub use live::LiveIndex;
+pub use live::NeighbourCache;
 pub use queue::IndexedHeap;
 pub use uniformity::{DEFAULT_UNIFORMITY_NEIGHBOURS, Uniformity, uniformity};
 pub use upsample::{
