@@ -27,8 +27,9 @@ pub struct DownsampleArgs {
     /// Stop when this many points remain.
     #[arg(long, required_unless_present = "error")]
     pub count: Option<usize>,
-    /// The error bound, as a fraction of the bounding-box diagonal: never move an input
-    /// point's projection by more than this.
+    /// The error bound, as a fraction of the bounding-box diagonal: keep the distance
+    /// between the input's MLS surface and the result's below this, over S_P near every
+    /// input point (checked over discs of radius h/4, the region `pss distance` samples).
     #[arg(long)]
     pub error: Option<f64>,
     /// Project the points onto the MLS surface first (thesis Figure 2.7).

@@ -107,10 +107,11 @@ fn downsampling_never_removes_a_point_whose_removal_would_break_the_bound() {
     let points = wavy_torus(60, 30);
     let mls = Mls::new(gaussian(&points), PcaPlane, degree2());
     let diag = diagonal(&points).unwrap();
-    let eps = 2e-4 * diag;
+    // At 2e-4 the bound keeps 88% of the points (crates/mls/tests/downsample_bound.rs).
+    let eps = 5e-4 * diag;
     let r = downsample(&points, &mls, &DownsampleOptions::error(eps)).unwrap();
     println!(
-        "torus 1800 at ε = 2e-4: {} kept, stop {:?}, {} refused, max error {:.2e}",
+        "torus 1800 at ε = 5e-4: {} kept, stop {:?}, {} refused, max error {:.2e}",
         r.kept.len(),
         r.stop,
         r.refused,
