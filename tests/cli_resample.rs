@@ -111,6 +111,41 @@ fn downsample_upsample_distance() {
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     let mean = v["mean_relative"].as_f64().unwrap();
     assert!(mean > 0.0 && mean < 1e-2, "{json}");
+
+    // Down-sampling to an error bound: an independent sampling of the distance, on the
+    // same (PCA) surfaces with the same radius (`pss distance` takes each set's own
+    // default otherwise) and with a seed of its own, stays below it.
+    let bounded = dir.path().join("bounded.ply");
+    let radius = "0.01";
+    ok(&[
+        "downsample",
+        s(&input),
+        "-o",
+        s(&bounded),
+        "--error",
+        "5e-4",
+        "--radius",
+        radius,
+        "--colors",
+    ]);
+    let kept = read(&bounded);
+    assert!(kept.len() < n, "{} of {n} kept", kept.len());
+    assert_eq!(kept.colors().map(<[_]>::len), Some(kept.len()));
+    let json = ok(&[
+        "distance",
+        s(&input),
+        s(&bounded),
+        "--domain",
+        "pca",
+        "--seed",
+        "31337",
+        "--radius",
+        radius,
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let max = v["max_relative"].as_f64().unwrap();
+    assert!(max < 5e-4, "{json}");
 }
 
 #[test]
