@@ -1,6 +1,7 @@
 //! Every spatial index returns the same bits as brute force: same indices, same order, same
 //! squared distances, for radius and k-nearest queries, in f32 and f64; plus the edge cases
-//! of the shared semantics.
+//! of the shared semantics. The grid's cursor (batch radius queries) returns the same bits
+//! as the grid's own radius query.
 
 use proptest::prelude::*;
 use pss_core::spatial::{BruteForce, DynamicIndex, KdTreeIndex, UniformGrid};
@@ -208,9 +209,23 @@ fn check<S: Real>(
     prop_assert_eq!(grid.len(), brute.len());
 
     let (mut want, mut got) = (Vec::new(), Vec::new());
+    // One cursor over all the queries, so that later ones may reuse the block of earlier ones.
+    let mut cursor = grid.cursor();
     for q in queries {
         let (query, radius) = realise(q, &pts, scale);
         brute.radius(&query, radius, &mut want);
+        // Twice: the second time the block is certainly held.
+        for pass in 0..2 {
+            cursor.radius(&query, radius, &mut got);
+            prop_assert_eq!(
+                bits(&got),
+                bits(&want),
+                "grid cursor (pass {}) radius {:?} r={:?}",
+                pass,
+                query,
+                radius
+            );
+        }
         for (name, index) in [("kdtree", &kd as &dyn SpatialIndex<S>), ("grid", &grid)] {
             index.radius(&query, radius, &mut got);
             prop_assert_eq!(

@@ -5,8 +5,6 @@
 //! O(1) whatever the units), solved by Cholesky, and judged by the exact 1-norm condition
 //! number ‖A‖₁‖A⁻¹‖₁ (A is at most 15 × 15, so the inverse costs less than the sums).
 
-use nalgebra::{SMatrix, SVector};
-
 use crate::basis::{Degree, EXPONENTS, MAX_COEFFICIENTS, Polynomial, monomials};
 use crate::error::{MlsError, QueryPoint};
 
@@ -129,37 +127,120 @@ fn solve_degree(
 }
 
 /// Accumulates and solves the scaled normal equations of `N` coefficients, returning them
-/// padded with zeros. `None` when the system is not positive definite to working precision.
+/// padded with zeros and the exact 1-norm condition number. `None` when the system is not
+/// positive definite to working precision (a Cholesky pivot ≤ 0) or the solve overflows.
+///
+/// Plain fixed-size arrays: only the upper triangle of the symmetric A is accumulated (N(N+1)/2
+/// products a sample), the factor L (A = L Lᵀ) gives c by two triangular solves, and
+/// A⁻¹ = L⁻ᵀ L⁻¹ from the triangular inverse L⁻¹, for ‖A⁻¹‖₁.
 fn solve<const N: usize>(
     samples: &[LocalSample],
     degree: Degree,
     h: f64,
 ) -> Option<([f64; MAX_COEFFICIENTS], f64)> {
     let inv_h = 1.0 / h;
-    let mut a = SMatrix::<f64, N, N>::zeros();
-    let mut b = SVector::<f64, N>::zeros();
+    let mut a = [[0.0f64; N]; N];
+    let mut b = [0.0f64; N];
     let mut m = [0.0; MAX_COEFFICIENTS];
     for s in samples.iter().filter(|s| s.w > 0.0) {
         monomials(degree, s.x * inv_h, s.y * inv_h, &mut m);
-        let phi = SVector::<f64, N>::from_fn(|i, _| m[i]);
-        a.ger(s.w, &phi, &phi, 1.0);
-        b.axpy(s.w * s.f * inv_h, &phi, 1.0);
+        let wf = s.w * s.f * inv_h;
+        for i in 0..N {
+            let wi = s.w * m[i];
+            for j in i..N {
+                a[i][j] += wi * m[j];
+            }
+            b[i] += wf * m[i];
+        }
     }
-    let chol = a.cholesky()?;
-    let condition = norm1(&a) * norm1(&chol.inverse());
-    let c = chol.solve(&b);
+    for i in 1..N {
+        for j in 0..i {
+            a[i][j] = a[j][i];
+        }
+    }
+    let l = cholesky(&a)?;
+    // Forward and back substitution: L y = b, Lᵀ c = y.
+    let mut c = [0.0f64; N];
+    for i in 0..N {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= l[i][k] * c[k];
+        }
+        c[i] = v / l[i][i];
+    }
+    for i in (0..N).rev() {
+        let mut v = c[i];
+        for k in i + 1..N {
+            v -= l[k][i] * c[k];
+        }
+        c[i] = v / l[i][i];
+    }
+    let condition = norm1(&a) * norm1(&inverse_from_cholesky(&l));
     if !c.iter().all(|v| v.is_finite()) || !condition.is_finite() {
         return None;
     }
     let mut out = [0.0; MAX_COEFFICIENTS];
-    out[..N].copy_from_slice(c.as_slice());
+    out[..N].copy_from_slice(&c);
     Some((out, condition))
 }
 
+/// The lower-triangular L with A = L Lᵀ, or `None` when a pivot is not positive (A is not
+/// positive definite to working precision).
+fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Option<[[f64; N]; N]> {
+    let mut l = [[0.0f64; N]; N];
+    for j in 0..N {
+        let mut d = a[j][j];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if !(d > 0.0) {
+            return None;
+        }
+        let ljj = d.sqrt();
+        l[j][j] = ljj;
+        for i in j + 1..N {
+            let mut v = a[i][j];
+            for k in 0..j {
+                v -= l[i][k] * l[j][k];
+            }
+            l[i][j] = v / ljj;
+        }
+    }
+    Some(l)
+}
+
+/// A⁻¹ = L⁻ᵀ L⁻¹ from the Cholesky factor L, through the lower-triangular X = L⁻¹.
+fn inverse_from_cholesky<const N: usize>(l: &[[f64; N]; N]) -> [[f64; N]; N] {
+    let mut x = [[0.0f64; N]; N];
+    for j in 0..N {
+        x[j][j] = 1.0 / l[j][j];
+        for i in j + 1..N {
+            let mut v = 0.0;
+            for k in j..i {
+                v -= l[i][k] * x[k][j];
+            }
+            x[i][j] = v / l[i][i];
+        }
+    }
+    let mut inv = [[0.0f64; N]; N];
+    for i in 0..N {
+        for j in i..N {
+            // (XᵀX)_ij = Σ_k x_ki x_kj, over k ≥ max(i, j) = j.
+            let mut v = 0.0;
+            for row in x.iter().skip(j) {
+                v += row[i] * row[j];
+            }
+            inv[i][j] = v;
+            inv[j][i] = v;
+        }
+    }
+    inv
+}
+
 /// The matrix 1-norm: the largest column sum of absolute values.
-fn norm1<const N: usize>(a: &SMatrix<f64, N, N>) -> f64 {
-    a.column_iter()
-        .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+fn norm1<const N: usize>(a: &[[f64; N]; N]) -> f64 {
+    (0..N)
+        .map(|j| a.iter().map(|row| row[j].abs()).sum::<f64>())
         .fold(0.0, f64::max)
 }
 
@@ -204,6 +285,43 @@ mod tests {
             assert!((c[j] - want).abs() < 1e-9, "c{j} = {}", c[j]);
         }
         assert!((fit.polynomial.value(0.2, -0.3) - g(0.2, -0.3)).abs() < 1e-10);
+    }
+
+    #[test]
+    fn cholesky_inverse_and_condition_match_nalgebra() {
+        // A symmetric positive definite 6 × 6 from the degree-2 sums of the grid samples.
+        let mut a = nalgebra::SMatrix::<f64, 6, 6>::zeros();
+        let mut m = [0.0; MAX_COEFFICIENTS];
+        for s in grid_samples(|x, _| x) {
+            monomials(Degree::new(2).unwrap(), s.x, s.y, &mut m);
+            let phi = nalgebra::SVector::<f64, 6>::from_fn(|i, _| m[i]);
+            a.ger(s.w, &phi, &phi, 1.0);
+        }
+        let arr: [[f64; 6]; 6] = std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)]));
+        let inv = inverse_from_cholesky(&cholesky(&arr).unwrap());
+        let want = a.cholesky().unwrap().inverse();
+        // Both are backward-stable inverses: they agree to condition × ε relative.
+        let cond = norm1(&arr) * norm1(&inv);
+        for i in 0..6 {
+            for j in 0..6 {
+                assert!((inv[i][j] - want[(i, j)]).abs() <= 1e-14 * cond * want.amax());
+            }
+        }
+        let nalgebra_cond = a.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max)
+            * want
+                .column_iter()
+                .map(|c| c.abs().sum())
+                .fold(0.0, f64::max);
+        assert!(
+            (cond / nalgebra_cond - 1.0).abs() < 1e-10,
+            "{cond} vs {nalgebra_cond}"
+        );
+        let mut singular = arr;
+        singular[5] = singular[4];
+        for row in &mut singular {
+            row[5] = row[4];
+        }
+        assert!(cholesky(&singular).is_none());
     }
 
     #[test]

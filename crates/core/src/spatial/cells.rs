@@ -145,13 +145,18 @@ impl CellGeometry {
 
     /// The cell coordinate of `v` on one axis, clamped to ±2^52 (for query points, which
     /// may lie anywhere). Rounding is monotone, so `u <= v` gives `axis(u) <= axis(v)`.
-    fn axis(&self, v: f64) -> i64 {
+    pub(crate) fn axis(&self, v: f64) -> i64 {
         (v * self.inv_cell).floor().clamp(-MAX_CELL, MAX_CELL) as i64
     }
 
     /// The cells, clamped to `bounds`, that hold every point within exact distance `reach`
     /// of `q`; `None` when that range is empty.
-    fn ball<S: Real>(&self, q: &Point3<S>, reach: f64, bounds: &Bounds) -> Option<(Cell, Cell)> {
+    pub(crate) fn ball<S: Real>(
+        &self,
+        q: &Point3<S>,
+        reach: f64,
+        bounds: &Bounds,
+    ) -> Option<(Cell, Cell)> {
         let (mut a, mut b) = ([0i64; 3], [0i64; 3]);
         for ax in 0..3 {
             let c = q[ax].as_f64();

@@ -4,7 +4,9 @@
 use super::cells::{
     Bounds, Cell, CellGeometry, CellKey, CellMap, CellStore, knn_query, radius_query,
 };
-use super::{Neighbour, SpatialIndex, valid_point};
+use super::{
+    Neighbour, SpatialIndex, search_reach, sort_neighbours, valid_point, valid_radius_query,
+};
 use crate::{CoreError, Point3, Real};
 
 /// A regular grid over the points, in compressed rows: the points are stored sorted by cell
@@ -99,6 +101,25 @@ impl<S: Real> UniformGrid<S> {
         self.cell_z.len()
     }
 
+    /// The integer coordinates of the cell holding `p`, `None` for a point that is not
+    /// finite: a key to order queries by, so that a [`GridCursor`] sees them cell by cell.
+    pub fn cell_key(&self, p: &Point3<S>) -> Option<[i64; 3]> {
+        valid_point(p).then(|| {
+            let c = |v: S| self.geometry.axis(v.as_f64());
+            [c(p.x), c(p.y), c(p.z)]
+        })
+    }
+
+    /// A cursor for many radius queries into this grid.
+    pub fn cursor(&self) -> GridCursor<'_, S> {
+        GridCursor {
+            grid: self,
+            block: None,
+            points: Vec::new(),
+            ids: Vec::new(),
+        }
+    }
+
     /// Appends the points `points[range]` that pass `dist2 <= r2`.
     fn scan_points(
         &self,
@@ -170,5 +191,96 @@ impl<S: Real> SpatialIndex<S> for UniformGrid<S> {
 
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>) {
         knn_query(self, query, k, out);
+    }
+}
+
+/// Radius queries into a [`UniformGrid`] that reuse their candidates from one query to the
+/// next: the cursor holds the points of the 3 × 3 × 3 block of cells around the cell of a
+/// query, and answers every later query whose search ball lies inside that block from them,
+/// without touching the grid. Queries taken cell by cell (ordered by
+/// [`UniformGrid::cell_key`]) then cost one block gather per cell, and per query one pass over
+/// the block's points and the sort of the result: the batch path of the thesis's grid
+/// (section 2.2.4), for cells at least as large as the query radius.
+///
+/// The results are those of [`SpatialIndex::radius`] to the bit (the same exact predicate
+/// and the same (squared distance, index) order), whatever the queries before: the block
+/// only proposes candidates, and it is used only when it holds the whole ball.
+#[derive(Clone, Debug)]
+pub struct GridCursor<'g, S: Real> {
+    grid: &'g UniformGrid<S>,
+    /// The block of cells held, inclusive.
+    block: Option<(Cell, Cell)>,
+    /// The points of the block, and their callers' indices.
+    points: Vec<Point3<S>>,
+    ids: Vec<usize>,
+}
+
+impl<S: Real> GridCursor<'_, S> {
+    /// Writes into `out` every point within `radius` of `query`, sorted by (squared distance,
+    /// index): [`SpatialIndex::radius`] of the grid.
+    pub fn radius(&mut self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
+        out.clear();
+        if !valid_radius_query(query, radius) {
+            return;
+        }
+        let grid = self.grid;
+        let Some((a, b)) = grid
+            .geometry
+            .ball(query, search_reach(radius), &grid.bounds)
+        else {
+            return;
+        };
+        let inside = |(lo, hi): (Cell, Cell)| (0..3).all(|k| lo[k] <= a[k] && b[k] <= hi[k]);
+        if !self.block.is_some_and(inside) {
+            // The block around the query's cell, when it holds the ball (always, up to
+            // rounding at a cell border, for cells at least as large as the radius);
+            // otherwise the cells of the ball alone, or the plain query when those are many.
+            let c = grid.cell_key(query).unwrap_or(a);
+            let around = (
+                c.map(|v| v.saturating_sub(1)),
+                c.map(|v| v.saturating_add(1)),
+            );
+            let block = if inside(around) { around } else { (a, b) };
+            let rows = (block.1[0] - block.0[0] + 1) as f64 * (block.1[1] - block.0[1] + 1) as f64;
+            if rows > grid.points.len() as f64 {
+                self.block = None;
+                grid.radius(query, radius, out);
+                return;
+            }
+            self.fill(block);
+        }
+        let r2 = radius * radius;
+        for (p, &index) in self.points.iter().zip(&self.ids) {
+            let dist2 = (p - query).norm_squared();
+            if dist2 <= r2 {
+                out.push(Neighbour { index, dist2 });
+            }
+        }
+        sort_neighbours(out);
+    }
+
+    /// Holds the points of the cells in `block` (clamped to the occupied ones).
+    fn fill(&mut self, (lo, hi): (Cell, Cell)) {
+        let grid = self.grid;
+        self.points.clear();
+        self.ids.clear();
+        let lo = [0, 1, 2].map(|k| lo[k].max(grid.bounds.lo[k]));
+        let hi = [0, 1, 2].map(|k| hi[k].min(grid.bounds.hi[k]));
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                let Some(&(first, end)) = grid.rows.get(&CellKey([x, y])) else {
+                    continue;
+                };
+                let cells = &grid.cell_z[first..end];
+                let a = first + cells.partition_point(|&c| c < lo[2]);
+                let b = first + cells.partition_point(|&c| c <= hi[2]);
+                if a < b {
+                    let (s, e) = (grid.cell_start[a], grid.cell_start[b]);
+                    self.points.extend_from_slice(&grid.points[s..e]);
+                    self.ids.extend_from_slice(&grid.ids[s..e]);
+                }
+            }
+        }
+        self.block = Some((lo, hi));
     }
 }

@@ -35,7 +35,7 @@ mod kdtree;
 
 pub use brute::BruteForce;
 pub use dynamic::DynamicIndex;
-pub use grid::UniformGrid;
+pub use grid::{GridCursor, UniformGrid};
 pub use kdtree::KdTreeIndex;
 
 use crate::{Point3, Real};
@@ -79,8 +79,13 @@ pub fn neighbour_order<S: Real>(a: &Neighbour<S>, b: &Neighbour<S>) -> std::cmp:
 }
 
 /// Sorts neighbours into the shared deterministic order: squared distance, then index.
+///
+/// Sorted by an integer key: a squared distance is never negative nor NaN (and never −0, as
+/// a sum of squares), and on non-negative floats the order of the IEEE bit patterns is the
+/// numeric order, so (bits of the distance widened to `f64`, index) orders exactly as
+/// [`neighbour_order`], with cheaper comparisons.
 pub fn sort_neighbours<S: Real>(out: &mut [Neighbour<S>]) {
-    out.sort_unstable_by(neighbour_order);
+    out.sort_unstable_by_key(|n| (n.dist2.as_f64().to_bits(), n.index));
 }
 
 /// Keeps the `k` first neighbours of `out` in the shared order, sorted: a selection, then a
