@@ -83,6 +83,26 @@ pub fn monomials<T: Real>(degree: Degree, x: T, y: T, out: &mut [T; MAX_COEFFICI
     }
 }
 
+/// The first `N` monomials at (x, y), in the order of [`EXPONENTS`], as [`monomials`] writes
+/// them (the same products in the same order, so the same bits), for a number of
+/// coefficients known at compile time: the loops unroll and the values stay in registers.
+#[inline(always)]
+pub fn monomials_n<const N: usize>(x: f64, y: f64) -> [f64; N] {
+    let mut out = [0.0; N];
+    out[0] = 1.0;
+    let (mut start, mut k) = (0, 1);
+    while start + k < N {
+        let next = start + k;
+        for j in 0..k {
+            out[next + j] = out[start + j] * x;
+        }
+        out[next + k] = out[start + k - 1] * y;
+        start = next;
+        k += 1;
+    }
+    out
+}
+
 /// A bivariate polynomial g(x, y) = Σ c_j xᵃʲ yᵇʲ of total degree ≤ m over a [`Frame`]
 /// (Eq. 2.3), coefficients in world units and in the order of [`EXPONENTS`].
 ///
@@ -169,6 +189,9 @@ mod tests {
             assert!(usize::from(a + b) == (0..=4).find(|k| j < (k + 1) * (k + 2) / 2).unwrap());
         }
         assert_eq!(Degree::new(3).unwrap().coefficients(), 10);
+        assert_eq!(monomials_n::<15>(x, y), m);
+        assert_eq!(monomials_n::<6>(x, y), m[..6]);
+        assert_eq!(monomials_n::<1>(x, y), [1.0]);
         assert!(Degree::new(5).is_err());
         assert_eq!(Degree::new(0).unwrap().lower(), None);
     }

@@ -5,7 +5,7 @@
 //! O(1) whatever the units), solved by Cholesky, and judged by the exact 1-norm condition
 //! number ‖A‖₁‖A⁻¹‖₁ (A is at most 15 × 15, so the inverse costs less than the sums).
 
-use crate::basis::{Degree, EXPONENTS, MAX_COEFFICIENTS, Polynomial, monomials};
+use crate::basis::{Degree, EXPONENTS, MAX_COEFFICIENTS, Polynomial, monomials_n};
 use crate::error::{MlsError, QueryPoint};
 
 /// Default largest condition number accepted: 10¹⁰. The solve is in `f64`, so an accepted
@@ -141,9 +141,9 @@ fn solve<const N: usize>(
     let inv_h = 1.0 / h;
     let mut a = [[0.0f64; N]; N];
     let mut b = [0.0f64; N];
-    let mut m = [0.0; MAX_COEFFICIENTS];
+    debug_assert_eq!(degree.coefficients(), N);
     for s in samples.iter().filter(|s| s.w > 0.0) {
-        monomials(degree, s.x * inv_h, s.y * inv_h, &mut m);
+        let m = monomials_n::<N>(s.x * inv_h, s.y * inv_h);
         let wf = s.w * s.f * inv_h;
         for i in 0..N {
             let wi = s.w * m[i];
@@ -291,9 +291,8 @@ mod tests {
     fn cholesky_inverse_and_condition_match_nalgebra() {
         // A symmetric positive definite 6 × 6 from the degree-2 sums of the grid samples.
         let mut a = nalgebra::SMatrix::<f64, 6, 6>::zeros();
-        let mut m = [0.0; MAX_COEFFICIENTS];
         for s in grid_samples(|x, _| x) {
-            monomials(Degree::new(2).unwrap(), s.x, s.y, &mut m);
+            let m = monomials_n::<6>(s.x, s.y);
             let phi = nalgebra::SVector::<f64, 6>::from_fn(|i, _| m[i]);
             a.ger(s.w, &phi, &phi, 1.0);
         }

@@ -2,7 +2,8 @@
 //! local polynomial.
 
 use nalgebra::Vector3 as V3;
-use pss_core::{Point3, Real, SpatialIndex, Vector3, mean_spacing_with};
+use pss_core::spatial::{GridCursor, UniformGrid};
+use pss_core::{Neighbour, Point3, Real, SpatialIndex, Vector3, mean_spacing_with};
 use rayon::prelude::*;
 
 use crate::basis::{Degree, Polynomial};
@@ -130,6 +131,8 @@ pub struct Projection<S: Real> {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch<S: Real> {
     gathered: Gathered<S>,
+    /// The neighbours of a batch query through a [`GridCursor`].
+    neighbours: Vec<Neighbour<S>>,
     /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`] for a source other
     /// than the exact one.
     terms: Vec<usize>,
@@ -300,13 +303,16 @@ where
         normals: Option<&[Vector3<S>]>,
     ) -> Result<Vec<Result<Projection<S>, MlsError>>, MlsError> {
         check_normals(queries, normals)?;
-        Ok(queries
-            .par_iter()
-            .enumerate()
-            .map_init(Scratch::default, |scratch, (i, r)| {
-                self.project_with(r, normals.map(|n| &n[i]), Some(i), scratch)
-            })
-            .collect())
+        Ok(self.batch(queries, |scratch, cursor, i| {
+            let m = self.local_model(
+                &queries[i],
+                normals.map(|n| &n[i]),
+                Some(i),
+                scratch,
+                cursor,
+            )?;
+            Ok(self.projection(&m))
+        }))
     }
 
     /// Projects every query, in parallel (rayon), with an optional normal per query, and
@@ -321,18 +327,68 @@ where
         normals: Option<&[Vector3<S>]>,
     ) -> Result<Vec<Result<(Point3<S>, Vector3<S>), MlsError>>, MlsError> {
         check_normals(queries, normals)?;
-        Ok(queries
-            .par_iter()
+        Ok(self.batch(queries, |scratch, cursor, i| {
+            let m = self.local_model(
+                &queries[i],
+                normals.map(|n| &n[i]),
+                Some(i),
+                scratch,
+                cursor,
+            )?;
+            let (point, normal) = point_and_normal(&m);
+            Ok((
+                nalgebra::Point3::from(of_f64(&point.coords)),
+                of_f64(&normal),
+            ))
+        }))
+    }
+
+    /// `f(scratch, cursor, i)` for every query `i`, in parallel (rayon), in the order of the
+    /// queries.
+    ///
+    /// With the exact gather from a complete index ([`SpatialIndex::is_complete`]: not a
+    /// view that hides points), the queries are taken cell by cell of a [`UniformGrid`] over
+    /// the points, with cells as large as the gather radius, through a [`GridCursor`] per
+    /// worker: the candidates of one block of 3 × 3 × 3 cells serve every query of its
+    /// middle cell (the thesis's grid, section 2.2.4), where a tree query per point costs a
+    /// descent each. The cursor returns the index's own neighbours in its order to the bit,
+    /// so the results are those of the per-query path, whatever the order or thread count;
+    /// the results are computed in cell order and moved back into query order in place.
+    /// Another source, or a grid that cannot be built (a radius far too small for the
+    /// points' extent), takes the queries one by one through the source.
+    fn batch<T: Send>(
+        &self,
+        queries: &[Point3<S>],
+        f: impl Fn(&mut Scratch<S>, Option<&mut GridCursor<'_, S>>, usize) -> T + Sync,
+    ) -> Vec<T> {
+        let grid = match self.source {
+            None if self.index.is_complete() => {
+                UniformGrid::new(self.points, S::of_f64(self.gather_radius())).ok()
+            }
+            _ => None,
+        };
+        let Some(grid) = grid else {
+            return (0..queries.len())
+                .into_par_iter()
+                .map_init(Scratch::default, |scratch, i| f(scratch, None, i))
+                .collect();
+        };
+        let mut keyed: Vec<([i64; 3], usize)> = queries
+            .iter()
             .enumerate()
-            .map_init(Scratch::default, |scratch, (i, r)| {
-                let m = self.local_model(r, normals.map(|n| &n[i]), Some(i), scratch)?;
-                let (point, normal) = point_and_normal(&m);
-                Ok((
-                    nalgebra::Point3::from(of_f64(&point.coords)),
-                    of_f64(&normal),
-                ))
-            })
-            .collect())
+            .map(|(i, q)| (grid.cell_key(q).unwrap_or([i64::MAX; 3]), i))
+            .collect();
+        keyed.sort_unstable();
+        let order: Vec<usize> = keyed.iter().map(|&(_, i)| i).collect();
+        drop(keyed);
+        let results = order
+            .par_iter()
+            .map_init(
+                || (Scratch::default(), grid.cursor()),
+                |(scratch, cursor), &i| f(scratch, Some(cursor), i),
+            )
+            .collect();
+        unpermute(results, order)
     }
 
     /// Projects `r` with an optional normal, reusing `scratch`; `index` is the query's
@@ -344,11 +400,16 @@ where
         index: Option<usize>,
         scratch: &mut Scratch<S>,
     ) -> Result<Projection<S>, MlsError> {
-        let m = self.local_model(r, normal, index, scratch)?;
-        let (point, normal) = point_and_normal(&m);
+        let m = self.local_model(r, normal, index, scratch, None)?;
+        Ok(self.projection(&m))
+    }
+
+    /// The full projection from a local model.
+    fn projection(&self, m: &LocalModel) -> Projection<S> {
+        let (point, normal) = point_and_normal(m);
         let g = &m.fit.polynomial;
         let curvature = curvature(&m.frame, g);
-        Ok(Projection {
+        Projection {
             point: nalgebra::Point3::from(of_f64(&point.coords)),
             normal: of_f64(&normal),
             frame: m.frame.cast(),
@@ -368,17 +429,28 @@ where
                 condition: m.fit.condition,
                 degree: g.degree,
             },
-        })
+        }
+    }
+
+    /// The radius within which neighbours are gathered around r: the weight's radius plus
+    /// the domain's reach, enlarged by a relative 1e-5 so that rounding of distances in S
+    /// cannot drop a point that is within the radius of q in f64.
+    fn gather_radius(&self) -> f64 {
+        let h = self.weight.h().as_f64();
+        let radius = self.weight.radius().as_f64();
+        (radius + self.domain.reach() * h) * (1.0 + 1e-5)
     }
 
     /// Steps 1 and 2 of section 2.2.1 for `r`: gathers its neighbourhood, finds the
-    /// reference plane and fits the polynomial over it, checking the domain's reach.
+    /// reference plane and fits the polynomial over it, checking the domain's reach. With the
+    /// exact gather, `cursor` (over a grid of the same points) stands in for the index.
     fn local_model(
         &self,
         r: &Point3<S>,
         normal: Option<&Vector3<S>>,
         index: Option<usize>,
         scratch: &mut Scratch<S>,
+        cursor: Option<&mut GridCursor<'_, S>>,
     ) -> Result<LocalModel, MlsError> {
         let r64 = to_f64(&r.coords);
         let at = QueryPoint {
@@ -404,11 +476,10 @@ where
         };
         let h = self.weight.h().as_f64();
         let radius = self.weight.radius().as_f64();
-        // Enlarged by a relative 1e-5 so that rounding of distances in S cannot drop a point
-        // that is within the radius of q in f64.
-        let gather = (radius + self.domain.reach() * h) * (1.0 + 1e-5);
+        let gather = self.gather_radius();
         let Scratch {
             gathered,
+            neighbours,
             terms,
             samples,
         } = scratch;
@@ -422,7 +493,18 @@ where
         };
         match self.source {
             None => {
-                Exact(self.index).gather(self.points, r, gather, gathered);
+                match cursor {
+                    // The terms of the exact gather, from the grid's equal neighbours.
+                    Some(cursor) => {
+                        cursor.radius(r, S::of_f64(gather), neighbours);
+                        gathered.clear();
+                        for n in neighbours.iter() {
+                            let p = to_f64(&self.points[n.index].coords);
+                            gathered.push(p - r64, n.index, 1.0);
+                        }
+                    }
+                    None => Exact(self.index).gather(self.points, r, gather, gathered),
+                }
                 // Single points only: the weight as it is, indexed by data point.
                 let hood = hood(gathered.offsets(), gathered.indices());
                 self.model_in(&hood, &self.weight, r64, samples)
@@ -491,6 +573,18 @@ where
         }
         Ok(m)
     }
+}
+
+/// `results[k]` belongs at `order[k]`: moves each there, in place (a permutation's cycles).
+fn unpermute<T>(mut results: Vec<T>, mut order: Vec<usize>) -> Vec<T> {
+    for k in 0..results.len() {
+        while order[k] != k {
+            let j = order[k];
+            results.swap(k, j);
+            order.swap(k, j);
+        }
+    }
+    results
 }
 
 /// P(r) = q + g(0, 0)·n and the surface normal there, (n − g_x u − g_y v)/‖·‖.

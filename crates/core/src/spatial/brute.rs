@@ -32,6 +32,10 @@ impl<S: Real> SpatialIndex<S> for BruteForce<S> {
         self.points.len()
     }
 
+    fn is_complete(&self) -> bool {
+        true
+    }
+
     fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
         out.clear();
         if !valid_radius_query(query, radius) {

@@ -5,7 +5,7 @@ use super::cells::{
     Bounds, Cell, CellGeometry, CellKey, CellMap, CellStore, knn_query, radius_query,
 };
 use super::{
-    Neighbour, SpatialIndex, search_reach, sort_neighbours, valid_point, valid_radius_query,
+    Neighbour, SpatialIndex, neighbour_order, search_reach, valid_point, valid_radius_query,
 };
 use crate::{CoreError, Point3, Real};
 
@@ -116,7 +116,8 @@ impl<S: Real> UniformGrid<S> {
             grid: self,
             block: None,
             points: Vec::new(),
-            ids: Vec::new(),
+            keys: Vec::new(),
+            dist2: Vec::new(),
         }
     }
 
@@ -185,6 +186,10 @@ impl<S: Real> SpatialIndex<S> for UniformGrid<S> {
         self.points.len()
     }
 
+    fn is_complete(&self) -> bool {
+        true
+    }
+
     fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
         radius_query(self, query, radius, out);
     }
@@ -194,25 +199,35 @@ impl<S: Real> SpatialIndex<S> for UniformGrid<S> {
     }
 }
 
+/// The low bits of a [`GridCursor`]'s sort key that hold a point's position in its block.
+const POSITION_MASK: u64 = 0xFFFF;
+
+/// The widest block a [`GridCursor`] holds around a cell, in cells each way.
+const MAX_BLOCK: f64 = 8.0;
+
 /// Radius queries into a [`UniformGrid`] that reuse their candidates from one query to the
-/// next: the cursor holds the points of the 3 × 3 × 3 block of cells around the cell of a
-/// query, and answers every later query whose search ball lies inside that block from them,
-/// without touching the grid. Queries taken cell by cell (ordered by
-/// [`UniformGrid::cell_key`]) then cost one block gather per cell, and per query one pass over
-/// the block's points and the sort of the result: the batch path of the thesis's grid
-/// (section 2.2.4), for cells at least as large as the query radius.
+/// next: the cursor holds the points of the block of cells around the cell of a query that
+/// holds the query's ball wherever it lies in its cell (3 × 3 × 3 cells for cells at least as
+/// large as the radius), and answers every later query whose search ball lies inside that
+/// block from them, without touching the grid. Queries taken cell by cell (ordered by
+/// [`UniformGrid::cell_key`]) then cost one block gather per cell, and per query one
+/// branch-free pass over the block's points and the sort of the result: the batch path of
+/// the thesis's grid (section 2.2.4).
 ///
-/// The results are those of [`SpatialIndex::radius`] to the bit (the same exact predicate
-/// and the same (squared distance, index) order), whatever the queries before: the block
-/// only proposes candidates, and it is used only when it holds the whole ball.
+/// The results are those of [`SpatialIndex::radius`] to the bit (the same exact predicate,
+/// the same (squared distance, index) order), whatever the queries before: the block only
+/// proposes candidates, and it is used only when it holds the whole ball.
 #[derive(Clone, Debug)]
 pub struct GridCursor<'g, S: Real> {
     grid: &'g UniformGrid<S>,
     /// The block of cells held, inclusive.
     block: Option<(Cell, Cell)>,
-    /// The points of the block, and their callers' indices.
-    points: Vec<Point3<S>>,
-    ids: Vec<usize>,
+    /// The points of the block with their callers' indices.
+    points: Vec<(usize, Point3<S>)>,
+    /// Sort keys of one query's neighbours.
+    keys: Vec<u64>,
+    /// The squared distance of each point of the block to the query.
+    dist2: Vec<S>,
 }
 
 impl<S: Real> GridCursor<'_, S> {
@@ -224,46 +239,68 @@ impl<S: Real> GridCursor<'_, S> {
             return;
         }
         let grid = self.grid;
-        let Some((a, b)) = grid
-            .geometry
-            .ball(query, search_reach(radius), &grid.bounds)
-        else {
+        let reach = search_reach(radius);
+        let Some((a, b)) = grid.geometry.ball(query, reach, &grid.bounds) else {
             return;
         };
         let inside = |(lo, hi): (Cell, Cell)| (0..3).all(|k| lo[k] <= a[k] && b[k] <= hi[k]);
         if !self.block.is_some_and(inside) {
-            // The block around the query's cell, when it holds the ball (always, up to
-            // rounding at a cell border, for cells at least as large as the radius);
-            // otherwise the cells of the ball alone, or the plain query when those are many.
+            // The block of the cells within ⌈reach / cell⌉ of the query's cell, when it holds
+            // the ball (always, up to rounding at a cell border); otherwise the cells of the
+            // ball alone, or the plain query when those are many.
             let c = grid.cell_key(query).unwrap_or(a);
+            let m = (reach / grid.cell_size.as_f64()).ceil().min(MAX_BLOCK) as i64;
             let around = (
-                c.map(|v| v.saturating_sub(1)),
-                c.map(|v| v.saturating_add(1)),
+                c.map(|v| v.saturating_sub(m)),
+                c.map(|v| v.saturating_add(m)),
             );
             let block = if inside(around) { around } else { (a, b) };
             let rows = (block.1[0] - block.0[0] + 1) as f64 * (block.1[1] - block.0[1] + 1) as f64;
-            if rows > grid.points.len() as f64 {
+            if rows > grid.points.len() as f64 || !self.fill(block) {
                 self.block = None;
                 grid.radius(query, radius, out);
                 return;
             }
-            self.fill(block);
         }
+        // One integer key a candidate, written branch-free and kept by advancing past it: the
+        // bits of its squared distance in f64 (which order as the value: a sum of squares is
+        // never −0 nor NaN), less the lowest 16, over its position in the block. Sorting the
+        // keys orders by distance up to those 16 bits; an insertion pass then settles the
+        // near-ties exactly, in the shared order, in linear time when there are none.
         let r2 = radius * radius;
-        for (p, &index) in self.points.iter().zip(&self.ids) {
+        let n = self.points.len();
+        self.keys.resize(n, 0);
+        self.dist2.resize(n, S::zero());
+        let mut kept = 0;
+        for (at, &(_, p)) in self.points.iter().enumerate() {
             let dist2 = (p - query).norm_squared();
-            if dist2 <= r2 {
-                out.push(Neighbour { index, dist2 });
+            self.dist2[at] = dist2;
+            self.keys[kept] = (dist2.as_f64().to_bits() & !POSITION_MASK) | at as u64;
+            kept += usize::from(dist2 <= r2);
+        }
+        let keys = &mut self.keys[..kept];
+        keys.sort_unstable();
+        out.extend(keys.iter().map(|&k| {
+            let at = (k & POSITION_MASK) as usize;
+            Neighbour {
+                index: self.points[at].0,
+                dist2: self.dist2[at],
+            }
+        }));
+        for i in 1..out.len() {
+            let mut j = i;
+            while j > 0 && neighbour_order(&out[j - 1], &out[j]) == std::cmp::Ordering::Greater {
+                out.swap(j - 1, j);
+                j -= 1;
             }
         }
-        sort_neighbours(out);
     }
 
-    /// Holds the points of the cells in `block` (clamped to the occupied ones).
-    fn fill(&mut self, (lo, hi): (Cell, Cell)) {
+    /// Holds the points of the cells in `block` (clamped to the occupied ones); false, holding
+    /// nothing, when they are more than a key's position field can number.
+    fn fill(&mut self, (lo, hi): (Cell, Cell)) -> bool {
         let grid = self.grid;
         self.points.clear();
-        self.ids.clear();
         let lo = [0, 1, 2].map(|k| lo[k].max(grid.bounds.lo[k]));
         let hi = [0, 1, 2].map(|k| hi[k].min(grid.bounds.hi[k]));
         for x in lo[0]..=hi[0] {
@@ -276,11 +313,17 @@ impl<S: Real> GridCursor<'_, S> {
                 let b = first + cells.partition_point(|&c| c <= hi[2]);
                 if a < b {
                     let (s, e) = (grid.cell_start[a], grid.cell_start[b]);
-                    self.points.extend_from_slice(&grid.points[s..e]);
-                    self.ids.extend_from_slice(&grid.ids[s..e]);
+                    let ids = grid.ids[s..e].iter().copied();
+                    self.points
+                        .extend(ids.zip(grid.points[s..e].iter().copied()));
                 }
             }
         }
+        if self.points.len() > POSITION_MASK as usize {
+            self.points.clear();
+            return false;
+        }
         self.block = Some((lo, hi));
+        true
     }
 }

@@ -64,6 +64,17 @@ pub trait SpatialIndex<S: Real>: Send + Sync {
     /// (squared distance, index).
     fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>);
 
+    /// True when the index answers for every finite point of the slice it was built over,
+    /// under its position in that slice, and nothing else: then any other index built over
+    /// the same slice returns the same sets, and a caller holding the slice may answer a
+    /// batch of radius queries through its own structure (`pss_mls` does, with a grid).
+    /// True for the indexes of this module built from a slice ([`KdTreeIndex`],
+    /// [`UniformGrid`], [`BruteForce`]); the default, false, is for views that filter or
+    /// renumber points.
+    fn is_complete(&self) -> bool {
+        false
+    }
+
     /// Writes into `out` the `k` nearest points to `query` (fewer when the set is smaller),
     /// sorted by (squared distance, index).
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>);
