@@ -136,6 +136,8 @@ pub struct Scratch<S: Real> {
     /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`] for a source other
     /// than the exact one.
     terms: Vec<usize>,
+    /// (squared distance in S, θ, dθ/d(d²)) of each gathered point at r, for [`Memo`].
+    memo: Vec<(S, S, S)>,
     samples: Vec<LocalSample>,
 }
 
@@ -165,6 +167,34 @@ impl<S: Real, W: Weight<S>> Weight<S> for Counted<'_, W> {
         } else {
             let c = S::of_f64(count);
             (w * c, dw * c)
+        }
+    }
+}
+
+/// A weight evaluated ahead at r: the term's memoised value when asked at the squared
+/// distance it was computed for (the weight is a function of that distance and the point
+/// alone, so the value is the same bits), the weight itself otherwise. Its `index` is the
+/// term's number, mapped to the data point's index for the inner weight.
+struct Memo<'g, S: Real, W> {
+    weight: &'g W,
+    indices: &'g [usize],
+    memo: &'g [(S, S, S)],
+}
+
+impl<S: Real, W: Weight<S>> Weight<S> for Memo<'_, S, W> {
+    fn h(&self) -> S {
+        self.weight.h()
+    }
+    fn radius(&self) -> S {
+        self.weight.radius()
+    }
+    #[inline]
+    fn eval(&self, d2: S, term: usize) -> (S, S) {
+        let (key, w, dw) = self.memo[term];
+        if d2 == key {
+            (w, dw)
+        } else {
+            self.weight.eval(d2, self.indices[term])
         }
     }
 }
@@ -481,6 +511,7 @@ where
             gathered,
             neighbours,
             terms,
+            memo,
             samples,
         } = scratch;
         let hood = |offsets, indices| Neighbourhood {
@@ -505,9 +536,37 @@ where
                     }
                     None => Exact(self.index).gather(self.points, r, gather, gathered),
                 }
-                // Single points only: the weight as it is, indexed by data point.
-                let hood = hood(gathered.offsets(), gathered.indices());
-                self.model_in(&hood, &self.weight, r64, samples)
+                if self.domain.reach() > 0.0 {
+                    // Single points only: the weight as it is, indexed by data point.
+                    let hood = hood(gathered.offsets(), gathered.indices());
+                    return self.model_in(&hood, &self.weight, r64, samples);
+                }
+                // A direct domain weighs from r: the weights there, computed once, serve
+                // every sum that asks for them (the plane's and, for q = r, the fit's).
+                let count = gathered.len();
+                if terms.len() < count {
+                    terms.extend(terms.len()..count);
+                }
+                let (offsets, indices) = (gathered.offsets(), gathered.indices());
+                let r2 = radius * radius;
+                memo.clear();
+                memo.extend(offsets.iter().zip(indices).map(|(o, &i)| {
+                    let d2 = o.norm_squared();
+                    if d2 > r2 {
+                        // Never asked for at r; a NaN key matches nothing.
+                        (S::of_f64(f64::NAN), S::zero(), S::zero())
+                    } else {
+                        let key = S::of_f64(d2);
+                        let (w, dw) = self.weight.eval(key, i);
+                        (key, w, dw)
+                    }
+                }));
+                let weight = Memo {
+                    weight: &self.weight,
+                    indices,
+                    memo,
+                };
+                self.model_in(&hood(offsets, &terms[..count]), &weight, r64, samples)
             }
             Some(source) => {
                 source.gather(self.points, r, gather, gathered);

@@ -271,14 +271,15 @@ impl<S: Real> GridCursor<'_, S> {
         let n = self.points.len();
         self.keys.resize(n, 0);
         self.dist2.resize(n, S::zero());
+        let (keys, dist2s) = (&mut self.keys[..n], &mut self.dist2[..n]);
         let mut kept = 0;
-        for (at, &(_, p)) in self.points.iter().enumerate() {
+        for (at, (&(_, p), d)) in self.points.iter().zip(dist2s.iter_mut()).enumerate() {
             let dist2 = (p - query).norm_squared();
-            self.dist2[at] = dist2;
-            self.keys[kept] = (dist2.as_f64().to_bits() & !POSITION_MASK) | at as u64;
+            *d = dist2;
+            keys[kept] = (dist2.as_f64().to_bits() & !POSITION_MASK) | at as u64;
             kept += usize::from(dist2 <= r2);
         }
-        let keys = &mut self.keys[..kept];
+        let keys = &mut keys[..kept];
         keys.sort_unstable();
         out.extend(keys.iter().map(|&k| {
             let at = (k & POSITION_MASK) as usize;

@@ -3,9 +3,8 @@
 use nalgebra::Vector3;
 use pss_core::Real;
 
-use super::{
-    Neighbourhood, ReferenceDomain, ReferencePlane, moments, orient, smallest_eigenvector,
-};
+use super::pca::smallest_eigenvector_3;
+use super::{Neighbourhood, ReferenceDomain, ReferencePlane, moments, orient};
 use crate::error::MlsError;
 use crate::weight::Weight;
 
@@ -35,7 +34,7 @@ impl<S: Real> ReferenceDomain<S> for FixedPlane {
         m.require_plane(hood.at)?;
         let normal = match hood.hint {
             Some(n) => n,
-            None => orient(smallest_eigenvector(&m.second, hood.at)?, None),
+            None => orient(smallest_eigenvector_3(&m.second, hood.at)?, None),
         };
         Ok(ReferencePlane {
             offset: origin,

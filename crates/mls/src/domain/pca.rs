@@ -3,10 +3,8 @@
 use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
-use super::{
-    Neighbourhood, ReferenceDomain, ReferencePlane, moments, orient, smallest_eigenvector,
-};
-use crate::error::MlsError;
+use super::{DEGENERACY_GAP, Neighbourhood, ReferenceDomain, ReferencePlane, moments, orient};
+use crate::error::{MlsError, QueryPoint};
 use crate::weight::Weight;
 
 /// A single weighted principal-component fit at r: weights θ(‖p_i − r‖) measured from r,
@@ -41,12 +39,120 @@ impl<S: Real> ReferenceDomain<S> for PcaPlane {
                 b.ger(w, &d, &d, 1.0);
             }
         }
-        let normal = orient(smallest_eigenvector(&b, hood.at)?, hood.hint.as_ref());
+        let normal = orient(smallest_eigenvector_3(&b, hood.at)?, hood.hint.as_ref());
         Ok(ReferencePlane {
             offset: normal * normal.dot(&centroid),
             normal,
             iterations: 1,
             converged: true,
         })
+    }
+}
+
+/// Most cyclic Jacobi sweeps: convergence is quadratic, and a 3 × 3 matrix needs 3 to 5.
+const MAX_SWEEPS: usize = 16;
+
+/// The eigenvector of the smallest eigenvalue of a symmetric positive semi-definite 3 × 3
+/// `b` (Eq. 2.6), or [`MlsError::DegenerateCovariance`] when the two smallest eigenvalues are
+/// not [`DEGENERACY_GAP`] apart relative to the largest: the test of the domains' shared
+/// solver, by cyclic Jacobi rotations (Golub & Van Loan §8.5; the rotation of Numerical
+/// Recipes §11.1) instead of a general QR eigen-solver. Jacobi is backward stable with small
+/// relative errors in the eigenvalues, so the eigenvector is as accurate as the gap allows;
+/// it stops when the off-diagonal mass is below 10⁻³⁶ of the diagonal's (to rounding, a
+/// diagonal matrix) or after [`MAX_SWEEPS`].
+pub(super) fn smallest_eigenvector_3(
+    b: &Matrix3<f64>,
+    at: QueryPoint,
+) -> Result<Vector3<f64>, MlsError> {
+    let mut a = [[0.0f64; 3]; 3];
+    for (i, row) in a.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            // Symmetrised from the upper triangle.
+            *v = b[(i.min(j), i.max(j))];
+        }
+    }
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for _ in 0..MAX_SWEEPS {
+        let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+        let diag = a[0][0] * a[0][0] + a[1][1] * a[1][1] + a[2][2] * a[2][2];
+        if !(off > 1e-36 * diag) {
+            break;
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            let apq = a[p][q];
+            if apq == 0.0 {
+                continue;
+            }
+            let r = 3 - p - q;
+            let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
+            // t = tan of the rotation angle, the smaller root of t² + 2θt − 1 = 0.
+            let t = if theta.abs() > 1e150 {
+                0.5 / theta
+            } else {
+                theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
+            };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            a[p][p] -= t * apq;
+            a[q][q] += t * apq;
+            a[p][q] = 0.0;
+            a[q][p] = 0.0;
+            let (arp, arq) = (a[r][p], a[r][q]);
+            a[r][p] = c * arp - s * arq;
+            a[p][r] = a[r][p];
+            a[r][q] = s * arp + c * arq;
+            a[q][r] = a[r][q];
+            for row in &mut v {
+                let (vp, vq) = (row[p], row[q]);
+                row[p] = c * vp - s * vq;
+                row[q] = s * vp + c * vq;
+            }
+        }
+    }
+    let mut order = [0, 1, 2];
+    order.sort_by(|&i, &j| a[i][i].total_cmp(&a[j][j]));
+    let lambda = order.map(|i| a[i][i]);
+    let finite = lambda.iter().all(|l| l.is_finite());
+    if !finite || lambda[2] <= 0.0 || lambda[1] - lambda[0] <= DEGENERACY_GAP * lambda[2] {
+        return Err(MlsError::DegenerateCovariance {
+            at,
+            eigenvalues: lambda,
+        });
+    }
+    let k = order[0];
+    Ok(Vector3::new(v[0][k], v[1][k], v[2][k]).normalize())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Rotation3, SymmetricEigen};
+
+    #[test]
+    fn jacobi_matches_the_general_solver() {
+        let at = QueryPoint::new([0.0; 3]);
+        let rot = Rotation3::from_euler_angles(0.3, -1.1, 2.0);
+        for spectrum in [
+            [1e-6, 0.5, 1.0],
+            [0.0, 1.0, 1.0],
+            [1e-3, 1e-3 + 1e-6, 2.0],
+            [3.0, 2.0, 1e-9],
+        ] {
+            let d = Matrix3::from_diagonal(&Vector3::from(spectrum));
+            let b = rot.matrix() * d * rot.matrix().transpose();
+            let b = 0.5 * (b + b.transpose());
+            let n = smallest_eigenvector_3(&b, at).unwrap();
+            let eig = SymmetricEigen::new(b);
+            let k = eig.eigenvalues.imin();
+            let want = eig.eigenvectors.column(k).normalize();
+            // Accurate to ε·λ_max/gap (Davis–Kahan), 1e-10 here for the smallest gap.
+            assert!((n.dot(&want).abs() - 1.0).abs() < 1e-10, "{spectrum:?}");
+            assert!((b * n - n * n.dot(&(b * n))).norm() < 1e-12 * b.norm());
+        }
+        // Collinear points: the two smallest eigenvalues vanish together.
+        let line = Vector3::new(1.0, 2.0, -0.5);
+        let e = smallest_eigenvector_3(&(line * line.transpose()), at).unwrap_err();
+        assert!(matches!(e, MlsError::DegenerateCovariance { .. }));
+        assert!(smallest_eigenvector_3(&Matrix3::zeros(), at).is_err());
     }
 }
