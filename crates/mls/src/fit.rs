@@ -133,6 +133,10 @@ fn solve_degree(
 /// Plain fixed-size arrays: only the upper triangle of the symmetric A is accumulated (N(N+1)/2
 /// products a sample), the factor L (A = L Lᵀ) gives c by two triangular solves, and
 /// A⁻¹ = L⁻ᵀ L⁻¹ from the triangular inverse L⁻¹, for ‖A⁻¹‖₁.
+///
+/// Here and in the helpers below the loops index the matrices as the formulas do, over
+/// triangular ranges, rather than through iterators.
+#[allow(clippy::needless_range_loop)]
 fn solve<const N: usize>(
     samples: &[LocalSample],
     degree: Degree,
@@ -186,6 +190,7 @@ fn solve<const N: usize>(
 
 /// The lower-triangular L with A = L Lᵀ, or `None` when a pivot is not positive (A is not
 /// positive definite to working precision).
+#[allow(clippy::needless_range_loop)]
 fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Option<[[f64; N]; N]> {
     let mut l = [[0.0f64; N]; N];
     for j in 0..N {
@@ -193,7 +198,8 @@ fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Option<[[f64; N]; N]> {
         for k in 0..j {
             d -= l[j][k] * l[j][k];
         }
-        if !(d > 0.0) {
+        // Not positive, or NaN.
+        if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         let ljj = d.sqrt();
@@ -210,6 +216,7 @@ fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Option<[[f64; N]; N]> {
 }
 
 /// A⁻¹ = L⁻ᵀ L⁻¹ from the Cholesky factor L, through the lower-triangular X = L⁻¹.
+#[allow(clippy::needless_range_loop)]
 fn inverse_from_cholesky<const N: usize>(l: &[[f64; N]; N]) -> [[f64; N]; N] {
     let mut x = [[0.0f64; N]; N];
     for j in 0..N {

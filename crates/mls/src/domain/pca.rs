@@ -75,7 +75,8 @@ pub(super) fn smallest_eigenvector_3(
     for _ in 0..MAX_SWEEPS {
         let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
         let diag = a[0][0] * a[0][0] + a[1][1] * a[1][1] + a[2][2] * a[2][2];
-        if !(off > 1e-36 * diag) {
+        // Also stops on a NaN, which the degeneracy test below then reports.
+        if off.partial_cmp(&(1e-36 * diag)) != Some(std::cmp::Ordering::Greater) {
             break;
         }
         for (p, q) in [(0, 1), (0, 2), (1, 2)] {
