@@ -4,7 +4,9 @@
 use super::cells::{
     Bounds, Cell, CellGeometry, CellKey, CellMap, CellStore, knn_query, radius_query,
 };
-use super::{Neighbour, SpatialIndex, valid_point};
+use super::{
+    Neighbour, SpatialIndex, neighbour_order, search_reach, valid_point, valid_radius_query,
+};
 use crate::{CoreError, Point3, Real};
 
 /// A regular grid over the points, in compressed rows: the points are stored sorted by cell
@@ -99,6 +101,26 @@ impl<S: Real> UniformGrid<S> {
         self.cell_z.len()
     }
 
+    /// The integer coordinates of the cell holding `p`, `None` for a point that is not
+    /// finite: a key to order queries by, so that a [`GridCursor`] sees them cell by cell.
+    pub fn cell_key(&self, p: &Point3<S>) -> Option<[i64; 3]> {
+        valid_point(p).then(|| {
+            let c = |v: S| self.geometry.axis(v.as_f64());
+            [c(p.x), c(p.y), c(p.z)]
+        })
+    }
+
+    /// A cursor for many radius queries into this grid.
+    pub fn cursor(&self) -> GridCursor<'_, S> {
+        GridCursor {
+            grid: self,
+            block: None,
+            points: Vec::new(),
+            keys: Vec::new(),
+            dist2: Vec::new(),
+        }
+    }
+
     /// Appends the points `points[range]` that pass `dist2 <= r2`.
     fn scan_points(
         &self,
@@ -164,11 +186,145 @@ impl<S: Real> SpatialIndex<S> for UniformGrid<S> {
         self.points.len()
     }
 
+    fn is_complete(&self) -> bool {
+        true
+    }
+
     fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
         radius_query(self, query, radius, out);
     }
 
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>) {
         knn_query(self, query, k, out);
+    }
+}
+
+/// The low bits of a [`GridCursor`]'s sort key that hold a point's position in its block.
+const POSITION_MASK: u64 = 0xFFFF;
+
+/// The widest block a [`GridCursor`] holds around a cell, in cells each way.
+const MAX_BLOCK: f64 = 8.0;
+
+/// Radius queries into a [`UniformGrid`] that reuse their candidates from one query to the
+/// next: the cursor holds the points of the block of cells around the cell of a query that
+/// holds the query's ball wherever it lies in its cell (3 × 3 × 3 cells for cells at least as
+/// large as the radius), and answers every later query whose search ball lies inside that
+/// block from them, without touching the grid. Queries taken cell by cell (ordered by
+/// [`UniformGrid::cell_key`]) then cost one block gather per cell, and per query one
+/// branch-free pass over the block's points and the sort of the result: the batch path of
+/// the thesis's grid (section 2.2.4).
+///
+/// The results are those of [`SpatialIndex::radius`] to the bit (the same exact predicate,
+/// the same (squared distance, index) order), whatever the queries before: the block only
+/// proposes candidates, and it is used only when it holds the whole ball.
+#[derive(Clone, Debug)]
+pub struct GridCursor<'g, S: Real> {
+    grid: &'g UniformGrid<S>,
+    /// The block of cells held, inclusive.
+    block: Option<(Cell, Cell)>,
+    /// The points of the block with their callers' indices.
+    points: Vec<(usize, Point3<S>)>,
+    /// Sort keys of one query's neighbours.
+    keys: Vec<u64>,
+    /// The squared distance of each point of the block to the query.
+    dist2: Vec<S>,
+}
+
+impl<S: Real> GridCursor<'_, S> {
+    /// Writes into `out` every point within `radius` of `query`, sorted by (squared distance,
+    /// index): [`SpatialIndex::radius`] of the grid.
+    pub fn radius(&mut self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
+        out.clear();
+        if !valid_radius_query(query, radius) {
+            return;
+        }
+        let grid = self.grid;
+        let reach = search_reach(radius);
+        let Some((a, b)) = grid.geometry.ball(query, reach, &grid.bounds) else {
+            return;
+        };
+        let inside = |(lo, hi): (Cell, Cell)| (0..3).all(|k| lo[k] <= a[k] && b[k] <= hi[k]);
+        if !self.block.is_some_and(inside) {
+            // The block of the cells within ⌈reach / cell⌉ of the query's cell, when it holds
+            // the ball (always, up to rounding at a cell border); otherwise the cells of the
+            // ball alone, or the plain query when those are many.
+            let c = grid.cell_key(query).unwrap_or(a);
+            let m = (reach / grid.cell_size.as_f64()).ceil().min(MAX_BLOCK) as i64;
+            let around = (
+                c.map(|v| v.saturating_sub(m)),
+                c.map(|v| v.saturating_add(m)),
+            );
+            let block = if inside(around) { around } else { (a, b) };
+            let rows = (block.1[0] - block.0[0] + 1) as f64 * (block.1[1] - block.0[1] + 1) as f64;
+            if rows > grid.points.len() as f64 || !self.fill(block) {
+                self.block = None;
+                grid.radius(query, radius, out);
+                return;
+            }
+        }
+        // One integer key a candidate, written branch-free and kept by advancing past it: the
+        // bits of its squared distance in f64 (which order as the value: a sum of squares is
+        // never −0 nor NaN), less the lowest 16, over its position in the block. Sorting the
+        // keys orders by distance up to those 16 bits; an insertion pass then settles the
+        // near-ties exactly, in the shared order, in linear time when there are none.
+        let r2 = radius * radius;
+        let n = self.points.len();
+        self.keys.resize(n, 0);
+        self.dist2.resize(n, S::zero());
+        let (keys, dist2s) = (&mut self.keys[..n], &mut self.dist2[..n]);
+        let mut kept = 0;
+        for (at, (&(_, p), d)) in self.points.iter().zip(dist2s.iter_mut()).enumerate() {
+            let dist2 = (p - query).norm_squared();
+            *d = dist2;
+            keys[kept] = (dist2.as_f64().to_bits() & !POSITION_MASK) | at as u64;
+            kept += usize::from(dist2 <= r2);
+        }
+        let keys = &mut keys[..kept];
+        keys.sort_unstable();
+        out.extend(keys.iter().map(|&k| {
+            let at = (k & POSITION_MASK) as usize;
+            Neighbour {
+                index: self.points[at].0,
+                dist2: self.dist2[at],
+            }
+        }));
+        for i in 1..out.len() {
+            let mut j = i;
+            while j > 0 && neighbour_order(&out[j - 1], &out[j]) == std::cmp::Ordering::Greater {
+                out.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+    }
+
+    /// Holds the points of the cells in `block` (clamped to the occupied ones); false, holding
+    /// nothing, when they are more than a key's position field can number.
+    fn fill(&mut self, (lo, hi): (Cell, Cell)) -> bool {
+        let grid = self.grid;
+        self.points.clear();
+        let lo = [0, 1, 2].map(|k| lo[k].max(grid.bounds.lo[k]));
+        let hi = [0, 1, 2].map(|k| hi[k].min(grid.bounds.hi[k]));
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                let Some(&(first, end)) = grid.rows.get(&CellKey([x, y])) else {
+                    continue;
+                };
+                let cells = &grid.cell_z[first..end];
+                let a = first + cells.partition_point(|&c| c < lo[2]);
+                let b = first + cells.partition_point(|&c| c <= hi[2]);
+                if a < b {
+                    let (s, e) = (grid.cell_start[a], grid.cell_start[b]);
+                    let ids = grid.ids[s..e].iter().copied();
+                    self.points
+                        .extend(ids.zip(grid.points[s..e].iter().copied()));
+                }
+            }
+        }
+        if self.points.len() > POSITION_MASK as usize {
+            self.points.clear();
+            return false;
+        }
+        self.block = Some((lo, hi));
+        true
     }
 }

@@ -35,7 +35,7 @@ mod kdtree;
 
 pub use brute::BruteForce;
 pub use dynamic::DynamicIndex;
-pub use grid::UniformGrid;
+pub use grid::{GridCursor, UniformGrid};
 pub use kdtree::KdTreeIndex;
 
 use crate::{Point3, Real};
@@ -64,6 +64,17 @@ pub trait SpatialIndex<S: Real>: Send + Sync {
     /// (squared distance, index).
     fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>);
 
+    /// True when the index answers for every finite point of the slice it was built over,
+    /// under its position in that slice, and nothing else: then any other index built over
+    /// the same slice returns the same sets, and a caller holding the slice may answer a
+    /// batch of radius queries through its own structure (`pss_mls` does, with a grid).
+    /// True for the indexes of this module built from a slice ([`KdTreeIndex`],
+    /// [`UniformGrid`], [`BruteForce`]); the default, false, is for views that filter or
+    /// renumber points.
+    fn is_complete(&self) -> bool {
+        false
+    }
+
     /// Writes into `out` the `k` nearest points to `query` (fewer when the set is smaller),
     /// sorted by (squared distance, index).
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>);
@@ -79,8 +90,13 @@ pub fn neighbour_order<S: Real>(a: &Neighbour<S>, b: &Neighbour<S>) -> std::cmp:
 }
 
 /// Sorts neighbours into the shared deterministic order: squared distance, then index.
+///
+/// Sorted by an integer key: a squared distance is never negative nor NaN (and never −0, as
+/// a sum of squares), and on non-negative floats the order of the IEEE bit patterns is the
+/// numeric order, so (bits of the distance widened to `f64`, index) orders exactly as
+/// [`neighbour_order`], with cheaper comparisons.
 pub fn sort_neighbours<S: Real>(out: &mut [Neighbour<S>]) {
-    out.sort_unstable_by(neighbour_order);
+    out.sort_unstable_by_key(|n| (n.dist2.as_f64().to_bits(), n.index));
 }
 
 /// Keeps the `k` first neighbours of `out` in the shared order, sorted: a selection, then a
