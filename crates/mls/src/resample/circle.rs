@@ -3,6 +3,9 @@
 //! their circumcircles are empty.
 
 use nalgebra::{Point3, Vector3};
+use std::collections::BinaryHeap;
+
+use spade::handles::{FixedFaceHandle, FixedVertexHandle, InnerTag};
 use spade::{DelaunayTriangulation, Point2, PositionInTriangulation, Triangulation};
 
 use crate::frame::tangents;
@@ -36,42 +39,252 @@ pub fn largest_empty_circle(
     neighbours: &[Point3<f64>],
     reach: f64,
 ) -> Option<EmptyCircle> {
-    if !(reach.is_finite() && reach > 0.0) || neighbours.len() < 3 {
-        return None;
+    Planar::default().largest_empty_circle(origin, normal, neighbours, reach)
+}
+
+/// A Delaunay triangulation on a local plane, kept between calls so that its buffers are
+/// reused (one per thread): the hot path of up-sampling builds one per point.
+#[derive(Default)]
+pub(crate) struct Planar {
+    tri: DelaunayTriangulation<Point2<f64>>,
+    /// Circumcircles of the inner faces, as (r², centre, a vertex of the face).
+    faces: Vec<(f64, Point2<f64>, FixedVertexHandle)>,
+    /// The faces around a vertex just inserted by [`Planar::refine`].
+    around: Vec<FixedFaceHandle<InnerTag>>,
+}
+
+/// The plane through `origin` with unit normal `normal`, in units of `scale`: its tangent
+/// axes and a map to them.
+struct LocalPlane {
+    origin: Point3<f64>,
+    u: Vector3<f64>,
+    v: Vector3<f64>,
+    scale: f64,
+}
+
+impl LocalPlane {
+    fn new(origin: &Point3<f64>, normal: &Vector3<f64>, scale: f64) -> Self {
+        let (u, v) = tangents(normal);
+        LocalPlane {
+            origin: *origin,
+            u,
+            v,
+            scale,
+        }
     }
-    let (u, v) = tangents(normal);
-    let snap = |x: f64| if x.abs() < SNAP { 0.0 } else { x };
-    let planar: Vec<Point2<f64>> = neighbours
-        .iter()
-        .map(|p| {
-            let d = (p - origin) / reach;
-            Point2::new(snap(u.dot(&d)), snap(v.dot(&d)))
-        })
-        .collect();
-    let tri = DelaunayTriangulation::<Point2<f64>>::bulk_load(planar).ok()?;
-    let mut best: Option<(Point2<f64>, f64)> = None;
-    for face in tri.inner_faces() {
-        let (c, r2) = face.circumcircle();
-        let r = r2.sqrt();
-        if !r.is_finite() || (c.x * c.x + c.y * c.y).sqrt() + r > 1.0 {
-            continue;
+
+    fn to_plane(&self, p: &Point3<f64>) -> Point2<f64> {
+        let snap = |x: f64| if x.abs() < SNAP { 0.0 } else { x };
+        let d = (p - self.origin) / self.scale;
+        Point2::new(snap(self.u.dot(&d)), snap(self.v.dot(&d)))
+    }
+
+    fn to_world(&self, c: Point2<f64>) -> Point3<f64> {
+        self.origin + (self.u * c.x + self.v * c.y) * self.scale
+    }
+}
+
+/// What bounds the refinement of one local Delaunay triangulation ([`Planar::refine`]).
+pub(crate) struct RefineLimits {
+    /// Centres farther than this from the origin (on the plane) are not inserted.
+    pub trust: f64,
+    /// Circles reaching farther than this from the origin are not inserted: the disc where
+    /// the neighbourhood holds every point.
+    pub complete: f64,
+    /// Most centres to insert.
+    pub max: usize,
+}
+
+impl Planar {
+    /// Triangulates the projections of `points` onto `plane`; false when spade rejects one.
+    fn triangulate(&mut self, plane: &LocalPlane, points: &[Point3<f64>]) -> bool {
+        self.tri.clear();
+        let mut hint = None;
+        // Farthest first (the points come nearest first): later points then fall inside the
+        // hull, where spade inserts them faster than on its outside.
+        for p in points.iter().rev() {
+            let q = plane.to_plane(p);
+            let h = match hint {
+                Some(h) => self.tri.insert_with_hint(q, h),
+                None => self.tri.insert(q),
+            };
+            match h {
+                Ok(h) => hint = Some(h),
+                Err(_) => return false,
+            }
         }
-        if best.is_some_and(|(_, b)| b >= r) {
-            continue;
-        }
-        if matches!(
-            tri.locate(c),
+        true
+    }
+
+    /// Whether `c` lies in the convex hull of the triangulation, walking from `hint`.
+    fn in_hull(&self, c: Point2<f64>, hint: FixedVertexHandle) -> bool {
+        !matches!(
+            self.tri.locate_with_hint(c, hint),
             PositionInTriangulation::OutsideOfConvexHull(_)
                 | PositionInTriangulation::NoTriangulation
-        ) {
-            continue;
-        }
-        best = Some((c, r));
+        )
     }
-    best.map(|(c, r)| EmptyCircle {
-        centre: origin + (u * c.x + v * c.y) * reach,
-        radius: r * reach,
-    })
+
+    /// [`largest_empty_circle`], reusing this triangulation's buffers: the same circle.
+    pub(crate) fn largest_empty_circle(
+        &mut self,
+        origin: &Point3<f64>,
+        normal: &Vector3<f64>,
+        neighbours: &[Point3<f64>],
+        reach: f64,
+    ) -> Option<EmptyCircle> {
+        if !(reach.is_finite() && reach > 0.0) || neighbours.len() < 3 {
+            return None;
+        }
+        let plane = LocalPlane::new(origin, normal, reach);
+        if !self.triangulate(&plane, neighbours) {
+            return None;
+        }
+        self.faces.clear();
+        for face in self.tri.inner_faces() {
+            let (c, r2) = face.circumcircle();
+            let r = r2.sqrt();
+            if r.is_finite() && (c.x * c.x + c.y * c.y).sqrt() + r <= 1.0 {
+                self.faces.push((r2, c, face.vertices()[0].fix()));
+            }
+        }
+        // Largest first (ties by position, for determinism): the first in the hull wins.
+        let order = |a: &(f64, Point2<f64>, FixedVertexHandle),
+                     b: &(f64, Point2<f64>, FixedVertexHandle)| {
+            a.0.total_cmp(&b.0)
+                .then(b.1.x.total_cmp(&a.1.x))
+                .then(b.1.y.total_cmp(&a.1.y))
+        };
+        let (r2, c) = loop {
+            let (i, f) = self
+                .faces
+                .iter()
+                .enumerate()
+                .max_by(|a, b| order(a.1, b.1))?;
+            if self.in_hull(f.1, f.2) {
+                break (f.0, f.1);
+            }
+            self.faces.swap_remove(i);
+        };
+        Some(EmptyCircle {
+            centre: plane.to_world(c),
+            radius: r2.sqrt() * reach,
+        })
+    }
+
+    /// Local Delaunay refinement (section 2.4.2, many centres per triangulation): triangulates
+    /// `neighbours` on the plane through `origin` with normal `normal`, inserts `first` if
+    /// given, then repeatedly inserts the centre of the largest remaining empty circle whose
+    /// centre lies in the neighbours' convex hull within `limits.trust` of the origin, whose
+    /// circle lies within `limits.complete`, and whose radius times `stretch(centre)` exceeds
+    /// `bound` (`stretch` is the factor by which the surface there lengthens distances on the
+    /// plane; 1 for a flat surface). Appends the inserted centres, in order, to `out` (on the
+    /// plane, in world coordinates; `first`, when given, always, even where the triangulation
+    /// fails).
+    ///
+    /// Bounded: every centre is that of an empty circle of radius above `bound / stretch`, so
+    /// it lies that far from every vertex; at most `limits.max` are inserted. Circles are kept
+    /// in a max-heap of faces, checked on removal against the face's current vertices (a flip
+    /// reuses a face), so each insertion costs the faces it creates.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn refine(
+        &mut self,
+        origin: &Point3<f64>,
+        normal: &Vector3<f64>,
+        neighbours: &[Point3<f64>],
+        first: Option<&Point3<f64>>,
+        bound: f64,
+        limits: &RefineLimits,
+        stretch: impl Fn(&Point3<f64>) -> f64,
+        out: &mut Vec<Point3<f64>>,
+    ) {
+        out.extend(first);
+        let scale = limits.complete;
+        if !(scale.is_finite() && scale > 0.0) || limits.max == 0 {
+            return;
+        }
+        let plane = LocalPlane::new(origin, normal, scale);
+        if !self.triangulate(&plane, neighbours) {
+            return;
+        }
+        let (trust, bound) = (limits.trust / scale, bound / scale);
+        let mut inserted = 0;
+        if let Some(first) = first {
+            if self.tri.insert(plane.to_plane(first)).is_err() {
+                return;
+            }
+            inserted = 1;
+        }
+        type Entry = (u64, [FixedVertexHandle; 3], FixedFaceHandle<InnerTag>);
+        let mut heap: BinaryHeap<Entry> = BinaryHeap::new();
+        let push = |tri: &DelaunayTriangulation<Point2<f64>>,
+                    heap: &mut BinaryHeap<Entry>,
+                    face: FixedFaceHandle<InnerTag>| {
+            let face = tri.face(face);
+            let (c, r2) = face.circumcircle();
+            let r = r2.sqrt();
+            let from_origin = (c.x * c.x + c.y * c.y).sqrt();
+            if !r.is_finite() || r <= bound || from_origin > trust || from_origin + r > 1.0 {
+                return;
+            }
+            let v = face.vertices().map(|v| v.fix());
+            if r * stretch(&plane.to_world(c)) <= bound
+                || matches!(
+                    tri.locate_with_hint(c, v[0]),
+                    PositionInTriangulation::OutsideOfConvexHull(_)
+                        | PositionInTriangulation::NoTriangulation
+                )
+            {
+                return;
+            }
+            // Positive squares order as their bits.
+            heap.push((r2.to_bits(), v, face.fix()));
+        };
+        // Every face to begin with; then, after each insertion, the faces around the new
+        // vertex: the ones its insertion made.
+        for f in self.tri.fixed_inner_faces() {
+            push(&self.tri, &mut heap, f);
+        }
+        let mut last = None;
+        loop {
+            if let Some(h) = last.take() {
+                self.around.clear();
+                self.around.extend(
+                    self.tri
+                        .vertex(h)
+                        .out_edges()
+                        .filter_map(|e| e.face().as_inner().map(|f| f.fix())),
+                );
+                for &f in &self.around {
+                    push(&self.tri, &mut heap, f);
+                }
+            }
+            if inserted >= limits.max {
+                break;
+            }
+            // The largest circle whose face still stands.
+            let next = loop {
+                let Some((_, v, f)) = heap.pop() else {
+                    break None;
+                };
+                let face = self.tri.face(f);
+                if face.vertices().map(|v| v.fix()) == v {
+                    break Some((face.circumcircle().0, v[0]));
+                }
+            };
+            let Some((c, hint)) = next else {
+                break;
+            };
+            match self.tri.insert_with_hint(c, hint) {
+                Ok(h) => {
+                    last = Some(h);
+                    out.push(plane.to_world(c));
+                    inserted += 1;
+                }
+                Err(_) => break,
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -101,5 +314,75 @@ mod tests {
         // A line has no circle.
         let line: Vec<Point3<f64>> = (0..5).map(|i| origin + u * i as f64).collect();
         assert!(largest_empty_circle(&origin, &n, &line, 3.0).is_none());
+    }
+
+    #[test]
+    fn refinement_fills_a_hole_to_the_bound() {
+        // A 9 × 9 grid of spacing 1 on a tilted plane, its 5 × 5 centre removed: a hole of
+        // radius about 3.
+        let n = Vector3::new(0.3, -0.2, 1.0).normalize();
+        let (u, v) = tangents(&n);
+        let origin = Point3::new(-1.0, 0.5, 2.0);
+        let grid: Vec<Point3<f64>> = (0..81)
+            .filter(|i| !((2..7).contains(&(i % 9)) && (2..7).contains(&(i / 9))))
+            .map(|i| origin + u * ((i % 9) as f64 - 4.0) + v * ((i / 9) as f64 - 4.0))
+            .collect();
+        let mut planar = Planar::default();
+        let hole = planar
+            .largest_empty_circle(&origin, &n, &grid, 6.0)
+            .expect("the hole");
+        assert!(hole.radius > 2.5, "{hole:?}");
+        let bound = 0.6;
+        let limits = RefineLimits {
+            trust: 4.0,
+            complete: 5.9,
+            max: 1000,
+        };
+        let mut out = Vec::new();
+        planar.refine(
+            &origin,
+            &n,
+            &grid,
+            Some(&hole.centre),
+            bound,
+            &limits,
+            |_| 1.0,
+            &mut out,
+        );
+        assert_eq!(out[0], hole.centre);
+        assert!(out.len() > 20 && out.len() < 1000, "{} centres", out.len());
+        // Each centre was that of an empty circle above the bound: it lies that far from
+        // every point before it.
+        let all: Vec<Point3<f64>> = grid.iter().chain(&out).copied().collect();
+        for (k, c) in out.iter().enumerate() {
+            let before = &all[..grid.len() + k];
+            let nearest = before
+                .iter()
+                .map(|p| (p - c).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(nearest > bound * (1.0 - 1e-9), "centre {k}: {nearest}");
+        }
+        // Afterwards, no circle about the hole's centre is above the bound.
+        let left = planar
+            .largest_empty_circle(&origin, &n, &all, 3.0)
+            .expect("a circle");
+        assert!(left.radius <= bound * (1.0 + 1e-9), "{left:?}");
+        // Without a first centre, the same hole is refined as well; a second refinement
+        // finds nothing left.
+        let mut again = Vec::new();
+        planar.refine(
+            &origin,
+            &n,
+            &grid,
+            None,
+            bound,
+            &limits,
+            |_| 1.0,
+            &mut again,
+        );
+        assert!(again.len() > 20);
+        let mut none = Vec::new();
+        planar.refine(&origin, &n, &all, None, bound, &limits, |_| 1.0, &mut none);
+        assert!(none.is_empty(), "{none:?}");
     }
 }

@@ -6,9 +6,11 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::circle::{EmptyCircle, largest_empty_circle};
+use super::circle::{EmptyCircle, Planar, RefineLimits};
 use super::{Mls, ResampleError, check_finite, of_f64, to_f64};
+use crate::basis::Polynomial;
 use crate::domain::ReferenceDomain;
+use crate::frame::Frame;
 use crate::surface::{MlsSurface, Projection, Scratch};
 use crate::weight::Weight;
 
@@ -38,22 +40,12 @@ pub struct UpsampleOptions {
 /// Default [`UpsampleOptions::tolerance`]: 10⁻⁶·h.
 pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-6;
 
-/// Picks handled together: their circles and projections are computed in parallel against
-/// the set as it was before the batch, then applied in order. A constant, so that results
-/// depend on the seed only, not on the thread count.
+/// Picks handled together: their circles, refinements and projections are computed in
+/// parallel against the set as it was before the batch, then applied in order. A constant,
+/// so that results depend on the seed only, not on the thread count.
 const BATCH: usize = 64;
 
-/// What one pick of a batch found.
-enum Pick<S: Real> {
-    /// No circle above the bound: the point is done.
-    Done,
-    /// The circle's centre could not be inserted.
-    Refused(EmptyCircle),
-    /// The circle and the settled projection of its centre.
-    Insert(EmptyCircle, Projection<S>),
-}
-
-/// Most projections of one inserted point while it settles.
+/// Most projections of one inserted point while it settles (see [`settle`]).
 const MAX_SETTLE_STEPS: usize = 12;
 
 /// An inserted point must lie at least this fraction of the bound from every point already
@@ -122,40 +114,55 @@ impl<S: Real> Upsampled<S> {
 /// Adds points to `points` until no empty circle on the MLS surface is larger than the
 /// bound (section 2.4.2).
 ///
-/// Each step picks a point c of the current set at random (a seeded ChaCha8 generator,
-/// among the points not yet done) and takes its k nearest points in the current set
-/// (a [`DynamicIndex`]). They are projected onto the plane through c orthogonal to the
-/// surface normal there, and triangulated (Delaunay, by spade); each triangle's circumcentre
-/// is a Voronoi vertex, the centre of an empty circle. The largest circle with its centre in
-/// the neighbours' convex hull, and inside the disc that the k nearest points cover, is
-/// chosen. If its radius exceeds the bound, its centre is projected onto S_P, the MLS
-/// surface of the input, projected again until it moves by at
-/// most [`UpsampleOptions::tolerance`] (one more projection for an exact one, a few for a
-/// fast plane, which is not idempotent), and inserted; otherwise c is done.
-/// Inserting points only shrinks empty circles, so a point once done stays done.
+/// **The criterion.** A point c's largest empty circle is found on the plane through c
+/// orthogonal to the surface normal there, among its k nearest points in the current set
+/// (a [`DynamicIndex`]): they are projected onto the plane and triangulated (Delaunay, by
+/// spade); each triangle's circumcentre is a Voronoi vertex, the centre of an empty circle,
+/// and the largest circle with its centre in the neighbours' convex hull and inside the disc
+/// that the k nearest cover is c's (see [`largest_empty_circle`](super::largest_empty_circle)). The up-sampling ends when
+/// every point's circle is at most the bound, or belongs to a point whose centre was refused
+/// ([`Upsampled::unfilled`]).
 ///
-/// A centre is inserted only when its projection lands within the circle's radius of the
-/// centre (in space, so that it is one of c's k nearest and breaks the circle) and at least
-/// half the bound from every point of the set, and within the input's bounding box grown by
-/// the weight's radius; otherwise c is retired (after one attempt:
-/// the same neighbourhood gives the same circle and the same projection again) and counted
-/// in [`Upsampled::failed`]. So every step either inserts a point or retires one, and the
-/// points stay half a bound apart in that box: balls of a quarter of the bound about them
-/// are disjoint, which bounds the insertions by the box's volume (grown by that quarter)
-/// over the volume of one such ball. When every point is done, every point is checked
-/// again and those whose circle is above the bound are reopened (an insertion can widen
-/// a done neighbour's hull); a round that inserts nothing refuses all it reopened, so
-/// there are at most that many rounds plus two, each of at most the set's size plus twice
-/// its insertions steps. The loop is capped at that count, or at
-/// [`UpsampleOptions::max_inserted`] when smaller ([`Upsampled::capped`]). At the end, the
-/// retired points whose circle is still above the bound are reported in
-/// [`Upsampled::unfilled`].
+/// **A pick.** A point c is picked at random (a seeded ChaCha8 generator, among the open
+/// points). If its circle is above the bound, the neighbourhood of c is refined on the same
+/// plane, in one local triangulation: c's circle's centre is inserted, then the centre of the
+/// largest circle left, and so on (spade's incremental insertion), until no circle is above
+/// the bound within a disc about c where the plane is trusted (0.35 of the radius of
+/// curvature, and at most 4 times c's circle's radius). A circle's
+/// radius is measured there as the surface stretches it (by 1/cos of the angle between c's
+/// normal and the surface's normal under the centre, from c's local polynomial). The new
+/// centres are lifted onto c's local polynomial (Eq. 2.3) and projected onto S_P, the MLS
+/// surface of the input, again until a projection moves them by at most
+/// [`UpsampleOptions::tolerance`] (three projections, typically, from the lifted point),
+/// so they end on S_P as a plain projection defines it.
 ///
-/// Picks are drawn in batches of a fixed size (64) by the generator; their circles and
-/// projections are computed in parallel (rayon) against the set as it was before the batch,
-/// then applied in draw order, a pick that an earlier insertion of the batch touches
-/// staying open for a later batch. So the result depends on the seed only, not on the
-/// thread count. Projections use `mls.domain`: the thesis's solver
+/// **Checks.** A projected centre is inserted only when it lands within the weight's radius
+/// of the input's bounding box, within the gathered neighbourhood of c, at least half the
+/// bound from every point of the set, and, for c's own circle's centre, within that circle
+/// (so that it breaks it). When c's own centre is refused, c is retired (the same neighbourhood gives the same
+/// circle again) and counted in [`Upsampled::failed`], as is every refused later centre
+/// (dropped).
+///
+/// **Rounds and bounds.** The input points are the open points of the first round. When no
+/// point is open, a sweep judges again every point whose k nearest may have changed (every
+/// point inserted in the round, and every point within its k-th neighbour's distance of one)
+/// and reopens those above the bound that were not refused: the next round. Every
+/// insertion is at least half the bound from the others, inside the grown box: balls of a
+/// quarter of the bound about them are disjoint, which bounds the insertions by the box's
+/// volume (grown by that quarter) over the volume of one such ball; the loop stops there, or
+/// at [`UpsampleOptions::max_inserted`] when smaller ([`Upsampled::capped`]). A round that
+/// inserts nothing leaves no point to judge again, so there are at most as many rounds as
+/// insertions, plus one; in a round, each batch retires at least its first pick, and no
+/// point joins the open ones, so a round has at most as many batches as it opens points. A
+/// refinement inserts at most 4096 centres.
+///
+/// **Determinism.** Picks are drawn in batches of a fixed size (64) by the generator. Their
+/// circles are computed in parallel (rayon) against the set as it was before the batch;
+/// then, in draw order, a pick is kept unless its gathered neighbourhood meets that of a
+/// pick kept before it in the batch; the kept ones are refined and projected in parallel,
+/// and applied in draw order. Kept neighbourhoods are disjoint and insertions stay within
+/// their own, so the refinements do not see each other. The result depends on the seed
+/// only, not on the thread count. Projections use `mls.domain`: the thesis's solver
 /// ([`crate::ThesisSolver::exact_projection`]) puts the points on S_P to its tolerance.
 pub fn upsample<S, W, D>(
     points: &[Point3<S>],
@@ -200,23 +207,31 @@ where
     let index = KdTreeIndex::new(points);
     let surface = mls.surface(points, &index)?;
     let tolerance = options.tolerance * mls.weight.h().as_f64();
-    let mut positions: Vec<nalgebra::Point3<f64>> = points.iter().map(to_f64).collect();
-    let mut normals: Vec<nalgebra::Vector3<f64>> = Vec::with_capacity(points.len());
-    let mut active = Vec::with_capacity(points.len());
+    let n = points.len();
+    let mut set = Set {
+        positions: points.iter().map(to_f64).collect(),
+        normals: Vec::with_capacity(n),
+        models: Vec::with_capacity(n),
+        judged: vec![Judged::Open; n],
+        refused: vec![false; n],
+    };
+    let mut active = Vec::with_capacity(n);
     for (i, r) in surface.project_all(points, None)?.into_iter().enumerate() {
         match r {
             Ok(p) => {
-                normals.push(nalgebra::Vector3::new(
-                    p.normal.x.as_f64(),
-                    p.normal.y.as_f64(),
-                    p.normal.z.as_f64(),
-                ));
+                set.normals.push(vec_f64(&p.normal));
+                set.models.push(Some(Model::of(&p)));
                 active.push(i);
             }
-            Err(_) => normals.push(nalgebra::Vector3::zeros()),
+            Err(_) => {
+                set.normals.push(nalgebra::Vector3::zeros());
+                set.models.push(None);
+                // Never judged: it has no plane.
+                set.judged[i] = Judged::Within { reach: 0.0 };
+            }
         }
     }
-    let unprojected = points.len() - active.len();
+    let unprojected = n - active.len();
     let separation = MIN_SEPARATION * bound;
     let region = region(points, mls.weight.radius().as_f64());
     let inside =
@@ -230,26 +245,27 @@ where
     let mut inserted_normals = Vec::new();
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let mut found = Vec::new();
-    let mut near = Vec::new();
     let (mut steps, mut failed, mut capped) = (0, 0, false);
-    // Points whose centre was refused; they stay retired.
-    let mut refused = vec![false; points.len()];
-    let on_surface: Vec<bool> = normals
-        .iter()
-        .map(|n| *n != nalgebra::Vector3::zeros())
+    let k = options.neighbours;
+    // Rounds (see the bounds above): at most one more than the insertions.
+    // The largest empty circle of each input point in the input alone.
+    let input_circle: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map_init(Work::default, |w, c| {
+            if set.models[c].is_none() {
+                return 0.0;
+            }
+            set.circle(&dynamic, c, k, w).0.map_or(0.0, |e| e.radius)
+        })
         .collect();
-    let mut unfilled = Vec::new();
-    // Rounds: pick until every point is done, then sweep every point and reopen those whose
-    // circle is above the bound again (an insertion can widen a done neighbour's hull). A
-    // round that inserts nothing refuses every point it reopened, so the next sweep reopens
-    // none: at most `cap` + 2 rounds.
-    loop {
-        // Each batch inserts or retires at least its first pick (nothing inserted before it
-        // in the batch can conflict); at most `cap` insertions (see above).
+    let mut first_round = true;
+    'rounds: loop {
+        let round_start = out.len();
+        // Each batch retires at least its first pick; no point joins `active` in a round.
         while !active.is_empty() {
-            if out.len() - points.len() >= cap {
+            if out.len() - n >= cap {
                 capped = true;
-                break;
+                break 'rounds;
             }
             // Draw the batch: a partial Fisher–Yates shuffle of `active` by the seeded
             // generator, so that the picks depend on the seed only.
@@ -259,84 +275,125 @@ where
                 active.swap(t, j);
             }
             steps += b;
-            let found_circles: Vec<Pick<S>> = active[..b]
+            let judged: Vec<(Option<EmptyCircle>, f64)> = active[..b]
                 .par_iter()
-                .map_init(
-                    || (Vec::new(), Vec::new(), Scratch::default()),
-                    |(found, near, scratch), &c| {
-                        let Some(circle) = circle_at(
-                            &dynamic,
-                            &positions,
-                            &normals,
-                            c,
-                            options.neighbours,
-                            found,
-                            near,
-                        )
-                        .filter(|e| e.radius > bound) else {
-                            return Pick::Done;
-                        };
-                        // The point must land within the circle, so that it is one of c's
-                        // neighbours and the circle no longer empty, and away from every
-                        // point, so that it adds one.
-                        match settle(&surface, of_f64(&circle.centre), tolerance, scratch).filter(
-                            |p| {
-                                let q = to_f64(&p.point);
-                                (q - circle.centre).norm() < circle.radius && inside(&q) && {
-                                    dynamic.knn(&p.point, 1, found);
-                                    found
-                                        .first()
-                                        .is_none_or(|nb| nb.dist2.as_f64().sqrt() >= separation)
-                                }
-                            },
-                        ) {
-                            Some(p) => Pick::Insert(circle, p),
-                            None => Pick::Refused(circle),
-                        }
-                    },
-                )
+                .map_init(Work::default, |w, &c| set.circle(&dynamic, c, k, w))
                 .collect();
-            // Apply in batch order. A pick whose circle (or, for an insertion, whose
-            // separation) an earlier insertion of this batch affects stays active for a
-            // later batch.
-            let batch_start = out.len();
+            // Keep, in draw order, the picks above the bound whose neighbourhoods are
+            // disjoint from those kept before; retire the others that are done.
+            let mut kept: Vec<Kept> = Vec::new();
             let mut retire = Vec::new();
-            for (t, pick) in found_circles.into_iter().enumerate() {
+            for (t, (circle, reach)) in judged.into_iter().enumerate() {
                 let c = active[t];
-                let touched = |centre: &nalgebra::Point3<f64>, r: f64| {
-                    positions[batch_start..]
-                        .iter()
-                        .any(|q| (q - centre).norm() < r)
+                let circle = circle.filter(|e| e.radius > bound);
+                // In the first round an input point refines the hole the input leaves about
+                // it even when its own circle is within the bound (its k nearest may all lie
+                // on one side).
+                let hole = if first_round && c < n {
+                    input_circle[c]
+                } else {
+                    0.0
                 };
-                match pick {
-                    Pick::Done => retire.push(t),
-                    Pick::Refused(e) => {
-                        if !touched(&e.centre, e.radius) {
-                            failed += 1;
-                            refused[c] = true;
-                            retire.push(t);
-                        }
+                if circle.is_none() {
+                    set.judged[c] = Judged::Within { reach };
+                    if hole <= bound {
+                        retire.push(t);
+                        continue;
                     }
-                    Pick::Insert(e, p) => {
-                        let q = to_f64(&p.point);
-                        if touched(&e.centre, e.radius) || touched(&q, separation) {
-                            continue;
+                }
+                let kept_pick = set.plan(c, circle, hole, reach);
+                let pc = set.positions[c];
+                if kept
+                    .iter()
+                    .all(|o| (set.positions[o.point] - pc).norm() > o.gather + kept_pick.gather)
+                {
+                    kept.push(kept_pick);
+                    retire.push(t);
+                }
+            }
+            // Refine in parallel, then project every centre in parallel.
+            let refined: Vec<Vec<nalgebra::Point3<f64>>> = kept
+                .par_iter()
+                .map_init(Work::default, |w, pick| {
+                    set.refine(&dynamic, pick, bound, w)
+                })
+                .collect();
+            // Each lifted centre, and for a pick's own circle's centre the centre on the plane,
+            // from which it settles where it does not settle from the lifted point.
+            let starts: Vec<(nalgebra::Point3<f64>, Option<EmptyCircle>)> = kept
+                .iter()
+                .zip(&refined)
+                .flat_map(|(pick, centres)| {
+                    centres
+                        .iter()
+                        .enumerate()
+                        .map(|(i, l)| (*l, pick.circle.filter(|_| i == 0)))
+                })
+                .collect();
+            let mut projected = starts
+                .par_iter()
+                .map_init(Scratch::default, |scratch, (l, own)| {
+                    // A pick's own centre is given every step, and a second start, on the
+                    // plane, where the lifted one does not settle within its circle; a later
+                    // centre, which only adds to the refinement, is dropped once its iterates
+                    // stop shrinking.
+                    let lifted = settle(&surface, of_f64(l), tolerance, own.is_some(), scratch);
+                    match own {
+                        Some(e)
+                            if lifted.as_ref().is_none_or(|p| {
+                                (to_f64(&p.point) - e.centre).norm() >= e.radius
+                            }) =>
+                        {
+                            settle(&surface, of_f64(&e.centre), tolerance, true, scratch).or(lifted)
                         }
-                        let id = dynamic.insert(p.point)?;
-                        debug_assert_eq!(id, out.len());
-                        out.push(p.point);
-                        positions.push(q);
-                        normals.push(nalgebra::Vector3::new(
-                            p.normal.x.as_f64(),
-                            p.normal.y.as_f64(),
-                            p.normal.z.as_f64(),
-                        ));
-                        inserted_normals.push(p.normal);
-                        refused.push(false);
-                        active.push(id);
-                        if out.len() - points.len() >= cap {
+                        _ => lifted,
+                    }
+                })
+                .collect::<Vec<_>>()
+                .into_iter();
+            let patches: Vec<Vec<Option<Projection<S>>>> = refined
+                .iter()
+                .map(|centres| centres.iter().map(|_| projected.next().flatten()).collect())
+                .collect();
+            // Apply in draw order.
+            for (pick, patch) in kept.iter().zip(patches) {
+                let c = pick.point;
+                let pc = set.positions[c];
+                for (i, projection) in patch.into_iter().enumerate() {
+                    let own = pick.circle.filter(|_| i == 0);
+                    let accepted = projection.filter(|p| {
+                        let q = to_f64(&p.point);
+                        // A later centre need not break the circle it came from: it adds a
+                        // point wherever it lands, half the bound from the others.
+                        let landed = own.is_none_or(|e| (q - e.centre).norm() < e.radius);
+                        landed && inside(&q) && (q - pc).norm() <= pick.gather && {
+                            dynamic.knn(&p.point, 1, &mut found);
+                            found
+                                .first()
+                                .is_none_or(|nb| nb.dist2.as_f64().sqrt() >= separation)
+                        }
+                    });
+                    let Some(p) = accepted else {
+                        failed += 1;
+                        if let Some(e) = own {
+                            set.refused[c] = true;
+                            set.judged[c] = Judged::Above {
+                                reach: pick.reach,
+                                radius: e.radius,
+                            };
                             break;
                         }
+                        continue;
+                    };
+                    let id = dynamic.insert(p.point)?;
+                    debug_assert_eq!(id, out.len());
+                    out.push(p.point);
+                    set.push(&p);
+                    inserted_normals.push(p.normal);
+                    set.judged[c] = Judged::Open;
+                    if out.len() - n >= cap {
+                        capped = true;
+                        break 'rounds;
                     }
                 }
             }
@@ -345,38 +402,68 @@ where
                 active.swap_remove(t);
             }
         }
-        unfilled.clear();
-        if capped {
+        first_round = false;
+        if out.len() == round_start {
             break;
         }
-        for c in (0..out.len()).filter(|&c| c >= points.len() || on_surface[c]) {
-            let circle = circle_at(
-                &dynamic,
-                &positions,
-                &normals,
-                c,
-                options.neighbours,
-                &mut found,
-                &mut near,
-            );
-            if let Some(e) = circle.filter(|e| e.radius > bound) {
-                if refused[c] {
-                    unfilled.push(UnfilledCircle {
-                        point: c,
+        // The sweep: judge again every point whose k nearest may have changed.
+        let fresh = KdTreeIndex::new(&out[round_start..]);
+        let again: Vec<Option<(Option<EmptyCircle>, f64)>> = (0..out.len())
+            .into_par_iter()
+            .map_init(
+                || (Work::default(), Vec::new()),
+                |(w, nearest), c| {
+                    let stale = match set.judged[c] {
+                        Judged::Open => true,
+                        Judged::Within { reach } | Judged::Above { reach, .. } => {
+                            set.models[c].is_some() && {
+                                fresh.knn(&out[c], 1, nearest);
+                                nearest
+                                    .first()
+                                    .is_some_and(|nb| nb.dist2.as_f64().sqrt() <= reach)
+                            }
+                        }
+                    };
+                    stale.then(|| set.circle(&dynamic, c, k, w))
+                },
+            )
+            .collect();
+        for (c, j) in again.into_iter().enumerate() {
+            let Some((circle, reach)) = j else {
+                continue;
+            };
+            set.judged[c] = match circle.filter(|e| e.radius > bound) {
+                Some(e) => {
+                    if !set.refused[c] {
+                        active.push(c);
+                    }
+                    Judged::Above {
+                        reach,
                         radius: e.radius,
-                    });
-                } else {
-                    active.push(c);
+                    }
                 }
-            }
+                None => Judged::Within { reach },
+            };
         }
         if active.is_empty() {
             break;
         }
     }
+    let mut unfilled: Vec<UnfilledCircle> = if capped {
+        Vec::new()
+    } else {
+        (0..out.len())
+            .filter_map(|c| match set.judged[c] {
+                Judged::Above { radius, .. } if set.refused[c] => {
+                    Some(UnfilledCircle { point: c, radius })
+                }
+                _ => None,
+            })
+            .collect()
+    };
     unfilled.sort_by(|a, b| b.radius.total_cmp(&a.radius).then(a.point.cmp(&b.point)));
     Ok(Upsampled {
-        inserted: out.len() - points.len(),
+        inserted: out.len() - n,
         points: out,
         normals: inserted_normals,
         steps,
@@ -387,28 +474,198 @@ where
     })
 }
 
-/// The largest empty circle about point `c` of the current set: its k nearest points on the
-/// plane of its normal, within the disc that they cover (see [`largest_empty_circle`]).
-fn circle_at<S: Real>(
-    dynamic: &DynamicIndex<S>,
-    positions: &[nalgebra::Point3<f64>],
-    normals: &[nalgebra::Vector3<f64>],
-    c: usize,
-    k: usize,
-    found: &mut Vec<pss_core::Neighbour<S>>,
-    near: &mut Vec<nalgebra::Point3<f64>>,
-) -> Option<EmptyCircle> {
-    dynamic.knn(&of_f64(&positions[c]), k, found);
-    near.clear();
-    near.extend(found.iter().map(|nb| positions[nb.index]));
-    let farthest = found.last().map_or(0.0, |nb| nb.dist2.as_f64().sqrt());
-    // With fewer points than asked for, every point is a neighbour: nothing lies beyond.
-    let reach = if found.len() < k {
-        2.0 * farthest
-    } else {
-        farthest
-    };
-    largest_empty_circle(&positions[c], &normals[c], near, reach)
+/// The disc about a picked point where its plane is trusted for refinement: this fraction
+/// of the radius of curvature (1/max |κ|) at the point. There the surface's normal turns by
+/// at most about this many radians from the plane's.
+const TRUST_CURVATURE: f64 = 0.35;
+
+/// The disc about a picked point where its plane is trusted for refinement is also at most
+/// this many times the radius of its largest empty circle: a refinement fills about that
+/// hole, not the whole neighbourhood.
+const TRUST_CIRCLES: f64 = 4.0;
+
+/// Most centres one refinement inserts.
+const MAX_REFINED: usize = 4096;
+
+/// Circles of a refinement must lie within this fraction of the gathered radius: a point
+/// outside the gathered ball can project onto the plane only beyond it where the surface
+/// rises from the plane by less than about 0.3 of that radius.
+const COMPLETE: f64 = 0.95;
+
+/// What is known about one point of the set.
+struct Set {
+    positions: Vec<nalgebra::Point3<f64>>,
+    /// The surface normal at each point (zero for an input point whose projection failed).
+    normals: Vec<nalgebra::Vector3<f64>>,
+    /// The local model of each point's projection; `None` where it failed.
+    models: Vec<Option<Model>>,
+    judged: Vec<Judged>,
+    /// Points whose own circle's centre was refused; they stay retired.
+    refused: Vec<bool>,
+}
+
+/// A point's last judgement, with the distance of its k-th nearest then: its circle stays
+/// the same until a point is inserted within that distance.
+#[derive(Clone, Copy, Debug)]
+enum Judged {
+    /// Not judged since its neighbourhood last changed.
+    Open,
+    /// Its largest empty circle is at most the bound.
+    Within { reach: f64 },
+    /// Its largest empty circle has this radius, above the bound.
+    Above { reach: f64, radius: f64 },
+}
+
+/// The local model of a projection: the frame and polynomial of Eq. 2.3, and the largest
+/// principal curvature's magnitude.
+#[derive(Clone, Copy, Debug)]
+struct Model {
+    frame: Frame<f64>,
+    polynomial: Polynomial<f64>,
+    curvature: f64,
+}
+
+impl Model {
+    fn of<S: Real>(p: &Projection<S>) -> Self {
+        Model {
+            frame: p.frame.cast(),
+            polynomial: p.polynomial.cast(),
+            curvature: p
+                .curvature
+                .k1
+                .as_f64()
+                .abs()
+                .max(p.curvature.k2.as_f64().abs()),
+        }
+    }
+
+    /// `w` moved along the frame's normal onto the polynomial's graph, and the surface's
+    /// unit normal there.
+    fn lift(&self, w: &nalgebra::Point3<f64>) -> (nalgebra::Point3<f64>, nalgebra::Vector3<f64>) {
+        let l = self.frame.to_local(w);
+        let g = self.polynomial.value(l.x, l.y);
+        let [gx, gy] = self.polynomial.gradient(l.x, l.y);
+        let n = (self.frame.normal - self.frame.u * gx - self.frame.v * gy).normalize();
+        (self.frame.to_world(l.x, l.y, g), n)
+    }
+}
+
+/// A pick kept for refinement.
+struct Kept {
+    point: usize,
+    /// The point's own circle, when above the bound: its centre is inserted first.
+    circle: Option<EmptyCircle>,
+    reach: f64,
+    /// The radius of the ball gathered about the point.
+    gather: f64,
+    /// The radius of the disc where centres are inserted.
+    trust: f64,
+}
+
+/// Per-thread buffers.
+#[derive(Default)]
+struct Work<S: Real> {
+    found: Vec<pss_core::Neighbour<S>>,
+    near: Vec<nalgebra::Point3<f64>>,
+    planar: Planar,
+}
+
+impl Set {
+    /// Appends an inserted point.
+    fn push<S: Real>(&mut self, p: &Projection<S>) {
+        self.positions.push(to_f64(&p.point));
+        self.normals.push(vec_f64(&p.normal));
+        self.models.push(Some(Model::of(p)));
+        self.judged.push(Judged::Open);
+        self.refused.push(false);
+    }
+
+    /// The largest empty circle about point `c`: its k nearest points on the plane of its
+    /// normal, within the disc that they cover (see [`largest_empty_circle`](super::largest_empty_circle)), and the
+    /// distance of the k-th nearest.
+    fn circle<S: Real>(
+        &self,
+        dynamic: &DynamicIndex<S>,
+        c: usize,
+        k: usize,
+        w: &mut Work<S>,
+    ) -> (Option<EmptyCircle>, f64) {
+        dynamic.knn(&of_f64(&self.positions[c]), k, &mut w.found);
+        w.near.clear();
+        w.near
+            .extend(w.found.iter().map(|nb| self.positions[nb.index]));
+        let farthest = w.found.last().map_or(0.0, |nb| nb.dist2.as_f64().sqrt());
+        // With fewer points than asked for, every point is a neighbour: nothing lies beyond.
+        let reach = if w.found.len() < k {
+            2.0 * farthest
+        } else {
+            farthest
+        };
+        let circle =
+            w.planar
+                .largest_empty_circle(&self.positions[c], &self.normals[c], &w.near, reach);
+        (circle, reach)
+    }
+
+    /// The discs of a refinement about point `c`, whose circle is `circle` (when above the
+    /// bound) and about which the input leaves a hole of radius `hole`.
+    fn plan(&self, c: usize, circle: Option<EmptyCircle>, hole: f64, reach: f64) -> Kept {
+        let curvature = self.models[c].map_or(0.0, |m| m.curvature);
+        let radius = circle.map_or(0.0, |e| e.radius).max(hole);
+        let trust =
+            (TRUST_CIRCLES * radius).min(TRUST_CURVATURE / curvature.max(f64::MIN_POSITIVE));
+        // c's circle lies within its k nearest's reach, which the gathered ball covers.
+        let gather = ((trust + radius) / COMPLETE).max(reach / COMPLETE);
+        Kept {
+            point: c,
+            circle,
+            reach,
+            gather,
+            trust,
+        }
+    }
+
+    /// The centres of the refinement of pick `pick` (see [`Planar::refine`]), its own
+    /// circle's first, each lifted onto the pick's local polynomial.
+    fn refine<S: Real>(
+        &self,
+        dynamic: &DynamicIndex<S>,
+        pick: &Kept,
+        bound: f64,
+        w: &mut Work<S>,
+    ) -> Vec<nalgebra::Point3<f64>> {
+        let c = pick.point;
+        let Some(model) = self.models[c] else {
+            return pick.circle.map(|e| e.centre).into_iter().collect();
+        };
+        let origin = self.positions[c];
+        let normal = self.normals[c];
+        dynamic.radius(&of_f64(&origin), S::of_f64(pick.gather), &mut w.found);
+        w.near.clear();
+        w.near
+            .extend(w.found.iter().map(|nb| self.positions[nb.index]));
+        let limits = RefineLimits {
+            trust: pick.trust,
+            complete: COMPLETE * pick.gather,
+            max: MAX_REFINED,
+        };
+        let mut centres = Vec::new();
+        w.planar.refine(
+            &origin,
+            &normal,
+            &w.near,
+            pick.circle.as_ref().map(|e| &e.centre),
+            bound,
+            &limits,
+            |x| 1.0 / model.lift(x).1.dot(&normal).abs().max(0.5),
+            &mut centres,
+        );
+        centres.into_iter().map(|t| model.lift(&t).0).collect()
+    }
+}
+
+fn vec_f64<S: Real>(v: &Vector3<S>) -> nalgebra::Vector3<f64> {
+    nalgebra::Vector3::new(v.x.as_f64(), v.y.as_f64(), v.z.as_f64())
 }
 
 /// The region where points are inserted: the bounding box of `points` grown by `margin` on
@@ -447,12 +704,15 @@ fn packing_bound(
 
 /// Projects `x` until a projection moves it by at most `tolerance`: the fixed point of the
 /// operator near `x`. No normal hint is given, so that the point settles under the operator
-/// exactly as a later plain projection applies it. `None` when a projection fails or it
-/// does not settle.
+/// exactly as a later plain projection applies it. `None` when a projection fails, or it
+/// does not settle in [`MAX_SETTLE_STEPS`], or, unless `patient`, from the third
+/// projection on a move is over half the one before (where the operator jumps, its
+/// iterates can cycle).
 fn settle<S, I, W, D>(
     surface: &MlsSurface<'_, S, I, W, D>,
     mut x: Point3<S>,
     tolerance: f64,
+    patient: bool,
     scratch: &mut Scratch<S>,
 ) -> Option<Projection<S>>
 where
@@ -461,11 +721,19 @@ where
     W: Weight<S>,
     D: ReferenceDomain<S>,
 {
-    for _ in 0..MAX_SETTLE_STEPS {
+    let mut previous = f64::INFINITY;
+    for step in 0..MAX_SETTLE_STEPS {
         let p = surface.project_with(&x, None, None, scratch).ok()?;
-        if (to_f64(&p.point) - to_f64(&x)).norm() <= tolerance {
+        let m = (to_f64(&p.point) - to_f64(&x)).norm();
+        if m <= tolerance {
             return Some(p);
         }
+        // Near a fixed point the moves shrink by a factor of about 0.02 a projection; moves
+        // that stop halving from the third on are a cycle, not a slow approach.
+        if !patient && step >= 2 && m > 0.5 * previous {
+            return None;
+        }
+        previous = m;
         x = p.point;
     }
     None
