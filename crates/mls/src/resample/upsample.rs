@@ -118,30 +118,35 @@ impl<S: Real> Upsampled<S> {
 /// orthogonal to the surface normal there, among its k nearest points in the current set
 /// (a [`DynamicIndex`]): they are projected onto the plane and triangulated (Delaunay, by
 /// spade); each triangle's circumcentre is a Voronoi vertex, the centre of an empty circle,
-/// and the largest circle with its centre in the neighbours' convex hull and inside the disc
-/// that the k nearest cover is c's (see [`largest_empty_circle`](super::largest_empty_circle)). The up-sampling ends when
-/// every point's circle is at most the bound, or belongs to a point whose centre was refused
+/// and the largest circle with its centre in the neighbours' convex hull and inside the
+/// disc that the k nearest cover is c's (see
+/// [`largest_empty_circle`](super::largest_empty_circle)). The up-sampling ends when every
+/// point's circle is at most the bound, or belongs to a point whose centre was refused
 /// ([`Upsampled::unfilled`]).
 ///
 /// **A pick.** A point c is picked at random (a seeded ChaCha8 generator, among the open
-/// points). If its circle is above the bound, the neighbourhood of c is refined on the same
-/// plane, in one local triangulation: c's circle's centre is inserted, then the centre of the
-/// largest circle left, and so on (spade's incremental insertion), until no circle is above
-/// the bound within a disc about c where the plane is trusted (0.35 of the radius of
-/// curvature, and at most 4 times c's circle's radius). A circle's
-/// radius is measured there as the surface stretches it (by 1/cos of the angle between c's
-/// normal and the surface's normal under the centre, from c's local polynomial). The new
-/// centres are lifted onto c's local polynomial (Eq. 2.3) and projected onto S_P, the MLS
-/// surface of the input, again until a projection moves them by at most
+/// points). If its circle is above the bound (or, in the first round, if c is an input
+/// point about which the input alone leaves a circle above the bound: its k nearest may
+/// all lie on one side by then), the neighbourhood of c is refined on the same plane, in
+/// one local triangulation: c's circle's centre is inserted, then the centre of the
+/// largest circle left, and so on (spade's incremental insertion), until no circle is
+/// above the bound within a disc about c where the plane is trusted (0.35 of the radius of
+/// curvature, and at most 4 times the circle's radius). A circle's radius is measured
+/// there as the surface stretches it (by 1/cos of the angle between c's normal and the
+/// surface's normal under the centre, from c's local polynomial). The new centres are
+/// lifted onto c's local polynomial (Eq. 2.3) and projected onto S_P, the MLS surface of
+/// the input, again until a projection moves them by at most
 /// [`UpsampleOptions::tolerance`] (three projections, typically, from the lifted point),
-/// so they end on S_P as a plain projection defines it.
+/// so they end on S_P as a plain projection defines it. c's own centre, where it does not
+/// settle within its circle from the lifted point, is settled again from the plane.
 ///
-/// **Checks.** A projected centre is inserted only when it lands within the weight's radius
-/// of the input's bounding box, within the gathered neighbourhood of c, at least half the
-/// bound from every point of the set, and, for c's own circle's centre, within that circle
-/// (so that it breaks it). When c's own centre is refused, c is retired (the same neighbourhood gives the same
-/// circle again) and counted in [`Upsampled::failed`], as is every refused later centre
-/// (dropped).
+/// **Checks.** A projected centre is inserted only when it lands within the weight's
+/// radius of the input's bounding box, within the gathered neighbourhood of c, at least
+/// half the bound from every point of the set, and, for c's own circle's centre, within
+/// that circle (so that it breaks it). When c's own centre is refused, c is retired (the
+/// same neighbourhood gives the same circle again) and counted in [`Upsampled::failed`],
+/// as is every refused later centre (dropped; a later centre is also dropped when its
+/// projections stop shrinking as a convergent sequence does).
 ///
 /// **Rounds and bounds.** The input points are the open points of the first round. When no
 /// point is open, a sweep judges again every point whose k nearest may have changed (every
