@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use crate::error::{DenoiseError, positive};
 use crate::kernel::{Accumulator, BilateralKernel, offset_statistics};
-use crate::layout::{Layout, Visits, k_ring_face_sum};
+use crate::layout::{BLOCK, Layout, Neighbours, Rows32, Visits, k_ring_face_sum};
 use crate::parallel::Scratch;
 use crate::params::{greater, median};
 use crate::smoother::{Smoother, check_finite};
@@ -29,6 +29,15 @@ pub struct BilateralParams<S: Real> {
     /// many rings of the vertex: 1 for the 1-ring (the thesis's choice for every scan), 2 or
     /// more for extremely noisy data (section 4.2.5).
     pub normal_rings: usize,
+    /// Adapt σ_s and the number of passes to the noise that is left (section 4.2.5's
+    /// statistic, applied again before every pass): before pass `t ≥ 2` the spread `m_t` —
+    /// the median over the vertices of the deviation of their neighbours' offsets, the
+    /// statistic of [`BilateralParams::from_mesh`] — is measured on the current positions;
+    /// the pass runs with `σ_s · m_t / m_1` (so the first pass's σ_s, picked or default,
+    /// shrinks as the noise does), and the filter stops instead when `m_t` is above
+    /// [`ADAPTIVE_STOP`] `· m_{t−1}` (the last pass lowered the noise by less than 15%).
+    /// `iterations` is then the most passes run.
+    pub adaptive: bool,
     /// Restore the enclosed volume after each pass of a closed mesh (section 4.2.3; see
     /// [`crate::volume`]). Ignored for a mesh with boundary, which encloses no volume.
     pub preserve_volume: bool,
@@ -46,6 +55,7 @@ impl<S: Real> BilateralParams<S> {
             sigma_s,
             iterations: DEFAULT_ITERATIONS,
             normal_rings: 1,
+            adaptive: false,
             preserve_volume: true,
         }
     }
@@ -85,6 +95,56 @@ impl<S: Real> BilateralParams<S> {
         )?;
         Ok(Self::new(edge, S::of_f64(sd)))
     }
+
+    /// The parameter rule for noisy data: [`from_mesh`](Self::from_mesh)'s σ_c and σ_s,
+    /// with the normal ring and the number of passes taken from the measured noise instead
+    /// of fixed —
+    ///
+    /// - `normal_rings` = [`normal_rings_for`]`(σ_s / σ_c)`: the smallest ring whose normal
+    ///   the noise tilts by less than about 17°;
+    /// - [`adaptive`](Self::adaptive) on: σ_s re-measured before every pass, the passes
+    ///   stopping once one lowers the measured noise by less than 15%, at most
+    ///   [`ADAPTIVE_MAX_ITERATIONS`].
+    ///
+    /// Nothing here looks at a ground truth: the inputs are the mesh's mean edge and the
+    /// spread of its offsets, which a user has.
+    pub fn adaptive_from_mesh(mesh: &HalfEdgeMesh<S>) -> Result<Self, DenoiseError> {
+        let d = Self::from_mesh(mesh)?;
+        Ok(BilateralParams {
+            normal_rings: normal_rings_for((d.sigma_s / d.sigma_c).as_f64()),
+            adaptive: true,
+            iterations: ADAPTIVE_MAX_ITERATIONS,
+            ..d
+        })
+    }
+}
+
+/// The most passes of [`BilateralParams::adaptive_from_mesh`].
+pub const ADAPTIVE_MAX_ITERATIONS: usize = 10;
+
+/// The largest tilt, in radians, that [`normal_rings_for`] lets the noise give a vertex
+/// normal: 0.3 rad, about 17°.
+pub const NORMAL_TILT: f64 = 0.3;
+
+/// The normal ring `k` for a noise of relative spread `r = σ_s / σ_c` (section 4.2.5's "for
+/// extremely noisy data, the normal to a vertex is computed using the k-ring"), from the
+/// tilt that noise of deviation `rℓ` along the normals (ℓ the mean edge ≈ σ_c) gives the
+/// area-weighted k-ring normal:
+///
+/// the sum of the faces' area vectors over a disc of faces is `Σ p_j × p_{j+1}` over its
+/// boundary loop, about `6k` vertices `kℓ` from the centre; moving each by `δ_j` along the
+/// normal turns the sum by `Σ δ_j n × (p_{j+1} − p_{j−1})`, of deviation about
+/// `2rℓ² √(3k)` in each tangent direction, against the sum's length, twice the disc's area
+/// `≈ 5.2 k² ℓ²`. The tilt is therefore about `0.94 r k^{−3/2}` radians, and `k` is the
+/// smallest ring that keeps it below [`NORMAL_TILT`]: `k = ⌈(0.94 r / 0.3)^{2/3}⌉`, at
+/// least 1 — the 1-ring up to `r ≈ 0.32`, the 2-ring up to `r ≈ 0.9`.
+pub fn normal_rings_for(r: f64) -> usize {
+    if !(r > 0.0) || !r.is_finite() {
+        return 1;
+    }
+    let k = (0.94 * r / NORMAL_TILT).powf(2.0 / 3.0).ceil();
+    // A bound on k keeps the cast safe; noise this large has no usable normals anyway.
+    k.clamp(1.0, 16.0) as usize
 }
 
 /// σ_c and σ_s picked from a vertex and a radius (section 4.2.5), as [`pick_parameters`]
@@ -223,71 +283,231 @@ impl<S: Real> BilateralDenoiser<S> {
         &self.params
     }
 
+    /// [`Smoother::smooth`], with the passes that were run and the σ_s of each.
+    pub fn smooth_reporting(
+        &self,
+        mesh: &HalfEdgeMesh<S>,
+    ) -> Result<(Vec<Point3<S>>, Passes<S>), DenoiseError> {
+        let layout = Layout::new(mesh);
+        let mut work = layout.gather(mesh.positions());
+        let triangles = if self.preserves_volume_of(mesh) {
+            layout.mesh_triangles()
+        } else {
+            &[]
+        };
+        let target = crate::surface::volume_and_centroid(&work, triangles).0;
+        let mut buffers = PassBuffers {
+            area: vec![Vector3::zeros(); layout.triangles().len()],
+            normals: vec![Vector3::zeros(); layout.vertex_count()],
+            visits: Scratch::new(Visits::default),
+            neighbours: None,
+            radius2: self.kernel.radius() * self.kernel.radius(),
+        };
+        let mut next = work.clone();
+        let mut kernel = self.kernel;
+        let mut passes = Passes {
+            sigma_s: Vec::new(),
+            spread: Vec::new(),
+        };
+        for iteration in 1..=self.params.iterations {
+            self.normals(&layout, &work, &mut buffers);
+            if self.params.adaptive && iteration > 1 {
+                // Section 4.2.5's statistic again, over the current positions: σ_s follows
+                // the noise that is left, and the passes stop once it no longer falls.
+                let (Some(first), Some(last)) =
+                    (passes.spread.first().copied(), passes.spread.last().copied())
+                else {
+                    break;
+                };
+                let Some(now) = spread(&layout, &work, &buffers) else {
+                    break;
+                };
+                if now > ADAPTIVE_STOP * last {
+                    break;
+                }
+                passes.spread.push(now);
+                kernel = BilateralKernel::new(
+                    self.params.sigma_c,
+                    S::of_f64(self.params.sigma_s.as_f64() * now / first),
+                )?;
+            }
+            self.filter(&kernel, &layout, &work, &mut buffers, &mut next);
+            passes.sigma_s.push(kernel.sigma_s());
+            if self.params.adaptive && iteration == 1 {
+                match spread(&layout, &work, &buffers) {
+                    Some(m) => passes.spread.push(m),
+                    None => passes.spread.clear(),
+                }
+            }
+            check_finite(&next, iteration).map_err(|e| match e {
+                DenoiseError::NonFinite { vertex, iteration } => DenoiseError::NonFinite {
+                    vertex: layout.mesh_vertex(vertex),
+                    iteration,
+                },
+                other => other,
+            })?;
+            if !triangles.is_empty() {
+                restore_volume(&mut next, triangles, target)?;
+            }
+            std::mem::swap(&mut work, &mut next);
+        }
+        Ok((layout.scatter(&work), passes))
+    }
+
     /// True when smoothing `mesh` will restore its volume after each pass: preservation is
     /// on and the mesh is closed.
     pub fn preserves_volume_of(&self, mesh: &HalfEdgeMesh<S>) -> bool {
         self.params.preserve_volume && mesh.is_closed()
     }
 
-    /// One pass: the new position of every vertex from `positions` (Jacobi), written to
-    /// `next`; both in `layout`'s numbering.
-    fn pass(
-        &self,
-        layout: &Layout,
-        positions: &[Point3<S>],
-        scratch: &Scratch<Visits>,
-        next: &mut [Point3<S>],
-    ) {
-        let area_vectors: Vec<Vector3<S>> = layout
-            .triangles()
-            .par_iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| positions[i as usize]);
-                (b - a).cross(&(c - a))
-            })
-            .collect();
+    /// The first half of a pass: the face area vectors and the unit vertex normals of
+    /// `positions` into `work` (internal numbering).
+    fn normals(&self, layout: &Layout, positions: &[Point3<S>], work: &mut PassBuffers<S>) {
+        // Twice the area-weighted normal of every face, once per pass.
+        work.area
+            .par_iter_mut()
+            .zip(layout.triangles().par_iter())
+            .for_each(|(a, t)| {
+                let [p, q, r] = t.map(|i| positions[i as usize]);
+                *a = (q - p).cross(&(r - p));
+            });
+        // The vertex normals from the faces of their k-rings (zero where there is none).
         let rings = self.params.normal_rings;
-        let rho = self.kernel.radius();
-        let limit = rho * rho;
-        scratch.fill(next, |i, visits| {
-            let p = positions[i];
+        let area = &work.area;
+        work.visits.fill(&mut work.normals, |i, visits| {
             let sum = if rings == 1 {
                 layout
                     .faces(i)
                     .iter()
-                    .fold(Vector3::zeros(), |s, &f| s + area_vectors[f as usize])
+                    .fold(Vector3::zeros(), |s, &f| s + area[f as usize])
             } else {
-                k_ring_face_sum(layout, i, rings, &area_vectors, visits)
+                k_ring_face_sum(layout, i, rings, area, visits)
             };
             let len = sum.norm();
-            if !greater(len, S::zero()) {
-                return p;
+            if greater(len, S::zero()) {
+                sum / len
+            } else {
+                Vector3::zeros()
             }
-            let n = sum / len;
-            // The radius neighbourhood (HalfEdgeMesh::radius_neighbourhood: breadth-first
-            // through vertices within ρ), each neighbour filtered as the search accepts it.
-            visits.begin(layout);
-            visits.visit_vertex(i as u32);
-            visits.queue.push(i as u32);
-            let mut acc = Accumulator::new();
-            let mut head = 0;
-            while head < visits.queue.len() {
-                let u = visits.queue[head] as usize;
-                for &w in layout.ring(u) {
-                    if visits.visit_vertex(w) {
-                        let d = positions[w as usize] - p;
-                        let d2 = d.norm_squared();
-                        if d2 <= limit {
-                            visits.queue.push(w);
-                            acc.add(&self.kernel, &n, &d, d2);
-                        }
-                    }
-                }
-                head += 1;
-            }
-            p + n * acc.offset()
         });
     }
+
+    /// The second half of a pass: the new position of every vertex from `positions` and the
+    /// normals in `work` (Jacobi), written to `next`, with `kernel`. The first pass gathers
+    /// the neighbourhoods as it goes (from the input positions); later passes reuse them,
+    /// each neighbour counted while it is still within ρ.
+    fn filter(
+        &self,
+        kernel: &BilateralKernel<S>,
+        layout: &Layout,
+        positions: &[Point3<S>],
+        work: &mut PassBuffers<S>,
+        next: &mut [Point3<S>],
+    ) {
+        let limit = self.kernel.radius() * self.kernel.radius();
+        let normals = &work.normals;
+        let update = |i: usize, near: &[u32]| {
+            let (p, n) = (positions[i], normals[i]);
+            let mut acc = Accumulator::new();
+            for &w in near {
+                let d = positions[w as usize] - p;
+                let d2 = d.norm_squared();
+                if d2 <= limit {
+                    acc.add(kernel, &n, &d, d2);
+                }
+            }
+            // A vertex without a normal has offsets of zero and stays.
+            p + n * acc.offset()
+        };
+        if work.neighbours.is_none() {
+            let blocks = next
+                .par_chunks_mut(BLOCK)
+                .enumerate()
+                .map(|(c, out)| {
+                    let mut visits = work.visits.slot();
+                    let mut rows = Rows32::default();
+                    for (k, q) in out.iter_mut().enumerate() {
+                        let i = c * BLOCK + k;
+                        let near = visits.radius_search(layout, positions, i, limit);
+                        rows.push(near);
+                        *q = update(i, near);
+                    }
+                    rows
+                })
+                .collect();
+            work.neighbours = Some(Neighbours::from_blocks(blocks));
+        } else if let Some(neighbours) = &work.neighbours {
+            next.par_chunks_mut(BLOCK)
+                .enumerate()
+                .for_each(|(c, out)| {
+                    for (k, q) in out.iter_mut().enumerate() {
+                        let i = c * BLOCK + k;
+                        *q = update(i, neighbours.of(i));
+                    }
+                });
+        }
+    }
+}
+
+/// What [`BilateralDenoiser::smooth_reporting`] ran.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Passes<S: Real> {
+    /// The σ_s of each pass run (all equal unless [`BilateralParams::adaptive`]).
+    pub sigma_s: Vec<S>,
+    /// With [`BilateralParams::adaptive`]: the measured spread (the median offset deviation
+    /// of [`BilateralParams::from_mesh`]) before each pass run, in order; empty otherwise.
+    pub spread: Vec<f64>,
+}
+
+impl<S: Real> Passes<S> {
+    /// The number of passes run.
+    pub fn count(&self) -> usize {
+        self.sigma_s.len()
+    }
+}
+
+/// [`BilateralParams::adaptive`] stops before a pass when the measured spread is above this
+/// fraction of the previous pass's: a pass that would lower it by less than 15% is not run.
+pub const ADAPTIVE_STOP: f64 = 0.85;
+
+/// The median over the vertices of the standard deviation of the offsets of their
+/// neighbours within ρ over their tangent planes, at `positions` with the normals in `work`:
+/// [`BilateralParams::from_mesh`]'s statistic over the filter's own neighbourhoods (which
+/// the first pass gathered). `None` when no vertex has two neighbours with a spread.
+fn spread<S: Real>(layout: &Layout, positions: &[Point3<S>], work: &PassBuffers<S>) -> Option<f64> {
+    let neighbours = work.neighbours.as_ref()?;
+    let limit = work.radius2;
+    let sds: Vec<f64> = (0..layout.vertex_count())
+        .into_par_iter()
+        .filter_map(|i| {
+            let (p, n) = (positions[i], work.normals[i]);
+            if n == Vector3::zeros() {
+                return None;
+            }
+            let near = neighbours
+                .of(i)
+                .iter()
+                .map(|&w| positions[w as usize])
+                .filter(|q| (q - p).norm_squared() <= limit);
+            let (_, sd) = offset_statistics(&p, &n, near.clone())?;
+            (near.count() >= 2 && sd > S::zero()).then(|| sd.as_f64())
+        })
+        .collect();
+    median(sds)
+}
+
+/// The flat arrays of a pass, made once per [`Smoother::smooth`] call.
+struct PassBuffers<S: Real> {
+    /// Twice the area-weighted normal of every internal face.
+    area: Vec<Vector3<S>>,
+    /// The unit normal of every internal vertex (zero where it has none).
+    normals: Vec<Vector3<S>>,
+    /// Visit marks for the searches (the neighbourhoods, the k-ring normals).
+    visits: Scratch<Visits>,
+    /// The radius neighbourhoods, gathered by the first pass from the input positions.
+    neighbours: Option<Neighbours>,
+    /// ρ².
+    radius2: S,
 }
 
 impl<S: Real> Smoother<S> for BilateralDenoiser<S> {
@@ -307,30 +527,6 @@ impl<S: Real> Smoother<S> for BilateralDenoiser<S> {
     }
 
     fn smooth(&self, mesh: &HalfEdgeMesh<S>) -> Result<Vec<Point3<S>>, DenoiseError> {
-        let layout = Layout::new(mesh);
-        let mut work = layout.gather(mesh.positions());
-        let triangles = if self.preserves_volume_of(mesh) {
-            layout.mesh_triangles()
-        } else {
-            &[]
-        };
-        let target = crate::surface::volume_and_centroid(&work, triangles).0;
-        let scratch = Scratch::new(Visits::default);
-        let mut next = work.clone();
-        for iteration in 1..=self.params.iterations {
-            self.pass(&layout, &work, &scratch, &mut next);
-            check_finite(&next, iteration).map_err(|e| match e {
-                DenoiseError::NonFinite { vertex, iteration } => DenoiseError::NonFinite {
-                    vertex: layout.mesh_vertex(vertex),
-                    iteration,
-                },
-                other => other,
-            })?;
-            if !triangles.is_empty() {
-                restore_volume(&mut next, triangles, target)?;
-            }
-            std::mem::swap(&mut work, &mut next);
-        }
-        Ok(layout.scatter(&work))
+        self.smooth_reporting(mesh).map(|(p, _)| p)
     }
 }

@@ -24,6 +24,9 @@ use pss_core::Point3;
 use pss_core::Real;
 use pss_core::mesh::{HalfEdgeMesh, VertexId};
 
+use rayon::prelude::*;
+
+
 /// The connectivity of a mesh, renumbered (see the [module documentation](self)).
 #[derive(Clone, Debug)]
 pub(crate) struct Layout {
@@ -69,9 +72,23 @@ impl Layout {
                 head += 1;
             }
         }
-        // Faces numbered as first met around the vertices in the new order.
-        let mut face_internal = vec![UNSEEN; mesh.face_count()];
-        let mut triangles = Vec::with_capacity(mesh.face_count());
+        // The rings and the faces around each vertex, in the new order, gathered in parallel
+        // chunks (walking the half-edges is most of the cost), then joined in order.
+        let internal = &internal;
+        let chunks: Vec<Rows> = order
+            .par_chunks(1024)
+            .map(|chunk| {
+                let mut rows = Rows::default();
+                for &v in chunk {
+                    let v = VertexId(v);
+                    rows.ring.extend(mesh.neighbours(v).map(|u| internal[u.index()]));
+                    rows.faces.extend(mesh.vertex_faces(v).map(|f| f.0));
+                    rows.ring_len.push(rows.ring.len() as u32);
+                    rows.face_len.push(rows.faces.len() as u32);
+                }
+                rows
+            })
+            .collect();
         let mut layout = Layout {
             order: Vec::new(),
             ring_start: Vec::with_capacity(n + 1),
@@ -81,26 +98,36 @@ impl Layout {
             triangles: Vec::new(),
             mesh_triangles: Vec::new(),
         };
-        let relabel =
-            |f: pss_core::mesh::FaceId| mesh.face_vertices(f).map(|v| internal[v.index()]);
         layout.ring_start.push(0);
         layout.face_start.push(0);
-        for &v in &order {
-            let v = VertexId(v);
-            layout
-                .ring
-                .extend(mesh.neighbours(v).map(|u| internal[u.index()]));
-            for f in mesh.vertex_faces(v) {
-                if face_internal[f.index()] == UNSEEN {
-                    face_internal[f.index()] = triangles.len() as u32;
-                    triangles.push(relabel(f));
-                }
-                layout.faces.push(face_internal[f.index()]);
-            }
-            layout.ring_start.push(layout.ring.len() as u32);
-            layout.face_start.push(layout.faces.len() as u32);
+        for rows in &chunks {
+            let (r0, f0) = (layout.ring.len() as u32, layout.faces.len() as u32);
+            layout.ring.extend_from_slice(&rows.ring);
+            layout.faces.extend_from_slice(&rows.faces);
+            layout.ring_start.extend(rows.ring_len.iter().map(|l| r0 + l));
+            layout.face_start.extend(rows.face_len.iter().map(|l| f0 + l));
         }
-        layout.mesh_triangles = mesh.faces().map(relabel).collect();
+        // Faces numbered as first met around the vertices in the new order.
+        let mut face_internal = vec![UNSEEN; mesh.face_count()];
+        let mut first: Vec<u32> = Vec::with_capacity(mesh.face_count());
+        for f in layout.faces.iter_mut() {
+            let slot = &mut face_internal[*f as usize];
+            if *slot == UNSEEN {
+                *slot = first.len() as u32;
+                first.push(*f);
+            }
+            *f = *slot;
+        }
+        let relabel =
+            |f: pss_core::mesh::FaceId| mesh.face_vertices(f).map(|v| internal[v.index()]);
+        let triangles: Vec<[u32; 3]> = first
+            .par_iter()
+            .map(|&f| relabel(pss_core::mesh::FaceId(f)))
+            .collect();
+        layout.mesh_triangles = (0..mesh.face_count() as u32)
+            .into_par_iter()
+            .map(|f| relabel(pss_core::mesh::FaceId(f)))
+            .collect();
         layout.triangles = triangles;
         layout.order = order;
         layout
@@ -155,6 +182,60 @@ impl Layout {
     }
 }
 
+/// The rows of a chunk of vertices, while a [`Layout`] is built.
+#[derive(Default)]
+struct Rows {
+    ring: Vec<u32>,
+    faces: Vec<u32>,
+    /// The end of each vertex's ring within `ring`.
+    ring_len: Vec<u32>,
+    /// The end of each vertex's faces within `faces`.
+    face_len: Vec<u32>,
+}
+
+/// Every vertex's radius neighbourhood (see [`Visits::radius_search`]), as compressed rows
+/// kept per block of [`BLOCK`] consecutive vertices, so that parallel blocks fill their own
+/// rows and nothing is joined afterwards. Memory: 4 bytes per neighbour and per vertex.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Neighbours {
+    blocks: Vec<Rows32>,
+}
+
+/// The rows of one block: `index[end[k − 1]..end[k]]` are vertex `k`'s neighbours.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Rows32 {
+    end: Vec<u32>,
+    index: Vec<u32>,
+}
+
+impl Rows32 {
+    /// Appends the next vertex's row.
+    #[inline]
+    pub(crate) fn push(&mut self, row: &[u32]) {
+        self.index.extend_from_slice(row);
+        self.end.push(self.index.len() as u32);
+    }
+}
+
+/// Vertices per block of [`Neighbours`] (and per parallel task of the filter).
+pub(crate) const BLOCK: usize = 512;
+
+impl Neighbours {
+    /// The neighbourhoods from the rows of consecutive blocks.
+    pub(crate) fn from_blocks(blocks: Vec<Rows32>) -> Self {
+        Neighbours { blocks }
+    }
+
+    /// The neighbours of internal vertex `v`.
+    #[inline]
+    pub(crate) fn of(&self, v: usize) -> &[u32] {
+        let rows = &self.blocks[v / BLOCK];
+        let k = v % BLOCK;
+        let start = if k == 0 { 0 } else { rows.end[k - 1] as usize };
+        &rows.index[start..rows.end[k] as usize]
+    }
+}
+
 /// Per-thread visit marks for breadth-first searches over a [`Layout`]: a stamp per vertex
 /// and per face, so that a search costs only what it visits (no clearing, no hashing).
 #[derive(Clone, Debug, Default)]
@@ -173,7 +254,7 @@ impl Visits {
         self.queue.clear();
         if self.vertex_stamp.len() != layout.vertex_count() {
             self.vertex_stamp = vec![0; layout.vertex_count()];
-            self.face_stamp = vec![0; layout.triangles.len()];
+            self.face_stamp.clear();
             self.stamp = 0;
         }
         self.stamp = self.stamp.wrapping_add(1);
@@ -182,6 +263,44 @@ impl Visits {
             self.face_stamp.fill(0);
             self.stamp = 1;
         }
+    }
+
+    /// The vertices within `sqrt(limit)` of internal vertex `i`, connected to it through
+    /// vertices within that distance, in breadth-first order, `i` itself left out (the
+    /// search of [`HalfEdgeMesh::radius_neighbourhood`]). Every vertex met is marked once;
+    /// the queue grows without a data-dependent branch (a candidate is written past the end
+    /// and kept by advancing the end), which halved the time of the search.
+    pub(crate) fn radius_search<S: Real>(
+        &mut self,
+        layout: &Layout,
+        positions: &[Point3<S>],
+        i: usize,
+        limit: S,
+    ) -> &[u32] {
+        self.begin(layout);
+        let stamp = self.stamp;
+        let p = positions[i];
+        let (marks, queue) = (&mut self.vertex_stamp[..], &mut self.queue);
+        marks[i] = stamp;
+        queue.push(i as u32);
+        let (mut head, mut end) = (0, 1);
+        while head < end {
+            let ring = layout.ring(queue[head] as usize);
+            if queue.len() < end + ring.len() {
+                queue.resize(2 * (end + ring.len()), 0);
+            }
+            for &w in ring {
+                let mark = &mut marks[w as usize];
+                if *mark != stamp {
+                    *mark = stamp;
+                    let near = (positions[w as usize] - p).norm_squared() <= limit;
+                    queue[end] = w;
+                    end += usize::from(near);
+                }
+            }
+            head += 1;
+        }
+        &self.queue[1..end]
     }
 
     /// Marks vertex `v` visited; true when it was not visited yet in this search.
@@ -193,7 +312,16 @@ impl Visits {
         fresh
     }
 
-    /// Marks face `f` visited; true when it was not visited yet in this search.
+    /// Makes room for a mark per face of `layout` (searches over vertices alone need none).
+    #[inline]
+    pub(crate) fn with_faces(&mut self, layout: &Layout) {
+        if self.face_stamp.len() != layout.triangles.len() {
+            self.face_stamp = vec![0; layout.triangles.len()];
+        }
+    }
+
+    /// Marks face `f` visited; true when it was not visited yet in this search (after
+    /// [`with_faces`](Self::with_faces)).
     #[inline]
     pub(crate) fn visit_face(&mut self, f: u32) -> bool {
         let s = &mut self.face_stamp[f as usize];
@@ -215,6 +343,7 @@ pub(crate) fn k_ring_face_sum<S: Real>(
     visits: &mut Visits,
 ) -> pss_core::Vector3<S> {
     visits.begin(layout);
+    visits.with_faces(layout);
     visits.visit_vertex(v as u32);
     visits.queue.push(v as u32);
     let mut sum = pss_core::Vector3::zeros();

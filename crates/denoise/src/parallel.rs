@@ -49,6 +49,13 @@ impl<T: Send> Scratch<T> {
             .collect()
     }
 
+    /// The slot of the calling worker thread, locked.
+    pub(crate) fn slot(&self) -> std::sync::MutexGuard<'_, T> {
+        let slot = rayon::current_thread_index().unwrap_or(0) % self.slots.len();
+        // As in `map`: every use clears the buffer first, so a poisoned lock is safe.
+        self.slots[slot].lock().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// `out[i] = f(i, scratch)` for every `i`, in parallel, writing in place. Like
     /// [`map`](Self::map), each result depends only on `i` and what `f` reads.
     pub(crate) fn fill<R, F>(&self, out: &mut [R], f: F)

@@ -150,9 +150,12 @@ fn updates_are_jacobi() {
 }
 
 /// One pass from the mesh's own queries, vertex by vertex: the definition that the
-/// filter's renumbered, fused inner loop must reproduce bit for bit.
+/// filter's renumbered, fused inner loop must reproduce bit for bit. The neighbours are
+/// `input`'s radius neighbourhoods (gathered once, from the positions the filter started
+/// from), those still within ρ of the vertex in `mesh`'s positions.
 fn reference_pass(
     mesh: &HalfEdgeMesh<f64>,
+    input: &HalfEdgeMesh<f64>,
     kernel: &BilateralKernel<f64>,
     rings: usize,
 ) -> Vec<Point3<f64>> {
@@ -172,8 +175,11 @@ fn reference_pass(
                 return p;
             }
             let n = sum / sum.norm();
-            mesh.radius_neighbourhood(id, kernel.radius(), &mut buf);
-            let q = buf.vertices()[1..].iter().map(|&u| mesh.position(u));
+            input.radius_neighbourhood(id, kernel.radius(), &mut buf);
+            let q = buf.vertices()[1..]
+                .iter()
+                .map(|&u| mesh.position(u))
+                .filter(|q| (q - p).norm_squared() <= kernel.radius() * kernel.radius());
             p + n * kernel.offset(&p, &n, q)
         })
         .collect()
@@ -198,10 +204,15 @@ fn matches_the_mesh_queries_bit_for_bit() {
                 .unwrap()
                 .smooth(&mesh)
                 .unwrap();
-            assert_eq!(out, reference_pass(&mesh, &kernel, rings), "rings {rings}");
+            assert_eq!(
+                out,
+                reference_pass(&mesh, &mesh, &kernel, rings),
+                "rings {rings}"
+            );
         }
     }
-    // Three passes with the volume restored after each, on a closed mesh.
+    // Three passes with the volume restored after each, on a closed mesh, over the
+    // neighbourhoods of the input.
     let mesh = noisy(&sphere::<f64>(3), 0.5, 5);
     let d = BilateralParams::from_mesh(&mesh).unwrap();
     let kernel = BilateralKernel::new(d.sigma_c, d.sigma_s).unwrap();
@@ -212,7 +223,7 @@ fn matches_the_mesh_queries_bit_for_bit() {
     let target = pss_denoise::surface::volume_and_centroid(mesh.positions(), &tris).0;
     let mut work = mesh.clone();
     for _ in 0..3 {
-        let mut next = reference_pass(&work, &kernel, 1);
+        let mut next = reference_pass(&work, &mesh, &kernel, 1);
         pss_denoise::volume::restore_volume(&mut next, &tris, target).unwrap();
         work.set_positions(next).unwrap();
     }
