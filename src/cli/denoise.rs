@@ -43,9 +43,10 @@ pub struct DenoiseArgs {
     /// σ_s, the offset scale (default: from the data, or from --pick/--radius).
     #[arg(long)]
     pub sigma_s: Option<f64>,
-    /// Filtering passes (for the baselines: steps, or λ|μ pairs).
-    #[arg(long, default_value_t = pss_denoise::bilateral::DEFAULT_ITERATIONS)]
-    pub iterations: usize,
+    /// Filtering passes (for the baselines: steps, or λ|μ pairs). Default: 3, or 10 at most
+    /// with --adaptive.
+    #[arg(long)]
+    pub iterations: Option<usize>,
     /// Pick σ_c and σ_s at this vertex (section 4.2.5): σ_c = --radius, σ_s = the deviation
     /// of the offsets within it.
     #[arg(long, requires = "radius")]
@@ -54,8 +55,15 @@ pub struct DenoiseArgs {
     #[arg(long, requires = "pick")]
     pub radius: Option<f64>,
     /// Normals from the k-ring's faces (1 for the 1-ring; 2 or more for very noisy data).
-    #[arg(long, default_value_t = 1)]
-    pub normals_ring: usize,
+    /// Default: 1, or with --adaptive the ring the measured noise calls for.
+    #[arg(long)]
+    pub normals_ring: Option<usize>,
+    /// Adapt to the noise (BilateralParams::adaptive_from_mesh): the normal ring from the
+    /// measured noise, sigma-s re-measured before every pass, and the passes stopping once
+    /// one lowers the noise by less than 15% (--iterations is then the most passes; default
+    /// 10).
+    #[arg(long)]
+    pub adaptive: bool,
     /// Do not restore the enclosed volume after each pass of a closed mesh.
     #[arg(long)]
     pub no_volume: bool,
@@ -138,8 +146,25 @@ fn bilateral_params(
     if let Some(s) = args.sigma_s {
         params.sigma_s = s;
     }
-    params.iterations = args.iterations;
-    params.normal_rings = args.normals_ring;
+    if args.adaptive {
+        let ring = pss_denoise::normal_rings_for(params.sigma_s / params.sigma_c);
+        params.normal_rings = ring;
+        params.adaptive = true;
+        params.iterations = pss_denoise::bilateral::ADAPTIVE_MAX_ITERATIONS;
+        if !quiet {
+            eprintln!(
+                "adaptive: sigma-s / sigma-c = {:.3}, so {ring}-ring normals; sigma-s re-measured before each pass, at most {} passes",
+                params.sigma_s / params.sigma_c,
+                params.iterations
+            );
+        }
+    }
+    if let Some(it) = args.iterations {
+        params.iterations = it;
+    }
+    if let Some(k) = args.normals_ring {
+        params.normal_rings = k;
+    }
     params.preserve_volume = !args.no_volume;
     Ok(params)
 }
@@ -152,6 +177,10 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
         return run_cloud(args, model, quiet);
     }
     let mesh = mesh_of(&model, quiet)?;
+    let iterations = args
+        .iterations
+        .unwrap_or(pss_denoise::bilateral::DEFAULT_ITERATIONS);
+    let mut bilateral = None;
     let smoother: Box<dyn Smoother<f64>> = match args.method {
         Method::Bilateral => {
             let denoiser = BilateralDenoiser::new(bilateral_params(args, &mesh, quiet)?)
@@ -159,17 +188,38 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
             if !quiet && !args.no_volume && !denoiser.preserves_volume_of(&mesh) {
                 eprintln!("note: the mesh has a boundary, so there is no volume to preserve");
             }
+            bilateral = Some(denoiser);
             Box::new(denoiser)
         }
-        Method::Laplacian => Box::new(UniformLaplacian::new(args.iterations)),
-        Method::Taubin => Box::new(Taubin::new(args.iterations)),
+        Method::Laplacian => Box::new(UniformLaplacian::new(iterations)),
+        Method::Taubin => Box::new(Taubin::new(iterations)),
         Method::Mls => Box::new(MlsProjection {
-            iterations: args.iterations,
+            iterations,
             ..MlsProjection::default()
         }),
     };
     let start = Instant::now();
-    let positions = smoother.smooth(&mesh).map_err(|e| e.to_string())?;
+    let (positions, ran) = match &bilateral {
+        Some(denoiser) => {
+            let (p, passes) = denoiser
+                .smooth_reporting(&mesh)
+                .map_err(|e| e.to_string())?;
+            if !quiet && denoiser.params().adaptive {
+                let sigmas: Vec<String> =
+                    passes.sigma_s.iter().map(|s| format!("{s:.6}")).collect();
+                eprintln!(
+                    "adaptive: {} passes, sigma-s {}",
+                    passes.count(),
+                    sigmas.join(", ")
+                );
+            }
+            (p, passes.count())
+        }
+        None => (
+            smoother.smooth(&mesh).map_err(|e| e.to_string())?,
+            iterations,
+        ),
+    };
     let seconds = start.elapsed().as_secs_f64();
     let before = mesh.is_closed().then(|| mesh.signed_volume());
     let mut out = mesh;
@@ -179,7 +229,7 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
             "{}: {} vertices in {seconds:.3} s ({:.2} M vertex-iterations/s)",
             smoother.name(),
             out.vertex_count(),
-            (out.vertex_count() * args.iterations) as f64 / seconds.max(1e-9) / 1e6
+            (out.vertex_count() * ran) as f64 / seconds.max(1e-9) / 1e6
         );
         if let Some(v0) = before {
             if let Ok(change) = metrics::volume_change_percent(v0, out.signed_volume()) {
@@ -207,7 +257,9 @@ fn run_cloud(args: &DenoiseArgs, model: Model<f64>, quiet: bool) -> Result<(), S
     }
     params.sigma_c = args.sigma_c.unwrap_or(params.sigma_c);
     params.sigma_s = args.sigma_s.unwrap_or(params.sigma_s);
-    params.iterations = args.iterations;
+    params.iterations = args
+        .iterations
+        .unwrap_or(pss_denoise::bilateral::DEFAULT_ITERATIONS);
     let positions = CloudDenoiser::new(params)
         .and_then(|d| d.denoise(&model.points))
         .map_err(|e| e.to_string())?;

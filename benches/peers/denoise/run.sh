@@ -19,6 +19,9 @@
 # Settings are fixed, not tuned per input:
 #   pss bilateral   defaults: σ_c = mean edge, σ_s from the data, 3 passes, 1-ring normals,
 #                   volume kept
+#   pss bilateral   --adaptive: the noise rule (BilateralParams::adaptive_from_mesh): the
+#     (adaptive)    normal ring from σ_s/σ_c, σ_s re-measured before each pass, passes until
+#                   one lowers the measured noise by < 15% (at most 10), volume kept
 #   pss laplacian   uniform, λ = 0.5, 4 iterations (OpenMesh's C0 Jacobi smoother, bit for bit)
 #   pss taubin      λ = 0.33, μ = −0.34, 60 iterations
 #   pss mls         MLS projection, default radius, degree 2, thesis solver, 1 pass
@@ -92,6 +95,10 @@ for model in cad/fandisk.off bunny/bunny_closed.off; do
                 sed -n 's/.* vertices in \([0-9.]*\) s .*/\1/p')"
             row "$name" "$noise" "pss $1" "$out" "$t" "$clean"
         done
+        out="$work/$name-$noise-adaptive.off"
+        t="$("$pss" denoise "$noisy" -o "$out" --adaptive 2>&1 |
+            sed -n 's/.* vertices in \([0-9.]*\) s .*/\1/p')"
+        row "$name" "$noise" "pss bilateral (adaptive)" "$out" "$t" "$clean"
         out="$work/$name-$noise-openmesh.off"
         t="$(OpenMesh-Smoothing -c 0 4 "$noisy" "$out" 2>&1 | sed -n 's/.*smoothing...done (\([0-9.e-]*\)s.*/\1/p')"
         row "$name" "$noise" "openmesh laplace" "$out" "$t" "$clean"

@@ -139,7 +139,7 @@ pub const NORMAL_TILT: f64 = 0.3;
 /// smallest ring that keeps it below [`NORMAL_TILT`]: `k = ⌈(0.94 r / 0.3)^{2/3}⌉`, at
 /// least 1 — the 1-ring up to `r ≈ 0.32`, the 2-ring up to `r ≈ 0.9`.
 pub fn normal_rings_for(r: f64) -> usize {
-    if !(r > 0.0) || !r.is_finite() {
+    if !greater(r, 0.0) || !r.is_finite() {
         return 1;
     }
     let k = (0.94 * r / NORMAL_TILT).powf(2.0 / 3.0).ceil();
@@ -314,9 +314,10 @@ impl<S: Real> BilateralDenoiser<S> {
             if self.params.adaptive && iteration > 1 {
                 // Section 4.2.5's statistic again, over the current positions: σ_s follows
                 // the noise that is left, and the passes stop once it no longer falls.
-                let (Some(first), Some(last)) =
-                    (passes.spread.first().copied(), passes.spread.last().copied())
-                else {
+                let (Some(first), Some(last)) = (
+                    passes.spread.first().copied(),
+                    passes.spread.last().copied(),
+                ) else {
                     break;
                 };
                 let Some(now) = spread(&layout, &work, &buffers) else {
@@ -437,14 +438,12 @@ impl<S: Real> BilateralDenoiser<S> {
                 .collect();
             work.neighbours = Some(Neighbours::from_blocks(blocks));
         } else if let Some(neighbours) = &work.neighbours {
-            next.par_chunks_mut(BLOCK)
-                .enumerate()
-                .for_each(|(c, out)| {
-                    for (k, q) in out.iter_mut().enumerate() {
-                        let i = c * BLOCK + k;
-                        *q = update(i, neighbours.of(i));
-                    }
-                });
+            next.par_chunks_mut(BLOCK).enumerate().for_each(|(c, out)| {
+                for (k, q) in out.iter_mut().enumerate() {
+                    let i = c * BLOCK + k;
+                    *q = update(i, neighbours.of(i));
+                }
+            });
         }
     }
 }

@@ -26,7 +26,6 @@ use pss_core::mesh::{HalfEdgeMesh, VertexId};
 
 use rayon::prelude::*;
 
-
 /// The connectivity of a mesh, renumbered (see the [module documentation](self)).
 #[derive(Clone, Debug)]
 pub(crate) struct Layout {
@@ -81,7 +80,8 @@ impl Layout {
                 let mut rows = Rows::default();
                 for &v in chunk {
                     let v = VertexId(v);
-                    rows.ring.extend(mesh.neighbours(v).map(|u| internal[u.index()]));
+                    rows.ring
+                        .extend(mesh.neighbours(v).map(|u| internal[u.index()]));
                     rows.faces.extend(mesh.vertex_faces(v).map(|f| f.0));
                     rows.ring_len.push(rows.ring.len() as u32);
                     rows.face_len.push(rows.faces.len() as u32);
@@ -104,8 +104,12 @@ impl Layout {
             let (r0, f0) = (layout.ring.len() as u32, layout.faces.len() as u32);
             layout.ring.extend_from_slice(&rows.ring);
             layout.faces.extend_from_slice(&rows.faces);
-            layout.ring_start.extend(rows.ring_len.iter().map(|l| r0 + l));
-            layout.face_start.extend(rows.face_len.iter().map(|l| f0 + l));
+            layout
+                .ring_start
+                .extend(rows.ring_len.iter().map(|l| r0 + l));
+            layout
+                .face_start
+                .extend(rows.face_len.iter().map(|l| f0 + l));
         }
         // Faces numbered as first met around the vertices in the new order.
         let mut face_internal = vec![UNSEEN; mesh.face_count()];

@@ -425,3 +425,104 @@ fn k_ring_normals_help_on_very_noisy_data() {
     eprintln!("sphere at 0.7: 1-ring normals {one:.2}°, 2-ring {two:.2}°");
     assert!(two < one, "{two} vs {one}");
 }
+
+#[test]
+fn noise_rule_picks_the_ring_from_the_spread() {
+    // k = ⌈(0.94 r / 0.3)^(2/3)⌉: the 1-ring up to r ≈ 0.32, the 2-ring up to r ≈ 0.9.
+    for (r, k) in [
+        (0.1, 1),
+        (0.29, 1),
+        (0.33, 2),
+        (0.46, 2),
+        (0.61, 2),
+        (0.89, 2),
+        (0.95, 3),
+    ] {
+        assert_eq!(pss_denoise::normal_rings_for(r), k, "r = {r}");
+    }
+    for r in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert_eq!(pss_denoise::normal_rings_for(r), 1, "r = {r}");
+    }
+    assert_eq!(pss_denoise::normal_rings_for(1e9), 16);
+}
+
+#[test]
+fn adaptive_passes_follow_the_noise_and_stop() {
+    let clean = sphere::<f64>(4);
+    let mesh = noisy(&clean, 0.5, 7);
+    let rule = BilateralParams::adaptive_from_mesh(&mesh).unwrap();
+    let defaults = BilateralParams::from_mesh(&mesh).unwrap();
+    assert_eq!(
+        (rule.sigma_c, rule.sigma_s),
+        (defaults.sigma_c, defaults.sigma_s)
+    );
+    assert!(rule.adaptive && rule.iterations == pss_denoise::bilateral::ADAPTIVE_MAX_ITERATIONS);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                BilateralDenoiser::new(rule)
+                    .unwrap()
+                    .smooth_reporting(&mesh)
+                    .unwrap()
+            })
+    };
+    let (out, passes) = run(1);
+    assert_eq!(
+        (out.clone(), passes.clone()),
+        run(3),
+        "same bits at any thread count"
+    );
+    eprintln!(
+        "sphere at 0.5, {}-ring: {} passes, spread {:?}",
+        rule.normal_rings,
+        passes.count(),
+        passes.spread
+    );
+    // The first pass runs with the given σ_s; every later one measured the noise at least
+    // 15% lower than before it, and σ_s follows that measure.
+    assert_eq!(passes.sigma_s[0], rule.sigma_s);
+    assert_eq!(passes.spread.len(), passes.count());
+    assert!(
+        passes.count() >= 2 && passes.count() < rule.iterations,
+        "{passes:?}"
+    );
+    for t in 1..passes.count() {
+        assert!(
+            passes.spread[t] <= 0.85 * passes.spread[t - 1],
+            "{passes:?}"
+        );
+        let expected = rule.sigma_s * passes.spread[t] / passes.spread[0];
+        assert!((passes.sigma_s[t] - expected).abs() <= 1e-12 * expected);
+    }
+    // With 1-ring normals the first spread is the defaults' statistic, over the same
+    // neighbourhoods with the same normals.
+    let one_ring = BilateralParams {
+        normal_rings: 1,
+        ..rule
+    };
+    let (_, first) = BilateralDenoiser::new(one_ring)
+        .unwrap()
+        .smooth_reporting(&mesh)
+        .unwrap();
+    assert!(
+        (first.spread[0] - defaults.sigma_s).abs() < 1e-9 * defaults.sigma_s,
+        "{} vs {}",
+        first.spread[0],
+        defaults.sigma_s
+    );
+    let f = faces(&clean);
+    let fixed = BilateralDenoiser::new(defaults)
+        .unwrap()
+        .smooth(&mesh)
+        .unwrap();
+    let (e0, e_fixed, e_rule) = (
+        normal_error(mesh.positions(), clean.positions(), &f).unwrap(),
+        normal_error(&fixed, clean.positions(), &f).unwrap(),
+        normal_error(&out, clean.positions(), &f).unwrap(),
+    );
+    eprintln!("normal error {e0:.2}° -> defaults {e_fixed:.2}°, rule {e_rule:.2}°");
+    assert!(e_rule < e0 / 4.0, "{e0} -> {e_rule}");
+}

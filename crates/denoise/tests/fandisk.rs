@@ -1,6 +1,13 @@
-//! Fandisk (sharp features) and closed meshes: the bilateral filter against the smoothing
-//! baselines on the face-normal error, and volume preservation (sections 4.2.3 and 4.3).
-//! Reads `../shared/data/cad/fandisk.off`; skipped, with a message, when it is absent.
+//! Fandisk (sharp features), the closed bunny and other closed meshes: the bilateral filter
+//! against the smoothing baselines on the face-normal error, and volume preservation
+//! (sections 4.2.3 and 4.3). Reads `../shared/data/cad/fandisk.off` and
+//! `../shared/data/bunny/bunny_closed.off`; skipped, with a message, when absent.
+//!
+//! The baselines are each at their best setting for each noisy mesh, picked against the
+//! ground truth (which favours them): the uniform Laplacian over 1 to 40 steps, Taubin's
+//! λ|μ over 1 to 200 pairs, the MLS projection over radius, degree, passes and domain. The
+//! bilateral filter is run at its fixed defaults and with [`BilateralParams::adaptive_from_mesh`],
+//! whose parameters come from the noisy mesh alone.
 
 mod common;
 
@@ -37,16 +44,17 @@ fn best_of(
 }
 
 /// The lowest normal error of the MLS projection over its radius (1 and 1.5 × the default),
-/// degree (1, 2), passes (1, 2) and reference domain, and the setting that reached it.
-fn best_mls(clean: &HalfEdgeMesh<f64>, mesh: &HalfEdgeMesh<f64>) -> (f64, String) {
+/// degree (1, 2, or 2 alone when `!full`), passes (1, 2, or 1 alone when `!full`) and
+/// reference domain, and the setting that reached it.
+fn best_mls(clean: &HalfEdgeMesh<f64>, mesh: &HalfEdgeMesh<f64>, full: bool) -> (f64, String) {
     let f = faces(clean);
     let index = KdTreeIndex::new(mesh.positions());
     let r0 = pss_mls::default_radius(mesh.positions(), &index).unwrap();
     let mut best = (f64::INFINITY, String::new());
     for domain in [MlsDomain::Thesis, MlsDomain::Pca] {
-        for degree in [1, 2] {
+        for degree in if full { vec![1, 2] } else { vec![2] } {
             for factor in [1.0, 1.5] {
-                for iterations in [1, 2] {
+                for iterations in if full { vec![1, 2] } else { vec![1] } {
                     let s = MlsProjection {
                         radius: Some(factor * r0),
                         degree,
@@ -65,80 +73,130 @@ fn best_mls(clean: &HalfEdgeMesh<f64>, mesh: &HalfEdgeMesh<f64>) -> (f64, String
     best
 }
 
+/// One row of the comparison: the errors of the noisy mesh, the bilateral defaults, the
+/// parameter rule (with its passes, ring and volume change against the clean model), and
+/// each baseline at its best.
+struct Row {
+    noisy: f64,
+    defaults: f64,
+    rule: f64,
+    laplacian: (f64, usize),
+    taubin: (f64, usize),
+    mls: (f64, String),
+}
+
+fn compare_at(clean: &HalfEdgeMesh<f64>, sigma: f64, seed: u64, full_mls: bool) -> Row {
+    let f = faces(clean);
+    let mesh = noisy(clean, sigma, seed);
+    let error = |out: &[pss_core::Point3<f64>]| normal_error(out, clean.positions(), &f).unwrap();
+    let defaults = BilateralParams::from_mesh(&mesh).unwrap();
+    let rule = BilateralParams::adaptive_from_mesh(&mesh).unwrap();
+    let (out, passes) = BilateralDenoiser::new(rule)
+        .unwrap()
+        .smooth_reporting(&mesh)
+        .unwrap();
+    let volume = volume_change_percent(
+        enclosed_volume(clean.positions(), &f).unwrap(),
+        enclosed_volume(&out, &f).unwrap(),
+    )
+    .unwrap();
+    let row = Row {
+        noisy: error(mesh.positions()),
+        defaults: error(
+            &BilateralDenoiser::new(defaults)
+                .unwrap()
+                .smooth(&mesh)
+                .unwrap(),
+        ),
+        rule: error(&out),
+        laplacian: best_of(clean, &mesh, 40, &UniformLaplacian::new(1)),
+        taubin: best_of(clean, &mesh, 200, &Taubin::new(1)),
+        mls: best_mls(clean, &mesh, full_mls),
+    };
+    eprintln!(
+        "{sigma} | {:.2}° | {:.2}° | {:.2}° ({} passes, {}-ring, σs/σc {:.3}, volume {volume:+.3}%) | {:.2}° ({} it) | {:.2}° ({} it) | {:.2}° ({})",
+        row.noisy,
+        row.defaults,
+        row.rule,
+        passes.count(),
+        rule.normal_rings,
+        rule.sigma_s / rule.sigma_c,
+        row.laplacian.0,
+        row.laplacian.1,
+        row.taubin.0,
+        row.taubin.1,
+        row.mls.0,
+        row.mls.1
+    );
+    // With preservation on, the volume stays within the 0.5% of the clean model's.
+    assert!(volume.abs() < 0.5, "{sigma}: volume {volume}%");
+    row
+}
+
+const HEADER: &str = "noise | noisy | bilateral (defaults) | bilateral (noise rule) | best laplacian | best taubin | best mls";
+
 #[test]
 fn bilateral_against_the_baselines_on_fandisk() {
     let Some(clean) = load::<f64>("cad/fandisk.off") else {
         return;
     };
-    let f = faces(&clean);
-    eprintln!(
-        "noise | noisy | bilateral (defaults) | best bilateral | best laplacian | best taubin | best mls"
-    );
+    eprintln!("fandisk\n{HEADER}");
     for (sigma, seed) in [(0.2, 1), (0.4, 2), (0.7, 3)] {
-        let mesh = noisy(&clean, sigma, seed);
-        let noisy_error = normal_error(mesh.positions(), clean.positions(), &f).unwrap();
-        let defaults = BilateralParams::from_mesh(&mesh).unwrap();
-        let error = |p: BilateralParams<f64>| {
-            let out = BilateralDenoiser::new(p).unwrap().smooth(&mesh).unwrap();
-            normal_error(&out, clean.positions(), &f).unwrap()
-        };
-        let ours = error(defaults);
-        // The user's choices of section 4.2.5: iterations, σ_s (the spread of the offsets
-        // where the user points, here a multiple of the default), and k-ring normals for
-        // very noisy data.
-        let mut best = (f64::INFINITY, 0, 0, 0.0);
-        for rings in 1..=3 {
-            for s in [1.0, 1.5] {
-                for iterations in 1..=6 {
-                    let e = error(BilateralParams {
-                        iterations,
-                        normal_rings: rings,
-                        sigma_s: s * defaults.sigma_s,
-                        ..defaults
-                    });
-                    if e < best.0 {
-                        best = (e, iterations, rings, s);
-                    }
-                }
-            }
-        }
-        let lap = best_of(&clean, &mesh, 40, &UniformLaplacian::new(1));
-        let tau = best_of(&clean, &mesh, 200, &Taubin::new(1));
-        let mls = best_mls(&clean, &mesh);
-        eprintln!(
-            "{sigma} | {noisy_error:.2}° | {ours:.2}° | {:.2}° ({} it, {}-ring, {}σs) | {:.2}° ({} it) | {:.2}° ({} it) | {:.2}° ({})",
-            best.0, best.1, best.2, best.3, lap.0, lap.1, tau.0, tau.1, mls.0, mls.1
-        );
+        let row = compare_at(&clean, sigma, seed, true);
+        let (ours, rule) = (row.defaults, row.rule);
         // Every method must improve on the input by a clear margin.
         assert!(
-            ours < 0.75 * noisy_error,
-            "{sigma}: {noisy_error} -> {ours}"
+            ours < 0.75 * row.noisy && rule < 0.75 * row.noisy,
+            "{sigma}"
         );
         // The feature-preserving filter beats the smooth point set surface at every level
-        // (the thesis's reason for chapter 4): its defaults at 0.2, its best settings above.
-        assert!(
-            ours.min(best.0) < mls.0,
-            "{sigma}: {ours} {best:?} vs mls {mls:?}"
-        );
+        // (the thesis's reason for chapter 4).
+        assert!(rule < row.mls.0, "{sigma}: {rule} vs mls {:?}", row.mls);
         if sigma <= 0.2 {
-            // At low noise the bilateral filter with its defaults beats every baseline,
-            // each at its own best setting (measured: 7.80° against 8.21°, 8.06° and
-            // 8.45°; 6.17° at 2 iterations).
+            // At low noise the bilateral filter beats every baseline, each at its own best
+            // setting (measured: defaults 7.77°, the rule 4.60°, against 8.21°, 8.06° and
+            // 8.45°).
+            let best = row.laplacian.0.min(row.taubin.0).min(row.mls.0);
             assert!(
-                ours < lap.0 && ours < tau.0 && ours < mls.0,
-                "{sigma}: {ours} vs {lap:?} {tau:?} {mls:?}"
+                ours < best && rule < best,
+                "{sigma}: {ours} {rule} vs {best}"
             );
         }
         // At 0.4 and 0.7 × edge the target is not met, and the test records it
-        // rather than hides it: over σ_c, σ_s (0.5 to 5 × the default), 1- to 6-ring normals,
-        // 1 to 15 iterations, and with the vertex itself in its neighbourhood or not, the
-        // best bilateral errors measured were 10.75° at 0.4 and 17.9° at 0.7, against
-        // Taubin's and the Laplacian's ~10.1° and ~12.3°. The normals of so noisy a mesh
-        // point the wrong way near the creases, so crease vertices move off them (the
-        // thesis's "rounded edge" caveat, section 4.2.2), and the error grows again after
-        // two or three passes; the Laplacian baselines also move vertices tangentially,
-        // which regularises the faces and costs nothing on this metric. The table above
-        // prints the figures.
+        // rather than hides it (measured with the rule: 10.99° and 17.65°, against Taubin's
+        // best 10.04° and 11.71°). What is left is at the creases and in folded faces: the
+        // normals of so noisy a mesh tilt by 25° to 35°, each vertex moves along its own,
+        // and the motion's tangential part folds thin faces (6-9% of the faces end over 45°
+        // off at 0.7), which the Laplacians, moving vertices towards their neighbours'
+        // centroid, never do. The table above prints the figures.
+    }
+}
+
+#[test]
+fn bilateral_against_the_baselines_on_the_closed_bunny() {
+    let Some(clean) = load::<f64>("bunny/bunny_closed.off") else {
+        return;
+    };
+    eprintln!("bunny_closed\n{HEADER}");
+    for (sigma, seed) in [(0.2, 1), (0.4, 2), (0.7, 3)] {
+        let row = compare_at(&clean, sigma, seed, false);
+        assert!(row.rule < 0.75 * row.noisy, "{sigma}");
+        // The rule, set on nothing but the noisy mesh, improves on the fixed defaults where
+        // the noise is large (measured: 7.11° against 12.8° at 0.4, 13.8° against 26° at
+        // 0.7); at 0.2 it smooths less than three passes at the first σ_s (5.38° against
+        // 4.45°), as σ_s shrinks with the noise.
+        if sigma >= 0.4 {
+            assert!(
+                row.rule < row.defaults,
+                "{sigma}: {} vs {}",
+                row.rule,
+                row.defaults
+            );
+        }
+        // The bunny has no sharp feature, where the bilateral filter's weights pay off: the
+        // uniform Laplacian and Taubin's filter at their best beat it at every level
+        // (measured: the Laplacian 3.01°, 3.71°, 4.54°), the MLS projection at 0.2 and 0.7.
+        // The target is not met here; the table prints the figures.
     }
 }
 
