@@ -512,9 +512,14 @@ struct PassBuffers<S: Real> {
 impl<S: Real> Smoother<S> for BilateralDenoiser<S> {
     fn name(&self) -> String {
         format!(
-            "bilateral(σc={:.4}, σs={:.4}, {} it, {}-ring normals{})",
+            "bilateral(σc={:.4}, σs={:.4}, {}{} it, {}-ring normals{})",
             self.params.sigma_c.as_f64(),
             self.params.sigma_s.as_f64(),
+            if self.params.adaptive {
+                "adaptive, at most "
+            } else {
+                ""
+            },
             self.params.iterations,
             self.params.normal_rings,
             if self.params.preserve_volume {
