@@ -150,9 +150,12 @@ fn updates_are_jacobi() {
 }
 
 /// One pass from the mesh's own queries, vertex by vertex: the definition that the
-/// filter's renumbered, fused inner loop must reproduce bit for bit.
+/// filter's renumbered, fused inner loop must reproduce bit for bit. The neighbours are
+/// `input`'s radius neighbourhoods (gathered once, from the positions the filter started
+/// from), those still within ρ of the vertex in `mesh`'s positions.
 fn reference_pass(
     mesh: &HalfEdgeMesh<f64>,
+    input: &HalfEdgeMesh<f64>,
     kernel: &BilateralKernel<f64>,
     rings: usize,
 ) -> Vec<Point3<f64>> {
@@ -172,8 +175,11 @@ fn reference_pass(
                 return p;
             }
             let n = sum / sum.norm();
-            mesh.radius_neighbourhood(id, kernel.radius(), &mut buf);
-            let q = buf.vertices()[1..].iter().map(|&u| mesh.position(u));
+            input.radius_neighbourhood(id, kernel.radius(), &mut buf);
+            let q = buf.vertices()[1..]
+                .iter()
+                .map(|&u| mesh.position(u))
+                .filter(|q| (q - p).norm_squared() <= kernel.radius() * kernel.radius());
             p + n * kernel.offset(&p, &n, q)
         })
         .collect()
@@ -198,10 +204,15 @@ fn matches_the_mesh_queries_bit_for_bit() {
                 .unwrap()
                 .smooth(&mesh)
                 .unwrap();
-            assert_eq!(out, reference_pass(&mesh, &kernel, rings), "rings {rings}");
+            assert_eq!(
+                out,
+                reference_pass(&mesh, &mesh, &kernel, rings),
+                "rings {rings}"
+            );
         }
     }
-    // Three passes with the volume restored after each, on a closed mesh.
+    // Three passes with the volume restored after each, on a closed mesh, over the
+    // neighbourhoods of the input.
     let mesh = noisy(&sphere::<f64>(3), 0.5, 5);
     let d = BilateralParams::from_mesh(&mesh).unwrap();
     let kernel = BilateralKernel::new(d.sigma_c, d.sigma_s).unwrap();
@@ -212,7 +223,7 @@ fn matches_the_mesh_queries_bit_for_bit() {
     let target = pss_denoise::surface::volume_and_centroid(mesh.positions(), &tris).0;
     let mut work = mesh.clone();
     for _ in 0..3 {
-        let mut next = reference_pass(&work, &kernel, 1);
+        let mut next = reference_pass(&work, &mesh, &kernel, 1);
         pss_denoise::volume::restore_volume(&mut next, &tris, target).unwrap();
         work.set_positions(next).unwrap();
     }
@@ -413,4 +424,105 @@ fn k_ring_normals_help_on_very_noisy_data() {
     let (one, two) = (error(1), error(2));
     eprintln!("sphere at 0.7: 1-ring normals {one:.2}°, 2-ring {two:.2}°");
     assert!(two < one, "{two} vs {one}");
+}
+
+#[test]
+fn noise_rule_picks_the_ring_from_the_spread() {
+    // k = ⌈(0.94 r / 0.3)^(2/3)⌉: the 1-ring up to r ≈ 0.32, the 2-ring up to r ≈ 0.9.
+    for (r, k) in [
+        (0.1, 1),
+        (0.29, 1),
+        (0.33, 2),
+        (0.46, 2),
+        (0.61, 2),
+        (0.89, 2),
+        (0.95, 3),
+    ] {
+        assert_eq!(pss_denoise::normal_rings_for(r), k, "r = {r}");
+    }
+    for r in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert_eq!(pss_denoise::normal_rings_for(r), 1, "r = {r}");
+    }
+    assert_eq!(pss_denoise::normal_rings_for(1e9), 16);
+}
+
+#[test]
+fn adaptive_passes_follow_the_noise_and_stop() {
+    let clean = sphere::<f64>(4);
+    let mesh = noisy(&clean, 0.5, 7);
+    let rule = BilateralParams::adaptive_from_mesh(&mesh).unwrap();
+    let defaults = BilateralParams::from_mesh(&mesh).unwrap();
+    assert_eq!(
+        (rule.sigma_c, rule.sigma_s),
+        (defaults.sigma_c, defaults.sigma_s)
+    );
+    assert!(rule.adaptive && rule.iterations == pss_denoise::bilateral::ADAPTIVE_MAX_ITERATIONS);
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                BilateralDenoiser::new(rule)
+                    .unwrap()
+                    .smooth_reporting(&mesh)
+                    .unwrap()
+            })
+    };
+    let (out, passes) = run(1);
+    assert_eq!(
+        (out.clone(), passes.clone()),
+        run(3),
+        "same bits at any thread count"
+    );
+    eprintln!(
+        "sphere at 0.5, {}-ring: {} passes, spread {:?}",
+        rule.normal_rings,
+        passes.count(),
+        passes.spread
+    );
+    // The first pass runs with the given σ_s; every later one measured the noise at least
+    // 15% lower than before it, and σ_s follows that measure.
+    assert_eq!(passes.sigma_s[0], rule.sigma_s);
+    assert_eq!(passes.spread.len(), passes.count());
+    assert!(
+        passes.count() >= 2 && passes.count() < rule.iterations,
+        "{passes:?}"
+    );
+    for t in 1..passes.count() {
+        assert!(
+            passes.spread[t] <= 0.85 * passes.spread[t - 1],
+            "{passes:?}"
+        );
+        let expected = rule.sigma_s * passes.spread[t] / passes.spread[0];
+        assert!((passes.sigma_s[t] - expected).abs() <= 1e-12 * expected);
+    }
+    // With 1-ring normals the first spread is the defaults' statistic, over the same
+    // neighbourhoods with the same normals.
+    let one_ring = BilateralParams {
+        normal_rings: 1,
+        ..rule
+    };
+    let (_, first) = BilateralDenoiser::new(one_ring)
+        .unwrap()
+        .smooth_reporting(&mesh)
+        .unwrap();
+    assert!(
+        (first.spread[0] - defaults.sigma_s).abs() < 1e-9 * defaults.sigma_s,
+        "{} vs {}",
+        first.spread[0],
+        defaults.sigma_s
+    );
+    let f = faces(&clean);
+    let fixed = BilateralDenoiser::new(defaults)
+        .unwrap()
+        .smooth(&mesh)
+        .unwrap();
+    let (e0, e_fixed, e_rule) = (
+        normal_error(mesh.positions(), clean.positions(), &f).unwrap(),
+        normal_error(&fixed, clean.positions(), &f).unwrap(),
+        normal_error(&out, clean.positions(), &f).unwrap(),
+    );
+    eprintln!("normal error {e0:.2}° -> defaults {e_fixed:.2}°, rule {e_rule:.2}°");
+    assert!(e_rule < e0 / 4.0, "{e0} -> {e_rule}");
 }
