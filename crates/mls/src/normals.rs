@@ -242,6 +242,7 @@ impl<S: Real> PcaScratch<S> {
             hint: None,
             h,
             radius,
+            covered: f64::INFINITY,
         };
         let plane = <PcaPlane as ReferenceDomain<S>>::find(&PcaPlane, &hood, weight)?;
         Ok(of_f64(&plane.normal))

@@ -402,11 +402,38 @@ where
             }
             None => None,
         };
+        // Gathered first within the domain's first reach, and again within its full reach
+        // where the domain reports that q went beyond the first (ReferenceDomain::first_reach).
+        let full = self.domain.reach();
+        let mut reach = self.domain.first_reach().min(full);
+        loop {
+            let result = self.gather_and_model(r, r64, at, hint, reach, reach < full, scratch);
+            match result {
+                Err(MlsError::OutOfReach { .. }) if reach < full => reach = full,
+                result => return result,
+            }
+        }
+    }
+
+    /// [`Self::local_model`] with neighbours gathered within the weight's radius plus
+    /// `reach`·h of r; `partial` where that is less than the domain's full reach.
+    #[allow(clippy::too_many_arguments)]
+    fn gather_and_model(
+        &self,
+        r: &Point3<S>,
+        r64: V3<f64>,
+        at: QueryPoint,
+        hint: Option<V3<f64>>,
+        reach: f64,
+        partial: bool,
+        scratch: &mut Scratch<S>,
+    ) -> Result<LocalModel, MlsError> {
         let h = self.weight.h().as_f64();
         let radius = self.weight.radius().as_f64();
         // Enlarged by a relative 1e-5 so that rounding of distances in S cannot drop a point
         // that is within the radius of q in f64.
-        let gather = (radius + self.domain.reach() * h) * (1.0 + 1e-5);
+        let gather = (radius + reach * h) * (1.0 + 1e-5);
+        let covered = if partial { reach * h } else { f64::INFINITY };
         let Scratch {
             gathered,
             terms,
@@ -419,6 +446,7 @@ where
             hint,
             h,
             radius,
+            covered,
         };
         match self.source {
             None => {

@@ -45,6 +45,12 @@ pub struct Neighbourhood<'a> {
     /// The weights' neglect (or support) radius: neighbours farther than this from q have
     /// weight zero.
     pub radius: f64,
+    /// How far q may move from r with every neighbour within `radius` of q gathered:
+    /// [`ReferenceDomain::first_reach`]·h for the first gather of [`crate::MlsSurface`],
+    /// `f64::INFINITY` once everything the domain's [`ReferenceDomain::reach`] needs is
+    /// there. A domain that needs q farther from r returns [`MlsError::OutOfReach`] with
+    /// this limit, and the surface gathers again with the full reach.
+    pub covered: f64,
 }
 
 impl Neighbourhood<'_> {
@@ -71,9 +77,21 @@ impl Neighbourhood<'_> {
         weight: &W,
         c: &Vector3<f64>,
     ) -> usize {
-        (0..self.offsets.len())
+        (0..self.reachable(c))
             .filter(|&k| self.weight_at(weight, k, &(self.offsets[k] - c)).1 > 0.0)
             .count()
+    }
+
+    /// The length of the prefix of [`Neighbourhood::offsets`] that can have weight at
+    /// q = r + `c`: the offsets are sorted by distance from r, and ‖p_i − q‖ ≤ radius needs
+    /// ‖p_i − r‖ ≤ radius + ‖c‖. The bound is widened by a relative 10⁻⁵ (on the squared
+    /// distance) so that an order computed in `f32` (relative error ~10⁻⁷) cannot put a
+    /// neighbour of weight after the cut; every offset past it has zero weight, so sums over
+    /// the prefix are those over the whole list, bit for bit.
+    pub fn reachable(&self, c: &Vector3<f64>) -> usize {
+        let reach = self.radius + c.norm();
+        let bound = reach * reach * (1.0 + 1e-5);
+        self.offsets.partition_point(|o| o.norm_squared() <= bound)
     }
 }
 
@@ -99,6 +117,16 @@ pub trait ReferenceDomain<S: Real>: Send + Sync {
     /// How far q can move from r (≥ 0), in units of h: neighbours are gathered within
     /// `radius + reach·h` of r, so that every point within `radius` of any q is seen.
     fn reach(&self) -> f64;
+
+    /// How far q moves from r in most queries, in units of h (at most [`Self::reach`], the
+    /// default): [`crate::MlsSurface`] first gathers within `radius + first_reach·h` only,
+    /// and again within the full reach where the domain reports [`MlsError::OutOfReach`]
+    /// against [`Neighbourhood::covered`]. A domain answers the same, bit for bit, from
+    /// either gather wherever it does not report that: the neighbours it sees with weight
+    /// are the same.
+    fn first_reach(&self) -> f64 {
+        self.reach()
+    }
 
     /// The largest ‖P(r) − r‖, in units of h, for which the domain's assumptions hold; a
     /// projection that moves r farther is [`MlsError::OutOfReach`]. `None` (the default)
@@ -158,7 +186,7 @@ fn moments<S: Real, W: Weight<S> + ?Sized>(
         first: Vector3::zeros(),
         second: Matrix3::zeros(),
     };
-    for (k, o) in hood.offsets.iter().enumerate() {
+    for (k, o) in hood.offsets[..hood.reachable(c)].iter().enumerate() {
         let d = o - c;
         let (_, w, _) = hood.weight_at(weight, k, &d);
         if w > 0.0 {
@@ -201,6 +229,96 @@ fn smallest_eigenvector(b: &Matrix3<f64>, at: QueryPoint) -> Result<Vector3<f64>
         });
     }
     Ok(eig.eigenvectors.column(order[0]).normalize())
+}
+
+/// Most power-iteration steps of [`smallest_eigenvector_near`] before it hands over to the
+/// QR algorithm.
+const POWER_STEPS: usize = 24;
+
+/// The bound on the angle (radians) between the eigenvector of [`smallest_eigenvector_near`]
+/// and the exact one, from its residual: ‖B x − λ₀ x‖/(λ₁ − λ₀) ≤ this (Davis–Kahan). The
+/// residual of the trace-normalised B rounds to ~10⁻¹⁶, so this is met wherever the gap is
+/// above ~10⁻³ of the trace.
+const POWER_ANGLE: f64 = 1e-13;
+
+/// [`smallest_eigenvector`] of a symmetric positive semi-definite `b`, started from `guess`
+/// (a unit vector near the answer; the largest column of adj(B) where `None`): power
+/// iteration on the adjugate adj(B), whose dominant eigenvector is B's eigenvector of the
+/// smallest eigenvalue λ₀, with the ratio λ₀/λ₁ per step (10⁻³ to 10⁻¹ on a sampled
+/// surface, so a few steps). It stops once the Davis–Kahan bound ‖B x − λ₀ x‖/(λ₁ − λ₀) on
+/// the angle to the exact eigenvector is below [`POWER_ANGLE`] (λ₁, λ₂ from the 2 × 2 block of
+/// B orthogonal to x), and falls back to the QR algorithm of [`smallest_eigenvector`] after
+/// [`POWER_STEPS`] steps or when B is near degenerate. The same degeneracy test: the result is
+/// [`MlsError::DegenerateCovariance`] where that of [`smallest_eigenvector`] is.
+fn smallest_eigenvector_near(
+    b: &Matrix3<f64>,
+    guess: Option<&Vector3<f64>>,
+    at: QueryPoint,
+) -> Result<Vector3<f64>, MlsError> {
+    let scale = b.trace();
+    if !(scale.is_finite() && scale > 0.0) {
+        return smallest_eigenvector(b, at);
+    }
+    // B/trace, so that the adjugate (products of two entries) neither overflows nor underflows.
+    let m = b / scale;
+    let adj = Matrix3::new(
+        m[(1, 1)] * m[(2, 2)] - m[(1, 2)] * m[(1, 2)],
+        m[(0, 2)] * m[(1, 2)] - m[(0, 1)] * m[(2, 2)],
+        m[(0, 1)] * m[(1, 2)] - m[(0, 2)] * m[(1, 1)],
+        m[(0, 2)] * m[(1, 2)] - m[(0, 1)] * m[(2, 2)],
+        m[(0, 0)] * m[(2, 2)] - m[(0, 2)] * m[(0, 2)],
+        m[(0, 1)] * m[(0, 2)] - m[(0, 0)] * m[(1, 2)],
+        m[(0, 1)] * m[(1, 2)] - m[(0, 2)] * m[(1, 1)],
+        m[(0, 1)] * m[(0, 2)] - m[(0, 0)] * m[(1, 2)],
+        m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(0, 1)],
+    );
+    let mut x = match guess {
+        Some(g) => *g,
+        None => {
+            let norms = [0, 1, 2].map(|j| adj.column(j).norm_squared());
+            let j = if norms[0] >= norms[1] && norms[0] >= norms[2] {
+                0
+            } else if norms[1] >= norms[2] {
+                1
+            } else {
+                2
+            };
+            adj.column(j).normalize()
+        }
+    };
+    // λ₁ − λ₀, from the 2 × 2 block of B orthogonal to x after the first step.
+    let mut gap = None;
+    for _ in 0..POWER_STEPS {
+        let y = adj * x;
+        let len = y.norm();
+        if !(len.is_finite() && len > 0.0) {
+            break;
+        }
+        x = y / len;
+        let mx = m * x;
+        let l0 = x.dot(&mx);
+        let gap = *gap.get_or_insert_with(|| {
+            let (u, v) = crate::frame::tangents(&x);
+            let (muu, muv, mvv) = (u.dot(&(m * u)), u.dot(&(m * v)), v.dot(&(m * v)));
+            let mean = 0.5 * (muu + mvv);
+            let half_diff = 0.5 * (muu - mvv);
+            let rad = (half_diff * half_diff + muv * muv).sqrt();
+            let (l1, l2) = (mean - rad, mean + rad);
+            // Near degenerate, or slow (λ₀/λ₁ > 1/2): the QR algorithm decides.
+            if l1 - l0 <= DEGENERACY_GAP * l2 || l0 > 0.5 * l1 {
+                f64::NAN
+            } else {
+                l1 - l0
+            }
+        });
+        if gap.is_nan() {
+            break;
+        }
+        if (mx - x * l0).norm() <= POWER_ANGLE * gap {
+            return Ok(x);
+        }
+    }
+    smallest_eigenvector(b, at)
 }
 
 /// Orients a unit normal: along the hint where one is given, otherwise by the canonical sign

@@ -1,11 +1,11 @@
 //! The thesis's reference domain: the non-linear minimisation of Eq. 2.2 (section 2.2.3).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
 use super::{
-    Neighbourhood, ReferenceDomain, ReferencePlane, find_root, moments, orient,
-    require_plane_neighbours, smallest_eigenvector,
+    MIN_PLANE_NEIGHBOURS, Neighbourhood, ReferenceDomain, ReferencePlane, find_root, moments,
+    orient, require_plane_neighbours, smallest_eigenvector_near,
 };
 use crate::error::MlsError;
 use crate::frame::tangents;
@@ -64,8 +64,16 @@ const INITIAL_STEP: f64 = 0.05;
 ///
 ///    Either step turns n by at most atan(0.5) ≈ 27° per iteration.
 /// 4. Steps 2–3 repeat until t, n (times h) and q each change by less than the tolerance ε,
-///    or `max_iterations` is reached (reported, not an error: see
-///    [`ReferencePlane::converged`]).
+///    or `max_iterations` is reached, or the state returns to within ε of that two
+///    iterations back (a cycle across a jump of E, which a weight cut off where it is not
+///    zero produces); the last two are reported, not errors: see
+///    [`ReferencePlane::converged`].
+///
+/// For [`NormalStep::AtQ`], steps 2–4 are first tried by the fast path [`fast_at_q`], which
+/// reaches the same fixed point with one pass over the neighbourhood per iteration (3 to 6
+/// passes on scanned data, where the alternation above takes about 20), starting from the
+/// foot of r on the PCA plane at r; the alternation runs only where that path gives up (a
+/// step out of the bracket, a degenerate covariance, no convergence in 12 passes).
 ///
 /// Every step sums over the neighbourhood as given, in its order, and allocates nothing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -126,6 +134,14 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
         }
     }
 
+    fn first_reach(&self) -> f64 {
+        match self.normal_step {
+            // Where the fast path stays: |t| ≤ FIRST_REACH·h.
+            NormalStep::AtQ => FIRST_REACH,
+            NormalStep::OnPlane => <Self as ReferenceDomain<S>>::reach(self),
+        }
+    }
+
     fn max_displacement(&self) -> Option<f64> {
         // The bracket assumes r within h/2 of its projection; the polynomial may move P(r)
         // a little beyond q, as the literal chart may move q itself.
@@ -144,15 +160,50 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
         let tol = rel * h;
         let start = moments(hood, weight, &Vector3::zeros());
         start.require_plane(hood.at)?;
-        let mut n = match hood.hint {
+        let n0 = match hood.hint {
             Some(n) => n,
-            None => smallest_eigenvector(&start.second, hood.at)?,
+            None => smallest_eigenvector_near(&start.second, None, hood.at)?,
         };
+        if self.normal_step == NormalStep::AtQ {
+            // The weighted-PCA plane at r: the covariance about the weighted centroid m̄,
+            // B_r − Σθ_i m̄ m̄ᵀ, whose normal is right even where r is so far off the surface
+            // that the smallest spread of B_r about r is tangential; t where E(t) is least
+            // with the weights frozen at r, the foot of r on that plane ⟨n, m̄⟩.
+            let centroid = start.first / start.sum;
+            let pca = match hood.hint {
+                Some(n) => Some(n),
+                None => smallest_eigenvector_near(
+                    &(start.second - centroid * centroid.transpose() * start.sum),
+                    Some(&n0),
+                    hood.at,
+                )
+                .ok(),
+            };
+            if let Some(n) = pca {
+                let t0 = n.dot(&centroid);
+                let t0 = if t0.abs() < 0.5 * h { t0 } else { 0.0 };
+                if let Some(plane) = fast_at_q(hood, weight, n, t0, tol, self.max_iterations)? {
+                    return Ok(plane);
+                }
+            }
+        }
+        // The alternation searches the whole bracket: it needs every neighbour q may reach.
+        let reach = <Self as ReferenceDomain<S>>::reach(self) * h;
+        if hood.covered < reach {
+            return Err(MlsError::OutOfReach {
+                at: hood.at,
+                distance: reach,
+                limit: hood.covered,
+            });
+        }
+        let mut n = n0;
         let mut t = 0.0;
         let mut iterations = 0;
         let mut converged = false;
         // The length of the last conjugate-gradient step, the next line search's first trial.
         let mut cg_step = INITIAL_STEP;
+        // The state two iterations back, for the cycle test.
+        let mut back: [Option<(Vector3<f64>, f64)>; 2] = [None, None];
         while iterations < self.max_iterations {
             let t1 = track_t(hood, weight, &n, t, tol);
             iterations += 1;
@@ -175,6 +226,11 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
                 converged = true;
                 break;
             }
+            if back[0].is_some_and(|(n1, t1)| (n - n1).norm() * h < tol && (t - t1).abs() < tol) {
+                // A two-cycle across a jump of E (see `fast_at_q`): it will not converge.
+                break;
+            }
+            back = [back[1], Some((n, t))];
         }
         let offset = n * t;
         require_plane_neighbours(hood, weight, &offset)?;
@@ -185,6 +241,258 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             converged,
         })
     }
+}
+
+/// The weighted moments of one pass over the neighbourhood at q = r + c, for [`fast_at_q`]:
+/// with d_i = p_i − q, θ_i = θ(‖d_i‖²) and θ'_i = dθ/d(d²) there, Σ θ_i, Σ θ_i d_i,
+/// B_q = Σ θ_i d_i d_iᵀ (Eq. 2.5 about q), Σ θ'_i d_i and the symmetric third moment
+/// Σ θ'_i d_i ⊗ d_i ⊗ d_i, from which ∂E/∂t follows along any normal ([`Pass::slope`]).
+struct Pass {
+    /// Neighbours of non-zero weight.
+    live: usize,
+    sum: f64,
+    first: Vector3<f64>,
+    covariance: Matrix3<f64>,
+    first_prime: Vector3<f64>,
+    /// xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz.
+    third_prime: [f64; 10],
+}
+
+impl Pass {
+    /// ∂E/∂t of Eq. 2.2 at q along the unit normal m (Eq. 2.7 for any weight, normalised by
+    /// Σ θ_i). With h_i = ⟨m, d_i⟩, E = Σ θ_i h_i²/Σ θ_i, ∂θ_i/∂t = −2 θ'_i h_i and
+    /// ∂h_i/∂t = −1, so
+    /// ∂E/∂t = [(−2 Σ θ'_i h_i³ − 2 Σ θ_i h_i) Σ θ_i + 2 Σ θ_i h_i² Σ θ'_i h_i]/(Σ θ_i)².
+    fn slope(&self, m: &Vector3<f64>) -> f64 {
+        let t = &self.third_prime;
+        let (x, y, z) = (m.x, m.y, m.z);
+        let cubic = t[0] * x * x * x
+            + 3.0 * (t[1] * x * x * y + t[2] * x * x * z + t[3] * x * y * y + t[5] * x * z * z)
+            + 6.0 * t[4] * x * y * z
+            + t[6] * y * y * y
+            + 3.0 * (t[7] * y * y * z + t[8] * y * z * z)
+            + t[9] * z * z * z;
+        let sw = self.sum;
+        let swh = m.dot(&self.first);
+        let swhh = m.dot(&(self.covariance * m));
+        let sdh = m.dot(&self.first_prime);
+        ((-2.0 * cubic - 2.0 * swh) * sw + 2.0 * swhh * sdh) / (sw * sw)
+    }
+}
+
+/// The [`Pass`] at q = r + `c`, over the offsets that can reach q
+/// ([`Neighbourhood::reachable`]).
+fn pass_at<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    c: &Vector3<f64>,
+) -> Pass {
+    let mut live = 0;
+    let mut sum = 0.0;
+    let mut first = Vector3::zeros();
+    let mut first_prime = Vector3::zeros();
+    let mut b = [0.0; 6];
+    let mut t = [0.0; 10];
+    for (k, o) in hood.offsets[..hood.reachable(c)].iter().enumerate() {
+        let d = o - c;
+        let (_, w, dw) = hood.weight_at(weight, k, &d);
+        if w == 0.0 && dw == 0.0 {
+            continue;
+        }
+        live += usize::from(w > 0.0);
+        let (xx, xy, xz, yy, yz, zz) = (
+            d.x * d.x,
+            d.x * d.y,
+            d.x * d.z,
+            d.y * d.y,
+            d.y * d.z,
+            d.z * d.z,
+        );
+        sum += w;
+        first += d * w;
+        b[0] += w * xx;
+        b[1] += w * xy;
+        b[2] += w * xz;
+        b[3] += w * yy;
+        b[4] += w * yz;
+        b[5] += w * zz;
+        let p = d * dw;
+        first_prime += p;
+        t[0] += p.x * xx;
+        t[1] += p.x * xy;
+        t[2] += p.x * xz;
+        t[3] += p.x * yy;
+        t[4] += p.x * yz;
+        t[5] += p.x * zz;
+        t[6] += p.y * yy;
+        t[7] += p.y * yz;
+        t[8] += p.y * zz;
+        t[9] += p.z * zz;
+    }
+    Pass {
+        live,
+        sum,
+        first,
+        covariance: Matrix3::new(b[0], b[1], b[2], b[1], b[3], b[4], b[2], b[4], b[5]),
+        first_prime,
+        third_prime: t,
+    }
+}
+
+/// Smallest t-step, in units of h, from which [`fast_at_q`] takes a secant curvature: below
+/// it the difference of two slopes is dominated by their rounding.
+const SECANT_MIN: f64 = 1e-6;
+
+/// The range [`fast_at_q`] keeps its curvature estimate of E(t) in: 2 is exact for constant
+/// weights, and the weights' own variation changes it by O(max height²/h²).
+const CURVATURE_RANGE: (f64, f64) = (0.05, 8.0);
+
+/// How far q goes from r, in units of h, in most queries of the fast path (the first
+/// gather, [`ReferenceDomain::first_reach`]): on the scanned bunny |t| stays below 0.1·h
+/// for most points (h = R, PCL's weight) and below 0.3·h for all but a few.
+const FIRST_REACH: f64 = 0.15;
+
+/// The largest turn of the normal (radians) in a step of [`fast_at_q`] after which it
+/// accelerates: larger turns are far from the linear regime the acceleration assumes.
+const ANDERSON_TURN: f64 = 0.05;
+
+/// Most passes of [`fast_at_q`] before it hands over to the robust alternation: it
+/// typically converges in 3 to 6.
+const FAST_PASSES: usize = 12;
+
+/// The fast path of [`NormalStep::AtQ`]: the same fixed point as the alternation of
+/// [`track_t`] and [`turn_about_q`] (n the eigenvector of the smallest eigenvalue of B_q,
+/// ∂E/∂t = 0 along n at q, and q = r + t n), reached with one pass over the neighbourhood
+/// per iteration instead of several. Each pass at q gives the moments of [`Pass`]; n turns
+/// about q to the eigenvector of B_q (as [`turn_about_q`]); ∂E/∂t along the new n at q
+/// follows from the same moments; and t takes a Newton step on it, with the curvature
+/// ∂²E/∂t² from the secant through the last two passes (2 at first: exact for constant
+/// weights, where ∂E/∂t = −2(h̄ − t)), kept in [`CURVATURE_RANGE`]. The next q is
+/// r + t n; once the normal turns by less than [`ANDERSON_TURN`] a step, it is accelerated
+/// (Anderson, depth one), as n and q converge together only linearly where |t| is large. It
+/// stops when t, n (times h) and q each moved less than `tol` and the Newton step with
+/// curvature 2 is below `tol` too, and returns the q of the pass after that step (so the
+/// returned plane has been checked to have [`MIN_PLANE_NEIGHBOURS`]). Starting at
+/// q = r + `t0`·`n`, the foot of r on the PCA plane at r, it descends to the nearest local
+/// minimum of E(t) (each step is downhill, its curvature being positive).
+///
+/// `Err(OutOfReach)` where q would go farther from r than [`Neighbourhood::covered`] (the
+/// surface then gathers again). `None` hands over to the robust alternation, which searches
+/// the whole bracket: where a step leaves ±h/2, B_q is degenerate, too few neighbours remain, or [`FAST_PASSES`] (at
+/// most `max`) passes did not meet `tol`.
+///
+/// A weight cut off where it is not zero (PCL's e^{−d²/R²} within R, say) makes E jump where
+/// a neighbour crosses the cut-off. Where the minimum falls on such a jump there is no
+/// stationary point: the iteration alternates between two planes on either side. When a
+/// pass returns to within `tol` of the state two passes back, or when the passes run out
+/// while the count of neighbours with weight changed in the last three, the plane is
+/// returned with `converged: false` (as the robust alternation returns it after
+/// `max_iterations`).
+fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    mut n: Vector3<f64>,
+    t0: f64,
+    tol: f64,
+    max: usize,
+) -> Result<Option<ReferencePlane>, MlsError> {
+    let (h, half) = (hood.h, 0.5 * hood.h);
+    let mut c = n * t0;
+    let mut curvature = 2.0;
+    let mut last: Option<(f64, f64)> = None;
+    // The state two passes back, for the cycle test.
+    let mut back: [Option<(Vector3<f64>, Vector3<f64>)>; 2] = [None, None];
+    // The last pass's residual G(c) − c and image G(c), for the acceleration.
+    let mut previous: Option<(Vector3<f64>, Vector3<f64>)> = None;
+    let mut done = None;
+    // The count of neighbours with weight at the last pass, and the last pass it changed.
+    let mut last_live = usize::MAX;
+    let mut jumped = 0;
+    let limit = max.min(FAST_PASSES);
+    for passes in 1..=limit {
+        let distance = c.norm();
+        if distance > hood.covered {
+            return Err(MlsError::OutOfReach {
+                at: hood.at,
+                distance,
+                limit: hood.covered,
+            });
+        }
+        let pass = pass_at(hood, weight, &c);
+        if pass.live < MIN_PLANE_NEIGHBOURS || !(pass.sum > 0.0) {
+            return Ok(None);
+        }
+        let plane = ReferencePlane {
+            offset: c,
+            normal: orient(n, hood.hint.as_ref()),
+            iterations: passes,
+            converged: false,
+        };
+        if let Some(converged) = done {
+            return Ok(Some(ReferencePlane { converged, ..plane }));
+        }
+        if last_live != pass.live {
+            jumped = passes;
+        }
+        last_live = pass.live;
+        if passes == limit {
+            // Out of passes: where the set of neighbours with weight changed in the last
+            // three, the iteration straddles a jump of E (see above) and has no stationary
+            // point to find; otherwise the robust alternation takes over.
+            return Ok((jumped + 3 > passes).then_some(plane));
+        }
+        let Some(n1) = turned_normal(&pass.covariance, &n, hood) else {
+            return Ok(None);
+        };
+        let slope = pass.slope(&n1);
+        // The plane through q with normal n1 is at t from r.
+        let t = c.dot(&n1);
+        if let Some((tp, sp)) = last
+            && (t - tp).abs() > SECANT_MIN * h
+        {
+            let secant = (slope - sp) / (t - tp);
+            if secant.is_finite() {
+                curvature = secant.clamp(CURVATURE_RANGE.0, CURVATURE_RANGE.1);
+            }
+        }
+        last = Some((t, slope));
+        let t1 = t - slope / curvature;
+        if !(t1.abs() < half) {
+            return Ok(None);
+        }
+        let c1 = n1 * t1;
+        let dq = (c1 - c).norm();
+        let dn = (n1 - n).norm() * h;
+        let dt = (t1 - c.dot(&n)).abs();
+        if dq < tol && dn < tol && dt < tol && 0.5 * slope.abs() < tol {
+            done = Some(true);
+        } else if back[0]
+            .is_some_and(|(n2, c2)| (n1 - n2).norm() * h < tol && (c1 - c2).norm() < tol)
+        {
+            // Back where it was two passes ago: a jump of E (see above), not a minimum.
+            done = Some(false);
+        }
+        back = [back[1], Some((n1, c1))];
+        // Anderson acceleration of depth one on the map G: c ↦ c1, whose convergence is
+        // linear where n and q are coupled (a large |t|): the next q is the combination of
+        // the last two images that least-squares cancels their residuals G(c) − c.
+        let residual = c1 - c;
+        let mut next = c1;
+        if done.is_none()
+            && dn < ANDERSON_TURN * h
+            && let Some((rp, gp)) = previous
+        {
+            let dr: Vector3<f64> = residual - rp;
+            let gamma = residual.dot(&dr) / dr.norm_squared();
+            let mixed = c1 - (c1 - gp) * gamma;
+            if gamma.is_finite() && mixed.norm() < half {
+                next = mixed;
+            }
+        }
+        previous = Some((residual, c1));
+        (n, c) = (n1, next);
+    }
+    Ok(None)
 }
 
 /// E(t) and ∂E/∂t of Eq. 2.2 (normalised by Σ θ_i) for a fixed normal; `None` when no
@@ -333,9 +641,20 @@ fn turn_about_q<S: Real, W: Weight<S> + ?Sized>(
     t0: f64,
 ) -> (Vector3<f64>, f64) {
     let b = moments(hood, weight, &(n0 * t0)).second;
-    let Ok(mut n) = smallest_eigenvector(&b, hood.at) else {
-        return (*n0, t0);
-    };
+    match turned_normal(&b, n0, hood) {
+        Some(n) => (n, t0 * n0.dot(&n)),
+        None => (*n0, t0),
+    }
+}
+
+/// The eigenvector of the smallest eigenvalue of `b` (Eq. 2.6), turned towards `n0` and by
+/// at most atan([`CHART_MAX`]) from it; `None` where `b` is degenerate.
+fn turned_normal(
+    b: &Matrix3<f64>,
+    n0: &Vector3<f64>,
+    hood: &Neighbourhood<'_>,
+) -> Option<Vector3<f64>> {
+    let mut n = smallest_eigenvector_near(b, Some(n0), hood.at).ok()?;
     let cos = n.dot(n0);
     if cos < 0.0 {
         n = -n;
@@ -351,7 +670,7 @@ fn turn_about_q<S: Real, W: Weight<S> + ?Sized>(
             *n0
         };
     }
-    (n, t0 * n0.dot(&n))
+    Some(n)
 }
 
 /// E and its gradient over the chart (a, b) of the plane H = (t0, n0) through r + t0·n0:
@@ -512,6 +831,7 @@ mod tests {
             hint: None,
             h: 0.6,
             radius: w.radius(),
+            covered: f64::INFINITY,
         };
         let n = Vector3::new(0.1, -0.2, 1.0).normalize();
         for t in [-0.2, 0.0, 0.13] {
@@ -560,6 +880,7 @@ mod tests {
             hint: None,
             h: 0.8,
             radius: 0.8,
+            covered: f64::INFINITY,
         };
         let plane =
             <ThesisSolver as ReferenceDomain<f64>>::find(&ThesisSolver::default(), &hood, &w)
