@@ -352,14 +352,24 @@ fn failures_are_errors_not_nan() {
         Degree::new(2).unwrap(),
     )
     .unwrap();
-    // Far from the surface (0.8 h > h/2): the covariance about r (Eq. 2.5) no longer gives
-    // the surface normal, and the solver settles on a plane that moves r too far.
-    let far = Point3::new(0.0, 0.0, 1.0 + 0.8 * h);
-    let e = thesis.project(&far).unwrap_err();
-    assert!(matches!(e, MlsError::OutOfReach { .. }), "{e}");
-    // With the true normal given, E decreases over the whole bracket: no minimum in it.
+    // Far from the surface (1.5 h, beyond the thesis's bracket ±h/2 and its extension ±h):
+    // with the true normal given, E decreases over the whole bracket, so there is no
+    // minimum in it.
+    let far = Point3::new(0.0, 0.0, 1.0 + 1.5 * h);
     let e = thesis.project_with_normal(&far, &Vector3::z()).unwrap_err();
     assert!(matches!(e, MlsError::NoMinimum { .. }), "{e}");
+    // Without it, the solver may settle on some plane, but not one that moves r that far.
+    match thesis.project(&far) {
+        Ok(p) => assert!((p.point - far).norm() <= 1.2 * h, "{:?}", p.point),
+        Err(e) => assert!(
+            matches!(e, MlsError::OutOfReach { .. } | MlsError::NoMinimum { .. }),
+            "{e}"
+        ),
+    }
+    // Between the brackets (0.8 h): the extended bracket finds the surface.
+    let near = Point3::new(0.0, 0.0, 1.0 + 0.8 * h);
+    let p = thesis.project_with_normal(&near, &Vector3::z()).unwrap();
+    assert!((p.point.coords.norm() - 1.0).abs() < 1e-3, "{:?}", p.point);
     // Far from every point: too few neighbours.
     let e = thesis.project(&Point3::new(5.0, 0.0, 0.0)).unwrap_err();
     assert!(

@@ -9,14 +9,15 @@
 //! cores in release). Every failure must be an [`MlsError`] (a successful projection is
 //! never NaN), and the table of failures by kind is printed.
 //!
-//! At least 99.5% of the projections must succeed with the defaults on single scans and on
-//! the zippered bunny. The merged scans are thicker than one scan: where two scans overlap
-//! with a registration error, the points of each lie up to several tenths of a millimetre
-//! off the surface that averages them, which is more than the thesis solver's bracket
-//! ±h/2 (h = 0.63 mm by default there, from the mean spacing, which the overlap halves).
-//! The defaults project 98.2% of the merged points (measured; asserted at ≥ 98%); a neglect
-//! radius of [`MERGED_RADIUS_FACTOR`] × the default projects ≥ 99.5% (asserted; 99.7%
-//! measured).
+//! At least 99.5% of the projections must succeed with the defaults on single scans, on
+//! the zippered bunny and on the merged scans. The merged scans are thicker than one scan:
+//! where two scans overlap with a registration error, the points of each lie up to several
+//! tenths of a millimetre off the surface that averages them, which is more than the thesis's
+//! bracket ±h/2 (h = 0.63 mm by default there, from the mean spacing, which the overlap
+//! halves). With the bracket alone 1.8% of them had no minimum (`NoMinimum`); the solver
+//! extends its search to ±h where ±h/2 holds none, and the defaults project 99.98% of the
+//! merged points (measured), a neglect radius of [`MERGED_RADIUS_FACTOR`] × the default
+//! 100%; both are asserted at ≥ 99.5%.
 //!
 //! The data live in `../shared/data/bunny/` beside the project; each test is skipped, with
 //! a printed reason, where they are absent. Run with `--release -- --nocapture` to see the
@@ -33,11 +34,8 @@ use pss_mls::{Degree, Gaussian, MlsError, MlsSurface, ThesisSolver, Weight, defa
 /// The smallest share of successful projections required.
 const MIN_SUCCESS: f64 = 0.995;
 
-/// The share of the merged scans that the default parameters must still project.
-const MERGED_DEFAULT_SUCCESS: f64 = 0.98;
-
-/// The neglect radius, in units of the default, at which the merged scans meet
-/// [`MIN_SUCCESS`].
+/// A wider neglect radius, in units of the default, at which the merged scans are checked
+/// too.
 const MERGED_RADIUS_FACTOR: f64 = 2.5;
 
 fn shared_data(rel: &str) -> Option<PathBuf> {
@@ -182,7 +180,7 @@ fn merged_range_scans() {
     let (default, first) = project(&points, &index, 8, 1.0);
     let (wider, second) = project(&points, &index, 32, MERGED_RADIUS_FACTOR);
     println!("{header}\n{first}{second}");
-    assert!(default >= MERGED_DEFAULT_SUCCESS, "{:.3}%", 100.0 * default);
+    assert!(default >= MIN_SUCCESS, "{:.3}%", 100.0 * default);
     assert!(wider >= MIN_SUCCESS, "{:.3}%", 100.0 * wider);
 }
 

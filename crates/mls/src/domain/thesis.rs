@@ -11,6 +11,14 @@ use crate::error::MlsError;
 use crate::frame::tangents;
 use crate::weight::Weight;
 
+/// The thesis's bracket for t, ±h/2 (section 2.2.3), in units of h.
+const BRACKET: f64 = 0.5;
+
+/// The bracket searched where [`BRACKET`] holds no minimum, in units of h: a data point of
+/// a surface thicker than h (overlapping, slightly misregistered range scans) can lie
+/// farther than h/2 from the minimum of E.
+const EXTENDED_BRACKET: f64 = 1.0;
+
 /// Intervals of the scan of ∂E/∂t over the bracket [−h/2, h/2] (width h/8 each): minima
 /// closer together than that may be merged into one.
 const SCAN_INTERVALS: usize = 8;
@@ -39,9 +47,14 @@ const INITIAL_STEP: f64 = 0.05;
 ///    descent leaves the bracket is the whole bracket searched as the thesis describes:
 ///    ∂E/∂t scanned at 9 points, every sign change from − to + refined by a root finder
 ///    (Illinois regula falsi with bisection safeguards), and the local minimum with the
-///    smallest |t| taken. No minimum in the bracket is [`MlsError::NoMinimum`]. Since the
-///    thesis finds a single minimum in ±h/2 in practice (section 2.2.3), the descent and the
-///    scan agree there; where there are several, the descent takes the one downhill of t.
+///    smallest |t| taken. Where ±h/2 holds no minimum, the same descent and scan (at the same
+///    spacing h/8) are repeated in the extended bracket ±h ([`EXTENDED_BRACKET`]): the
+///    thesis assumes r within h/2 of its projection, which fails for data points of a
+///    surface thicker than h, as where overlapping range scans are slightly misregistered
+///    (1.8% of the merged bunny scans at the default h, 0.02% with the extension). No
+///    minimum in ±h is [`MlsError::NoMinimum`]. Since the thesis finds a single minimum in
+///    ±h/2 in practice (section 2.2.3), the descent and the scan agree there; where there
+///    are several, the descent takes the one downhill of t.
 /// 3. The normal is minimised with q fixed or on the plane, by [`ThesisSolver::normal_step`]:
 ///
 ///    - [`NormalStep::AtQ`] (the default) turns n about the current q: weights θ(‖p_i − q‖)
@@ -127,10 +140,11 @@ impl ThesisSolver {
 impl<S: Real> ReferenceDomain<S> for ThesisSolver {
     fn reach(&self) -> f64 {
         match self.normal_step {
-            // q = r + t n with |t| ≤ h/2: the normal step keeps q where it is.
-            NormalStep::AtQ => 0.5,
-            // |t| ≤ h/2 and the chart's ‖(a, b)‖ ≤ CHART_MAX.
-            NormalStep::OnPlane => 0.5 * (1.0 + CHART_MAX * CHART_MAX).sqrt(),
+            // q = r + t n with |t| ≤ h (the extended bracket): the normal step keeps q where
+            // it is.
+            NormalStep::AtQ => EXTENDED_BRACKET,
+            // |t| ≤ h and the chart's ‖(a, b)‖ ≤ CHART_MAX.
+            NormalStep::OnPlane => EXTENDED_BRACKET * (1.0 + CHART_MAX * CHART_MAX).sqrt(),
         }
     }
 
@@ -138,14 +152,15 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
         match self.normal_step {
             // Where the fast path stays: |t| ≤ FIRST_REACH·h.
             NormalStep::AtQ => FIRST_REACH,
-            NormalStep::OnPlane => <Self as ReferenceDomain<S>>::reach(self),
+            // The thesis's bracket ±h/2 with the chart's reach.
+            NormalStep::OnPlane => BRACKET * (1.0 + CHART_MAX * CHART_MAX).sqrt(),
         }
     }
 
     fn max_displacement(&self) -> Option<f64> {
         // The bracket assumes r within h/2 of its projection; the polynomial may move P(r)
         // a little beyond q, as the literal chart may move q itself.
-        Some(0.5 * (1.0 + CHART_MAX * CHART_MAX).sqrt())
+        Some(EXTENDED_BRACKET * (1.0 + CHART_MAX * CHART_MAX).sqrt())
     }
 
     fn find<W: Weight<S> + ?Sized>(
@@ -181,21 +196,30 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             };
             if let Some(n) = pca {
                 let t0 = n.dot(&centroid);
-                let t0 = if t0.abs() < 0.5 * h { t0 } else { 0.0 };
+                let t0 = if t0.abs() < BRACKET * h { t0 } else { 0.0 };
                 if let Some(plane) = fast_at_q(hood, weight, n, t0, tol, self.max_iterations)? {
                     return Ok(plane);
                 }
             }
         }
-        // The alternation searches the whole bracket: it needs every neighbour q may reach.
-        let reach = <Self as ReferenceDomain<S>>::reach(self) * h;
-        if hood.covered < reach {
-            return Err(MlsError::OutOfReach {
-                at: hood.at,
-                distance: reach,
-                limit: hood.covered,
-            });
-        }
+        // The alternation searches whole brackets: each needs every neighbour q may reach
+        // in it.
+        let chart = match self.normal_step {
+            NormalStep::AtQ => 1.0,
+            NormalStep::OnPlane => (1.0 + CHART_MAX * CHART_MAX).sqrt(),
+        };
+        let covers = |bracket: f64| -> Result<(), MlsError> {
+            let reach = bracket * chart * h;
+            if hood.covered < reach {
+                return Err(MlsError::OutOfReach {
+                    at: hood.at,
+                    distance: reach,
+                    limit: hood.covered,
+                });
+            }
+            Ok(())
+        };
+        covers(BRACKET)?;
         let mut n = n0;
         let mut t = 0.0;
         let mut iterations = 0;
@@ -205,14 +229,20 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
         // The state two iterations back, for the cycle test.
         let mut back: [Option<(Vector3<f64>, f64)>; 2] = [None, None];
         while iterations < self.max_iterations {
-            let t1 = track_t(hood, weight, &n, t, tol);
             iterations += 1;
-            let t1 =
-                t1.or_else(|| minimise_t(hood, weight, &n, tol))
-                    .ok_or(MlsError::NoMinimum {
-                        at: hood.at,
-                        half_bracket: 0.5 * h,
-                    })?;
+            let mut t1 = None;
+            for b in [BRACKET, EXTENDED_BRACKET] {
+                covers(b)?;
+                t1 = track_t(hood, weight, &n, t, tol, b * h)
+                    .or_else(|| minimise_t(hood, weight, &n, tol, b * h));
+                if t1.is_some() {
+                    break;
+                }
+            }
+            let t1 = t1.ok_or(MlsError::NoMinimum {
+                at: hood.at,
+                half_bracket: EXTENDED_BRACKET * h,
+            })?;
             let (n2, t2) = match self.normal_step {
                 NormalStep::AtQ => turn_about_q(hood, weight, &n, t1),
                 NormalStep::OnPlane => minimise_on_plane(hood, weight, &n, t1, rel, &mut cg_step),
@@ -396,7 +426,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
     tol: f64,
     max: usize,
 ) -> Result<Option<ReferencePlane>, MlsError> {
-    let (h, half) = (hood.h, 0.5 * hood.h);
+    let (h, half) = (hood.h, BRACKET * hood.h);
     let mut c = n * t0;
     let mut curvature = 2.0;
     let mut last: Option<(f64, f64)> = None;
@@ -528,13 +558,15 @@ fn minimise_t<S: Real, W: Weight<S> + ?Sized>(
     weight: &W,
     n: &Vector3<f64>,
     tol: f64,
+    half: f64,
 ) -> Option<f64> {
     let slope = |t: f64| energy_t(hood, weight, n, t).map(|e| e.1);
     let step = hood.h / SCAN_INTERVALS as f64;
+    let intervals = (2.0 * half / step).round() as usize;
     let mut best: Option<f64> = None;
     let mut prev: Option<(f64, f64)> = None;
-    for j in 0..=SCAN_INTERVALS {
-        let t = -0.5 * hood.h + step * j as f64;
+    for j in 0..=intervals {
+        let t = -half + step * j as f64;
         let Some(s) = slope(t) else {
             prev = None;
             continue;
@@ -572,8 +604,12 @@ fn track_t<S: Real, W: Weight<S> + ?Sized>(
     n: &Vector3<f64>,
     t0: f64,
     tol: f64,
+    half: f64,
 ) -> Option<f64> {
-    let half = 0.5 * hood.h;
+    if !(t0.abs() <= half) {
+        // Started outside this bracket (found in the extended one): scan instead.
+        return None;
+    }
     let slope = |t: f64| energy_t(hood, weight, n, t).map(|e| e.1);
     // The sign change of a minimum lies in (lo, hi): ∂E/∂t < 0 at lo, > 0 at hi.
     let (mut lo, mut hi) = (-half, half);
