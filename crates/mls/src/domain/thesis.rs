@@ -449,7 +449,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
             });
         }
         let pass = pass_at(hood, weight, &c);
-        if pass.live < MIN_PLANE_NEIGHBOURS || !(pass.sum > 0.0) {
+        if pass.live < MIN_PLANE_NEIGHBOURS || pass.sum.is_nan() || pass.sum <= 0.0 {
             return Ok(None);
         }
         let plane = ReferencePlane {
@@ -487,7 +487,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
         }
         last = Some((t, slope));
         let t1 = t - slope / curvature;
-        if !(t1.abs() < half) {
+        if t1.is_nan() || t1.abs() >= half {
             return Ok(None);
         }
         let c1 = n1 * t1;
@@ -606,7 +606,7 @@ fn track_t<S: Real, W: Weight<S> + ?Sized>(
     tol: f64,
     half: f64,
 ) -> Option<f64> {
-    if !(t0.abs() <= half) {
+    if t0.is_nan() || t0.abs() > half {
         // Started outside this bracket (found in the extended one): scan instead.
         return None;
     }
