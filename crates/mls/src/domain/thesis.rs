@@ -378,8 +378,9 @@ const SECANT_MIN: f64 = 1e-6;
 const CURVATURE_RANGE: (f64, f64) = (0.05, 8.0);
 
 /// How far q goes from r, in units of h, in most queries of the fast path (the first
-/// gather, [`ReferenceDomain::first_reach`]): on the scanned bunny |t| stays below 0.1·h
-/// for most points (h = R, PCL's weight) and below 0.3·h for all but a few.
+/// gather, [`ReferenceDomain::first_reach`]): on the zippered bunny with PCL's weight
+/// (h = R, ~50 neighbours) about 93% of the points stay within it (measured); the others
+/// are gathered again with the full reach.
 const FIRST_REACH: f64 = 0.15;
 
 /// The largest turn of the normal (radians) in a step of [`fast_at_q`] after which it
