@@ -80,7 +80,9 @@ pub enum MlsError {
         half_bracket: f64,
     },
     /// The projection moved r farther than the reference domain's assumptions allow: the
-    /// thesis solver assumes r within about h/2 of its projection (section 2.2.3).
+    /// thesis solver assumes r within about h/2 of its projection (section 2.2.3, extended
+    /// to h where that bracket holds no minimum); the planes weighed from r, within the
+    /// weight's radius, where their fit has data.
     #[error("projection of {at} moved it by {distance}, beyond the solver's reach {limit}")]
     OutOfReach {
         /// The query.

@@ -661,15 +661,21 @@ where
             fit,
             neighbours,
         };
-        if let Some(limit) = self.domain.max_displacement() {
-            let distance = (point_and_normal(&m).0.coords - r64).norm();
-            if distance > limit * h {
-                return Err(MlsError::OutOfReach {
-                    at,
-                    distance,
-                    limit: limit * h,
-                });
-            }
+        // A domain that states no limit weighs from r, so its fit holds data only within the
+        // weight's radius of r: a projection beyond that radius extrapolates the polynomial
+        // outside its data (a nearly ill-conditioned fit can send it anywhere) and is
+        // reported, not returned.
+        let limit = self
+            .domain
+            .max_displacement()
+            .map_or(hood.radius, |limit| limit * h);
+        let distance = (point_and_normal(&m).0.coords - r64).norm();
+        if distance > limit {
+            return Err(MlsError::OutOfReach {
+                at,
+                distance,
+                limit,
+            });
         }
         Ok(m)
     }

@@ -130,7 +130,7 @@ pub trait ReferenceDomain<S: Real>: Send + Sync {
 
     /// The largest ‖P(r) − r‖, in units of h, for which the domain's assumptions hold; a
     /// projection that moves r farther is [`MlsError::OutOfReach`]. `None` (the default)
-    /// accepts any move.
+    /// limits the move to the weight's radius, beyond which a fit weighed from r has no data.
     fn max_displacement(&self) -> Option<f64> {
         None
     }
