@@ -12,21 +12,9 @@ use pss_core::prelude::KdTreeIndex;
 use pss_mls::resample::{DownsampleOptions, Mls, UpsampleOptions, downsample, upsample};
 use pss_mls::{Degree, Gaussian, PcaPlane, default_radius};
 
-/// The wavy torus of Figure 2.8: radii 1 and 0.4 ± 0.04 (six waves around), on an
-/// `nu` × `nv` grid of its angles.
-fn wavy_torus(nu: usize, nv: usize) -> Vec<Point3<f64>> {
-    let mut pts = Vec::with_capacity(nu * nv);
-    for j in 0..nv {
-        for i in 0..nu {
-            let u = std::f64::consts::TAU * (i as f64 + 0.5 * (j % 2) as f64) / nu as f64;
-            let v = std::f64::consts::TAU * j as f64 / nv as f64;
-            let r = 0.4 + 0.04 * (6.0 * u).sin();
-            let ring = 1.0 + r * v.cos();
-            pts.push(Point3::new(ring * u.cos(), ring * u.sin(), r * v.sin()));
-        }
-    }
-    pts
-}
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::wavy_torus;
 
 /// The recipe `pss` uses by default: the Gaussian of the default radius, the PCA plane,
 /// degree 2.

@@ -7,21 +7,8 @@ use pss_core::prelude::*;
 use pss_mls::resample::*;
 use pss_mls::*;
 
-/// The wavy torus of the thesis's Figure 2.8: radii 1 and 0.4 ± 0.04 (six waves around),
-/// on an `nu` × `nv` grid of its angles.
-fn wavy_torus(nu: usize, nv: usize) -> Vec<Point3<f64>> {
-    let mut pts = Vec::new();
-    for j in 0..nv {
-        for i in 0..nu {
-            let u = std::f64::consts::TAU * (i as f64 + 0.5 * (j % 2) as f64) / nu as f64;
-            let v = std::f64::consts::TAU * j as f64 / nv as f64;
-            let r = 0.4 + 0.04 * (6.0 * u).sin();
-            let ring = 1.0 + r * v.cos();
-            pts.push(Point3::new(ring * u.cos(), ring * u.sin(), r * v.sin()));
-        }
-    }
-    pts
-}
+mod common;
+use common::wavy_torus;
 
 fn gaussian(points: &[Point3<f64>]) -> Gaussian<f64> {
     let index = KdTreeIndex::new(points);
