@@ -402,8 +402,8 @@ const FAST_PASSES: usize = 12;
 /// r + t n; once the normal turns by less than [`ANDERSON_TURN`] a step, it is accelerated
 /// (Anderson, depth one), as n and q converge together only linearly where |t| is large. It
 /// stops when t, n (times h) and q each moved less than `tol` and the Newton step with
-/// curvature 2 is below `tol` too, and returns the q of the pass after that step (so the
-/// returned plane has been checked to have [`MIN_PLANE_NEIGHBOURS`]). Starting at
+/// curvature 2 is below `tol` too, and returns the q of that step, checked (by
+/// [`has_plane_neighbours`], not another pass) to have [`MIN_PLANE_NEIGHBOURS`]. Starting at
 /// q = r + `t0`·`n`, the foot of r on the PCA plane at r, it descends to the nearest local
 /// minimum of E(t) (each step is downhill, its curvature being positive).
 ///
@@ -435,7 +435,6 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
     let mut back: [Option<(Vector3<f64>, Vector3<f64>)>; 2] = [None, None];
     // The last pass's residual G(c) − c and image G(c), for the acceleration.
     let mut previous: Option<(Vector3<f64>, Vector3<f64>)> = None;
-    let mut done = None;
     // The count of neighbours with weight at the last pass, and the last pass it changed.
     let mut last_live = usize::MAX;
     let mut jumped = 0;
@@ -459,9 +458,6 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
             iterations: passes,
             converged: false,
         };
-        if let Some(converged) = done {
-            return Ok(Some(ReferencePlane { converged, ..plane }));
-        }
         if last_live != pass.live {
             jumped = passes;
         }
@@ -495,13 +491,33 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
         let dq = (c1 - c).norm();
         let dn = (n1 - n).norm() * h;
         let dt = (t1 - c.dot(&n)).abs();
-        if dq < tol && dn < tol && dt < tol && 0.5 * slope.abs() < tol {
-            done = Some(true);
-        } else if back[0]
-            .is_some_and(|(n2, c2)| (n1 - n2).norm() * h < tol && (c1 - c2).norm() < tol)
-        {
+        let done = if dq < tol && dn < tol && dt < tol && 0.5 * slope.abs() < tol {
+            Some(true)
+        } else {
             // Back where it was two passes ago: a jump of E (see above), not a minimum.
-            done = Some(false);
+            back[0]
+                .is_some_and(|(n2, c2)| (n1 - n2).norm() * h < tol && (c1 - c2).norm() < tol)
+                .then_some(false)
+        };
+        if let Some(converged) = done {
+            // The plane at the last step's q, checked for neighbours with weight there
+            // without another pass of moments.
+            let distance = c1.norm();
+            if distance > hood.covered {
+                return Err(MlsError::OutOfReach {
+                    at: hood.at,
+                    distance,
+                    limit: hood.covered,
+                });
+            }
+            return Ok(
+                has_plane_neighbours(hood, weight, &c1).then_some(ReferencePlane {
+                    offset: c1,
+                    normal: orient(n1, hood.hint.as_ref()),
+                    iterations: passes + 1,
+                    converged,
+                }),
+            );
         }
         back = [back[1], Some((n1, c1))];
         // Anderson acceleration of depth one on the map G: c ↦ c1, whose convergence is
@@ -509,8 +525,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
         // the last two images that least-squares cancels their residuals G(c) − c.
         let residual = c1 - c;
         let mut next = c1;
-        if done.is_none()
-            && dn < ANDERSON_TURN * h
+        if dn < ANDERSON_TURN * h
             && let Some((rp, gp)) = previous
         {
             let dr: Vector3<f64> = residual - rp;
@@ -524,6 +539,30 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
         (n, c) = (n1, next);
     }
     Ok(None)
+}
+
+/// Whether at least [`MIN_PLANE_NEIGHBOURS`] neighbours have weight at q = r + `c`: the
+/// check [`fast_at_q`] makes of its last q, which stops at the first
+/// [`MIN_PLANE_NEIGHBOURS`] positive weights (with the offsets sorted by distance from r and
+/// q near r, after about as many weight evaluations) instead of summing a whole pass of
+/// moments. A NaN weight met before that fails the check, as a NaN Σ θ_i fails a pass.
+fn has_plane_neighbours<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    c: &Vector3<f64>,
+) -> bool {
+    let mut live = 0;
+    for (k, o) in hood.offsets[..hood.reachable(c)].iter().enumerate() {
+        let (_, w, _) = hood.weight_at(weight, k, &(o - c));
+        if w.is_nan() {
+            return false;
+        }
+        live += usize::from(w > 0.0);
+        if live >= MIN_PLANE_NEIGHBOURS {
+            return true;
+        }
+    }
+    false
 }
 
 /// E(t) and ∂E/∂t of Eq. 2.2 (normalised by Σ θ_i) for a fixed normal; `None` when no
