@@ -50,6 +50,28 @@ impl Layout {
     pub(crate) fn new<S: Real>(mesh: &HalfEdgeMesh<S>) -> Self {
         let n = mesh.vertex_count();
         const UNSEEN: u32 = u32::MAX;
+        // The rings and the faces around each vertex in the mesh's numbering, gathered in
+        // parallel chunks (walking the half-edges is most of the cost of the layout), so that
+        // the breadth-first search below, which is sequential, reads flat arrays only.
+        let mesh_rows = Csr::join(
+            (0..n as u32)
+                .into_par_iter()
+                .chunks(CHUNK)
+                .map(|chunk| {
+                    let mut rows = Rows::default();
+                    for v in chunk {
+                        let v = VertexId(v);
+                        rows.ring.extend(mesh.neighbours(v).map(|u| u.0));
+                        rows.faces.extend(mesh.vertex_faces(v).map(|f| f.0));
+                        rows.ring_len.push(rows.ring.len() as u32);
+                        rows.face_len.push(rows.faces.len() as u32);
+                    }
+                    rows
+                })
+                .collect(),
+            mesh.half_edge_count(),
+            3 * mesh.face_count(),
+        );
         // Breadth-first order over the edges, component by component.
         let mut order: Vec<u32> = Vec::with_capacity(n);
         let mut internal = vec![UNSEEN; n];
@@ -61,56 +83,43 @@ impl Layout {
             order.push(root as u32);
             let mut head = order.len() - 1;
             while head < order.len() {
-                let u = VertexId(order[head]);
-                for w in mesh.neighbours(u) {
-                    if internal[w.index()] == UNSEEN {
-                        internal[w.index()] = order.len() as u32;
-                        order.push(w.0);
+                for &w in mesh_rows.ring(order[head] as usize) {
+                    if internal[w as usize] == UNSEEN {
+                        internal[w as usize] = order.len() as u32;
+                        order.push(w);
                     }
                 }
                 head += 1;
             }
         }
-        // The rings and the faces around each vertex, in the new order, gathered in parallel
-        // chunks (walking the half-edges is most of the cost), then joined in order.
+        // The same rows in the new order, the rings renumbered, in parallel chunks joined in
+        // order.
         let internal = &internal;
         let chunks: Vec<Rows> = order
-            .par_chunks(1024)
+            .par_chunks(CHUNK)
             .map(|chunk| {
                 let mut rows = Rows::default();
                 for &v in chunk {
-                    let v = VertexId(v);
+                    let v = v as usize;
                     rows.ring
-                        .extend(mesh.neighbours(v).map(|u| internal[u.index()]));
-                    rows.faces.extend(mesh.vertex_faces(v).map(|f| f.0));
+                        .extend(mesh_rows.ring(v).iter().map(|&u| internal[u as usize]));
+                    rows.faces.extend_from_slice(mesh_rows.faces(v));
                     rows.ring_len.push(rows.ring.len() as u32);
                     rows.face_len.push(rows.faces.len() as u32);
                 }
                 rows
             })
             .collect();
+        let rows = Csr::join(chunks, mesh.half_edge_count(), 3 * mesh.face_count());
         let mut layout = Layout {
             order: Vec::new(),
-            ring_start: Vec::with_capacity(n + 1),
-            ring: Vec::with_capacity(mesh.half_edge_count()),
-            face_start: Vec::with_capacity(n + 1),
-            faces: Vec::with_capacity(3 * mesh.face_count()),
+            ring_start: rows.ring_start,
+            ring: rows.ring,
+            face_start: rows.face_start,
+            faces: rows.faces,
             triangles: Vec::new(),
             mesh_triangles: Vec::new(),
         };
-        layout.ring_start.push(0);
-        layout.face_start.push(0);
-        for rows in &chunks {
-            let (r0, f0) = (layout.ring.len() as u32, layout.faces.len() as u32);
-            layout.ring.extend_from_slice(&rows.ring);
-            layout.faces.extend_from_slice(&rows.faces);
-            layout
-                .ring_start
-                .extend(rows.ring_len.iter().map(|l| r0 + l));
-            layout
-                .face_start
-                .extend(rows.face_len.iter().map(|l| f0 + l));
-        }
         // Faces numbered as first met around the vertices in the new order.
         let mut face_internal = vec![UNSEEN; mesh.face_count()];
         let mut first: Vec<u32> = Vec::with_capacity(mesh.face_count());
@@ -195,6 +204,53 @@ struct Rows {
     ring_len: Vec<u32>,
     /// The end of each vertex's faces within `faces`.
     face_len: Vec<u32>,
+}
+
+/// Vertices per parallel chunk while a [`Layout`] is built.
+const CHUNK: usize = 1024;
+
+/// Rings and faces around the vertices as compressed sparse rows.
+struct Csr {
+    ring_start: Vec<u32>,
+    ring: Vec<u32>,
+    face_start: Vec<u32>,
+    faces: Vec<u32>,
+}
+
+impl Csr {
+    /// The rows of consecutive chunks, joined in order; `ring_hint` and `face_hint` are the
+    /// expected totals (for the allocations only).
+    fn join(chunks: Vec<Rows>, ring_hint: usize, face_hint: usize) -> Self {
+        let n: usize = chunks.iter().map(|r| r.ring_len.len()).sum();
+        let mut csr = Csr {
+            ring_start: Vec::with_capacity(n + 1),
+            ring: Vec::with_capacity(ring_hint),
+            face_start: Vec::with_capacity(n + 1),
+            faces: Vec::with_capacity(face_hint),
+        };
+        csr.ring_start.push(0);
+        csr.face_start.push(0);
+        for rows in &chunks {
+            let (r0, f0) = (csr.ring.len() as u32, csr.faces.len() as u32);
+            csr.ring.extend_from_slice(&rows.ring);
+            csr.faces.extend_from_slice(&rows.faces);
+            csr.ring_start.extend(rows.ring_len.iter().map(|l| r0 + l));
+            csr.face_start.extend(rows.face_len.iter().map(|l| f0 + l));
+        }
+        csr
+    }
+
+    /// The ring of vertex `v`.
+    #[inline]
+    fn ring(&self, v: usize) -> &[u32] {
+        &self.ring[self.ring_start[v] as usize..self.ring_start[v + 1] as usize]
+    }
+
+    /// The faces around vertex `v`.
+    #[inline]
+    fn faces(&self, v: usize) -> &[u32] {
+        &self.faces[self.face_start[v] as usize..self.face_start[v + 1] as usize]
+    }
 }
 
 /// Every vertex's radius neighbourhood (see [`Visits::radius_search`]), as compressed rows
