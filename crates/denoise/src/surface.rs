@@ -9,6 +9,7 @@
 use std::collections::HashMap;
 
 use pss_core::{Point3, Polygons, Real, Vector3};
+use rayon::prelude::*;
 
 /// The triangles of `faces`, each polygon fanned from its first corner; polygons with fewer
 /// than three corners are left out.
@@ -53,23 +54,27 @@ pub fn polygon_area_vector<S: Real>(positions: &[Point3<S>], polygon: &[u32]) ->
 
 /// The signed volume enclosed by a set of consistently oriented triangles (divergence
 /// theorem: `Σ ⟨p0, p1 × p2⟩ / 6`), and the centroid of the enclosed solid (the same sum
-/// weighted by each tetrahedron's centroid). Summed in `f64` in triangle order, so the
-/// result does not depend on the thread count. The centroid is `None` when the volume is
-/// zero.
+/// weighted by each tetrahedron's centroid). Each triangle's terms are computed in parallel,
+/// then summed in `f64` in triangle order on one thread, so the result does not depend on
+/// the thread count. The centroid is `None` when the volume is zero.
 pub fn volume_and_centroid<S: Real>(
     positions: &[Point3<S>],
     tris: &[[u32; 3]],
 ) -> (f64, Option<Point3<f64>>) {
+    let terms: Vec<Option<(f64, Vector3<f64>)>> = tris
+        .par_iter()
+        .with_min_len(1024)
+        .map(|t| {
+            let [a, b, c] = corners(positions, t)?.map(|p| p.coords.map(|x| x.as_f64()));
+            let det = a.dot(&b.cross(&c));
+            Some((det, (a + b + c) * det))
+        })
+        .collect();
     let mut six_v = 0.0f64;
     let mut moment = Vector3::<f64>::zeros();
-    for t in tris {
-        let Some([a, b, c]) = corners(positions, t) else {
-            continue;
-        };
-        let [a, b, c] = [a, b, c].map(|p| p.coords.map(|x| x.as_f64()));
-        let det = a.dot(&b.cross(&c));
+    for (det, m) in terms.into_iter().flatten() {
         six_v += det;
-        moment += (a + b + c) * det;
+        moment += m;
     }
     let volume = six_v / 6.0;
     let centroid = (six_v != 0.0).then(|| Point3::from(moment / (4.0 * six_v)));

@@ -16,6 +16,7 @@
 //! the thesis shows that the shape stays close all the same.
 
 use pss_core::{Point3, Real};
+use rayon::prelude::*;
 
 use crate::error::DenoiseError;
 use crate::surface::volume_and_centroid;
@@ -38,10 +39,10 @@ pub fn restore_volume<S: Real>(
         });
     };
     let beta = ratio.cbrt();
-    for p in positions.iter_mut() {
+    positions.par_iter_mut().with_min_len(1024).for_each(|p| {
         let q = p.coords.map(|x| x.as_f64());
         *p = Point3::from((c.coords + (q - c.coords) * beta).map(S::of_f64));
-    }
+    });
     Ok(())
 }
 
