@@ -8,7 +8,7 @@ use pss_mls::resample::*;
 use pss_mls::*;
 
 mod common;
-use common::wavy_torus;
+use common::{largest_circles, wavy_torus};
 
 fn gaussian(points: &[Point3<f64>]) -> Gaussian<f64> {
     let index = KdTreeIndex::new(points);
@@ -190,22 +190,13 @@ fn assert_largest_circle_within<I: SpatialIndex<f64>, D: ReferenceDomain<f64>>(
     surface: &MlsSurface<'_, f64, I, Gaussian<f64>, D>,
     bound: f64,
 ) {
-    let all = KdTreeIndex::new(&r.points);
-    let mut found = Vec::new();
     let mut largest = 0.0f64;
-    for (i, p) in r.points.iter().enumerate() {
-        let Ok(n) = surface.project(p).map(|q| q.normal) else {
-            continue;
-        };
-        all.knn(p, DEFAULT_UPSAMPLE_NEIGHBOURS, &mut found);
-        let near: Vec<Point3<f64>> = found.iter().map(|nb| r.points[nb.index]).collect();
-        let reach = found.last().unwrap().dist2.sqrt();
-        if let Some(c) = largest_empty_circle(p, &n, &near, reach) {
-            largest = largest.max(c.radius);
+    for (i, radius) in largest_circles(&r.points, surface).into_iter().enumerate() {
+        if let Some(radius) = radius {
+            largest = largest.max(radius);
             assert!(
-                c.radius <= bound * 1.02,
-                "point {i}: circle {} > {bound}",
-                c.radius
+                radius <= bound * 1.02,
+                "point {i}: circle {radius} > {bound}"
             );
         }
     }

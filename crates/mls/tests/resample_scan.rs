@@ -19,6 +19,9 @@ use pss_core::prelude::*;
 use pss_mls::resample::*;
 use pss_mls::*;
 
+mod common;
+use common::largest_circles;
+
 fn read(rel: &str, stride: usize) -> Option<Vec<Point3<f64>>> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/data")
@@ -86,21 +89,14 @@ fn check(name: &str, points: &[Point3<f64>], bound: f64) {
     // Every circle above the bound belongs to a reported point.
     let surface = mls.surface(points, &index).unwrap();
     let mut above = 0;
-    for (i, p) in r.points.iter().enumerate() {
-        let Ok(n) = surface.project(p).map(|q| q.normal) else {
-            continue;
-        };
-        all.knn(p, DEFAULT_UPSAMPLE_NEIGHBOURS, &mut found);
-        let near: Vec<Point3<f64>> = found.iter().map(|nb| r.points[nb.index]).collect();
-        let reach = found.last().unwrap().dist2.sqrt();
-        if let Some(c) = largest_empty_circle(p, &n, &near, reach)
-            && c.radius > bound * 1.02
+    for (i, radius) in largest_circles(&r.points, &surface).into_iter().enumerate() {
+        if let Some(radius) = radius
+            && radius > bound * 1.02
         {
             above += 1;
             assert!(
                 r.unfilled.iter().any(|u| u.point == i),
-                "point {i}: circle {} > {bound}, not reported",
-                c.radius
+                "point {i}: circle {radius} > {bound}, not reported"
             );
         }
     }

@@ -2,7 +2,10 @@
 
 #![allow(dead_code)]
 
+use pss_core::prelude::{KdTreeIndex, SpatialIndex};
 use pss_core::{Point3, Real, Vector3};
+use pss_mls::resample::{DEFAULT_UPSAMPLE_NEIGHBOURS, largest_empty_circle};
+use pss_mls::{MlsSurface, ReferenceDomain, Weight};
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -91,4 +94,30 @@ pub fn wavy_torus(nu: usize, nv: usize) -> Vec<Point3<f64>> {
         }
     }
     pts
+}
+
+/// Each point's largest empty circle radius, found as the up-sampling finds it: among its
+/// `DEFAULT_UPSAMPLE_NEIGHBOURS` nearest in `points`, on the plane of its normal on
+/// `surface`. `None` where the point does not project or has no circle.
+pub fn largest_circles<I, W, D>(
+    points: &[Point3<f64>],
+    surface: &MlsSurface<'_, f64, I, W, D>,
+) -> Vec<Option<f64>>
+where
+    I: SpatialIndex<f64> + ?Sized,
+    W: Weight<f64>,
+    D: ReferenceDomain<f64>,
+{
+    let all = KdTreeIndex::new(points);
+    let mut found = Vec::new();
+    points
+        .iter()
+        .map(|p| {
+            let n = surface.project(p).ok()?.normal;
+            all.knn(p, DEFAULT_UPSAMPLE_NEIGHBOURS, &mut found);
+            let near: Vec<Point3<f64>> = found.iter().map(|nb| points[nb.index]).collect();
+            let reach = found.last()?.dist2.sqrt();
+            largest_empty_circle(p, &n, &near, reach).map(|c| c.radius)
+        })
+        .collect()
 }
