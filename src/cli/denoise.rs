@@ -8,7 +8,7 @@ use pss_core::PointCloud;
 use pss_core::mesh::HalfEdgeMesh;
 use pss_denoise::{
     BilateralDenoiser, BilateralParams, CloudDenoiser, CloudParams, MlsProjection, NoiseParams,
-    Smoother, Taubin, UniformLaplacian, add_noise, metrics, pick_parameters,
+    Smoother, Taubin, UniformLaplacian, VertexNormals, add_noise, metrics, pick_parameters,
 };
 use pss_io::{Model, WriteOptions};
 use serde::Serialize;
@@ -58,10 +58,19 @@ pub struct DenoiseArgs {
     /// Default: 1, or with --adaptive the ring the measured noise calls for.
     #[arg(long)]
     pub normals_ring: Option<usize>,
-    /// Adapt to the noise (BilateralParams::adaptive_from_mesh): the normal ring from the
-    /// measured noise, sigma-s re-measured before every pass, and the passes stopping once
-    /// one lowers the noise by less than 15% (--iterations is then the most passes; default
-    /// 10).
+    /// Take each vertex normal as the mode of its ring's face normals, found by mean shift
+    /// with this angular scale in radians (BilateralParams::normals; --adaptive uses 0.5),
+    /// instead of their area-weighted mean.
+    #[arg(long)]
+    pub normal_sigma: Option<f64>,
+    /// Also relax each interior vertex within its tangent plane towards its 1-ring's
+    /// centroid after its move along the normal (on with --adaptive).
+    #[arg(long)]
+    pub relax: bool,
+    /// The parameter rule for noisy meshes (BilateralParams::adaptive_from_mesh): mean-shift
+    /// normals, tangential relaxation, sigma-s re-measured before every pass, and the passes
+    /// stopping once one lowers the noise by less than 15% (--iterations is then the most
+    /// passes; default 10).
     #[arg(long)]
     pub adaptive: bool,
     /// Do not restore the enclosed volume after each pass of a closed mesh.
@@ -147,17 +156,20 @@ fn bilateral_params(
         params.sigma_s = s;
     }
     if args.adaptive {
-        let ring = pss_denoise::normal_rings_for(params.sigma_s / params.sigma_c);
-        params.normal_rings = ring;
-        params.adaptive = true;
-        params.iterations = pss_denoise::bilateral::ADAPTIVE_MAX_ITERATIONS;
+        params = params.with_noise_rule();
         if !quiet {
             eprintln!(
-                "adaptive: sigma-s / sigma-c = {:.3}, so {ring}-ring normals; sigma-s re-measured before each pass, at most {} passes",
-                params.sigma_s / params.sigma_c,
+                "adaptive: mean-shift normals (sigma-n = {}), tangential relaxation, sigma-s re-measured before each pass, at most {} passes",
+                pss_denoise::bilateral::MEAN_SHIFT_SIGMA,
                 params.iterations
             );
         }
+    }
+    if let Some(sigma) = args.normal_sigma {
+        params.normals = VertexNormals::MeanShift { sigma };
+    }
+    if args.relax {
+        params.tangential_relaxation = true;
     }
     if let Some(it) = args.iterations {
         params.iterations = it;

@@ -19,9 +19,10 @@
 # Settings are fixed, not tuned per input:
 #   pss bilateral   defaults: σ_c = mean edge, σ_s from the data, 3 passes, 1-ring normals,
 #                   volume kept
-#   pss bilateral   --adaptive: the noise rule (BilateralParams::adaptive_from_mesh): the
-#     (adaptive)    normal ring from σ_s/σ_c, σ_s re-measured before each pass, passes until
-#                   one lowers the measured noise by < 15% (at most 10), volume kept
+#   pss bilateral   --adaptive: the noise rule (BilateralParams::adaptive_from_mesh):
+#     (adaptive)    mean-shift 1-ring normals (σ_n 0.5), tangential relaxation, σ_s
+#                   re-measured before each pass, passes until one lowers the measured
+#                   noise by < 15% (at most 10), volume kept
 #   pss laplacian   uniform, λ = 0.5, 4 iterations (OpenMesh's C0 Jacobi smoother, bit for bit)
 #   pss taubin      λ = 0.33, μ = −0.34, 60 iterations
 #   pss mls         MLS projection, default radius, degree 2, thesis solver, 1 pass

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use crate::error::{DenoiseError, positive};
 use crate::kernel::{Accumulator, BilateralKernel, offset_statistics};
-use crate::layout::{BLOCK, Layout, Neighbours, Rows32, Visits, k_ring_face_sum};
+use crate::layout::{BLOCK, Layout, Neighbours, Rows32, Visits, k_ring_faces};
 use crate::parallel::Scratch;
 use crate::params::{greater, median};
 use crate::smoother::{Smoother, check_finite};
@@ -29,6 +29,13 @@ pub struct BilateralParams<S: Real> {
     /// many rings of the vertex: 1 for the 1-ring (the thesis's choice for every scan), 2 or
     /// more for extremely noisy data (section 4.2.5).
     pub normal_rings: usize,
+    /// How the vertex normal is taken from the faces of its ring: the thesis's
+    /// area-weighted mean, or their mode found by mean shift (see [`VertexNormals`]).
+    pub normals: VertexNormals<S>,
+    /// After each vertex's move along its normal, also move it within its tangent plane to
+    /// the tangential projection of its 1-ring's centroid (see
+    /// [`BilateralDenoiser`]); border vertices get no tangential move.
+    pub tangential_relaxation: bool,
     /// Adapt σ_s and the number of passes to the noise that is left (section 4.2.5's
     /// statistic, applied again before every pass): before pass `t ≥ 2` the spread `m_t` —
     /// the median over the vertices of the deviation of their neighbours' offsets, the
@@ -55,6 +62,8 @@ impl<S: Real> BilateralParams<S> {
             sigma_s,
             iterations: DEFAULT_ITERATIONS,
             normal_rings: 1,
+            normals: VertexNormals::AreaWeighted,
+            tangential_relaxation: false,
             adaptive: false,
             preserve_volume: true,
         }
@@ -71,7 +80,8 @@ impl<S: Real> BilateralParams<S> {
     ///   where the spread is large, are a minority. (Within σ_c alone a vertex has only
     ///   two or three neighbours, and the deviation measured there came out near half the
     ///   noise level, too small to smooth it; over ρ it is close to the noise level.)
-    /// - [`DEFAULT_ITERATIONS`] passes, 1-ring normals, volume preservation on.
+    /// - [`DEFAULT_ITERATIONS`] passes, 1-ring area-weighted normals, no relaxation, volume
+    ///   preservation on.
     ///
     /// Fails when the mesh has no edge, or no vertex has two neighbours within 2ℓ.
     pub fn from_mesh(mesh: &HalfEdgeMesh<S>) -> Result<Self, DenoiseError> {
@@ -96,55 +106,117 @@ impl<S: Real> BilateralParams<S> {
         Ok(Self::new(edge, S::of_f64(sd)))
     }
 
-    /// The parameter rule for noisy data: [`from_mesh`](Self::from_mesh)'s σ_c and σ_s,
-    /// with the normal ring and the number of passes taken from the measured noise instead
-    /// of fixed —
+    /// The parameter rule for noisy data and sharp features: [`from_mesh`](Self::from_mesh)'s
+    /// σ_c and σ_s, with three additions to the thesis's filter that keep it stable where
+    /// the noise is of the order of the edges:
     ///
-    /// - `normal_rings` = [`normal_rings_for`]`(σ_s / σ_c)`: the smallest ring whose normal
-    ///   the noise tilts by less than about 17°;
+    /// - [`VertexNormals::MeanShift`] with σ_n = [`MEAN_SHIFT_SIGMA`] over the 1-ring: at a
+    ///   vertex beside a crease the area-weighted normal leans towards the other side, so
+    ///   the vertex slides off its own plane and the crease erodes; the mode of the face
+    ///   normals stays with the side the vertex is on;
+    /// - [`tangential_relaxation`](Self::tangential_relaxation): a move along a normal that
+    ///   noise has tilted is partly sideways, and thin faces fold; relaxing each vertex
+    ///   within its tangent plane towards its 1-ring's centroid undoes that drift without
+    ///   moving it off the plane;
     /// - [`adaptive`](Self::adaptive) on: σ_s re-measured before every pass, the passes
     ///   stopping once one lowers the measured noise by less than 15%, at most
     ///   [`ADAPTIVE_MAX_ITERATIONS`].
     ///
     /// Nothing here looks at a ground truth: the inputs are the mesh's mean edge and the
-    /// spread of its offsets, which a user has.
+    /// spread of its offsets, which a user has. The constants (σ_n, the 15% and the full
+    /// relaxation step) were chosen by looking at the normal error of fandisk and the closed
+    /// bunny at noise 0.2–0.7 × the mean edge (σ_n among 0.3, 0.5, 0.8; relaxation steps
+    /// 0.3, 0.6, 1), so those two meshes are not blind tests of the rule.
     pub fn adaptive_from_mesh(mesh: &HalfEdgeMesh<S>) -> Result<Self, DenoiseError> {
-        let d = Self::from_mesh(mesh)?;
-        Ok(BilateralParams {
-            normal_rings: normal_rings_for((d.sigma_s / d.sigma_c).as_f64()),
+        Ok(Self::from_mesh(mesh)?.with_noise_rule())
+    }
+
+    /// These parameters (σ_c and σ_s kept, picked or defaults) with the noise rule of
+    /// [`adaptive_from_mesh`](Self::adaptive_from_mesh): mean-shift normals at
+    /// [`MEAN_SHIFT_SIGMA`], tangential relaxation, adaptive passes, at most
+    /// [`ADAPTIVE_MAX_ITERATIONS`].
+    pub fn with_noise_rule(self) -> Self {
+        BilateralParams {
+            normals: VertexNormals::MeanShift {
+                sigma: S::of_f64(MEAN_SHIFT_SIGMA),
+            },
+            tangential_relaxation: true,
             adaptive: true,
             iterations: ADAPTIVE_MAX_ITERATIONS,
-            ..d
-        })
+            ..self
+        }
     }
 }
 
 /// The most passes of [`BilateralParams::adaptive_from_mesh`].
 pub const ADAPTIVE_MAX_ITERATIONS: usize = 10;
 
-/// The largest tilt, in radians, that [`normal_rings_for`] lets the noise give a vertex
-/// normal: 0.3 rad, about 17°.
-pub const NORMAL_TILT: f64 = 0.3;
+/// The σ_n of [`BilateralParams::adaptive_from_mesh`]'s mean-shift normals: 0.5, so a face
+/// whose normal is θ from the current estimate weighs `exp(−(1 − cos θ)/0.25)`, about a
+/// Gaussian of θ with a deviation of 0.5 rad (29°): 0.58 at 30°, 0.14 at 60° (across a
+/// typical crease), 0.02 at 90°.
+pub const MEAN_SHIFT_SIGMA: f64 = 0.5;
 
-/// The normal ring `k` for a noise of relative spread `r = σ_s / σ_c` (section 4.2.5's "for
-/// extremely noisy data, the normal to a vertex is computed using the k-ring"), from the
-/// tilt that noise of deviation `rℓ` along the normals (ℓ the mean edge ≈ σ_c) gives the
-/// area-weighted k-ring normal:
-///
-/// the sum of the faces' area vectors over a disc of faces is `Σ p_j × p_{j+1}` over its
-/// boundary loop, about `6k` vertices `kℓ` from the centre; moving each by `δ_j` along the
-/// normal turns the sum by `Σ δ_j n × (p_{j+1} − p_{j−1})`, of deviation about
-/// `2rℓ² √(3k)` in each tangent direction, against the sum's length, twice the disc's area
-/// `≈ 5.2 k² ℓ²`. The tilt is therefore about `0.94 r k^{−3/2}` radians, and `k` is the
-/// smallest ring that keeps it below [`NORMAL_TILT`]: `k = ⌈(0.94 r / 0.3)^{2/3}⌉`, at
-/// least 1 — the 1-ring up to `r ≈ 0.32`, the 2-ring up to `r ≈ 0.9`.
-pub fn normal_rings_for(r: f64) -> usize {
-    if !greater(r, 0.0) || !r.is_finite() {
-        return 1;
+/// The mean-shift steps of [`VertexNormals::MeanShift`]. Within a 1-ring the estimate
+/// settles in two or three steps: the weights of faces on the far side of a crease are
+/// already small after the first.
+pub const MEAN_SHIFT_STEPS: usize = 3;
+
+/// How [`BilateralDenoiser`] takes a vertex's normal from the faces of its
+/// [`normal_rings`](BilateralParams::normal_rings)-ring, with `a_f` twice the area-weighted
+/// normal of face `f` and `â_f` its unit normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum VertexNormals<S: Real> {
+    /// The thesis's normal (section 4.2.2): `n = Σ a_f / ‖Σ a_f‖`.
+    AreaWeighted,
+    /// The mode of the face normals: from the area-weighted `n_0`, [`MEAN_SHIFT_STEPS`]
+    /// mean-shift steps on the unit sphere,
+    /// `n_{t+1} ∝ Σ a_f · exp(−(1 − ⟨n_t, â_f⟩) / σ²)` — faces far from the current estimate
+    /// (across a crease, or flipped) count less. `sigma` (σ_n, an angle in radians, about
+    /// the Gaussian deviation for small angles) must be finite and positive.
+    MeanShift {
+        /// σ_n.
+        sigma: S,
+    },
+}
+
+impl<S: Real> VertexNormals<S> {
+    /// The unit normal from the area vectors `area[f]` of `faces` (zero where they sum to
+    /// nothing, or every weight underflows).
+    fn of(&self, faces: &[u32], area: &[Vector3<S>]) -> Vector3<S> {
+        let unit = |v: Vector3<S>| {
+            let len = v.norm();
+            if greater(len, S::zero()) {
+                v / len
+            } else {
+                Vector3::zeros()
+            }
+        };
+        let mut n = unit(
+            faces
+                .iter()
+                .fold(Vector3::zeros(), |s, &f| s + area[f as usize]),
+        );
+        if let VertexNormals::MeanShift { sigma } = *self {
+            let scale = S::one() / (sigma * sigma);
+            for _ in 0..MEAN_SHIFT_STEPS {
+                if n == Vector3::zeros() {
+                    break;
+                }
+                let shifted = faces.iter().fold(Vector3::zeros(), |s, &f| {
+                    let a = area[f as usize];
+                    let len = a.norm();
+                    if !greater(len, S::zero()) {
+                        return s;
+                    }
+                    let cos = n.dot(&a) / len;
+                    s + a * (-(S::one() - cos) * scale).exp()
+                });
+                n = unit(shifted);
+            }
+        }
+        n
     }
-    let k = (0.94 * r / NORMAL_TILT).powf(2.0 / 3.0).ceil();
-    // A bound on k keeps the cast safe; noise this large has no usable normals anyway.
-    k.clamp(1.0, 16.0) as usize
 }
 
 /// σ_c and σ_s picked from a vertex and a radius (section 4.2.5), as [`pick_parameters`]
@@ -242,11 +314,16 @@ fn neighbourhood_spread<S: Real>(
 /// One pass, for every vertex `v` at once (Jacobi: all from the previous pass's positions):
 ///
 /// 1. `n` = the area-weighted mean of the face normals of `v`'s
-///    [`normal_rings`](BilateralParams::normal_rings)-ring, normalised;
+///    [`normal_rings`](BilateralParams::normal_rings)-ring, normalised (or their mode, with
+///    [`VertexNormals::MeanShift`]);
 /// 2. the neighbours `q_i` = the vertices within ρ = 2σ_c of `v`, connected to it through the
 ///    mesh ([`HalfEdgeMesh::radius_neighbourhood`]), `v` left out;
 /// 3. `v ← v + d·n`, with `d` the bilateral mean of the offsets `⟨n, q_i − v⟩`
 ///    ([`BilateralKernel::offset`], Eqs. 4.1–4.2; the sign is discussed there);
+/// 4. with [`tangential_relaxation`](BilateralParams::tangential_relaxation), an interior
+///    vertex also moves by the part of its umbrella vector (1-ring centroid − `v`) that is
+///    tangent to `n` — a move within the tangent plane that evens the vertices out and
+///    removes the sideways drift of moves along tilted normals;
 ///
 /// then, on a closed mesh with [`preserve_volume`](BilateralParams::preserve_volume), the
 /// enclosed volume is restored ([`crate::volume`]). Boundaries need no special case (section
@@ -271,6 +348,9 @@ impl<S: Real> BilateralDenoiser<S> {
                 value: "0".into(),
                 reason: "normals need at least the 1-ring",
             });
+        }
+        if let VertexNormals::MeanShift { sigma } = params.normals {
+            positive("normal-sigma", sigma)?;
         }
         Ok(BilateralDenoiser {
             kernel: BilateralKernel::new(params.sigma_c, params.sigma_s)?,
@@ -373,22 +453,12 @@ impl<S: Real> BilateralDenoiser<S> {
                 *a = (q - p).cross(&(r - p));
             });
         // The vertex normals from the faces of their k-rings (zero where there is none).
-        let rings = self.params.normal_rings;
-        let area = &work.area;
+        let (rings, how, area) = (self.params.normal_rings, self.params.normals, &work.area);
         work.visits.fill(&mut work.normals, |i, visits| {
-            let sum = if rings == 1 {
-                layout
-                    .faces(i)
-                    .iter()
-                    .fold(Vector3::zeros(), |s, &f| s + area[f as usize])
+            if rings == 1 {
+                how.of(layout.faces(i), area)
             } else {
-                k_ring_face_sum(layout, i, rings, area, visits)
-            };
-            let len = sum.norm();
-            if greater(len, S::zero()) {
-                sum / len
-            } else {
-                Vector3::zeros()
+                how.of(k_ring_faces(layout, i, rings, visits), area)
             }
         });
     }
@@ -407,6 +477,7 @@ impl<S: Real> BilateralDenoiser<S> {
     ) {
         let limit = self.kernel.radius() * self.kernel.radius();
         let normals = &work.normals;
+        let relax = self.params.tangential_relaxation;
         let update = |i: usize, near: &[u32]| {
             let (p, n) = (positions[i], normals[i]);
             let mut acc = Accumulator::new();
@@ -418,7 +489,12 @@ impl<S: Real> BilateralDenoiser<S> {
                 }
             }
             // A vertex without a normal has offsets of zero and stays.
-            p + n * acc.offset()
+            let moved = p + n * acc.offset();
+            if relax && !layout.is_border(i) {
+                moved + tangential_relaxation(layout.ring(i), positions, &p, &n)
+            } else {
+                moved
+            }
         };
         if work.neighbours.is_none() {
             let blocks = next
@@ -446,6 +522,26 @@ impl<S: Real> BilateralDenoiser<S> {
             });
         }
     }
+}
+
+/// The tangential part of the umbrella vector of a vertex at `p` with unit normal `n` and
+/// 1-ring `ring`: `u − ⟨n, u⟩ n` with `u` = the ring's centroid − `p` (zero without a
+/// normal or a ring). Adding it moves the vertex within its tangent plane only, so to first
+/// order the surface keeps its shape while the vertices even out.
+fn tangential_relaxation<S: Real>(
+    ring: &[u32],
+    positions: &[Point3<S>],
+    p: &Point3<S>,
+    n: &Vector3<S>,
+) -> Vector3<S> {
+    if ring.is_empty() {
+        return Vector3::zeros();
+    }
+    let sum = ring
+        .iter()
+        .fold(Vector3::zeros(), |s, &w| s + (positions[w as usize] - p));
+    let u = sum / S::of_usize(ring.len());
+    u - n * n.dot(&u)
 }
 
 /// What [`BilateralDenoiser::smooth_reporting`] ran.
@@ -512,7 +608,7 @@ struct PassBuffers<S: Real> {
 impl<S: Real> Smoother<S> for BilateralDenoiser<S> {
     fn name(&self) -> String {
         format!(
-            "bilateral(σc={:.4}, σs={:.4}, {}{} it, {}-ring normals{})",
+            "bilateral(σc={:.4}, σs={:.4}, {}{} it, {}-ring {} normals{}{})",
             self.params.sigma_c.as_f64(),
             self.params.sigma_s.as_f64(),
             if self.params.adaptive {
@@ -522,6 +618,16 @@ impl<S: Real> Smoother<S> for BilateralDenoiser<S> {
             },
             self.params.iterations,
             self.params.normal_rings,
+            match self.params.normals {
+                VertexNormals::AreaWeighted => "area-weighted".to_string(),
+                VertexNormals::MeanShift { sigma } =>
+                    format!("mean-shift σn={:.2}", sigma.as_f64()),
+            },
+            if self.params.tangential_relaxation {
+                ", tangential relaxation"
+            } else {
+                ""
+            },
             if self.params.preserve_volume {
                 ", volume kept"
             } else {
@@ -532,5 +638,46 @@ impl<S: Real> Smoother<S> for BilateralDenoiser<S> {
 
     fn smooth(&self, mesh: &HalfEdgeMesh<S>) -> Result<Vec<Point3<S>>, DenoiseError> {
         self.smooth_reporting(mesh).map(|(p, _)| p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tilt(n: Vector3<f64>) -> f64 {
+        n.z.clamp(-1.0, 1.0).acos().to_degrees()
+    }
+
+    #[test]
+    fn mean_shift_normals_stay_with_the_majority_side() {
+        // Four unit faces of one plane (normal z) and two of a plane at 90° (normal x), as
+        // around a vertex beside a crease.
+        let area = [
+            Vector3::z(),
+            Vector3::z(),
+            Vector3::x(),
+            Vector3::z(),
+            Vector3::x(),
+            Vector3::z(),
+        ];
+        let faces: Vec<u32> = (0..6).collect();
+        let weighted = VertexNormals::AreaWeighted.of(&faces, &area);
+        // The area-weighted normal leans atan(2/4) = 26.57° towards the other side.
+        assert!((tilt(weighted) - 26.565).abs() < 1e-3, "{}", tilt(weighted));
+        // Three mean-shift steps at σ_n = 0.5 bring it within 1° of the side's own
+        // normal (by hand: 4.8°, 0.74°, then about 0.1°).
+        let shifted = VertexNormals::MeanShift { sigma: 0.5 }.of(&faces, &area);
+        assert!(tilt(shifted) < 1.0, "{}", tilt(shifted));
+        assert!((shifted.norm() - 1.0).abs() < 1e-12);
+        // Faces that agree give their common normal either way; no faces give no normal.
+        let flat = [Vector3::new(0.0, 0.0, 2.0); 3];
+        for how in [
+            VertexNormals::AreaWeighted,
+            VertexNormals::MeanShift { sigma: 0.5 },
+        ] {
+            assert_eq!(how.of(&[0, 1, 2], &flat), Vector3::z());
+            assert_eq!(how.of(&[], &flat), Vector3::zeros());
+        }
     }
 }

@@ -164,6 +164,13 @@ impl Layout {
         &self.ring[self.ring_start[v] as usize..self.ring_start[v + 1] as usize]
     }
 
+    /// True when internal vertex `v` is on a border: on a manifold mesh an interior vertex
+    /// has as many faces around it as 1-ring neighbours, a border vertex fewer.
+    #[inline]
+    pub(crate) fn is_border(&self, v: usize) -> bool {
+        self.faces(v).len() < self.ring(v).len()
+    }
+
     /// The internal faces around internal vertex `v`.
     #[inline]
     pub(crate) fn faces(&self, v: usize) -> &[u32] {
@@ -305,6 +312,8 @@ pub(crate) struct Visits {
     stamp: u32,
     /// The search's queue; its first entries are the vertices accepted so far.
     pub(crate) queue: Vec<u32>,
+    /// The faces met by [`k_ring_faces`].
+    faces: Vec<u32>,
 }
 
 impl Visits {
@@ -392,29 +401,29 @@ impl Visits {
     }
 }
 
-/// The sum of `area[f]` over the faces of the `k`-ring of internal vertex `v` (`k ≥ 1`): the
-/// faces around the vertices at most `k − 1` edges from `v`, each once, in the order
-/// [`HalfEdgeMesh::k_ring`] lists them (vertices breadth-first, each one's faces
-/// counter-clockwise), so the sum has the same bits as over that list.
-pub(crate) fn k_ring_face_sum<S: Real>(
+/// The faces of the `k`-ring of internal vertex `v` (`k ≥ 1`): the faces around the
+/// vertices at most `k − 1` edges from `v`, each once, in the order [`HalfEdgeMesh::k_ring`]
+/// lists them (vertices breadth-first, each one's faces counter-clockwise), so that sums
+/// over them have the same bits as over that list. The list lives in `visits` until its
+/// next search.
+pub(crate) fn k_ring_faces<'v>(
     layout: &Layout,
     v: usize,
     k: usize,
-    area: &[pss_core::Vector3<S>],
-    visits: &mut Visits,
-) -> pss_core::Vector3<S> {
+    visits: &'v mut Visits,
+) -> &'v [u32] {
     visits.begin(layout);
     visits.with_faces(layout);
     visits.visit_vertex(v as u32);
     visits.queue.push(v as u32);
-    let mut sum = pss_core::Vector3::zeros();
+    visits.faces.clear();
     let (mut start, mut end) = (0, 1);
     for ring in 0..k {
         for i in start..end {
             let u = visits.queue[i] as usize;
             for &f in layout.faces(u) {
                 if visits.visit_face(f) {
-                    sum += area[f as usize];
+                    visits.faces.push(f);
                 }
             }
             if ring + 1 < k {
@@ -430,7 +439,7 @@ pub(crate) fn k_ring_face_sum<S: Real>(
             break;
         }
     }
-    sum
+    &visits.faces
 }
 
 #[cfg(test)]
@@ -487,6 +496,11 @@ mod tests {
                 .map(|f| mesh.face_vertices(f).map(|c| c.index()))
                 .collect();
             assert_eq!(faces, expected);
+            assert_eq!(
+                layout.is_border(i),
+                mesh.is_boundary_vertex(v),
+                "vertex {v:?}"
+            );
         }
         let internal = layout.gather(mesh.positions());
         assert_eq!(layout.scatter(&internal), mesh.positions());
@@ -522,7 +536,10 @@ mod tests {
                     .fold(pss_core::Vector3::zeros(), |s, &f| {
                         s + mesh.face_area_vector(f)
                     });
-                assert_eq!(k_ring_face_sum(&layout, i, k, &area, &mut visits), expected);
+                let sum = k_ring_faces(&layout, i, k, &mut visits)
+                    .iter()
+                    .fold(pss_core::Vector3::zeros(), |s, &f| s + area[f as usize]);
+                assert_eq!(sum, expected);
             }
         }
     }

@@ -36,8 +36,8 @@ pub mod surface;
 pub mod volume;
 
 pub use bilateral::{
-    BilateralDenoiser, BilateralParams, Passes, PickedParameters, default_parameters,
-    normal_rings_for, pick_parameters,
+    BilateralDenoiser, BilateralParams, Passes, PickedParameters, VertexNormals,
+    default_parameters, pick_parameters,
 };
 pub use cloud::{CloudDenoiser, CloudParams};
 pub use error::DenoiseError;

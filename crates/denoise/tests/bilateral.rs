@@ -9,7 +9,7 @@ use pss_core::{Point3, Real};
 use pss_denoise::metrics::{SurfaceDistance, normal_error};
 use pss_denoise::{
     BilateralDenoiser, BilateralKernel, BilateralParams, DenoiseError, Smoother, UniformLaplacian,
-    pick_parameters,
+    VertexNormals, pick_parameters,
 };
 
 fn rms_z<S: Real>(p: &[Point3<S>]) -> f64 {
@@ -300,6 +300,73 @@ fn open_border_neither_shrinks_nor_frays() {
     let (_, lap_inward, _, _) = border_change(&mesh, &free.smooth(&mesh).unwrap(), n);
     eprintln!("free-border laplacian: inward {lap_inward:.4}");
     assert!(lap_inward > 0.1, "laplacian inward {lap_inward}");
+    // The noise rule relaxes interior vertices within their tangent planes but not the
+    // border's, which still move along their normals only: no shrinking, no fraying.
+    let rule = BilateralParams::adaptive_from_mesh(&mesh).unwrap();
+    let out = BilateralDenoiser::new(rule).unwrap().smooth(&mesh).unwrap();
+    let (drift, inward, r0, r1) = border_change(&mesh, &out, n);
+    eprintln!(
+        "noise rule border: drift {drift:.4}, inward {inward:.4} (edge 1), roughness {r0:.3} -> {r1:.3}"
+    );
+    assert!(drift < 0.1, "border drift {drift}");
+    assert!(inward.abs() < 0.02, "border moved inwards by {inward}");
+    assert!(r1 < 0.8 * r0, "border roughness {r0} -> {r1}");
+}
+
+#[test]
+fn tangential_relaxation_evens_a_flat_mesh_without_leaving_it() {
+    // A flat grid whose interior vertices are jittered within the plane only: the surface is
+    // exactly the plane, so the filter itself has nothing to do, and the relaxation must even
+    // the vertices out without moving any off the plane or moving the border.
+    let n = 20;
+    let clean = grid::<f64>(n);
+    let mut jittered = clean.positions().to_vec();
+    for (i, p) in jittered.iter_mut().enumerate() {
+        let v = pss_core::mesh::VertexId(i as u32);
+        if !clean.is_boundary_vertex(v) {
+            // A fixed pseudo-random jitter of up to 0.3 edges in x and y.
+            let h = (i as f64 * 12.9898).sin() * 43758.5453;
+            let k = (i as f64 * 78.233).sin() * 12345.678;
+            p.x += 0.3 * (2.0 * (h - h.floor()) - 1.0);
+            p.y += 0.3 * (2.0 * (k - k.floor()) - 1.0);
+        }
+    }
+    let mesh = with_positions(&clean, jittered);
+    // The regular grid is a fixed point of the relaxation (each interior vertex is the
+    // centroid of its symmetric 1-ring), so evening out shows as the RMS distance to it.
+    let spread = |p: &[Point3<f64>]| {
+        let sum: f64 = p
+            .iter()
+            .zip(clean.positions())
+            .map(|(a, b)| (a - b).norm_squared())
+            .sum();
+        (sum / p.len() as f64).sqrt()
+    };
+    let params = BilateralParams {
+        tangential_relaxation: false,
+        ..BilateralParams::new(1.0, 0.3)
+    };
+    let still = BilateralDenoiser::new(params)
+        .unwrap()
+        .smooth(&mesh)
+        .unwrap();
+    assert_eq!(still, mesh.positions(), "a plane is left as it is");
+    let relaxed = BilateralDenoiser::new(BilateralParams {
+        tangential_relaxation: true,
+        ..params
+    })
+    .unwrap()
+    .smooth(&mesh)
+    .unwrap();
+    let (before, after) = (spread(mesh.positions()), spread(&relaxed));
+    eprintln!("RMS distance to the regular grid {before:.4} -> {after:.4}");
+    assert!(after < 0.5 * before, "{before} -> {after}");
+    for (v, (p, q)) in mesh.vertices().zip(mesh.positions().iter().zip(&relaxed)) {
+        assert_eq!(q.z, 0.0, "vertex {v:?} left the plane");
+        if mesh.is_boundary_vertex(v) {
+            assert_eq!(p, q, "border vertex {v:?} moved");
+        }
+    }
 }
 
 #[test]
@@ -388,9 +455,15 @@ fn same_bits_at_one_and_many_threads() {
             .build()
             .unwrap();
         pool.install(|| {
+            // The 2-ring run also takes the noise rule's mean-shift normals and relaxation.
+            let params = if rings == 1 {
+                BilateralParams::from_mesh(&mesh).unwrap()
+            } else {
+                BilateralParams::adaptive_from_mesh(&mesh).unwrap()
+            };
             let params = BilateralParams {
                 normal_rings: rings,
-                ..BilateralParams::from_mesh(&mesh).unwrap()
+                ..params
             };
             BilateralDenoiser::new(params)
                 .unwrap()
@@ -424,26 +497,6 @@ fn k_ring_normals_help_on_very_noisy_data() {
     let (one, two) = (error(1), error(2));
     eprintln!("sphere at 0.7: 1-ring normals {one:.2}°, 2-ring {two:.2}°");
     assert!(two < one, "{two} vs {one}");
-}
-
-#[test]
-fn noise_rule_picks_the_ring_from_the_spread() {
-    // k = ⌈(0.94 r / 0.3)^(2/3)⌉: the 1-ring up to r ≈ 0.32, the 2-ring up to r ≈ 0.9.
-    for (r, k) in [
-        (0.1, 1),
-        (0.29, 1),
-        (0.33, 2),
-        (0.46, 2),
-        (0.61, 2),
-        (0.89, 2),
-        (0.95, 3),
-    ] {
-        assert_eq!(pss_denoise::normal_rings_for(r), k, "r = {r}");
-    }
-    for r in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-        assert_eq!(pss_denoise::normal_rings_for(r), 1, "r = {r}");
-    }
-    assert_eq!(pss_denoise::normal_rings_for(1e9), 16);
 }
 
 #[test]
@@ -497,10 +550,11 @@ fn adaptive_passes_follow_the_noise_and_stop() {
         let expected = rule.sigma_s * passes.spread[t] / passes.spread[0];
         assert!((passes.sigma_s[t] - expected).abs() <= 1e-12 * expected);
     }
-    // With 1-ring normals the first spread is the defaults' statistic, over the same
-    // neighbourhoods with the same normals.
+    // With the defaults' normals (1-ring, area-weighted) the first spread is the defaults'
+    // statistic, over the same neighbourhoods with the same normals.
     let one_ring = BilateralParams {
         normal_rings: 1,
+        normals: VertexNormals::AreaWeighted,
         ..rule
     };
     let (_, first) = BilateralDenoiser::new(one_ring)

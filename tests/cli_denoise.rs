@@ -1,0 +1,125 @@
+//! `pss noise`, `pss denoise` and `pss compare` end to end (thesis chapter 4) on the bundled
+//! fandisk, and their one-line errors. Skipped, with a printed reason, where fandisk is
+//! absent.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn pss(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pss"))
+        .args(args)
+        .output()
+        .expect("the pss binary runs")
+}
+
+/// Runs `pss` and checks that it succeeded; its standard output and standard error.
+fn ok(args: &[&str]) -> (String, String) {
+    let out = pss(args);
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "pss {args:?} failed: {err}");
+    (String::from_utf8(out.stdout).unwrap(), err)
+}
+
+/// The one line `pss` prints on failure.
+fn error_line(args: &[&str]) -> String {
+    let out = pss(args);
+    assert!(!out.status.success(), "pss {args:?}: expected a failure");
+    let err = String::from_utf8(out.stderr).unwrap();
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "pss {args:?}: one line expected, got: {err}"
+    );
+    assert!(lines[0].starts_with("pss: error: "), "{err}");
+    lines[0].to_string()
+}
+
+fn fandisk() -> Option<PathBuf> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/fandisk.off");
+    if path.is_file() {
+        Some(path)
+    } else {
+        println!("skipped: {} is absent", path.display());
+        None
+    }
+}
+
+/// `pss compare --json`'s mean face-normal error, in degrees.
+fn normal_error(denoised: &Path, truth: &Path) -> f64 {
+    let (json, _) = ok(&[
+        "compare",
+        denoised.to_str().unwrap(),
+        truth.to_str().unwrap(),
+        "--json",
+        "--quiet",
+    ]);
+    let value: serde_json::Value = serde_json::from_str(&json).unwrap();
+    value["normal_error_deg"].as_f64().expect("a normal error")
+}
+
+#[test]
+fn the_noise_rule_beats_the_thesis_defaults_and_taubin_on_noisy_fandisk() {
+    let Some(clean) = fandisk() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let noisy = path("noisy.off");
+    ok(&[
+        "noise",
+        clean.to_str().unwrap(),
+        "-o",
+        &noisy,
+        "--sigma",
+        "0.4",
+        "--seed",
+        "2",
+    ]);
+    let run = |name: &str, extra: &[&str]| {
+        let out = path(name);
+        let mut args = vec!["denoise", noisy.as_str(), "-o", out.as_str()];
+        args.extend_from_slice(extra);
+        let (_, err) = ok(&args);
+        (normal_error(Path::new(&out), &clean), err)
+    };
+    let input = normal_error(Path::new(&noisy), &clean);
+    let (defaults, _) = run("defaults.off", &[]);
+    let (rule, said) = run("rule.off", &["--adaptive"]);
+    let (taubin, _) = run("taubin.off", &["--method", "taubin", "--iterations", "60"]);
+    // The same rule, spelled out flag by flag, is the same filter.
+    let (spelled, _) = run(
+        "spelled.off",
+        &["--normal-sigma", "0.5", "--relax", "--adaptive"],
+    );
+    eprintln!(
+        "fandisk at 0.4: noisy {input:.2}°, defaults {defaults:.2}°, rule {rule:.2}°, taubin {taubin:.2}°"
+    );
+    // Measured: 35.18°, 12.31°, 8.87°, 10.14° (the library's fandisk test has the table).
+    assert!(
+        rule < defaults && rule < taubin,
+        "{rule} vs {defaults}, {taubin}"
+    );
+    assert!(rule < 0.3 * input, "{input} -> {rule}");
+    assert_eq!(rule, spelled);
+    assert!(said.contains("mean-shift normals"), "{said}");
+}
+
+#[test]
+fn bad_denoise_parameters_are_one_line_errors() {
+    let Some(clean) = fandisk() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.off");
+    let (input, output) = (clean.to_str().unwrap(), out.to_str().unwrap());
+    for sigma in [
+        "--normal-sigma=0",
+        "--normal-sigma=-1",
+        "--normal-sigma=nan",
+    ] {
+        let line = error_line(&["denoise", input, "-o", output, sigma, "--quiet"]);
+        assert!(line.contains("normal-sigma"), "{line}");
+    }
+    assert!(!out.exists(), "a failed run writes nothing");
+}
