@@ -32,9 +32,9 @@ pub struct BilateralParams<S: Real> {
     /// How the vertex normal is taken from the faces of its ring: the thesis's
     /// area-weighted mean, or their mode found by mean shift (see [`VertexNormals`]).
     pub normals: VertexNormals<S>,
-    /// After each vertex's move along its normal, also move it within its tangent plane to
-    /// the tangential projection of its 1-ring's centroid (see
-    /// [`BilateralDenoiser`]); border vertices get no tangential move.
+    /// After each vertex's move along its normal, also move it within its tangent plane
+    /// towards the tangential projection of its 1-ring's centroid, by a step that follows
+    /// the noise (see [`BilateralDenoiser`]); border vertices get no tangential move.
     pub tangential_relaxation: bool,
     /// Adapt σ_s and the number of passes to the noise that is left (section 4.2.5's
     /// statistic, applied again before every pass): before pass `t ≥ 2` the spread `m_t` —
@@ -123,10 +123,11 @@ impl<S: Real> BilateralParams<S> {
     ///   [`ADAPTIVE_MAX_ITERATIONS`].
     ///
     /// Nothing here looks at a ground truth: the inputs are the mesh's mean edge and the
-    /// spread of its offsets, which a user has. The constants (σ_n, the 15% and the full
-    /// relaxation step) were chosen by looking at the normal error of fandisk and the closed
-    /// bunny at noise 0.2–0.7 × the mean edge (σ_n among 0.3, 0.5, 0.8; relaxation steps
-    /// 0.3, 0.6, 1), so those two meshes are not blind tests of the rule.
+    /// spread of its offsets, which a user has. The constants (σ_n, the 15% and
+    /// [`RELAXATION_NOISE`]) were chosen by looking at the normal error of
+    /// fandisk and the closed bunny at noise 0.2–0.7 × the mean edge (σ_n among 0.3, 0.5,
+    /// 0.8; fixed relaxation steps 0.3, 0.6 and 1, and steps scaled to the noise) and at the
+    /// features of the scan `bun000`, so those meshes are not blind tests of the rule.
     pub fn adaptive_from_mesh(mesh: &HalfEdgeMesh<S>) -> Result<Self, DenoiseError> {
         Ok(Self::from_mesh(mesh)?.with_noise_rule())
     }
@@ -322,8 +323,9 @@ fn neighbourhood_spread<S: Real>(
 ///    ([`BilateralKernel::offset`], Eqs. 4.1–4.2; the sign is discussed there);
 /// 4. with [`tangential_relaxation`](BilateralParams::tangential_relaxation), an interior
 ///    vertex also moves by the part of its umbrella vector (1-ring centroid − `v`) that is
-///    tangent to `n` — a move within the tangent plane that evens the vertices out and
-///    removes the sideways drift of moves along tilted normals;
+///    tangent to `n`, times `min(1, (σ_s/σ_c) / `[`RELAXATION_NOISE`]`)` — a move within the
+///    tangent plane that evens the vertices out and removes the sideways drift of moves
+///    along tilted normals, as strong as the noise that causes the drift;
 ///
 /// then, on a closed mesh with [`preserve_volume`](BilateralParams::preserve_volume), the
 /// enclosed volume is restored ([`crate::volume`]). Boundaries need no special case (section
@@ -478,6 +480,7 @@ impl<S: Real> BilateralDenoiser<S> {
         let limit = self.kernel.radius() * self.kernel.radius();
         let normals = &work.normals;
         let relax = self.params.tangential_relaxation;
+        let step = relaxation_step(kernel);
         let update = |i: usize, near: &[u32]| {
             let (p, n) = (positions[i], normals[i]);
             let mut acc = Accumulator::new();
@@ -491,7 +494,7 @@ impl<S: Real> BilateralDenoiser<S> {
             // A vertex without a normal has offsets of zero and stays.
             let moved = p + n * acc.offset();
             if relax && !layout.is_border(i) {
-                moved + tangential_relaxation(layout.ring(i), positions, &p, &n)
+                moved + tangential_relaxation(layout.ring(i), positions, &p, &n) * step
             } else {
                 moved
             }
@@ -522,6 +525,22 @@ impl<S: Real> BilateralDenoiser<S> {
             });
         }
     }
+}
+
+/// The noise, as σ_s / σ_c, from which [`relaxation_step`] relaxes fully: at 0.3 the noise
+/// tilts area-weighted 1-ring normals by about 17° (a tilt of about 0.94 σ_s/σ_c radians:
+/// the area vectors of the ring's faces turn by the noise's height differences across
+/// them), and a move along them drifts sideways by a tenth of an edge or more.
+pub const RELAXATION_NOISE: f64 = 0.3;
+
+/// The fraction of the tangential umbrella vector that a pass with `kernel` adds:
+/// `min(1, (σ_s/σ_c) / RELAXATION_NOISE)`. The sideways drift that relaxation undoes grows
+/// with the noise (the move along the normal times the normal's tilt), while on a mesh
+/// that is nearly clean relaxing only slides the vertices along the surface, so the step
+/// follows the noise that the pass's σ_s measures.
+fn relaxation_step<S: Real>(kernel: &BilateralKernel<S>) -> S {
+    let r = (kernel.sigma_s() / kernel.sigma_c()).as_f64() / RELAXATION_NOISE;
+    S::of_f64(r.min(1.0))
 }
 
 /// The tangential part of the umbrella vector of a vertex at `p` with unit normal `n` and

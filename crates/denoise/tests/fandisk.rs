@@ -176,7 +176,7 @@ fn bilateral_against_the_baselines_on_fandisk() {
         // baseline at every level — each baseline at the fixed setting of the CLI and the
         // peer script, and the Laplacian and the MLS projection even at their best setting
         // for this very mesh, picked against the ground truth (measured with the rule:
-        // 5.99°, 8.87°, 11.74°; best Laplacian 8.21°, 10.44°, 12.34°; Taubin at 60 pairs 8.30°,
+        // 5.65°, 8.87°, 11.72°; best Laplacian 8.21°, 10.44°, 12.34°; Taubin at 60 pairs 8.30°,
         // 10.14°, 12.97°).
         assert!(
             rule < row.laplacian.best && rule < row.laplacian.fixed && rule < row.taubin.fixed,
@@ -187,7 +187,7 @@ fn bilateral_against_the_baselines_on_fandisk() {
         );
         // Taubin's filter at its best iteration count is beaten at 0.2 and 0.4 (8.06° and
         // 10.04°); at 0.7 its best, 11.71° after the iteration count that the ground truth
-        // picks, is 0.03° ahead of the rule, so that comparison is recorded, not asserted.
+        // picks, is 0.01° ahead of the rule, so that comparison is recorded, not asserted.
         if sigma <= 0.4 {
             assert!(
                 rule < row.taubin.best,
@@ -215,8 +215,8 @@ fn bilateral_against_the_baselines_on_the_closed_bunny() {
         let row = compare_at(&clean, sigma, seed, false);
         assert!(row.rule < 0.75 * row.noisy, "{sigma}");
         // The rule, set on nothing but the noisy mesh, improves on the fixed defaults at
-        // every level (measured: 3.91° against 4.45° at 0.2, 4.66° against 10.3° at 0.4,
-        // 6.66° against 25.1° at 0.7), and on Taubin's filter at the fixed 60 pairs at 0.4
+        // every level (measured: 4.22° against 4.45° at 0.2, 4.86° against 10.3° at 0.4,
+        // 7.28° against 25.1° at 0.7), and on Taubin's filter at the fixed 60 pairs at 0.4
         // and 0.7 (6.24°, 10.59°).
         assert!(
             row.rule < row.defaults,

@@ -1,7 +1,8 @@
 //! A real range scan before and after (thesis section 4.3: "for every scanned model that we
 //! denoised, the normals were computed using the 1-ring"): the Stanford bunny's first scan,
 //! `bun000_meshed.ply`, an open mesh with holes and four bow-tie vertices, repaired by
-//! [`HalfEdgeMesh::from_polygons_repaired`] and denoised with the default parameters.
+//! [`HalfEdgeMesh::from_polygons_repaired`] and denoised with the default parameters, and
+//! with the noise rule ([`BilateralParams::adaptive_from_mesh`]).
 //!
 //! What is checked, and printed:
 //!
@@ -145,8 +146,30 @@ fn scan_features_survive_while_noise_drops() {
         &loaded.model.faces,
     )
     .expect("repairable");
+    eprintln!(
+        "bun000: {} vertices ({} split bow-ties), {} faces",
+        mesh.vertex_count(),
+        report.split_vertices.len(),
+        mesh.face_count()
+    );
+    // The thesis's defaults, and the noise rule (mean-shift normals, tangential relaxation
+    // of the interior as strong as the noise, adaptive passes), under the same checks.
+    // Measured: the defaults keep 95% of the feature curvature, the rule 79%: its
+    // relaxation (a third of a full step at this scan's noise, σ_s/σ_c ≈ 0.1) slides
+    // vertices along the surface, and the top-5% vertices, picked where the input's
+    // curvature peaks, then sit off the peaks. The uniform Laplacian keeps 77%.
+    check(&mesh, BilateralParams::from_mesh(&mesh).unwrap(), 0.85);
+    check(
+        &mesh,
+        BilateralParams::adaptive_from_mesh(&mesh).unwrap(),
+        0.75,
+    );
+}
+
+/// Denoises `mesh` with `params` and checks the noise, the features (at least `kept` of
+/// the feature curvature) and the border.
+fn check(mesh: &HalfEdgeMesh<f64>, params: BilateralParams<f64>, kept: f64) {
     let edge = mesh.mean_edge_length();
-    let params = BilateralParams::from_mesh(&mesh).unwrap();
     let t = std::time::Instant::now();
     let out = BilateralDenoiser::new(params)
         .unwrap()
@@ -154,10 +177,7 @@ fn scan_features_survive_while_noise_drops() {
         .unwrap();
     let seconds = t.elapsed().as_secs_f64();
     eprintln!(
-        "bun000: {} vertices ({} split bow-ties), {} faces, mean edge {edge:.5}; {} in {seconds:.2} s",
-        mesh.vertex_count(),
-        report.split_vertices.len(),
-        mesh.face_count(),
+        "mean edge {edge:.5}; {} in {seconds:.2} s",
         BilateralDenoiser::new(params).unwrap().name(),
     );
 
@@ -211,14 +231,15 @@ fn scan_features_survive_while_noise_drops() {
         assert!(s < sharp_out, "laplacian {s} vs bilateral {sharp_out}");
     }
 
-    // Measured: roughness 47% of the input's, feature curvature 95%, the border moved 0.08
-    // edges (along the normals) and 0.008 edges inwards.
+    // Measured with the defaults (the rule): roughness 47% (54%) of the input's, feature
+    // curvature 95% (79%), the border moved 0.08 (0.07) edges, along the normals, and 0.008
+    // (0.006) edges inwards.
     assert!(
         rough_out < 0.6 * rough_in,
         "roughness {rough_in} -> {rough_out}"
     );
     assert!(
-        sharp_out > 0.85 * sharp_in,
+        sharp_out > kept * sharp_in,
         "feature curvature {sharp_in} -> {sharp_out}"
     );
     assert!(
