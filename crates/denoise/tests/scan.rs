@@ -173,7 +173,7 @@ fn check(mesh: &HalfEdgeMesh<f64>, params: BilateralParams<f64>, kept: f64) {
     let t = std::time::Instant::now();
     let out = BilateralDenoiser::new(params)
         .unwrap()
-        .smooth(&mesh)
+        .smooth(mesh)
         .unwrap();
     let seconds = t.elapsed().as_secs_f64();
     eprintln!(
@@ -182,7 +182,7 @@ fn check(mesh: &HalfEdgeMesh<f64>, params: BilateralParams<f64>, kept: f64) {
     );
 
     let radius = 3.0 * edge;
-    let curvature_in = feature_curvature(&mesh, radius);
+    let curvature_in = feature_curvature(mesh, radius);
     // The vertices ranked by the input's feature curvature: the top 5% are the features,
     // the lowest 80% of the interior the flat part.
     let mut ranked: Vec<usize> = (0..mesh.vertex_count())
@@ -197,7 +197,7 @@ fn check(mesh: &HalfEdgeMesh<f64>, params: BilateralParams<f64>, kept: f64) {
     let flat = &ranked[ranked.len() / 5..];
 
     let measure = |positions: &[Point3<f64>]| {
-        let m = with_positions(&mesh, positions.to_vec());
+        let m = with_positions(mesh, positions.to_vec());
         (
             rms_at(&ring_plane_distance(&m), flat),
             mean_at(&feature_curvature(&m, radius), sharp),
@@ -205,7 +205,7 @@ fn check(mesh: &HalfEdgeMesh<f64>, params: BilateralParams<f64>, kept: f64) {
     };
     let (rough_in, sharp_in) = measure(mesh.positions());
     let (rough_out, sharp_out) = measure(&out);
-    let (moved, inward) = border_motion(&mesh, &out);
+    let (moved, inward) = border_motion(mesh, &out);
     eprintln!(
         "roughness (flat 80%): {rough_in:.3e} -> {rough_out:.3e} ({:.0}%); feature curvature (top 5%): {sharp_in:.2} -> {sharp_out:.2} ({:.0}%); border moved {:.3} edges, inwards {:+.4} edges",
         100.0 * rough_out / rough_in,
@@ -216,11 +216,11 @@ fn check(mesh: &HalfEdgeMesh<f64>, params: BilateralParams<f64>, kept: f64) {
     // For scale: the uniform Laplacian with as many iterations as it needs to reach the same
     // roughness (up to 10), and what it leaves of the features and the border.
     let laplacian = (1..=10)
-        .map(|it| (it, UniformLaplacian::new(it).smooth(&mesh).unwrap()))
+        .map(|it| (it, UniformLaplacian::new(it).smooth(mesh).unwrap()))
         .find(|(_, p)| measure(p).0 <= rough_out);
     if let Some((it, p)) = laplacian {
         let (r, s) = measure(&p);
-        let (m, i) = border_motion(&mesh, &p);
+        let (m, i) = border_motion(mesh, &p);
         eprintln!(
             "laplacian ({it} it): roughness {r:.3e}; feature curvature {s:.2} ({:.0}%); border moved {:.3} edges, inwards {:+.4}",
             100.0 * s / sharp_in,
