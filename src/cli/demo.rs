@@ -86,7 +86,8 @@ pub fn run(output: &Path, data: Option<&Path>, quiet: bool) -> Result<(), String
     );
     let denoising = denoise::demo_stage(&fandisk, output, quiet)?;
     println!(
-        "denoising: normal error {:.2} deg -> {:.2} deg, volume change {}, {:.3} s",
+        "denoising: {}: normal error {:.2} deg -> {:.2} deg, volume change {}, {:.3} s",
+        denoising.method,
         denoising.noisy_normal_error_deg,
         denoising.denoised_normal_error_deg,
         denoising

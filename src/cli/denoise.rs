@@ -294,6 +294,8 @@ pub struct DemoStage {
     pub noise_sigma: f64,
     /// The seed.
     pub seed: u64,
+    /// The filter, as [`Smoother::name`] gives it.
+    pub method: String,
     /// Mean face-normal error of the noisy mesh, degrees.
     pub noisy_normal_error_deg: f64,
     /// Mean face-normal error after denoising, degrees.
@@ -307,7 +309,8 @@ pub struct DemoStage {
 }
 
 /// The demo's denoising stage: adds the protocol's noise (0.4 × mean edge along the
-/// normals, seed 1) to the mesh in `input`, denoises it with the defaults, writes
+/// normals, seed 1) to the mesh in `input`, denoises it with the noise rule
+/// ([`BilateralParams::adaptive_from_mesh`], the setting for noise this large), writes
 /// `noisy.ply` and `denoised.ply` into `output_dir`, and measures both against the input.
 pub fn demo_stage(input: &Path, output_dir: &Path, quiet: bool) -> Result<DemoStage, String> {
     let loaded = progress::read::<f64>(input, quiet).map_err(|e| e.to_string())?;
@@ -328,11 +331,10 @@ pub fn demo_stage(input: &Path, output_dir: &Path, quiet: bool) -> Result<DemoSt
     noisy
         .set_positions(noisy_positions)
         .map_err(|e| e.to_string())?;
-    let params = BilateralParams::from_mesh(&noisy).map_err(|e| e.to_string())?;
+    let params = BilateralParams::adaptive_from_mesh(&noisy).map_err(|e| e.to_string())?;
+    let denoiser = BilateralDenoiser::new(params).map_err(|e| e.to_string())?;
     let start = Instant::now();
-    let denoised = BilateralDenoiser::new(params)
-        .and_then(|d| d.smooth(&noisy))
-        .map_err(|e| e.to_string())?;
+    let denoised = denoiser.smooth(&noisy).map_err(|e| e.to_string())?;
     let seconds = start.elapsed().as_secs_f64();
     let mut out = clean.clone();
     out.set_positions(denoised).map_err(|e| e.to_string())?;
@@ -354,6 +356,7 @@ pub fn demo_stage(input: &Path, output_dir: &Path, quiet: bool) -> Result<DemoSt
         model: input.display().to_string(),
         noise_sigma: noise.sigma,
         seed: noise.seed,
+        method: denoiser.name(),
         noisy_normal_error_deg: before.normal_error_deg.unwrap_or(f64::NAN),
         denoised_normal_error_deg: after.normal_error_deg.unwrap_or(f64::NAN),
         denoised_mean_distance_rel: after.distance.mean / after.truth_diagonal,
