@@ -1,14 +1,10 @@
 //! The `pss` binary end to end: `info`, `convert`, and one-line errors.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn pss(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pss"))
-        .args(args)
-        .output()
-        .expect("the pss binary runs")
-}
+use common::*;
+
+use std::path::{Path, PathBuf};
 
 fn shared(rel: &str) -> Option<PathBuf> {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -22,12 +18,6 @@ fn shared(rel: &str) -> Option<PathBuf> {
     }
 }
 
-fn bundled(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("data")
-        .join(name)
-}
-
 fn info_json(path: &Path) -> serde_json::Value {
     let out = pss(&["info", "--json", path.to_str().unwrap()]);
     assert!(
@@ -36,16 +26,6 @@ fn info_json(path: &Path) -> serde_json::Value {
         String::from_utf8_lossy(&out.stderr)
     );
     serde_json::from_slice(&out.stdout).expect("info --json prints JSON")
-}
-
-/// The one line `pss` prints on failure.
-fn error_line(out: &Output) -> String {
-    assert!(!out.status.success(), "expected a failure");
-    let err = String::from_utf8(out.stderr.clone()).unwrap();
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(lines.len(), 1, "one line expected, got: {err}");
-    assert!(lines[0].starts_with("pss: error: "), "{err}");
-    lines[0].to_string()
 }
 
 #[test]
@@ -173,7 +153,7 @@ fn convert_round_trips_through_every_writable_format() {
 fn errors_are_one_line_and_leave_outputs_alone() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("nothing.ply");
-    let line = error_line(&pss(&["info", missing.to_str().unwrap()]));
+    let line = one_error_line(&pss(&["info", missing.to_str().unwrap()]));
     assert!(line.contains("nothing.ply"), "{line}");
 
     // A PLY whose header promises more vertices than the file holds.
@@ -183,7 +163,7 @@ fn errors_are_one_line_and_leave_outputs_alone() {
         "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 0 0\n",
     )
     .unwrap();
-    let line = error_line(&pss(&["info", lying.to_str().unwrap()]));
+    let line = one_error_line(&pss(&["info", lying.to_str().unwrap()]));
     assert!(
         line.contains("lying.ply") && line.contains("line"),
         "{line}"
@@ -192,7 +172,7 @@ fn errors_are_one_line_and_leave_outputs_alone() {
     // A failed conversion leaves the file already at the output path as it was.
     let good = dir.path().join("good.ply");
     std::fs::write(&good, b"precious").unwrap();
-    error_line(&pss(&[
+    one_error_line(&pss(&[
         "convert",
         lying.to_str().unwrap(),
         "-o",
@@ -200,7 +180,7 @@ fn errors_are_one_line_and_leave_outputs_alone() {
     ]));
     assert_eq!(std::fs::read(&good).unwrap(), b"precious");
 
-    let line = error_line(&pss(&[
+    let line = one_error_line(&pss(&[
         "convert",
         bundled("fandisk.off").to_str().unwrap(),
         "-o",

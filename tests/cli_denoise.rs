@@ -2,38 +2,11 @@
 //! fandisk, and their one-line errors. Skipped, with a printed reason, where fandisk is
 //! absent.
 
+mod common;
+
+use common::*;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn pss(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pss"))
-        .args(args)
-        .output()
-        .expect("the pss binary runs")
-}
-
-/// Runs `pss` and checks that it succeeded; its standard output and standard error.
-fn ok(args: &[&str]) -> (String, String) {
-    let out = pss(args);
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(out.status.success(), "pss {args:?} failed: {err}");
-    (String::from_utf8(out.stdout).unwrap(), err)
-}
-
-/// The one line `pss` prints on failure.
-fn error_line(args: &[&str]) -> String {
-    let out = pss(args);
-    assert!(!out.status.success(), "pss {args:?}: expected a failure");
-    let err = String::from_utf8(out.stderr).unwrap();
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(
-        lines.len(),
-        1,
-        "pss {args:?}: one line expected, got: {err}"
-    );
-    assert!(lines[0].starts_with("pss: error: "), "{err}");
-    lines[0].to_string()
-}
 
 fn fandisk() -> Option<PathBuf> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/fandisk.off");
@@ -47,7 +20,7 @@ fn fandisk() -> Option<PathBuf> {
 
 /// `pss compare --json`'s mean face-normal error, in degrees.
 fn normal_error(denoised: &Path, truth: &Path) -> f64 {
-    let (json, _) = ok(&[
+    let json = stdout_of(&[
         "compare",
         denoised.to_str().unwrap(),
         truth.to_str().unwrap(),
@@ -66,7 +39,7 @@ fn the_noise_rule_beats_the_thesis_defaults_and_taubin_on_noisy_fandisk() {
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
     let noisy = path("noisy.off");
-    ok(&[
+    succeed(&[
         "noise",
         clean.to_str().unwrap(),
         "-o",
@@ -80,7 +53,7 @@ fn the_noise_rule_beats_the_thesis_defaults_and_taubin_on_noisy_fandisk() {
         let out = path(name);
         let mut args = vec!["denoise", noisy.as_str(), "-o", out.as_str()];
         args.extend_from_slice(extra);
-        let (_, err) = ok(&args);
+        let err = stderr_of(&args);
         (normal_error(Path::new(&out), &clean), err)
     };
     let input = normal_error(Path::new(&noisy), &clean);
@@ -118,7 +91,7 @@ fn bad_denoise_parameters_are_one_line_errors() {
         "--normal-sigma=-1",
         "--normal-sigma=nan",
     ] {
-        let line = error_line(&["denoise", input, "-o", output, sigma, "--quiet"]);
+        let line = fails_with_one_line(&["denoise", input, "-o", output, sigma, "--quiet"]);
         assert!(line.contains("normal-sigma"), "{line}");
     }
     assert!(!out.exists(), "a failed run writes nothing");

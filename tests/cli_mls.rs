@@ -2,8 +2,11 @@
 //! subsample of the bundled bunny (every 30th point of `data/bunny.ply`, 1,199 points, so
 //! that the debug build runs the thesis solver on it in seconds), and their one-line errors.
 
+mod common;
+
+use common::*;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use pss_core::PointCloud;
 use pss_io::{Model, WriteOptions};
@@ -13,31 +16,6 @@ const STRIDE: usize = 30;
 
 /// The bunny's bounding box diagonal, about.
 const DIAGONAL: f64 = 0.25;
-
-fn pss(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pss"))
-        .args(args)
-        .output()
-        .expect("the pss binary runs")
-}
-
-/// Runs `pss` and checks that it succeeded.
-fn ok(args: &[&str]) -> String {
-    let out = pss(args);
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(out.status.success(), "pss {args:?} failed: {err}");
-    err
-}
-
-/// The one line `pss` prints on failure.
-fn error_line(out: &Output) -> String {
-    assert!(!out.status.success(), "expected a failure");
-    let err = String::from_utf8(out.stderr.clone()).unwrap();
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(lines.len(), 1, "one line expected, got: {err}");
-    assert!(lines[0].starts_with("pss: error: "), "{err}");
-    lines[0].to_string()
-}
 
 /// The bundled bunny, or the decimated one from the shared data where it is absent.
 fn bunny() -> Option<PathBuf> {
@@ -79,7 +57,7 @@ fn project_writes_unit_normals_and_curvature() {
         return;
     };
     let out = dir.path().join("out.ply");
-    let err = ok(&["project", s(&input), "-o", s(&out), "--curvature"]);
+    let err = stderr_of(&["project", s(&input), "-o", s(&out), "--curvature"]);
     // The default h is said, with where it came from.
     assert!(
         err.contains("h = ") && err.contains("mean spacing"),
@@ -111,7 +89,7 @@ fn project_writes_unit_normals_and_curvature() {
     // The fast frame gives the same bits at any thread count; the other weights run.
     let fixed = |threads: &str, name: &str| {
         let path = dir.path().join(name);
-        ok(&[
+        stderr_of(&[
             "project",
             s(&input),
             "-o",
@@ -140,7 +118,7 @@ fn project_writes_unit_normals_and_curvature() {
             "1",
             "-q",
         ];
-        ok(&args);
+        stderr_of(&args);
         assert_eq!(read(&other).len(), before.len());
     }
 }
@@ -167,7 +145,7 @@ fn project_onto_another_point_set() {
     };
     let queries = subsample(dir.path(), "queries.xyz", 2 * STRIDE, 7).unwrap();
     let out = dir.path().join("onto.xyz");
-    let err = ok(&[
+    let err = stderr_of(&[
         "project",
         s(&queries),
         "--onto",
@@ -202,7 +180,7 @@ fn normals_are_estimated_and_oriented() {
         return;
     };
     let out = dir.path().join("normals.ply");
-    let err = ok(&["normals", s(&input), "-o", s(&out), "--k", "12"]);
+    let err = stderr_of(&["normals", s(&input), "-o", s(&out), "--k", "12"]);
     assert!(
         err.contains("h = ") && err.contains("connected part"),
         "{err}"
@@ -213,7 +191,7 @@ fn normals_are_estimated_and_oriented() {
     assert!(normals.iter().all(|n| (n.norm() - 1.0).abs() < 1e-5));
     // They agree in sign with the MLS normals of `pss project` but for a few points.
     let projected = dir.path().join("projected.ply");
-    ok(&[
+    stderr_of(&[
         "project",
         s(&input),
         "-o",
@@ -242,7 +220,7 @@ fn curvature_with_colours() {
         return;
     };
     let out = dir.path().join("curv.ply");
-    let err = ok(&["curvature", s(&input), "-o", s(&out), "--colors"]);
+    let err = stderr_of(&["curvature", s(&input), "-o", s(&out), "--colors"]);
     assert!(err.contains("percentile"), "{err}");
     let before = read(&input);
     let cloud = read(&out);
@@ -263,7 +241,7 @@ fn bad_input_is_one_line_and_non_zero() {
     let out = dir.path().join("out.ply");
     let missing = dir.path().join("missing.ply");
     for cmd in ["project", "normals", "curvature"] {
-        let line = error_line(&pss(&[cmd, s(&missing), "-o", s(&out)]));
+        let line = one_error_line(&pss(&[cmd, s(&missing), "-o", s(&out)]));
         assert!(line.contains("missing.ply"), "{line}");
     }
     let garbage = dir.path().join("garbage.ply");
@@ -272,14 +250,14 @@ fn bad_input_is_one_line_and_non_zero() {
         b"ply\nformat ascii 1.0\nelement vertex 3\nend_header\n1 2\n",
     )
     .unwrap();
-    error_line(&pss(&["project", s(&garbage), "-o", s(&out)]));
+    one_error_line(&pss(&["project", s(&garbage), "-o", s(&out)]));
     let one = dir.path().join("one.xyz");
     std::fs::write(&one, b"0 0 0\n").unwrap();
-    let line = error_line(&pss(&["project", s(&one), "-o", s(&out)]));
+    let line = one_error_line(&pss(&["project", s(&one), "-o", s(&out)]));
     assert!(line.contains("--h"), "{line}");
-    let line = error_line(&pss(&["project", s(&one), "-o", s(&out), "--h=-1"]));
+    let line = one_error_line(&pss(&["project", s(&one), "-o", s(&out), "--h=-1"]));
     assert!(line.contains("--h"), "{line}");
-    let line = error_line(&pss(&["normals", s(&one), "-o", s(&out), "--k", "0"]));
+    let line = one_error_line(&pss(&["normals", s(&one), "-o", s(&out), "--k", "0"]));
     assert!(line.contains("--k"), "{line}");
     assert!(!out.exists());
 }

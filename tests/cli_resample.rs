@@ -3,44 +3,17 @@
 //! `data/bunny.ply`, 5,136 points), and their one-line errors. Skipped, with a printed
 //! reason, where the bunny is absent.
 
+mod common;
+
+use common::*;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use pss_core::PointCloud;
 use pss_io::{Model, WriteOptions};
 
 /// Every this many points of the bunny are used.
 const STRIDE: usize = 7;
-
-fn pss(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pss"))
-        .args(args)
-        .output()
-        .expect("the pss binary runs")
-}
-
-/// Runs `pss` and checks that it succeeded; its standard output.
-fn ok(args: &[&str]) -> String {
-    let out = pss(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "pss {args:?} failed: {err}");
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// The one line `pss` prints on failure.
-fn error_line(args: &[&str]) -> String {
-    let out = pss(args);
-    assert!(!out.status.success(), "pss {args:?}: expected a failure");
-    let err = String::from_utf8(out.stderr).unwrap();
-    let lines: Vec<&str> = err.lines().collect();
-    assert_eq!(
-        lines.len(),
-        1,
-        "pss {args:?}: one line expected, got: {err}"
-    );
-    assert!(lines[0].starts_with("pss: error: "), "{err}");
-    lines[0].to_string()
-}
 
 /// Every [`STRIDE`]-th point of the bunny, written as a point set in `dir`.
 fn bunny_subset(dir: &Path) -> Option<PathBuf> {
@@ -76,7 +49,7 @@ fn downsample_upsample_distance() {
 
     // Down-sampling to a count, with the contributions as colours.
     let down = dir.path().join("down.ply");
-    ok(&[
+    stdout_of(&[
         "downsample",
         s(&input),
         "-o",
@@ -90,24 +63,24 @@ fn downsample_upsample_distance() {
     assert_eq!(reduced.colors().map(<[_]>::len), Some(2000));
     // Without --colors, none.
     let plain = dir.path().join("plain.ply");
-    ok(&["downsample", s(&input), "-o", s(&plain), "--count", "2000"]);
+    stdout_of(&["downsample", s(&input), "-o", s(&plain), "--count", "2000"]);
     assert!(read(&plain).colors().is_none());
 
     // Up-sampling the reduced set back: more points, the input first.
     let up = dir.path().join("up.ply");
-    ok(&["upsample", s(&down), "-o", s(&up), "--spacing", "0.003"]);
+    stdout_of(&["upsample", s(&down), "-o", s(&up), "--spacing", "0.003"]);
     let grown = read(&up);
     assert!(grown.len() > 4000, "{} points", grown.len());
     assert_eq!(&grown.positions()[..2000], reduced.positions());
 
     // A surface's distance to itself is about zero.
-    let json = ok(&["distance", s(&input), s(&input), "--json"]);
+    let json = stdout_of(&["distance", s(&input), s(&input), "--json"]);
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     let max = v["max_relative"].as_f64().unwrap();
     assert!(max < 1e-6, "{json}");
     assert!(v["samples"].as_u64().unwrap() > 0, "{json}");
     // And the reduced set is near the input.
-    let json = ok(&["distance", s(&input), s(&down), "--json"]);
+    let json = stdout_of(&["distance", s(&input), s(&down), "--json"]);
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     let mean = v["mean_relative"].as_f64().unwrap();
     assert!(mean > 0.0 && mean < 1e-2, "{json}");
@@ -117,7 +90,7 @@ fn downsample_upsample_distance() {
     // default otherwise) and with a seed of its own, stays below it.
     let bounded = dir.path().join("bounded.ply");
     let radius = "0.01";
-    ok(&[
+    stdout_of(&[
         "downsample",
         s(&input),
         "-o",
@@ -131,7 +104,7 @@ fn downsample_upsample_distance() {
     let kept = read(&bounded);
     assert!(kept.len() < n, "{} of {n} kept", kept.len());
     assert_eq!(kept.colors().map(<[_]>::len), Some(kept.len()));
-    let json = ok(&[
+    let json = stdout_of(&[
         "distance",
         s(&input),
         s(&bounded),
@@ -153,14 +126,14 @@ fn bad_arguments_are_one_line_errors() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.ply");
     let missing = dir.path().join("missing.ply");
-    error_line(&["downsample", s(&missing), "-o", s(&out), "--count", "10"]);
-    error_line(&["upsample", s(&missing), "-o", s(&out), "--spacing", "0.01"]);
-    error_line(&["distance", s(&missing), s(&missing)]);
+    fails_with_one_line(&["downsample", s(&missing), "-o", s(&out), "--count", "10"]);
+    fails_with_one_line(&["upsample", s(&missing), "-o", s(&out), "--spacing", "0.01"]);
+    fails_with_one_line(&["distance", s(&missing), s(&missing)]);
     let Some(input) = bunny_subset(dir.path()) else {
         return;
     };
-    error_line(&["upsample", s(&input), "-o", s(&out), "--spacing=-1"]);
-    error_line(&[
+    fails_with_one_line(&["upsample", s(&input), "-o", s(&out), "--spacing=-1"]);
+    fails_with_one_line(&[
         "upsample",
         s(&input),
         "-o",
@@ -170,8 +143,8 @@ fn bad_arguments_are_one_line_errors() {
         "--neighbours",
         "2",
     ]);
-    error_line(&["downsample", s(&input), "-o", s(&out), "--count", "0"]);
-    error_line(&[
+    fails_with_one_line(&["downsample", s(&input), "-o", s(&out), "--count", "0"]);
+    fails_with_one_line(&[
         "downsample",
         s(&input),
         "-o",
@@ -179,6 +152,6 @@ fn bad_arguments_are_one_line_errors() {
         "--count",
         "99999999",
     ]);
-    error_line(&["downsample", s(&input), "-o", s(&out), "--error=-0.5"]);
+    fails_with_one_line(&["downsample", s(&input), "-o", s(&out), "--error=-0.5"]);
     assert!(!out.exists(), "nothing is written on failure");
 }
