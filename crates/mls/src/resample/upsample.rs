@@ -45,6 +45,8 @@ pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-6;
 /// so that results depend on the seed only, not on the thread count.
 const BATCH: usize = 64;
 
+const MAX_PREDICTING_RATIO: f64 = 0.25;
+
 /// Most projections of one inserted point while it settles (see [`settle`]).
 const MAX_SETTLE_STEPS: usize = 12;
 
@@ -254,17 +256,25 @@ where
     let k = options.neighbours;
     // Rounds (see the bounds above): at most one more than the insertions.
     // The largest empty circle of each input point in the input alone.
-    let input_circle: Vec<f64> = (0..n)
+    let input_circle: Vec<Option<EmptyCircle>> = (0..n)
         .into_par_iter()
         .map_init(Work::default, |w, c| {
-            if set.models[c].is_none() {
-                return 0.0;
-            }
-            set.circle(&dynamic, c, k, w).0.map_or(0.0, |e| e.radius)
+            set.models[c]
+                .is_some()
+                .then(|| set.circle(&dynamic, c, k, w).0)
+                .flatten()
         })
         .collect();
+    // Input points whose input hole lies inside the trust disc of a refinement that
+    // inserted all its centres: the hole is filled, the first round's rule need not refine
+    // it again.
+    let mut filled = vec![false; n];
     let mut first_round = true;
+    let mut tm = [0f64;6]; let mut cnt=[0usize;8];
+    let t0 = std::time::Instant::now();
+    let _ = &t0;
     'rounds: loop {
+        cnt[0]+=1;
         let round_start = out.len();
         // Each batch retires at least its first pick; no point joins `active` in a round.
         while !active.is_empty() {
@@ -280,6 +290,7 @@ where
                 active.swap(t, j);
             }
             steps += b;
+            let tt = std::time::Instant::now();
             let judged: Vec<(Option<EmptyCircle>, f64)> = active[..b]
                 .par_iter()
                 .map_init(Work::default, |w, &c| set.circle(&dynamic, c, k, w))
@@ -294,10 +305,9 @@ where
                 // In the first round an input point refines the hole the input leaves about
                 // it even when its own circle is within the bound (its k nearest may all lie
                 // on one side).
-                let hole = if first_round && c < n {
-                    input_circle[c]
-                } else {
-                    0.0
+                let hole = match input_circle.get(c) {
+                    Some(Some(e)) if first_round && !filled[c] => e.radius,
+                    _ => 0.0,
                 };
                 if circle.is_none() {
                     set.judged[c] = Judged::Within { reach };
@@ -316,6 +326,8 @@ where
                     retire.push(t);
                 }
             }
+            tm[0]+=tt.elapsed().as_secs_f64(); let tt = std::time::Instant::now();
+            cnt[1]+=b; cnt[2]+=kept.len();
             // Refine in parallel, then project every centre in parallel.
             let refined: Vec<Vec<nalgebra::Point3<f64>>> = kept
                 .par_iter()
@@ -323,6 +335,8 @@ where
                     set.refine(&dynamic, pick, bound, w)
                 })
                 .collect();
+            tm[1]+=tt.elapsed().as_secs_f64(); let tt = std::time::Instant::now();
+            cnt[3]+=refined.iter().map(|r| r.len()).sum::<usize>();
             // Each lifted centre, and for a pick's own circle's centre the centre on the plane,
             // from which it settles where it does not settle from the lifted point.
             let starts: Vec<(nalgebra::Point3<f64>, Option<EmptyCircle>)> = kept
@@ -356,14 +370,17 @@ where
                 })
                 .collect::<Vec<_>>()
                 .into_iter();
+            tm[2]+=tt.elapsed().as_secs_f64(); let tt = std::time::Instant::now();
             let patches: Vec<Vec<Option<Projection<S>>>> = refined
                 .iter()
                 .map(|centres| centres.iter().map(|_| projected.next().flatten()).collect())
                 .collect();
             // Apply in draw order.
-            for (pick, patch) in kept.iter().zip(patches) {
+            for ((pick, patch), centres) in kept.iter().zip(patches).zip(&refined) {
                 let c = pick.point;
                 let pc = set.positions[c];
+                let whole = centres.len() < MAX_REFINED && patch.iter().all(Option::is_some);
+                let before = failed;
                 for (i, projection) in patch.into_iter().enumerate() {
                     let own = pick.circle.filter(|_| i == 0);
                     let accepted = projection.filter(|p| {
@@ -401,7 +418,18 @@ where
                         break 'rounds;
                     }
                 }
+                if first_round && whole && failed == before {
+                    index.radius(&of_f64(&pc), S::of_f64(pick.trust), &mut found);
+                    for nb in &found {
+                        if let Some(e) = input_circle[nb.index]
+                            && (e.centre - pc).norm() + e.radius <= pick.trust
+                        {
+                            filled[nb.index] = true;
+                        }
+                    }
+                }
             }
+            tm[3]+=tt.elapsed().as_secs_f64();
             // Descending, so that each swap_remove moves in a slot not yet handled.
             for &t in retire.iter().rev() {
                 active.swap_remove(t);
@@ -411,6 +439,8 @@ where
         if out.len() == round_start {
             break;
         }
+        cnt[5]=GATHERED.load(std::sync::atomic::Ordering::Relaxed);
+        let tt = std::time::Instant::now();
         // The sweep: judge again every point whose k nearest may have changed.
         let fresh = KdTreeIndex::new(&out[round_start..]);
         let again: Vec<Option<(Option<EmptyCircle>, f64)>> = (0..out.len())
@@ -433,6 +463,9 @@ where
                 },
             )
             .collect();
+        cnt[4]+=again.iter().filter(|a| a.is_some()).count();
+        if std::env::var_os("PSS_UPSTATS").is_some() { eprintln!("round {} end: pts {} picks {} kept {} centres {} gathered {} judged-again {}", cnt[0], out.len(), cnt[1], cnt[2], cnt[3], cnt[5], cnt[4]); }
+        tm[4]+=tt.elapsed().as_secs_f64();
         for (c, j) in again.into_iter().enumerate() {
             let Some((circle, reach)) = j else {
                 continue;
@@ -454,6 +487,8 @@ where
             break;
         }
     }
+    if std::env::var_os("PSS_UPSTATS").is_some() { eprintln!("rounds {} picks {} kept {} centres {} sweepjudged {} | judge {:.3} refine {:.3} project {:.3} apply {:.3} sweep {:.3} total {:.3}", cnt[0],cnt[1],cnt[2],cnt[3],cnt[4],tm[0],tm[1],tm[2],tm[3],tm[4],t0.elapsed().as_secs_f64()); }
+    if std::env::var_os("PSS_UPSTATS").is_some() { eprintln!("projections by step {:?} mean log10(move/tol) {:?}", PROJ.iter().map(|a| a.load(std::sync::atomic::Ordering::Relaxed)).collect::<Vec<_>>(), (0..3).map(|i| MOVE[i].load(std::sync::atomic::Ordering::Relaxed) as f64 / 1000.0 / PROJ[i].load(std::sync::atomic::Ordering::Relaxed) as f64).collect::<Vec<_>>()); }
     let mut unfilled: Vec<UnfilledCircle> = if capped {
         Vec::new()
     } else {
@@ -567,6 +602,9 @@ struct Kept {
     trust: f64,
 }
 
+static PROJ: [std::sync::atomic::AtomicUsize; 8] = [const { std::sync::atomic::AtomicUsize::new(0) }; 8];
+static MOVE: [std::sync::atomic::AtomicUsize; 3] = [const { std::sync::atomic::AtomicUsize::new(0) }; 3];
+static GATHERED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 /// Per-thread buffers.
 #[derive(Default)]
 struct Work<S: Real> {
@@ -618,7 +656,7 @@ impl Set {
         let curvature = self.models[c].map_or(0.0, |m| m.curvature);
         let radius = circle.map_or(0.0, |e| e.radius).max(hole);
         let trust =
-            (TRUST_CIRCLES * radius).min(TRUST_CURVATURE / curvature.max(f64::MIN_POSITIVE));
+            (std::env::var("TC").ok().and_then(|v| v.parse::<f64>().ok()).unwrap_or(TRUST_CIRCLES) * radius).min(std::env::var("TK").ok().and_then(|v| v.parse::<f64>().ok()).unwrap_or(TRUST_CURVATURE) / curvature.max(f64::MIN_POSITIVE));
         // c's circle lies within its k nearest's reach, which the gathered ball covers.
         let gather = ((trust + radius) / COMPLETE).max(reach / COMPLETE);
         Kept {
@@ -646,6 +684,7 @@ impl Set {
         let origin = self.positions[c];
         let normal = self.normals[c];
         dynamic.radius(&of_f64(&origin), S::of_f64(pick.gather), &mut w.found);
+        GATHERED.fetch_add(w.found.len(), std::sync::atomic::Ordering::Relaxed);
         w.near.clear();
         w.near
             .extend(w.found.iter().map(|nb| self.positions[nb.index]));
@@ -727,10 +766,21 @@ where
     D: ReferenceDomain<S>,
 {
     let mut previous = f64::INFINITY;
+    // The move of the last projection that started where the one before it ended.
+    let mut plain: Option<nalgebra::Vector3<f64>> = None;
     for step in 0..MAX_SETTLE_STEPS {
         let p = surface.project_with(&x, None, None, scratch).ok()?;
-        let m = (to_f64(&p.point) - to_f64(&x)).norm();
-        if m <= tolerance {
+        let d = to_f64(&p.point) - to_f64(&x);
+        let m = d.norm();
+        PROJ[step.min(7)].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        if step < 3 { MOVE[step].fetch_add(((m / tolerance).max(1.0).log10()*1000.0) as usize, std::sync::atomic::Ordering::Relaxed); }
+        // The ratio of this move to the one before, when both were plain steps.
+        let ratio = plain.map(|q| (m / q.norm(), d.dot(&q) / (m * q.norm())));
+        let predicted = match ratio {
+            Some((r, _)) if r <= MAX_PREDICTING_RATIO => m * r / (1.0 - r),
+            _ => f64::INFINITY,
+        };
+        if m <= tolerance || (std::env::var_os("NOPRED").is_none() && predicted <= tolerance) {
             return Some(p);
         }
         // Near a fixed point the moves shrink by a factor of about 0.02 a projection; moves
@@ -739,7 +789,16 @@ where
             return None;
         }
         previous = m;
-        x = p.point;
+        match ratio {
+            Some((r, cos)) if std::env::var_os("NOAIT").is_none() && r > MAX_PREDICTING_RATIO && r < 0.95 && cos > 0.99 => {
+                x = of_f64(&(to_f64(&p.point) + d * (r / (1.0 - r))));
+                plain = None;
+            }
+            _ => {
+                x = p.point;
+                plain = Some(d);
+            }
+        }
     }
     None
 }
