@@ -45,7 +45,18 @@ pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-6;
 /// so that results depend on the seed only, not on the thread count.
 const BATCH: usize = 64;
 
-const MAX_PREDICTING_RATIO: f64 = 0.25;
+/// Where the moves of a settling point shrink slowly, by a ratio between this one and
+/// [`MAX_EXTRAPOLATED_RATIO`], along nearly one direction (cosine above [`MIN_ALIGNMENT`]),
+/// the next projection starts from the fixed point that a linear convergence at that ratio
+/// predicts (Aitken's extrapolation) rather than from the last point (see [`settle`]).
+/// Below this ratio plain steps converge fast enough.
+const MIN_EXTRAPOLATED_RATIO: f64 = 0.25;
+
+/// See [`MIN_EXTRAPOLATED_RATIO`].
+const MAX_EXTRAPOLATED_RATIO: f64 = 0.95;
+
+/// See [`MIN_EXTRAPOLATED_RATIO`].
+const MIN_ALIGNMENT: f64 = 0.99;
 
 /// Most projections of one inserted point while it settles (see [`settle`]).
 const MAX_SETTLE_STEPS: usize = 12;
@@ -129,7 +140,9 @@ impl<S: Real> Upsampled<S> {
 /// **A pick.** A point c is picked at random (a seeded ChaCha8 generator, among the open
 /// points). If its circle is above the bound (or, in the first round, if c is an input
 /// point about which the input alone leaves a circle above the bound: its k nearest may
-/// all lie on one side by then), the neighbourhood of c is refined on the same plane, in
+/// all lie on one side by then; not when that circle lies inside the trust disc, defined
+/// below, of an earlier refinement of the round whose centres were all inserted: it was
+/// filled then), the neighbourhood of c is refined on the same plane, in
 /// one local triangulation: c's circle's centre is inserted, then the centre of the
 /// largest circle left, and so on (spade's incremental insertion), until no circle is
 /// above the bound within a disc about c where the plane is trusted (0.35 of the radius of
@@ -270,11 +283,7 @@ where
     // it again.
     let mut filled = vec![false; n];
     let mut first_round = true;
-    let mut tm = [0f64;6]; let mut cnt=[0usize;8];
-    let t0 = std::time::Instant::now();
-    let _ = &t0;
     'rounds: loop {
-        cnt[0]+=1;
         let round_start = out.len();
         // Each batch retires at least its first pick; no point joins `active` in a round.
         while !active.is_empty() {
@@ -290,7 +299,6 @@ where
                 active.swap(t, j);
             }
             steps += b;
-            let tt = std::time::Instant::now();
             let judged: Vec<(Option<EmptyCircle>, f64)> = active[..b]
                 .par_iter()
                 .map_init(Work::default, |w, &c| set.circle(&dynamic, c, k, w))
@@ -326,8 +334,6 @@ where
                     retire.push(t);
                 }
             }
-            tm[0]+=tt.elapsed().as_secs_f64(); let tt = std::time::Instant::now();
-            cnt[1]+=b; cnt[2]+=kept.len();
             // Refine in parallel, then project every centre in parallel.
             let refined: Vec<Vec<nalgebra::Point3<f64>>> = kept
                 .par_iter()
@@ -335,8 +341,6 @@ where
                     set.refine(&dynamic, pick, bound, w)
                 })
                 .collect();
-            tm[1]+=tt.elapsed().as_secs_f64(); let tt = std::time::Instant::now();
-            cnt[3]+=refined.iter().map(|r| r.len()).sum::<usize>();
             // Each lifted centre, and for a pick's own circle's centre the centre on the plane,
             // from which it settles where it does not settle from the lifted point.
             let starts: Vec<(nalgebra::Point3<f64>, Option<EmptyCircle>)> = kept
@@ -370,7 +374,6 @@ where
                 })
                 .collect::<Vec<_>>()
                 .into_iter();
-            tm[2]+=tt.elapsed().as_secs_f64(); let tt = std::time::Instant::now();
             let patches: Vec<Vec<Option<Projection<S>>>> = refined
                 .iter()
                 .map(|centres| centres.iter().map(|_| projected.next().flatten()).collect())
@@ -429,7 +432,6 @@ where
                     }
                 }
             }
-            tm[3]+=tt.elapsed().as_secs_f64();
             // Descending, so that each swap_remove moves in a slot not yet handled.
             for &t in retire.iter().rev() {
                 active.swap_remove(t);
@@ -439,10 +441,9 @@ where
         if out.len() == round_start {
             break;
         }
-        cnt[5]=GATHERED.load(std::sync::atomic::Ordering::Relaxed);
-        let tt = std::time::Instant::now();
         // The sweep: judge again every point whose k nearest may have changed.
         let fresh = KdTreeIndex::new(&out[round_start..]);
+        let all = KdTreeIndex::new(&out);
         let again: Vec<Option<(Option<EmptyCircle>, f64)>> = (0..out.len())
             .into_par_iter()
             .map_init(
@@ -459,13 +460,10 @@ where
                             }
                         }
                     };
-                    stale.then(|| set.circle(&dynamic, c, k, w))
+                    stale.then(|| set.circle(&all, c, k, w))
                 },
             )
             .collect();
-        cnt[4]+=again.iter().filter(|a| a.is_some()).count();
-        if std::env::var_os("PSS_UPSTATS").is_some() { eprintln!("round {} end: pts {} picks {} kept {} centres {} gathered {} judged-again {}", cnt[0], out.len(), cnt[1], cnt[2], cnt[3], cnt[5], cnt[4]); }
-        tm[4]+=tt.elapsed().as_secs_f64();
         for (c, j) in again.into_iter().enumerate() {
             let Some((circle, reach)) = j else {
                 continue;
@@ -487,8 +485,6 @@ where
             break;
         }
     }
-    if std::env::var_os("PSS_UPSTATS").is_some() { eprintln!("rounds {} picks {} kept {} centres {} sweepjudged {} | judge {:.3} refine {:.3} project {:.3} apply {:.3} sweep {:.3} total {:.3}", cnt[0],cnt[1],cnt[2],cnt[3],cnt[4],tm[0],tm[1],tm[2],tm[3],tm[4],t0.elapsed().as_secs_f64()); }
-    if std::env::var_os("PSS_UPSTATS").is_some() { eprintln!("projections by step {:?} mean log10(move/tol) {:?}", PROJ.iter().map(|a| a.load(std::sync::atomic::Ordering::Relaxed)).collect::<Vec<_>>(), (0..3).map(|i| MOVE[i].load(std::sync::atomic::Ordering::Relaxed) as f64 / 1000.0 / PROJ[i].load(std::sync::atomic::Ordering::Relaxed) as f64).collect::<Vec<_>>()); }
     let mut unfilled: Vec<UnfilledCircle> = if capped {
         Vec::new()
     } else {
@@ -602,9 +598,6 @@ struct Kept {
     trust: f64,
 }
 
-static PROJ: [std::sync::atomic::AtomicUsize; 8] = [const { std::sync::atomic::AtomicUsize::new(0) }; 8];
-static MOVE: [std::sync::atomic::AtomicUsize; 3] = [const { std::sync::atomic::AtomicUsize::new(0) }; 3];
-static GATHERED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 /// Per-thread buffers.
 #[derive(Default)]
 struct Work<S: Real> {
@@ -626,14 +619,14 @@ impl Set {
     /// The largest empty circle about point `c`: its k nearest points on the plane of its
     /// normal, within the disc that they cover (see [`largest_empty_circle`](super::largest_empty_circle)), and the
     /// distance of the k-th nearest.
-    fn circle<S: Real>(
+    fn circle<S: Real, I: SpatialIndex<S> + ?Sized>(
         &self,
-        dynamic: &DynamicIndex<S>,
+        index: &I,
         c: usize,
         k: usize,
         w: &mut Work<S>,
     ) -> (Option<EmptyCircle>, f64) {
-        dynamic.knn(&of_f64(&self.positions[c]), k, &mut w.found);
+        index.knn(&of_f64(&self.positions[c]), k, &mut w.found);
         w.near.clear();
         w.near
             .extend(w.found.iter().map(|nb| self.positions[nb.index]));
@@ -656,7 +649,7 @@ impl Set {
         let curvature = self.models[c].map_or(0.0, |m| m.curvature);
         let radius = circle.map_or(0.0, |e| e.radius).max(hole);
         let trust =
-            (std::env::var("TC").ok().and_then(|v| v.parse::<f64>().ok()).unwrap_or(TRUST_CIRCLES) * radius).min(std::env::var("TK").ok().and_then(|v| v.parse::<f64>().ok()).unwrap_or(TRUST_CURVATURE) / curvature.max(f64::MIN_POSITIVE));
+            (TRUST_CIRCLES * radius).min(TRUST_CURVATURE / curvature.max(f64::MIN_POSITIVE));
         // c's circle lies within its k nearest's reach, which the gathered ball covers.
         let gather = ((trust + radius) / COMPLETE).max(reach / COMPLETE);
         Kept {
@@ -684,7 +677,6 @@ impl Set {
         let origin = self.positions[c];
         let normal = self.normals[c];
         dynamic.radius(&of_f64(&origin), S::of_f64(pick.gather), &mut w.found);
-        GATHERED.fetch_add(w.found.len(), std::sync::atomic::Ordering::Relaxed);
         w.near.clear();
         w.near
             .extend(w.found.iter().map(|nb| self.positions[nb.index]));
@@ -752,6 +744,13 @@ fn packing_bound(
 /// does not settle in [`MAX_SETTLE_STEPS`], or, unless `patient`, from the third
 /// projection on a move is over half the one before (where the operator jumps, its
 /// iterates can cycle).
+///
+/// The iterates converge linearly: each move is about ρ times the one before (ρ ≈ 0.002 to
+/// 0.02 typically on the bunny, up to about 0.5 where the weights change fast). Where two
+/// plain moves in a row show a slow ρ along one direction, the next projection starts from
+/// the fixed point that ρ predicts (see [`MIN_EXTRAPOLATED_RATIO`]); the point is accepted
+/// only by the move of a projection, never by a prediction (where the operator jumps, at
+/// the weight's neglect radius say, a prediction can be off by far more than `tolerance`).
 fn settle<S, I, W, D>(
     surface: &MlsSurface<'_, S, I, W, D>,
     mut x: Point3<S>,
@@ -772,15 +771,7 @@ where
         let p = surface.project_with(&x, None, None, scratch).ok()?;
         let d = to_f64(&p.point) - to_f64(&x);
         let m = d.norm();
-        PROJ[step.min(7)].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        if step < 3 { MOVE[step].fetch_add(((m / tolerance).max(1.0).log10()*1000.0) as usize, std::sync::atomic::Ordering::Relaxed); }
-        // The ratio of this move to the one before, when both were plain steps.
-        let ratio = plain.map(|q| (m / q.norm(), d.dot(&q) / (m * q.norm())));
-        let predicted = match ratio {
-            Some((r, _)) if r <= MAX_PREDICTING_RATIO => m * r / (1.0 - r),
-            _ => f64::INFINITY,
-        };
-        if m <= tolerance || (std::env::var_os("NOPRED").is_none() && predicted <= tolerance) {
+        if m <= tolerance {
             return Some(p);
         }
         // Near a fixed point the moves shrink by a factor of about 0.02 a projection; moves
@@ -789,8 +780,15 @@ where
             return None;
         }
         previous = m;
+        // The ratio of this move to the one before and the cosine between them, when both
+        // were plain steps.
+        let ratio = plain.map(|q| (m / q.norm(), d.dot(&q) / (m * q.norm())));
         match ratio {
-            Some((r, cos)) if std::env::var_os("NOAIT").is_none() && r > MAX_PREDICTING_RATIO && r < 0.95 && cos > 0.99 => {
+            Some((r, cos))
+                if r > MIN_EXTRAPOLATED_RATIO
+                    && r < MAX_EXTRAPOLATED_RATIO
+                    && cos > MIN_ALIGNMENT =>
+            {
                 x = of_f64(&(to_f64(&p.point) + d * (r / (1.0 - r))));
                 plain = None;
             }
