@@ -299,24 +299,41 @@ where
                 active.swap(t, j);
             }
             steps += b;
-            let judged: Vec<(Option<EmptyCircle>, f64)> = active[..b]
+            // Each pick's circle, and whether the hole the input leaves about it (the first
+            // round's rule below) is still open: whether the largest empty circle about the
+            // hole's centre, among its k nearest on the pick's plane, is above the bound.
+            let judged: Vec<(Option<EmptyCircle>, f64, bool)> = active[..b]
                 .par_iter()
-                .map_init(Work::default, |w, &c| set.circle(&dynamic, c, k, w))
+                .map_init(Work::default, |w, &c| {
+                    let (circle, reach) = set.circle(&dynamic, c, k, w);
+                    let open = match input_circle.get(c) {
+                        Some(Some(e)) if first_round && !filled[c] && e.radius > bound => set
+                            .circle_at(&dynamic, &e.centre, &set.normals[c], k, w)
+                            .0
+                            .is_some_and(|h| h.radius > bound),
+                        _ => false,
+                    };
+                    (circle, reach, open)
+                })
                 .collect();
             // Keep, in draw order, the picks above the bound whose neighbourhoods are
             // disjoint from those kept before; retire the others that are done.
             let mut kept: Vec<Kept> = Vec::new();
             let mut retire = Vec::new();
-            for (t, (circle, reach)) in judged.into_iter().enumerate() {
+            for (t, (circle, reach, open)) in judged.into_iter().enumerate() {
                 let c = active[t];
                 let circle = circle.filter(|e| e.radius > bound);
                 // In the first round an input point refines the hole the input leaves about
                 // it even when its own circle is within the bound (its k nearest may all lie
-                // on one side).
+                // on one side), while that hole is open.
                 let hole = match input_circle.get(c) {
-                    Some(Some(e)) if first_round && !filled[c] => e.radius,
+                    Some(Some(e)) if open => e.radius,
                     _ => 0.0,
                 };
+                if c < n && !open {
+                    // Points are only added: a closed hole stays closed.
+                    filled[c] = true;
+                }
                 if circle.is_none() {
                     set.judged[c] = Judged::Within { reach };
                     if hole <= bound {
@@ -626,7 +643,20 @@ impl Set {
         k: usize,
         w: &mut Work<S>,
     ) -> (Option<EmptyCircle>, f64) {
-        index.knn(&of_f64(&self.positions[c]), k, &mut w.found);
+        self.circle_at(index, &self.positions[c], &self.normals[c], k, w)
+    }
+
+    /// The largest empty circle about `origin` on the plane of `normal` among its k
+    /// nearest points, as [`Set::circle`] finds it about a point of the set.
+    fn circle_at<S: Real, I: SpatialIndex<S> + ?Sized>(
+        &self,
+        index: &I,
+        origin: &nalgebra::Point3<f64>,
+        normal: &nalgebra::Vector3<f64>,
+        k: usize,
+        w: &mut Work<S>,
+    ) -> (Option<EmptyCircle>, f64) {
+        index.knn(&of_f64(origin), k, &mut w.found);
         w.near.clear();
         w.near
             .extend(w.found.iter().map(|nb| self.positions[nb.index]));
@@ -637,9 +667,9 @@ impl Set {
         } else {
             farthest
         };
-        let circle =
-            w.planar
-                .largest_empty_circle(&self.positions[c], &self.normals[c], &w.near, reach);
+        let circle = w
+            .planar
+            .largest_empty_circle(origin, normal, &w.near, reach);
         (circle, reach)
     }
 
