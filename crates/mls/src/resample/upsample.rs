@@ -140,10 +140,11 @@ impl<S: Real> Upsampled<S> {
 /// **A pick.** A point c is picked at random (a seeded ChaCha8 generator, among the open
 /// points). If its circle is above the bound (or, in the first round, if c is an input
 /// point about which the input alone leaves a circle above the bound: its k nearest may
-/// all lie on one side by then; not when that circle lies inside the trust disc, defined
-/// below, of an earlier refinement of the round whose centres were all inserted: it was
-/// filled then), the neighbourhood of c is refined on the same plane, in
-/// one local triangulation: c's circle's centre is inserted, then the centre of the
+/// all lie on one side by then; only while that hole is open: not once it lies inside the
+/// trust disc, defined below, of an earlier refinement of the round whose centres were
+/// all inserted, nor once the largest empty circle about its centre, among that centre's
+/// k nearest on c's plane, is within the bound), the neighbourhood of c is refined on the
+/// same plane, in one local triangulation: c's circle's centre is inserted, then the centre of the
 /// largest circle left, and so on (spade's incremental insertion), until no circle is
 /// above the bound within a disc about c where the plane is trusted (0.35 of the radius of
 /// curvature, and at most 4 times the circle's radius). A circle's radius is measured
