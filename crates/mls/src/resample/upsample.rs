@@ -45,6 +45,19 @@ pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-6;
 /// so that results depend on the seed only, not on the thread count.
 const BATCH: usize = 64;
 
+/// Where the moves of a settling point shrink slowly, by a ratio between this one and
+/// [`MAX_EXTRAPOLATED_RATIO`], along nearly one direction (cosine above [`MIN_ALIGNMENT`]),
+/// the next projection starts from the fixed point that a linear convergence at that ratio
+/// predicts (Aitken's extrapolation) rather than from the last point (see [`settle`]).
+/// Below this ratio plain steps converge fast enough.
+const MIN_EXTRAPOLATED_RATIO: f64 = 0.25;
+
+/// See [`MIN_EXTRAPOLATED_RATIO`].
+const MAX_EXTRAPOLATED_RATIO: f64 = 0.95;
+
+/// See [`MIN_EXTRAPOLATED_RATIO`].
+const MIN_ALIGNMENT: f64 = 0.99;
+
 /// Most projections of one inserted point while it settles (see [`settle`]).
 const MAX_SETTLE_STEPS: usize = 12;
 
@@ -127,8 +140,11 @@ impl<S: Real> Upsampled<S> {
 /// **A pick.** A point c is picked at random (a seeded ChaCha8 generator, among the open
 /// points). If its circle is above the bound (or, in the first round, if c is an input
 /// point about which the input alone leaves a circle above the bound: its k nearest may
-/// all lie on one side by then), the neighbourhood of c is refined on the same plane, in
-/// one local triangulation: c's circle's centre is inserted, then the centre of the
+/// all lie on one side by then; only while that hole is open: not once it lies inside the
+/// trust disc, defined below, of an earlier refinement of the round whose centres were
+/// all inserted, nor once the largest empty circle about its centre, among that centre's
+/// k nearest on c's plane, is within the bound), the neighbourhood of c is refined on the
+/// same plane, in one local triangulation: c's circle's centre is inserted, then the centre of the
 /// largest circle left, and so on (spade's incremental insertion), until no circle is
 /// above the bound within a disc about c where the plane is trusted (0.35 of the radius of
 /// curvature, and at most 4 times the circle's radius). A circle's radius is measured
@@ -254,15 +270,19 @@ where
     let k = options.neighbours;
     // Rounds (see the bounds above): at most one more than the insertions.
     // The largest empty circle of each input point in the input alone.
-    let input_circle: Vec<f64> = (0..n)
+    let input_circle: Vec<Option<EmptyCircle>> = (0..n)
         .into_par_iter()
         .map_init(Work::default, |w, c| {
-            if set.models[c].is_none() {
-                return 0.0;
-            }
-            set.circle(&dynamic, c, k, w).0.map_or(0.0, |e| e.radius)
+            set.models[c]
+                .is_some()
+                .then(|| set.circle(&dynamic, c, k, w).0)
+                .flatten()
         })
         .collect();
+    // Input points whose input hole lies inside the trust disc of a refinement that
+    // inserted all its centres: the hole is filled, the first round's rule need not refine
+    // it again.
+    let mut filled = vec![false; n];
     let mut first_round = true;
     'rounds: loop {
         let round_start = out.len();
@@ -280,25 +300,41 @@ where
                 active.swap(t, j);
             }
             steps += b;
-            let judged: Vec<(Option<EmptyCircle>, f64)> = active[..b]
+            // Each pick's circle, and whether the hole the input leaves about it (the first
+            // round's rule below) is still open: whether the largest empty circle about the
+            // hole's centre, among its k nearest on the pick's plane, is above the bound.
+            let judged: Vec<(Option<EmptyCircle>, f64, bool)> = active[..b]
                 .par_iter()
-                .map_init(Work::default, |w, &c| set.circle(&dynamic, c, k, w))
+                .map_init(Work::default, |w, &c| {
+                    let (circle, reach) = set.circle(&dynamic, c, k, w);
+                    let open = match input_circle.get(c) {
+                        Some(Some(e)) if first_round && !filled[c] && e.radius > bound => set
+                            .circle_at(&dynamic, &e.centre, &set.normals[c], k, w)
+                            .0
+                            .is_some_and(|h| h.radius > bound),
+                        _ => false,
+                    };
+                    (circle, reach, open)
+                })
                 .collect();
             // Keep, in draw order, the picks above the bound whose neighbourhoods are
             // disjoint from those kept before; retire the others that are done.
             let mut kept: Vec<Kept> = Vec::new();
             let mut retire = Vec::new();
-            for (t, (circle, reach)) in judged.into_iter().enumerate() {
+            for (t, (circle, reach, open)) in judged.into_iter().enumerate() {
                 let c = active[t];
                 let circle = circle.filter(|e| e.radius > bound);
                 // In the first round an input point refines the hole the input leaves about
                 // it even when its own circle is within the bound (its k nearest may all lie
-                // on one side).
-                let hole = if first_round && c < n {
-                    input_circle[c]
-                } else {
-                    0.0
+                // on one side), while that hole is open.
+                let hole = match input_circle.get(c) {
+                    Some(Some(e)) if open => e.radius,
+                    _ => 0.0,
                 };
+                if c < n && !open {
+                    // Points are only added: a closed hole stays closed.
+                    filled[c] = true;
+                }
                 if circle.is_none() {
                     set.judged[c] = Judged::Within { reach };
                     if hole <= bound {
@@ -361,9 +397,11 @@ where
                 .map(|centres| centres.iter().map(|_| projected.next().flatten()).collect())
                 .collect();
             // Apply in draw order.
-            for (pick, patch) in kept.iter().zip(patches) {
+            for ((pick, patch), centres) in kept.iter().zip(patches).zip(&refined) {
                 let c = pick.point;
                 let pc = set.positions[c];
+                let whole = centres.len() < MAX_REFINED && patch.iter().all(Option::is_some);
+                let before = failed;
                 for (i, projection) in patch.into_iter().enumerate() {
                     let own = pick.circle.filter(|_| i == 0);
                     let accepted = projection.filter(|p| {
@@ -401,6 +439,16 @@ where
                         break 'rounds;
                     }
                 }
+                if first_round && whole && failed == before {
+                    index.radius(&of_f64(&pc), S::of_f64(pick.trust), &mut found);
+                    for nb in &found {
+                        if let Some(e) = input_circle[nb.index]
+                            && (e.centre - pc).norm() + e.radius <= pick.trust
+                        {
+                            filled[nb.index] = true;
+                        }
+                    }
+                }
             }
             // Descending, so that each swap_remove moves in a slot not yet handled.
             for &t in retire.iter().rev() {
@@ -413,6 +461,7 @@ where
         }
         // The sweep: judge again every point whose k nearest may have changed.
         let fresh = KdTreeIndex::new(&out[round_start..]);
+        let all = KdTreeIndex::new(&out);
         let again: Vec<Option<(Option<EmptyCircle>, f64)>> = (0..out.len())
             .into_par_iter()
             .map_init(
@@ -429,7 +478,7 @@ where
                             }
                         }
                     };
-                    stale.then(|| set.circle(&dynamic, c, k, w))
+                    stale.then(|| set.circle(&all, c, k, w))
                 },
             )
             .collect();
@@ -588,14 +637,27 @@ impl Set {
     /// The largest empty circle about point `c`: its k nearest points on the plane of its
     /// normal, within the disc that they cover (see [`largest_empty_circle`](super::largest_empty_circle)), and the
     /// distance of the k-th nearest.
-    fn circle<S: Real>(
+    fn circle<S: Real, I: SpatialIndex<S> + ?Sized>(
         &self,
-        dynamic: &DynamicIndex<S>,
+        index: &I,
         c: usize,
         k: usize,
         w: &mut Work<S>,
     ) -> (Option<EmptyCircle>, f64) {
-        dynamic.knn(&of_f64(&self.positions[c]), k, &mut w.found);
+        self.circle_at(index, &self.positions[c], &self.normals[c], k, w)
+    }
+
+    /// The largest empty circle about `origin` on the plane of `normal` among its k
+    /// nearest points, as [`Set::circle`] finds it about a point of the set.
+    fn circle_at<S: Real, I: SpatialIndex<S> + ?Sized>(
+        &self,
+        index: &I,
+        origin: &nalgebra::Point3<f64>,
+        normal: &nalgebra::Vector3<f64>,
+        k: usize,
+        w: &mut Work<S>,
+    ) -> (Option<EmptyCircle>, f64) {
+        index.knn(&of_f64(origin), k, &mut w.found);
         w.near.clear();
         w.near
             .extend(w.found.iter().map(|nb| self.positions[nb.index]));
@@ -606,9 +668,9 @@ impl Set {
         } else {
             farthest
         };
-        let circle =
-            w.planar
-                .largest_empty_circle(&self.positions[c], &self.normals[c], &w.near, reach);
+        let circle = w
+            .planar
+            .largest_empty_circle(origin, normal, &w.near, reach);
         (circle, reach)
     }
 
@@ -713,6 +775,13 @@ fn packing_bound(
 /// does not settle in [`MAX_SETTLE_STEPS`], or, unless `patient`, from the third
 /// projection on a move is over half the one before (where the operator jumps, its
 /// iterates can cycle).
+///
+/// The iterates converge linearly: each move is about ρ times the one before (ρ ≈ 0.002 to
+/// 0.02 typically on the bunny, up to about 0.5 where the weights change fast). Where two
+/// plain moves in a row show a slow ρ along one direction, the next projection starts from
+/// the fixed point that ρ predicts (see [`MIN_EXTRAPOLATED_RATIO`]); the point is accepted
+/// only by the move of a projection, never by a prediction (where the operator jumps, at
+/// the weight's neglect radius say, a prediction can be off by far more than `tolerance`).
 fn settle<S, I, W, D>(
     surface: &MlsSurface<'_, S, I, W, D>,
     mut x: Point3<S>,
@@ -727,9 +796,12 @@ where
     D: ReferenceDomain<S>,
 {
     let mut previous = f64::INFINITY;
+    // The move of the last projection that started where the one before it ended.
+    let mut plain: Option<nalgebra::Vector3<f64>> = None;
     for step in 0..MAX_SETTLE_STEPS {
         let p = surface.project_with(&x, None, None, scratch).ok()?;
-        let m = (to_f64(&p.point) - to_f64(&x)).norm();
+        let d = to_f64(&p.point) - to_f64(&x);
+        let m = d.norm();
         if m <= tolerance {
             return Some(p);
         }
@@ -739,7 +811,23 @@ where
             return None;
         }
         previous = m;
-        x = p.point;
+        // The ratio of this move to the one before and the cosine between them, when both
+        // were plain steps.
+        let ratio = plain.map(|q| (m / q.norm(), d.dot(&q) / (m * q.norm())));
+        match ratio {
+            Some((r, cos))
+                if r > MIN_EXTRAPOLATED_RATIO
+                    && r < MAX_EXTRAPOLATED_RATIO
+                    && cos > MIN_ALIGNMENT =>
+            {
+                x = of_f64(&(to_f64(&p.point) + d * (r / (1.0 - r))));
+                plain = None;
+            }
+            _ => {
+                x = p.point;
+                plain = Some(d);
+            }
+        }
     }
     None
 }
