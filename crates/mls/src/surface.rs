@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3 as V3;
 use pss_core::spatial::{GridCursor, UniformGrid};
-use pss_core::{Neighbour, Point3, Real, SpatialIndex, Vector3, mean_spacing_with};
+use pss_core::{Point3, Real, SpatialIndex, Vector3, mean_spacing_with};
 use rayon::prelude::*;
 
 use crate::basis::{Degree, Polynomial};
@@ -131,8 +131,6 @@ pub struct Projection<S: Real> {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch<S: Real> {
     gathered: Gathered<S>,
-    /// The neighbours of a batch query through a [`GridCursor`].
-    neighbours: Vec<Neighbour<S>>,
     /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`] for a source other
     /// than the exact one.
     terms: Vec<usize>,
@@ -549,7 +547,6 @@ where
         let covered = if partial { reach * h } else { f64::INFINITY };
         let Scratch {
             gathered,
-            neighbours,
             terms,
             memo,
             samples,
@@ -568,12 +565,10 @@ where
                 match cursor {
                     // The terms of the exact gather, from the grid's equal neighbours.
                     Some(cursor) => {
-                        cursor.radius(r, S::of_f64(gather), neighbours);
                         gathered.clear();
-                        for n in neighbours.iter() {
-                            let p = to_f64(&self.points[n.index].coords);
-                            gathered.push(p - r64, n.index, 1.0);
-                        }
+                        cursor.radius_with(r, S::of_f64(gather), |n, p| {
+                            gathered.push(to_f64(&p.coords) - r64, n.index, 1.0);
+                        });
                     }
                     None => Exact(self.index).gather(self.points, r, gather, gathered),
                 }

@@ -4,9 +4,7 @@
 use super::cells::{
     Bounds, Cell, CellGeometry, CellKey, CellMap, CellStore, knn_query, radius_query,
 };
-use super::{
-    Neighbour, SpatialIndex, neighbour_order, search_reach, valid_point, valid_radius_query,
-};
+use super::{Neighbour, SpatialIndex, search_reach, valid_point, valid_radius_query};
 use crate::{CoreError, Point3, Real};
 
 /// A regular grid over the points, in compressed rows: the points are stored sorted by cell
@@ -115,9 +113,15 @@ impl<S: Real> UniformGrid<S> {
         GridCursor {
             grid: self,
             block: None,
-            points: Vec::new(),
-            keys: Vec::new(),
+            xs: Vec::new(),
+            ys: Vec::new(),
+            zs: Vec::new(),
+            ids: Vec::new(),
             dist2: Vec::new(),
+            hits: Vec::new(),
+            bucket: Vec::new(),
+            sorted: Vec::new(),
+            counts: Vec::new(),
         }
     }
 
@@ -199,20 +203,22 @@ impl<S: Real> SpatialIndex<S> for UniformGrid<S> {
     }
 }
 
-/// The low bits of a [`GridCursor`]'s sort key that hold a point's position in its block.
-const POSITION_MASK: u64 = 0xFFFF;
-
 /// The widest block a [`GridCursor`] holds around a cell, in cells each way.
 const MAX_BLOCK: f64 = 8.0;
 
+/// The most candidates of one bucket of a [`GridCursor`]'s bucket sort that the insertion
+/// pass settles: past it (many points at nearly one distance) a comparison sort takes over,
+/// so a query never costs more than O(k log k) in its k neighbours.
+const MAX_BUCKET: usize = 32;
+
 /// Radius queries into a [`UniformGrid`] that reuse their candidates from one query to the
-/// next: the cursor holds the points of the block of cells around the cell of a query that
-/// holds the query's ball wherever it lies in its cell (3 × 3 × 3 cells for cells at least as
-/// large as the radius), and answers every later query whose search ball lies inside that
-/// block from them, without touching the grid. Queries taken cell by cell (ordered by
-/// [`UniformGrid::cell_key`]) then cost one block gather per cell, and per query one
-/// branch-free pass over the block's points and the sort of the result: the batch path of
-/// the thesis's grid (section 2.2.4).
+/// next: the cursor holds a copy of the points of the block of cells around the cell of a
+/// query that holds the query's ball wherever it lies in its cell (3 × 3 × 3 cells for cells
+/// at least as large as the radius), as coordinate arrays, and answers every later query whose
+/// search ball lies inside that block from them, without touching the grid. Queries taken cell
+/// by cell (ordered by [`UniformGrid::cell_key`]) then cost one block gather per cell, and per
+/// query one branch-free pass over the block's coordinates and a bucket sort of the result:
+/// the batch path of the thesis's grid (section 2.2.4).
 ///
 /// The results are those of [`SpatialIndex::radius`] to the bit (the same exact predicate,
 /// the same (squared distance, index) order), whatever the queries before: the block only
@@ -222,12 +228,22 @@ pub struct GridCursor<'g, S: Real> {
     grid: &'g UniformGrid<S>,
     /// The block of cells held, inclusive.
     block: Option<(Cell, Cell)>,
-    /// The points of the block with their callers' indices.
-    points: Vec<(usize, Point3<S>)>,
-    /// Sort keys of one query's neighbours.
-    keys: Vec<u64>,
-    /// The squared distance of each point of the block to the query.
+    /// The coordinates of the block's points, one array an axis.
+    xs: Vec<S>,
+    ys: Vec<S>,
+    zs: Vec<S>,
+    /// The callers' indices of the block's points.
+    ids: Vec<usize>,
+    /// The squared distance of each held point to one query.
     dist2: Vec<S>,
+    /// The positions in the block of one query's neighbours, in block order.
+    hits: Vec<usize>,
+    /// The bucket of each hit in the bucket sort.
+    bucket: Vec<usize>,
+    /// The hits sorted by (squared distance, index).
+    sorted: Vec<usize>,
+    /// Bucket starts of the bucket sort.
+    counts: Vec<usize>,
 }
 
 impl<S: Real> GridCursor<'_, S> {
@@ -235,6 +251,18 @@ impl<S: Real> GridCursor<'_, S> {
     /// index): [`SpatialIndex::radius`] of the grid.
     pub fn radius(&mut self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
         out.clear();
+        self.radius_with(query, radius, |n, _| out.push(n));
+    }
+
+    /// Calls `visit` with every point within `radius` of `query` and its position, in the
+    /// order of [`Self::radius`]: the neighbours of [`SpatialIndex::radius`] with the
+    /// coordinates the caller would otherwise look up by index.
+    pub fn radius_with(
+        &mut self,
+        query: &Point3<S>,
+        radius: S,
+        mut visit: impl FnMut(Neighbour<S>, Point3<S>),
+    ) {
         if !valid_radius_query(query, radius) {
             return;
         }
@@ -245,63 +273,127 @@ impl<S: Real> GridCursor<'_, S> {
         };
         let inside = |(lo, hi): (Cell, Cell)| (0..3).all(|k| lo[k] <= a[k] && b[k] <= hi[k]);
         if !self.block.is_some_and(inside) {
-            // The block of the cells within ⌈reach / cell⌉ of the query's cell, when it holds
-            // the ball (always, up to rounding at a cell border); otherwise the cells of the
-            // ball alone, or the plain query when those are many.
+            // The block of the cells within ⌈radius / cell⌉ of the query's cell, when it
+            // holds the ball (always but within a rounding margin of a cell border: the
+            // search reach exceeds the radius by ~10⁻¹⁵ relative, and ⌈reach / cell⌉ would
+            // take a block of 5 × 5 × 5 cells for a radius of one cell); otherwise the cells
+            // of the ball alone, or every point when those are more rows than points.
             let c = grid.cell_key(query).unwrap_or(a);
-            let m = (reach / grid.cell_size.as_f64()).ceil().min(MAX_BLOCK) as i64;
+            let m = (radius.as_f64() / grid.cell_size.as_f64())
+                .ceil()
+                .clamp(1.0, MAX_BLOCK) as i64;
             let around = (
                 c.map(|v| v.saturating_sub(m)),
                 c.map(|v| v.saturating_add(m)),
             );
             let block = if inside(around) { around } else { (a, b) };
             let rows = (block.1[0] - block.0[0] + 1) as f64 * (block.1[1] - block.0[1] + 1) as f64;
-            if rows > grid.points.len() as f64 || !self.fill(block) {
-                self.block = None;
-                grid.radius(query, radius, out);
-                return;
+            if rows > grid.points.len() as f64 {
+                self.fill_all();
+            } else {
+                self.fill(block);
             }
         }
-        // One integer key a candidate, written branch-free and kept by advancing past it: the
-        // bits of its squared distance in f64 (which order as the value: a sum of squares is
-        // never −0 nor NaN), less the lowest 16, over its position in the block. Sorting the
-        // keys orders by distance up to those 16 bits; an insertion pass then settles the
-        // near-ties exactly, in the shared order, in linear time when there are none.
-        let r2 = radius * radius;
-        let n = self.points.len();
-        self.keys.resize(n, 0);
-        self.dist2.resize(n, S::zero());
-        let (keys, dist2s) = (&mut self.keys[..n], &mut self.dist2[..n]);
-        let mut kept = 0;
-        for (at, (&(_, p), d)) in self.points.iter().zip(dist2s.iter_mut()).enumerate() {
-            let dist2 = (p - query).norm_squared();
-            *d = dist2;
-            keys[kept] = (dist2.as_f64().to_bits() & !POSITION_MASK) | at as u64;
-            kept += usize::from(dist2 <= r2);
+        self.scan(query, radius * radius);
+        self.sort(radius * radius);
+        for &at in &self.sorted {
+            let (index, dist2) = (self.ids[at], self.dist2[at]);
+            visit(
+                Neighbour { index, dist2 },
+                Point3::new(self.xs[at], self.ys[at], self.zs[at]),
+            );
         }
-        let keys = &mut keys[..kept];
-        keys.sort_unstable();
-        out.extend(keys.iter().map(|&k| {
-            let at = (k & POSITION_MASK) as usize;
-            Neighbour {
-                index: self.points[at].0,
-                dist2: self.dist2[at],
-            }
+    }
+
+    /// Finds the held points with `dist2 <= r2` and writes their positions in the block,
+    /// in block order, into `hits`; `dist2` holds every held point's squared distance to `q`,
+    /// `(p − q).norm_squared()` to the bit: (dx² + dy²) + dz². Two branch-free passes: the
+    /// distances over the coordinate arrays (which vectorise), then a mask of the points
+    /// within r² per 64, whose set bits are the hits.
+    fn scan(&mut self, q: &Point3<S>, r2: S) {
+        let n = self.ids.len();
+        self.dist2.clear();
+        let coords = self.xs.iter().zip(&self.ys).zip(&self.zs);
+        self.dist2.extend(coords.map(|((&x, &y), &z)| {
+            let (dx, dy, dz) = (x - q.x, y - q.y, z - q.z);
+            dx * dx + dy * dy + dz * dz
         }));
-        for i in 1..out.len() {
+        self.hits.clear();
+        for (chunk, d2) in self.dist2[..n].chunks(64).enumerate() {
+            let mut mask = 0u64;
+            for (bit, &d) in d2.iter().enumerate() {
+                mask |= u64::from(d <= r2) << bit;
+            }
+            while mask != 0 {
+                self.hits.push(chunk * 64 + mask.trailing_zeros() as usize);
+                mask &= mask - 1;
+            }
+        }
+    }
+
+    /// Sorts the hits into `sorted` by (squared distance, index): a counting sort into
+    /// 2·hits buckets of equal width in d² over [0, r²] (on a sampled surface the neighbours
+    /// spread evenly in d², so buckets hold one or none), then an insertion pass that settles
+    /// each bucket exactly, in time linear in the hits unless a bucket holds more than
+    /// [`MAX_BUCKET`], where a comparison sort takes over. The bucket of a distance is
+    /// monotone in it, so the buckets are already in order among themselves.
+    fn sort(&mut self, r2: S) {
+        let kept = self.hits.len();
+        let (dist2, ids) = (&self.dist2, &self.ids);
+        let key = |&at: &usize| (dist2[at].as_f64().to_bits(), ids[at]);
+        self.sorted.clear();
+        let buckets = (2 * kept).max(1);
+        let scale = buckets as f64 / r2.as_f64();
+        if !(scale.is_finite() && scale > 0.0) {
+            self.sorted.extend_from_slice(&self.hits);
+            self.sorted.sort_unstable_by_key(key);
+            return;
+        }
+        // Clamped before the conversion: a distance that overflows S lands in the last
+        // bucket, monotonically.
+        let last = (buckets - 1) as f64;
+        self.bucket.clear();
+        self.bucket.extend(
+            self.hits
+                .iter()
+                .map(|&at| (dist2[at].as_f64() * scale).min(last) as usize),
+        );
+        self.counts.clear();
+        self.counts.resize(buckets + 1, 0);
+        for &b in &self.bucket {
+            self.counts[b + 1] += 1;
+        }
+        let mut start = 0;
+        let mut widest = 0;
+        for c in &mut self.counts {
+            widest = widest.max(*c);
+            start += *c;
+            *c = start;
+        }
+        self.sorted.resize(kept, 0);
+        for (&at, &b) in self.hits.iter().zip(&self.bucket) {
+            let slot = &mut self.counts[b];
+            self.sorted[*slot] = at;
+            *slot += 1;
+        }
+        if widest > MAX_BUCKET {
+            self.sorted.sort_unstable_by_key(key);
+            return;
+        }
+        let sorted = &mut self.sorted[..];
+        for i in 1..kept {
             let mut j = i;
-            while j > 0 && neighbour_order(&out[j - 1], &out[j]) == std::cmp::Ordering::Greater {
-                out.swap(j - 1, j);
+            while j > 0 && key(&sorted[j]) < key(&sorted[j - 1]) {
+                sorted.swap(j - 1, j);
                 j -= 1;
             }
         }
     }
 
-    /// Holds the points of the cells in `block` (clamped to the occupied ones); false, holding
-    /// nothing, when they are more than a key's position field can number.
-    fn fill(&mut self, (lo, hi): (Cell, Cell)) -> bool {
+    /// Holds the points of the cells in `block` (clamped to the occupied ones).
+    fn fill(&mut self, (lo, hi): (Cell, Cell)) {
         let grid = self.grid;
-        self.points.clear();
+        self.clear();
         let lo = [0, 1, 2].map(|k| lo[k].max(grid.bounds.lo[k]));
         let hi = [0, 1, 2].map(|k| hi[k].min(grid.bounds.hi[k]));
         for x in lo[0]..=hi[0] {
@@ -313,18 +405,34 @@ impl<S: Real> GridCursor<'_, S> {
                 let a = first + cells.partition_point(|&c| c < lo[2]);
                 let b = first + cells.partition_point(|&c| c <= hi[2]);
                 if a < b {
-                    let (s, e) = (grid.cell_start[a], grid.cell_start[b]);
-                    let ids = grid.ids[s..e].iter().copied();
-                    self.points
-                        .extend(ids.zip(grid.points[s..e].iter().copied()));
+                    self.hold(grid.cell_start[a], grid.cell_start[b]);
                 }
             }
         }
-        if self.points.len() > POSITION_MASK as usize {
-            self.points.clear();
-            return false;
-        }
         self.block = Some((lo, hi));
-        true
+    }
+
+    /// Holds every point of the grid.
+    fn fill_all(&mut self) {
+        self.clear();
+        self.hold(0, self.grid.points.len());
+        self.block = Some((self.grid.bounds.lo, self.grid.bounds.hi));
+    }
+
+    fn clear(&mut self) {
+        self.xs.clear();
+        self.ys.clear();
+        self.zs.clear();
+        self.ids.clear();
+    }
+
+    /// Appends the grid's points `start..end`.
+    fn hold(&mut self, start: usize, end: usize) {
+        let grid = self.grid;
+        let points = &grid.points[start..end];
+        self.xs.extend(points.iter().map(|p| p.x));
+        self.ys.extend(points.iter().map(|p| p.y));
+        self.zs.extend(points.iter().map(|p| p.z));
+        self.ids.extend_from_slice(&grid.ids[start..end]);
     }
 }
