@@ -577,3 +577,49 @@ fn spatial_dynamic_ids_are_stable() {
     index.knn(&p(0.0, 0.0, 0.0), 3, &mut out);
     assert!(out.is_empty());
 }
+
+/// The grid cursor's sort on the shapes that take each of its branches: hundreds of
+/// candidates a block (several masks of 64), a sampled surface (one neighbour a bucket, the
+/// insertion pass), 2000 duplicates (one bucket past the insertion pass's limit, the
+/// comparison sort) and radius 0 (no buckets at all); neighbours and positions as the brute
+/// force's, to the bit.
+#[test]
+fn spatial_grid_cursor_sort_branches() {
+    let mut rng = 0x2545_F491_4F6C_DD1Du64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut pts: Vec<Point3<f64>> = (0..3000)
+        .map(|_| {
+            let (u, v) = (next(), next());
+            p(u, v, 0.2 * (6.0 * u).sin() * v)
+        })
+        .collect();
+    pts.extend(std::iter::repeat_n(p(0.5, 0.5, 2.0), 2000));
+    let brute = BruteForce::new(&pts);
+    let (mut want, mut got) = (Vec::new(), Vec::new());
+    for (radius, cell) in [(0.05, 0.05), (0.08, 0.05), (0.0, 0.05), (0.3, 0.05)] {
+        let grid = UniformGrid::new(&pts, cell).unwrap();
+        let mut cursor = grid.cursor();
+        let queries = (0..200).map(|k| {
+            let q = pts[(k * 37) % pts.len()];
+            p(q.x + 0.01 * next(), q.y, q.z)
+        });
+        for q in queries.chain([p(0.5, 0.5, 2.0), p(0.5, 0.5, 2.01)]) {
+            brute.radius(&q, radius, &mut want);
+            let mut positions = Vec::new();
+            got.clear();
+            cursor.radius_with(&q, radius, |n, at| {
+                got.push(n);
+                positions.push(at);
+            });
+            assert_eq!(bits(&got), bits(&want), "radius {radius} at {q:?}");
+            for (n, at) in got.iter().zip(&positions) {
+                assert_eq!(pts[n.index], *at);
+            }
+        }
+    }
+}

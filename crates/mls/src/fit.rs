@@ -95,11 +95,11 @@ fn solve_degree(
     at: QueryPoint,
 ) -> Result<Fit, MlsError> {
     let solved = match degree.coefficients() {
-        1 => solve::<1>(samples, degree, h),
-        3 => solve::<3>(samples, degree, h),
-        6 => solve::<6>(samples, degree, h),
-        10 => solve::<10>(samples, degree, h),
-        _ => solve::<15>(samples, degree, h),
+        1 => solve::<1, 1>(samples, degree, h),
+        3 => solve::<3, 6>(samples, degree, h),
+        6 => solve::<6, 15>(samples, degree, h),
+        10 => solve::<10, 28>(samples, degree, h),
+        _ => solve::<15, 45>(samples, degree, h),
     };
     let ill = |condition| MlsError::IllConditioned {
         at,
@@ -112,10 +112,15 @@ fn solve_degree(
         return Err(ill(condition));
     }
     // Undo the scaling: g(x, y) = h·g'(x/h, y/h), so c_j = c'_j·h^(1 − a − b).
+    // h^(1 − t) for each total degree t: h, 1, 1/h, …
+    let mut scale = [h; Degree::MAX + 1];
+    for t in 1..scale.len() {
+        scale[t] = if t == 1 { 1.0 } else { scale[t - 1] / h };
+    }
     let mut coefficients = [0.0; MAX_COEFFICIENTS];
     for (j, c) in scaled.iter().enumerate().take(degree.coefficients()) {
         let (a, b) = EXPONENTS[j];
-        coefficients[j] = c * h.powi(1 - i32::from(a + b));
+        coefficients[j] = c * scale[usize::from(a + b)];
     }
     Ok(Fit {
         polynomial: Polynomial {
@@ -130,39 +135,45 @@ fn solve_degree(
 /// padded with zeros and the exact 1-norm condition number. `None` when the system is not
 /// positive definite to working precision (a Cholesky pivot ≤ 0) or the solve overflows.
 ///
-/// Plain fixed-size arrays: only the upper triangle of the symmetric A is accumulated (N(N+1)/2
-/// products a sample), the factor L (A = L Lᵀ) gives c by two triangular solves, and
-/// A⁻¹ = L⁻ᵀ L⁻¹ from the triangular inverse L⁻¹, for ‖A⁻¹‖₁.
+/// A_ij = Σ θ φ_i φ_j is the weighted moment Σ θ xᵃyᵇ of the monomial φ_i φ_j, of total
+/// degree up to 2m: only the `M` = (2m + 1)(2m + 2)/2 distinct moments are accumulated (15
+/// a sample for degree 2, where the upper triangle of A has 21 entries), in one loop over a
+/// fixed array that vectorises, and A is read out of them. The factor L (A = L Lᵀ) gives c
+/// by two triangular solves, and A⁻¹ = L⁻ᵀ L⁻¹ from the triangular inverse L⁻¹, for ‖A⁻¹‖₁.
 ///
 /// Here and in the helpers below the loops index the matrices as the formulas do, over
 /// triangular ranges, rather than through iterators.
 #[allow(clippy::needless_range_loop)]
-fn solve<const N: usize>(
+fn solve<const N: usize, const M: usize>(
     samples: &[LocalSample],
     degree: Degree,
     h: f64,
 ) -> Option<([f64; MAX_COEFFICIENTS], f64)> {
     let inv_h = 1.0 / h;
-    let mut a = [[0.0f64; N]; N];
+    let mut moments = [0.0f64; M];
     let mut b = [0.0f64; N];
     debug_assert_eq!(degree.coefficients(), N);
+    debug_assert_eq!(M, (2 * degree.get() + 1) * (2 * degree.get() + 2) / 2);
     for s in samples.iter().filter(|s| s.w > 0.0) {
-        let m = monomials_n::<N>(s.x * inv_h, s.y * inv_h);
+        // The first N monomials of degree ≤ 2m are the basis, in the order of EXPONENTS.
+        let m = monomials_n::<M>(s.x * inv_h, s.y * inv_h);
         let wf = s.w * s.f * inv_h;
+        for k in 0..M {
+            moments[k] += s.w * m[k];
+        }
         for i in 0..N {
-            let wi = s.w * m[i];
-            for j in i..N {
-                a[i][j] += wi * m[j];
-            }
             b[i] += wf * m[i];
         }
     }
-    for i in 1..N {
-        for j in 0..i {
-            a[i][j] = a[j][i];
+    let mut a = [[0.0f64; N]; N];
+    for i in 0..N {
+        for j in 0..N {
+            let (ai, bi) = EXPONENTS[i];
+            let (aj, bj) = EXPONENTS[j];
+            a[i][j] = moments[moment_index(ai + aj, bi + bj)];
         }
     }
-    let l = cholesky(&a)?;
+    let (l, inv_diag) = cholesky(&a)?;
     // Forward and back substitution: L y = b, Lᵀ c = y.
     let mut c = [0.0f64; N];
     for i in 0..N {
@@ -170,16 +181,16 @@ fn solve<const N: usize>(
         for k in 0..i {
             v -= l[i][k] * c[k];
         }
-        c[i] = v / l[i][i];
+        c[i] = v * inv_diag[i];
     }
     for i in (0..N).rev() {
         let mut v = c[i];
         for k in i + 1..N {
             v -= l[k][i] * c[k];
         }
-        c[i] = v / l[i][i];
+        c[i] = v * inv_diag[i];
     }
-    let condition = norm1(&a) * norm1(&inverse_from_cholesky(&l));
+    let condition = norm1(&a) * norm1(&inverse_from_cholesky(&l, &inv_diag));
     if !c.iter().all(|v| v.is_finite()) || !condition.is_finite() {
         return None;
     }
@@ -188,11 +199,21 @@ fn solve<const N: usize>(
     Some((out, condition))
 }
 
-/// The lower-triangular L with A = L Lᵀ, or `None` when a pivot is not positive (A is not
-/// positive definite to working precision).
+/// The position of xᵃyᵇ among the monomials ordered as [`EXPONENTS`] (by total degree, then
+/// by rising power of y), of any total degree.
+fn moment_index(a: u8, b: u8) -> usize {
+    let (a, b) = (usize::from(a), usize::from(b));
+    (a + b) * (a + b + 1) / 2 + b
+}
+
+/// The lower-triangular L with A = L Lᵀ and the reciprocals of its diagonal, or `None` when
+/// a pivot is not positive (A is not positive definite to working precision). Each column
+/// is scaled by the reciprocal of its pivot (one division a column, not one an entry: the
+/// divisions are what the small solves wait on), at most one more rounding an entry.
 #[allow(clippy::needless_range_loop)]
-fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Option<[[f64; N]; N]> {
+fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Option<([[f64; N]; N], [f64; N])> {
     let mut l = [[0.0f64; N]; N];
+    let mut inv = [0.0f64; N];
     for j in 0..N {
         let mut d = a[j][j];
         for k in 0..j {
@@ -204,29 +225,31 @@ fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Option<[[f64; N]; N]> {
         }
         let ljj = d.sqrt();
         l[j][j] = ljj;
+        inv[j] = 1.0 / ljj;
         for i in j + 1..N {
             let mut v = a[i][j];
             for k in 0..j {
                 v -= l[i][k] * l[j][k];
             }
-            l[i][j] = v / ljj;
+            l[i][j] = v * inv[j];
         }
     }
-    Some(l)
+    Some((l, inv))
 }
 
-/// A⁻¹ = L⁻ᵀ L⁻¹ from the Cholesky factor L, through the lower-triangular X = L⁻¹.
+/// A⁻¹ = L⁻ᵀ L⁻¹ from the Cholesky factor L and the reciprocals of its diagonal, through
+/// the lower-triangular X = L⁻¹.
 #[allow(clippy::needless_range_loop)]
-fn inverse_from_cholesky<const N: usize>(l: &[[f64; N]; N]) -> [[f64; N]; N] {
+fn inverse_from_cholesky<const N: usize>(l: &[[f64; N]; N], inv_diag: &[f64; N]) -> [[f64; N]; N] {
     let mut x = [[0.0f64; N]; N];
     for j in 0..N {
-        x[j][j] = 1.0 / l[j][j];
+        x[j][j] = inv_diag[j];
         for i in j + 1..N {
             let mut v = 0.0;
             for k in j..i {
                 v -= l[i][k] * x[k][j];
             }
-            x[i][j] = v / l[i][i];
+            x[i][j] = v * inv_diag[i];
         }
     }
     let mut inv = [[0.0f64; N]; N];
@@ -304,7 +327,8 @@ mod tests {
             a.ger(s.w, &phi, &phi, 1.0);
         }
         let arr: [[f64; 6]; 6] = std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)]));
-        let inv = inverse_from_cholesky(&cholesky(&arr).unwrap());
+        let (l, inv_diag) = cholesky(&arr).unwrap();
+        let inv = inverse_from_cholesky(&l, &inv_diag);
         let want = a.cholesky().unwrap().inverse();
         // Both are backward-stable inverses: they agree to condition × ε relative.
         let cond = norm1(&arr) * norm1(&inv);

@@ -57,9 +57,14 @@ const MAX_SWEEPS: usize = 16;
 /// not [`DEGENERACY_GAP`] apart relative to the largest: the test of the domains' shared
 /// solver, by cyclic Jacobi rotations (Golub & Van Loan §8.5; the rotation of Numerical
 /// Recipes §11.1) instead of a general QR eigen-solver. Jacobi is backward stable with small
-/// relative errors in the eigenvalues, so the eigenvector is as accurate as the gap allows;
-/// it stops when the off-diagonal mass is below 10⁻³⁶ of the diagonal's (to rounding, a
-/// diagonal matrix) or after [`MAX_SWEEPS`].
+/// relative errors in the eigenvalues, so the eigenvector is as accurate as the gap allows.
+/// It stops once the smallest diagonal entry is decoupled, its two off-diagonal entries
+/// below 10⁻¹⁸ of the diagonal's norm (squared, 10⁻³⁶), and below both eigenvalues of the
+/// 2 × 2 block of the other two (in closed form): the eigenvector's error from the coupling
+/// left is then below 10⁻¹⁸‖B‖/gap (Davis–Kahan), far under rounding, and the block's own
+/// coupling (slow to vanish when the two larger eigenvalues are close, as on an evenly
+/// sampled surface) does not matter. Otherwise it stops when all the off-diagonal mass is
+/// below 10⁻³⁶ of the diagonal's (to rounding, a diagonal matrix), or after [`MAX_SWEEPS`].
 pub(super) fn smallest_eigenvector_3(
     b: &Matrix3<f64>,
     at: QueryPoint,
@@ -77,6 +82,10 @@ pub(super) fn smallest_eigenvector_3(
         let diag = a[0][0] * a[0][0] + a[1][1] * a[1][1] + a[2][2] * a[2][2];
         // Also stops on a NaN, which the degeneracy test below then reports.
         if off.partial_cmp(&(1e-36 * diag)) != Some(std::cmp::Ordering::Greater) {
+            break;
+        }
+        let (k, coupling, lo, _) = split(&a);
+        if coupling <= 1e-36 * diag && a[k][k] < lo {
             break;
         }
         for (p, q) in [(0, 1), (0, 2), (1, 2)] {
@@ -110,18 +119,42 @@ pub(super) fn smallest_eigenvector_3(
             }
         }
     }
-    let mut order = [0, 1, 2];
-    order.sort_by(|&i, &j| a[i][i].total_cmp(&a[j][j]));
-    let lambda = order.map(|i| a[i][i]);
+    let (k, _, lo, hi) = split(&a);
+    let mut lambda = [a[k][k], lo, hi];
     let finite = lambda.iter().all(|l| l.is_finite());
-    if !finite || lambda[2] <= 0.0 || lambda[1] - lambda[0] <= DEGENERACY_GAP * lambda[2] {
+    // A smallest diagonal entry above the block's smaller eigenvalue is left only where
+    // those two are within the coupling of each other (after full convergence): degenerate.
+    if !finite || hi <= 0.0 || lo - a[k][k] <= DEGENERACY_GAP * hi {
+        lambda.sort_by(f64::total_cmp);
         return Err(MlsError::DegenerateCovariance {
             at,
             eigenvalues: lambda,
         });
     }
-    let k = order[0];
     Ok(Vector3::new(v[0][k], v[1][k], v[2][k]).normalize())
+}
+
+/// For a symmetric 3 × 3 `a`: the index k of its smallest diagonal entry, the squared
+/// norm of k's off-diagonal entries, and the eigenvalues (lower, upper) of the 2 × 2 block
+/// of the other two indices, mean ∓ √(((a_pp − a_qq)/2)² + a_pq²).
+fn split(a: &[[f64; 3]; 3]) -> (usize, f64, f64, f64) {
+    let k = if a[0][0] <= a[1][1] && a[0][0] <= a[2][2] {
+        0
+    } else if a[1][1] <= a[2][2] {
+        1
+    } else {
+        2
+    };
+    let (p, q) = match k {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
+    };
+    let coupling = a[k][p] * a[k][p] + a[k][q] * a[k][q];
+    let mean = 0.5 * (a[p][p] + a[q][q]);
+    let half = 0.5 * (a[p][p] - a[q][q]);
+    let rad = (half * half + a[p][q] * a[p][q]).sqrt();
+    (k, coupling, mean - rad, mean + rad)
 }
 
 #[cfg(test)]
