@@ -368,7 +368,8 @@ impl<S: Real> GridCursor<'_, S> {
             let mut probes = 0;
             for &at in &self.hits {
                 let d = dist2[at].as_f64();
-                let mut slot = (d * scale).min(last) as usize;
+                // At most 2·65536 slots: u32 holds them (and converts in fewer steps).
+                let mut slot = (d * scale).min(last) as u32 as usize;
                 while slot < self.table.len() && self.table[slot] != EMPTY {
                     slot += 1;
                     probes += 1;
@@ -388,10 +389,15 @@ impl<S: Real> GridCursor<'_, S> {
                         exact(&position(a)) < exact(&position(b))
                     }
                 };
+                // Read out branch-free: each slot written, and kept by advancing past it.
                 self.keys.clear();
-                self.keys
-                    .extend(self.table.iter().copied().filter(|&k| k != EMPTY));
-                let keys = &mut self.keys[..];
+                self.keys.resize(self.table.len(), 0);
+                let mut read = 0;
+                for &k in &self.table {
+                    self.keys[read] = k;
+                    read += usize::from(k != EMPTY);
+                }
+                let keys = &mut self.keys[..read];
                 for i in 1..kept {
                     let mut j = i;
                     while j > 0 && before(keys[j], keys[j - 1]) {
@@ -399,7 +405,7 @@ impl<S: Real> GridCursor<'_, S> {
                         j -= 1;
                     }
                 }
-                self.sorted.extend(self.keys.iter().map(|&k| position(k)));
+                self.sorted.extend(keys.iter().map(|&k| position(k)));
                 return;
             }
         }
