@@ -119,9 +119,9 @@ impl<S: Real> UniformGrid<S> {
             ids: Vec::new(),
             dist2: Vec::new(),
             hits: Vec::new(),
-            keys: Vec::new(),
+            bucket: Vec::new(),
             sorted: Vec::new(),
-            table: Vec::new(),
+            counts: Vec::new(),
         }
     }
 
@@ -203,22 +203,13 @@ impl<S: Real> SpatialIndex<S> for UniformGrid<S> {
     }
 }
 
-/// The low bits of a [`GridCursor`]'s sort key that hold a point's position in its block.
-const POSITION_MASK: u64 = 0xFFFF;
-
 /// The widest block a [`GridCursor`] holds around a cell, in cells each way.
 const MAX_BLOCK: f64 = 8.0;
 
-/// The most probes a hit, on average over a query's hits, that a [`GridCursor`]'s table
-/// sort makes past a taken slot before a comparison sort takes over.
-const PROBES_PER_HIT: usize = 4;
-
-/// Slots past the last that a [`GridCursor`]'s table sort may probe into.
-const OVERFLOW_SLOTS: usize = 16;
-
-/// An empty slot of a [`GridCursor`]'s table sort: above every key (a key's distance bits
-/// are those of a non-negative f64, at most +∞).
-const EMPTY: u64 = u64::MAX;
+/// The most candidates of one bucket of a [`GridCursor`]'s bucket sort that the insertion
+/// pass settles: past it (many points at nearly one distance) a comparison sort takes over,
+/// so a query never costs more than O(k log k) in its k neighbours.
+const MAX_BUCKET: usize = 32;
 
 /// Radius queries into a [`UniformGrid`] that reuse their candidates from one query to the
 /// next: the cursor holds a copy of the points of the block of cells around the cell of a
@@ -247,12 +238,12 @@ pub struct GridCursor<'g, S: Real> {
     dist2: Vec<S>,
     /// The positions in the block of one query's neighbours, in block order.
     hits: Vec<usize>,
-    /// The sort keys of the hits, read out of the table.
-    keys: Vec<u64>,
+    /// The bucket of each hit in the bucket sort.
+    bucket: Vec<usize>,
     /// The hits sorted by (squared distance, index).
     sorted: Vec<usize>,
-    /// The slots of the sort's table.
-    table: Vec<u64>,
+    /// Bucket starts of the bucket sort.
+    counts: Vec<usize>,
 }
 
 impl<S: Real> GridCursor<'_, S> {
@@ -340,77 +331,63 @@ impl<S: Real> GridCursor<'_, S> {
         }
     }
 
-    /// Sorts the hits into `sorted` by (squared distance, index). Each hit's integer key,
-    /// the bits of its squared distance in f64 (which order as the value: a sum of squares is
-    /// never −0 nor NaN) less the lowest 16 over its position in the block, goes to the slot
-    /// of a table of 2 to 4 slots a hit that its distance picks in proportion to d²/r² (on a
-    /// sampled surface the neighbours spread evenly in d², so slots rarely collide), or the
-    /// next free one: read out in slot order, the keys are sorted up to collisions, and an
-    /// insertion pass settles them, comparing exactly (distance, index) only where the keys'
-    /// distance bits tie. A block of more points than the position field holds, a radius
-    /// without slots (0, or one that overflows) or more than [`PROBES_PER_HIT`] probes a hit
-    /// (many points at nearly one distance) takes a comparison sort instead, so a query never
-    /// costs more than O(k log k) in its k hits.
+    /// Sorts the hits into `sorted` by (squared distance, index): a counting sort into
+    /// 2·hits buckets of equal width in d² over [0, r²] (on a sampled surface the neighbours
+    /// spread evenly in d², so buckets hold one or none), then an insertion pass that settles
+    /// each bucket exactly, in time linear in the hits unless a bucket holds more than
+    /// [`MAX_BUCKET`], where a comparison sort takes over. The bucket of a distance is
+    /// monotone in it, so the buckets are already in order among themselves.
     fn sort(&mut self, r2: S) {
         let kept = self.hits.len();
         let (dist2, ids) = (&self.dist2, &self.ids);
-        let exact = |&at: &usize| (dist2[at].as_f64().to_bits(), ids[at]);
-        let slots = 2 * kept;
-        let scale = slots as f64 / r2.as_f64();
+        let key = |&at: &usize| (dist2[at].as_f64().to_bits(), ids[at]);
         self.sorted.clear();
-        if ids.len() <= POSITION_MASK as usize && scale.is_finite() && scale > 0.0 {
-            // Clamped before the conversion: a distance that overflows S picks the last
-            // slot, monotonically.
-            let last = (slots - 1) as f64;
-            let budget = PROBES_PER_HIT * kept;
-            self.table.clear();
-            self.table.resize(slots + OVERFLOW_SLOTS, EMPTY);
-            let mut probes = 0;
-            for &at in &self.hits {
-                let d = dist2[at].as_f64();
-                // At most 2·65536 slots: u32 holds them (and converts in fewer steps).
-                let mut slot = (d * scale).min(last) as u32 as usize;
-                while slot < self.table.len() && self.table[slot] != EMPTY {
-                    slot += 1;
-                    probes += 1;
-                }
-                if slot == self.table.len() || probes > budget {
-                    probes = usize::MAX;
-                    break;
-                }
-                self.table[slot] = (d.to_bits() & !POSITION_MASK) | at as u64;
-            }
-            if probes <= budget {
-                let position = |k: u64| (k & POSITION_MASK) as usize;
-                let before = |a: u64, b: u64| {
-                    if (a ^ b) & !POSITION_MASK != 0 {
-                        a < b
-                    } else {
-                        exact(&position(a)) < exact(&position(b))
-                    }
-                };
-                // Read out branch-free: each slot written, and kept by advancing past it.
-                self.keys.clear();
-                self.keys.resize(self.table.len(), 0);
-                let mut read = 0;
-                for &k in &self.table {
-                    self.keys[read] = k;
-                    read += usize::from(k != EMPTY);
-                }
-                let keys = &mut self.keys[..read];
-                for i in 1..kept {
-                    let mut j = i;
-                    while j > 0 && before(keys[j], keys[j - 1]) {
-                        keys.swap(j - 1, j);
-                        j -= 1;
-                    }
-                }
-                self.sorted.extend(keys.iter().map(|&k| position(k)));
-                return;
+        let buckets = (2 * kept).max(1);
+        let scale = buckets as f64 / r2.as_f64();
+        if !(scale.is_finite() && scale > 0.0) {
+            self.sorted.extend_from_slice(&self.hits);
+            self.sorted.sort_unstable_by_key(key);
+            return;
+        }
+        // Clamped before the conversion: a distance that overflows S lands in the last
+        // bucket, monotonically.
+        let last = (buckets - 1) as f64;
+        self.bucket.clear();
+        self.bucket.extend(
+            self.hits
+                .iter()
+                .map(|&at| (dist2[at].as_f64() * scale).min(last) as usize),
+        );
+        self.counts.clear();
+        self.counts.resize(buckets + 1, 0);
+        for &b in &self.bucket {
+            self.counts[b + 1] += 1;
+        }
+        let mut start = 0;
+        let mut widest = 0;
+        for c in &mut self.counts {
+            widest = widest.max(*c);
+            start += *c;
+            *c = start;
+        }
+        self.sorted.resize(kept, 0);
+        for (&at, &b) in self.hits.iter().zip(&self.bucket) {
+            let slot = &mut self.counts[b];
+            self.sorted[*slot] = at;
+            *slot += 1;
+        }
+        if widest > MAX_BUCKET {
+            self.sorted.sort_unstable_by_key(key);
+            return;
+        }
+        let sorted = &mut self.sorted[..];
+        for i in 1..kept {
+            let mut j = i;
+            while j > 0 && key(&sorted[j]) < key(&sorted[j - 1]) {
+                sorted.swap(j - 1, j);
+                j -= 1;
             }
         }
-        self.sorted.extend_from_slice(&self.hits);
-        self.sorted.sort_unstable_by_key(exact);
     }
 
     /// Holds the points of the cells in `block` (clamped to the occupied ones).
