@@ -241,14 +241,63 @@ const POWER_STEPS: usize = 24;
 /// above ~10⁻³ of the trace.
 const POWER_ANGLE: f64 = 1e-13;
 
+/// Most steps of the Rayleigh-shifted adjugate iteration of [`smallest_eigenvector_near`]
+/// from a guess: it converges cubically, so two steps suffice from a guess within ~10⁻²
+/// rad; a third is the margin before the unshifted iteration takes over.
+const SHIFTED_STEPS: usize = 3;
+
+/// The adjugate (transposed cofactor matrix) of a symmetric 3 × 3 matrix: adj(M)·M = det(M)·I,
+/// with the eigenvectors of M and the eigenvalues λ_j·λ_k (j, k the other two indices).
+fn adjugate(m: &Matrix3<f64>) -> Matrix3<f64> {
+    let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
+    let (d, e, f) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
+    let (x01, x02, x12) = (c * e - b * f, b * e - c * d, b * c - a * e);
+    Matrix3::new(
+        d * f - e * e,
+        x01,
+        x02,
+        x01,
+        a * f - c * c,
+        x12,
+        x02,
+        x12,
+        a * d - b * b,
+    )
+}
+
+/// λ₁ − λ₀ for a unit vector `x` near the eigenvector of the smallest eigenvalue of the
+/// symmetric `m`, with λ₀ ≈ xᵀ m x = `l0` and λ₁ ≤ λ₂ those of the 2 × 2 block of `m`
+/// orthogonal to x; NaN where the two smallest are not separated by
+/// [`DEGENERACY_GAP`]·λ₂ or the convergence would be slow (λ₀/λ₁ > 1/2), for the QR
+/// algorithm to decide.
+fn spectral_gap(m: &Matrix3<f64>, x: &Vector3<f64>, l0: f64) -> f64 {
+    let (u, v) = crate::frame::tangents(x);
+    let (muu, muv, mvv) = (u.dot(&(m * u)), u.dot(&(m * v)), v.dot(&(m * v)));
+    let mean = 0.5 * (muu + mvv);
+    let half_diff = 0.5 * (muu - mvv);
+    let rad = (half_diff * half_diff + muv * muv).sqrt();
+    let (l1, l2) = (mean - rad, mean + rad);
+    if l1 - l0 <= DEGENERACY_GAP * l2 || l0 > 0.5 * l1 {
+        f64::NAN
+    } else {
+        l1 - l0
+    }
+}
+
 /// [`smallest_eigenvector`] of a symmetric positive semi-definite `b`, started from `guess`
-/// (a unit vector near the answer; the largest column of adj(B) where `None`): power
-/// iteration on the adjugate adj(B), whose dominant eigenvector is B's eigenvector of the
-/// smallest eigenvalue λ₀, with the ratio λ₀/λ₁ per step (10⁻³ to 10⁻¹ on a sampled
-/// surface, so a few steps). It stops once the Davis–Kahan bound ‖B x − λ₀ x‖/(λ₁ − λ₀) on
-/// the angle to the exact eigenvector is below [`POWER_ANGLE`] (λ₁, λ₂ from the 2 × 2 block of
-/// B orthogonal to x), and falls back to the QR algorithm of [`smallest_eigenvector`] after
-/// [`POWER_STEPS`] steps or when B is near degenerate. The same degeneracy test: the result is
+/// (a unit vector near the answer; the largest column of adj(B) where `None`).
+///
+/// From a guess, first Rayleigh-shifted adjugate iteration: x ← adj(B − σI)·x with
+/// σ = xᵀBx, whose dominant eigenvector is B's eigenvector of the smallest eigenvalue λ₀
+/// with the ratio |λ₀ − σ|/(λ₁ − σ) per step, σ − λ₀ falling with the square of the angle
+/// (cubic convergence, as Rayleigh quotient iteration, without a linear solve: the
+/// adjugate of the nearly singular B − σI is well conditioned, its entries products of
+/// entries of B). Then, or without a guess, power iteration on adj(B), with the ratio
+/// λ₀/λ₁ per step (10⁻³ to 10⁻¹ on a sampled surface, so a few steps). Either stops once
+/// the Davis–Kahan bound ‖B x − λ₀ x‖/(λ₁ − λ₀) on the angle to the exact eigenvector is
+/// below [`POWER_ANGLE`] (λ₁, λ₂ from the 2 × 2 block of B orthogonal to x), and the QR
+/// algorithm of [`smallest_eigenvector`] decides after [`POWER_STEPS`] steps or when B is
+/// near degenerate. The same degeneracy test: the result is
 /// [`MlsError::DegenerateCovariance`] where that of [`smallest_eigenvector`] is.
 fn smallest_eigenvector_near(
     b: &Matrix3<f64>,
@@ -261,18 +310,8 @@ fn smallest_eigenvector_near(
     }
     // B/trace, so that the adjugate (products of two entries) neither overflows nor underflows.
     let m = b / scale;
-    let adj = Matrix3::new(
-        m[(1, 1)] * m[(2, 2)] - m[(1, 2)] * m[(1, 2)],
-        m[(0, 2)] * m[(1, 2)] - m[(0, 1)] * m[(2, 2)],
-        m[(0, 1)] * m[(1, 2)] - m[(0, 2)] * m[(1, 1)],
-        m[(0, 2)] * m[(1, 2)] - m[(0, 1)] * m[(2, 2)],
-        m[(0, 0)] * m[(2, 2)] - m[(0, 2)] * m[(0, 2)],
-        m[(0, 1)] * m[(0, 2)] - m[(0, 0)] * m[(1, 2)],
-        m[(0, 1)] * m[(1, 2)] - m[(0, 2)] * m[(1, 1)],
-        m[(0, 1)] * m[(0, 2)] - m[(0, 0)] * m[(1, 2)],
-        m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(0, 1)],
-    );
-    let mut x = match guess {
+    let adj = adjugate(&m);
+    let start = match guess {
         Some(g) => *g,
         None => {
             let norms = [0, 1, 2].map(|j| adj.column(j).norm_squared());
@@ -286,6 +325,28 @@ fn smallest_eigenvector_near(
             adj.column(j).normalize()
         }
     };
+    let mut x = start;
+    for _ in 0..SHIFTED_STEPS {
+        let sigma = x.dot(&(m * x));
+        let y = adjugate(&(m - Matrix3::identity() * sigma)) * x;
+        let len = y.norm();
+        if !(len.is_finite() && len > 0.0) {
+            break;
+        }
+        x = y / len;
+        let mx = m * x;
+        let l0 = x.dot(&mx);
+        // At every step: a shift past the midpoint of λ₀ and λ₁ would converge to the
+        // eigenvector of λ₁, which the gap (then negative) rejects.
+        let gap = spectral_gap(&m, &x, l0);
+        if gap.is_nan() {
+            break;
+        }
+        if (mx - x * l0).norm() <= POWER_ANGLE * gap {
+            return Ok(x);
+        }
+    }
+    let mut x = start;
     // λ₁ − λ₀, from the 2 × 2 block of B orthogonal to x after the first step.
     let mut gap = None;
     for _ in 0..POWER_STEPS {
@@ -297,20 +358,7 @@ fn smallest_eigenvector_near(
         x = y / len;
         let mx = m * x;
         let l0 = x.dot(&mx);
-        let gap = *gap.get_or_insert_with(|| {
-            let (u, v) = crate::frame::tangents(&x);
-            let (muu, muv, mvv) = (u.dot(&(m * u)), u.dot(&(m * v)), v.dot(&(m * v)));
-            let mean = 0.5 * (muu + mvv);
-            let half_diff = 0.5 * (muu - mvv);
-            let rad = (half_diff * half_diff + muv * muv).sqrt();
-            let (l1, l2) = (mean - rad, mean + rad);
-            // Near degenerate, or slow (λ₀/λ₁ > 1/2): the QR algorithm decides.
-            if l1 - l0 <= DEGENERACY_GAP * l2 || l0 > 0.5 * l1 {
-                f64::NAN
-            } else {
-                l1 - l0
-            }
-        });
+        let gap = *gap.get_or_insert_with(|| spectral_gap(&m, &x, l0));
         if gap.is_nan() {
             break;
         }

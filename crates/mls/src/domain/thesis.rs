@@ -86,7 +86,7 @@ const INITIAL_STEP: f64 = 0.05;
 /// reaches the same fixed point with one pass over the neighbourhood per iteration (3 to 6
 /// passes on scanned data, where the alternation above takes about 20), starting from the
 /// foot of r on the PCA plane at r; the alternation runs only where that path gives up (a
-/// step out of the bracket, a degenerate covariance, no convergence in 12 passes).
+/// step out of the bracket, a degenerate covariance, no convergence in 16 passes).
 ///
 /// Every step sums over the neighbourhood as given, in its order, and allocates nothing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -175,9 +175,10 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
         let tol = rel * h;
         let start = moments(hood, weight, &Vector3::zeros());
         start.require_plane(hood.at)?;
-        let n0 = match hood.hint {
-            Some(n) => n,
-            None => smallest_eigenvector_near(&start.second, None, hood.at)?,
+        // The normal of the alternation's start, found only where the alternation runs.
+        let n0 = || match hood.hint {
+            Some(n) => Ok(n),
+            None => smallest_eigenvector_near(&start.second, None, hood.at),
         };
         if self.normal_step == NormalStep::AtQ {
             // The weighted-PCA plane at r: the covariance about the weighted centroid m̄,
@@ -189,7 +190,7 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
                 Some(n) => Some(n),
                 None => smallest_eigenvector_near(
                     &(start.second - centroid * centroid.transpose() * start.sum),
-                    Some(&n0),
+                    None,
                     hood.at,
                 )
                 .ok(),
@@ -220,7 +221,7 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             Ok(())
         };
         covers(BRACKET)?;
-        let mut n = n0;
+        let mut n = n0()?;
         let mut t = 0.0;
         let mut iterations = 0;
         let mut converged = false;
@@ -379,17 +380,25 @@ const CURVATURE_RANGE: (f64, f64) = (0.05, 8.0);
 
 /// How far q goes from r, in units of h, in most queries of the fast path (the first
 /// gather, [`ReferenceDomain::first_reach`]): on the zippered bunny with PCL's weight
-/// (h = R, ~50 neighbours) about 93% of the points stay within it (measured); the others
-/// are gathered again with the full reach.
-const FIRST_REACH: f64 = 0.15;
+/// (h = R, ~50 neighbours) about 98% of the points stay within it (measured: 618 of 35,947
+/// go farther; 2,162 at 0.15, where the larger gather of the 6% costs more than the 36%
+/// more candidates of 0.25 over 0.15 for all); the others are gathered again with the full
+/// reach.
+const FIRST_REACH: f64 = 0.25;
 
 /// The largest turn of the normal (radians) in a step of [`fast_at_q`] after which it
 /// accelerates: larger turns are far from the linear regime the acceleration assumes.
 const ANDERSON_TURN: f64 = 0.05;
 
+/// Crossings of the cut-off after which [`fast_at_q`] takes its iteration to straddle a
+/// jump of E: the count of neighbours with weight changed this often after steps longer than
+/// [`SECANT_MIN`]·h, where a converging iteration takes shorter steps after a few passes.
+const JUMP_CROSSINGS: usize = 4;
+
 /// Most passes of [`fast_at_q`] before it hands over to the robust alternation: it
-/// typically converges in 3 to 6.
-const FAST_PASSES: usize = 12;
+/// typically converges in 4 to 6, and in up to 14 where the normal turns far at a large |t|
+/// (measured on the bunny with PCL's weight: 30 of 35,947 points reach 16).
+const FAST_PASSES: usize = 16;
 
 /// The fast path of [`NormalStep::AtQ`]: the same fixed point as the alternation of
 /// [`track_t`] and [`turn_about_q`] (n the eigenvector of the smallest eigenvalue of B_q,
@@ -400,12 +409,17 @@ const FAST_PASSES: usize = 12;
 /// ∂²E/∂t² from the secant through the last two passes (2 at first: exact for constant
 /// weights, where ∂E/∂t = −2(h̄ − t)), kept in [`CURVATURE_RANGE`]. The next q is
 /// r + t n; once the normal turns by less than [`ANDERSON_TURN`] a step, it is accelerated
-/// (Anderson, depth one), as n and q converge together only linearly where |t| is large. It
-/// stops when t, n (times h) and q each moved less than `tol` and the Newton step with
-/// curvature 2 is below `tol` too, and returns the q of that step, checked (by
-/// [`has_plane_neighbours`], not another pass) to have [`MIN_PLANE_NEIGHBOURS`]. Starting at
-/// q = r + `t0`·`n`, the foot of r on the PCA plane at r, it descends to the nearest local
-/// minimum of E(t) (each step is downhill, its curvature being positive).
+/// (Anderson, depth two: [`anderson`]), as n and q converge together only linearly where
+/// |t| is large. The secant and the acceleration use only passes between which the count of
+/// neighbours with weight did not change (no jump of E between them, see below). It stops
+/// when t and q each moved less than `tol`, the Newton step with curvature 2 is below `tol`
+/// too, and so is the error left in n times h: the normal is that of the pass's q, so its
+/// error is about its turn per unit move of q (the turn since the last pass over the move
+/// of q since then) times q's remaining distance, the last step of q. It returns the q of
+/// that step, checked (by [`has_plane_neighbours`], not another pass) to have
+/// [`MIN_PLANE_NEIGHBOURS`]. Starting at q = r + `t0`·`n`, the foot of r on the PCA plane
+/// at r, it descends to the nearest local minimum of E(t) (each step is downhill, its
+/// curvature being positive).
 ///
 /// `Err(OutOfReach)` where q would go farther from r than [`Neighbourhood::covered`] (the
 /// surface then gathers again). `None` hands over to the robust alternation, which searches
@@ -414,11 +428,11 @@ const FAST_PASSES: usize = 12;
 ///
 /// A weight cut off where it is not zero (PCL's e^{−d²/R²} within R, say) makes E jump where
 /// a neighbour crosses the cut-off. Where the minimum falls on such a jump there is no
-/// stationary point: the iteration alternates between two planes on either side. When a
-/// pass returns to within `tol` of the state two passes back, or when the passes run out
-/// while the count of neighbours with weight changed in the last three, the plane is
-/// returned with `converged: false` (as the robust alternation returns it after
-/// `max_iterations`).
+/// stationary point: the iteration alternates between planes on either side. When a pass
+/// returns to within `tol` of the state two or three passes back, when the count of
+/// neighbours with weight has changed [`JUMP_CROSSINGS`] times after long steps, or when
+/// the passes run out while that count changed in the last three, the plane is returned
+/// with `converged: false` (as the robust alternation returns it after `max_iterations`).
 fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
     hood: &Neighbourhood<'_>,
     weight: &W,
@@ -431,13 +445,18 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
     let mut c = n * t0;
     let mut curvature = 2.0;
     let mut last: Option<(f64, f64)> = None;
-    // The state two passes back, for the cycle test.
-    let mut back: [Option<(Vector3<f64>, Vector3<f64>)>; 2] = [None, None];
+    // The states of the last three passes, for the cycle test (against those three and two
+    // passes back).
+    let mut back: [Option<(Vector3<f64>, Vector3<f64>)>; 3] = [None, None, None];
     // The last pass's residual G(c) − c and image G(c), for the acceleration.
-    let mut previous: Option<(Vector3<f64>, Vector3<f64>)> = None;
+    let mut previous: [Option<(Vector3<f64>, Vector3<f64>)>; 2] = [None, None];
     // The count of neighbours with weight at the last pass, and the last pass it changed.
     let mut last_live = usize::MAX;
     let mut jumped = 0;
+    // Passes at which that count changed after a step longer than SECANT_MIN·h, and the
+    // last pass's q.
+    let mut crossings = 0;
+    let mut c_prev = c;
     let limit = max.min(FAST_PASSES);
     for passes in 1..=limit {
         let distance = c.norm();
@@ -458,10 +477,27 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
             iterations: passes,
             converged: false,
         };
+        // How far q moved since the last pass (infinite at the first).
+        let moved = if passes > 1 {
+            (c - c_prev).norm()
+        } else {
+            f64::INFINITY
+        };
         if last_live != pass.live {
             jumped = passes;
+            if passes > 1 && moved > SECANT_MIN * h {
+                crossings += 1;
+            }
         }
         last_live = pass.live;
+        c_prev = c;
+        if crossings >= JUMP_CROSSINGS {
+            // Back and forth across the cut-off: no stationary point (see above).
+            return Ok(Some(plane));
+        }
+        // The same neighbours have weight as at the last pass: E is smooth between the two
+        // (no jump at a cut-off), so their slopes and images may be combined.
+        let smooth = jumped < passes;
         if passes == limit {
             // Out of passes: where the set of neighbours with weight changed in the last
             // three, the iteration straddles a jump of E (see above) and has no stationary
@@ -475,6 +511,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
         // The plane through q with normal n1 is at t from r.
         let t = c.dot(&n1);
         if let Some((tp, sp)) = last
+            && smooth
             && (t - tp).abs() > SECANT_MIN * h
         {
             let secant = (slope - sp) / (t - tp);
@@ -491,12 +528,25 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
         let dq = (c1 - c).norm();
         let dn = (n1 - n).norm() * h;
         let dt = (t1 - c.dot(&n)).abs();
-        let done = if dq < tol && dn < tol && dt < tol && 0.5 * slope.abs() < tol {
+        // The error of n1 = n(q): the normal follows q, so it is about the turn per unit move
+        // of q (dn over the move since the last pass) times q's remaining distance to the
+        // fixed point, about dq. No larger than dn where q moved farther than it still has
+        // to go, as it does when converging.
+        let dn_left = if moved > 0.0 {
+            dn * (dq / moved).min(1.0)
+        } else {
+            dn
+        };
+        let done = if dq < tol && dn_left < tol && dt < tol && 0.5 * slope.abs() < tol {
             Some(true)
         } else {
-            // Back where it was two passes ago: a jump of E (see above), not a minimum.
-            back[0]
-                .is_some_and(|(n2, c2)| (n1 - n2).norm() * h < tol && (c1 - c2).norm() < tol)
+            // Back where it was two or three passes ago: a jump of E (see above), not a
+            // minimum (the acceleration, when it mixes in the step across the jump, makes the
+            // cycle three passes long).
+            back[..2]
+                .iter()
+                .flatten()
+                .any(|(n2, c2)| (n1 - n2).norm() * h < tol && (c1 - c2).norm() < tol)
                 .then_some(false)
         };
         if let Some(converged) = done {
@@ -519,26 +569,59 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
                 }),
             );
         }
-        back = [back[1], Some((n1, c1))];
-        // Anderson acceleration of depth one on the map G: c ↦ c1, whose convergence is
+        back = [back[1], back[2], Some((n1, c1))];
+        // Anderson acceleration of depth two on the map G: c ↦ c1, whose convergence is
         // linear where n and q are coupled (a large |t|): the next q is the combination of
-        // the last two images that least-squares cancels their residuals G(c) − c.
+        // the last three images that least-squares cancels their residuals G(c) − c (depth
+        // one where only two are known or the two differences of residuals are nearly
+        // parallel).
         let residual = c1 - c;
         let mut next = c1;
-        if dn < ANDERSON_TURN * h
-            && let Some((rp, gp)) = previous
-        {
-            let dr: Vector3<f64> = residual - rp;
-            let gamma = residual.dot(&dr) / dr.norm_squared();
-            let mixed = c1 - (c1 - gp) * gamma;
-            if gamma.is_finite() && mixed.norm() < half {
+        if dn < ANDERSON_TURN * h && smooth {
+            if let Some(mixed) = anderson(residual, c1, &previous)
+                && mixed.norm() < half
+            {
                 next = mixed;
             }
+        } else {
+            previous = [None, None];
         }
-        previous = Some((residual, c1));
+        previous = [previous[1], Some((residual, c1))];
         (n, c) = (n1, next);
     }
     Ok(None)
+}
+
+/// The Anderson-mixed next q of [`fast_at_q`] from the newest residual f = G(c) − c and image
+/// g = G(c), and up to two earlier (residual, image) pairs, oldest first: with the
+/// differences ΔF, ΔG of consecutive residuals and images, γ least-squares minimises
+/// ‖f − ΔF γ‖ and the next q is g − ΔG γ. Two differences are used where their Gram matrix
+/// is well conditioned (determinant above 10⁻⁶ of the product of its diagonal, about 0.06°
+/// between them), one otherwise; `None` without history or where no step is finite.
+fn anderson(
+    f: Vector3<f64>,
+    g: Vector3<f64>,
+    previous: &[Option<(Vector3<f64>, Vector3<f64>)>; 2],
+) -> Option<Vector3<f64>> {
+    let (f1, g1) = previous[1]?;
+    let (df1, dg1) = (f - f1, g - g1);
+    let a11 = df1.norm_squared();
+    if let Some((f2, g2)) = previous[0] {
+        let (df2, dg2) = (f1 - f2, g1 - g2);
+        let (a12, a22) = (df1.dot(&df2), df2.norm_squared());
+        let det = a11 * a22 - a12 * a12;
+        if det > 1e-6 * a11 * a22 {
+            let (b1, b2) = (df1.dot(&f), df2.dot(&f));
+            let gamma = ((a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det);
+            let mixed = g - dg1 * gamma.0 - dg2 * gamma.1;
+            if mixed.iter().all(|x| x.is_finite()) {
+                return Some(mixed);
+            }
+        }
+    }
+    let gamma = f.dot(&df1) / a11;
+    let mixed = g - dg1 * gamma;
+    mixed.iter().all(|x| x.is_finite()).then_some(mixed)
 }
 
 /// Whether at least [`MIN_PLANE_NEIGHBOURS`] neighbours have weight at q = r + `c`: the
@@ -575,7 +658,7 @@ fn energy_t<S: Real, W: Weight<S> + ?Sized>(
 ) -> Option<(f64, f64)> {
     let (mut sw, mut sn, mut dsw, mut dsn) = (0.0, 0.0, 0.0, 0.0);
     let c = n * t;
-    for (k, o) in hood.offsets.iter().enumerate() {
+    for (k, o) in hood.offsets[..hood.reachable(&c)].iter().enumerate() {
         let d = o - c;
         let (_, w, dw) = hood.weight_at(weight, k, &d);
         if w == 0.0 && dw == 0.0 {
@@ -765,7 +848,7 @@ fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
     let (nu, nv) = (x[0] / s, x[1] / s);
     let (mut sw, mut sn) = (0.0, 0.0);
     let (mut dsw, mut dsn) = ([0.0; 2], [0.0; 2]);
-    for (k, o) in hood.offsets.iter().enumerate() {
+    for (k, o) in hood.offsets[..hood.reachable(&c)].iter().enumerate() {
         let d = o - c;
         let (_, w, dw) = hood.weight_at(weight, k, &d);
         if w == 0.0 && dw == 0.0 {
