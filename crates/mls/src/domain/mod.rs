@@ -268,16 +268,16 @@ fn adjugate(m: &Matrix3<f64>) -> Matrix3<f64> {
 /// λ₁ − λ₀ for a unit vector `x` near the eigenvector of the smallest eigenvalue of the
 /// symmetric `m`, with λ₀ ≈ xᵀ m x = `l0` and λ₁ ≤ λ₂ those of the 2 × 2 block of `m`
 /// orthogonal to x; NaN where the two smallest are not separated by
-/// [`DEGENERACY_GAP`]·λ₂ or the convergence would be slow (λ₀/λ₁ > 1/2), for the QR
-/// algorithm to decide.
-fn spectral_gap(m: &Matrix3<f64>, x: &Vector3<f64>, l0: f64) -> f64 {
+/// [`DEGENERACY_GAP`]·λ₂, or, for the unshifted power iteration (`slow` set), where its
+/// convergence would be slow (λ₀/λ₁ > 1/2), for the QR algorithm to decide.
+fn spectral_gap(m: &Matrix3<f64>, x: &Vector3<f64>, l0: f64, slow: bool) -> f64 {
     let (u, v) = crate::frame::tangents(x);
     let (muu, muv, mvv) = (u.dot(&(m * u)), u.dot(&(m * v)), v.dot(&(m * v)));
     let mean = 0.5 * (muu + mvv);
     let half_diff = 0.5 * (muu - mvv);
     let rad = (half_diff * half_diff + muv * muv).sqrt();
     let (l1, l2) = (mean - rad, mean + rad);
-    if l1 - l0 <= DEGENERACY_GAP * l2 || l0 > 0.5 * l1 {
+    if l1 - l0 <= DEGENERACY_GAP * l2 || (slow && l0 > 0.5 * l1) {
         f64::NAN
     } else {
         l1 - l0
@@ -338,7 +338,7 @@ fn smallest_eigenvector_near(
         let l0 = x.dot(&mx);
         // At every step: a shift past the midpoint of λ₀ and λ₁ would converge to the
         // eigenvector of λ₁, which the gap (then negative) rejects.
-        let gap = spectral_gap(&m, &x, l0);
+        let gap = spectral_gap(&m, &x, l0, false);
         if gap.is_nan() {
             break;
         }
@@ -358,7 +358,7 @@ fn smallest_eigenvector_near(
         x = y / len;
         let mx = m * x;
         let l0 = x.dot(&mx);
-        let gap = *gap.get_or_insert_with(|| spectral_gap(&m, &x, l0));
+        let gap = *gap.get_or_insert_with(|| spectral_gap(&m, &x, l0, true));
         if gap.is_nan() {
             break;
         }

@@ -11,6 +11,9 @@ use crate::error::MlsError;
 use crate::frame::tangents;
 use crate::weight::Weight;
 
+#[allow(missing_docs)]
+pub static STATS: [std::sync::atomic::AtomicUsize; 4] =
+    [const { std::sync::atomic::AtomicUsize::new(0) }; 4];
 /// The thesis's bracket for t, ±h/2 (section 2.2.3), in units of h.
 const BRACKET: f64 = 0.5;
 
@@ -83,7 +86,7 @@ const INITIAL_STEP: f64 = 0.05;
 ///    [`ReferencePlane::converged`].
 ///
 /// For [`NormalStep::AtQ`], steps 2–4 are first tried by the fast path [`fast_at_q`], which
-/// reaches the same fixed point with one pass over the neighbourhood per iteration (3 to 6
+/// reaches the same fixed point with one pass over the neighbourhood per iteration (3 to 5
 /// passes on scanned data, where the alternation above takes about 20), starting from the
 /// foot of r on the PCA plane at r; the alternation runs only where that path gives up (a
 /// step out of the bracket, a degenerate covariance, no convergence in 16 passes).
@@ -198,7 +201,17 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             if let Some(n) = pca {
                 let t0 = n.dot(&centroid);
                 let t0 = if t0.abs() < BRACKET * h { t0 } else { 0.0 };
-                if let Some(plane) = fast_at_q(hood, weight, n, t0, tol, self.max_iterations)? {
+                let f = fast_at_q(hood, weight, n, t0, tol, self.max_iterations);
+                if let Ok(Some(p)) = &f {
+                    STATS[0].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    STATS[1].fetch_add(p.iterations, std::sync::atomic::Ordering::Relaxed);
+                    if !p.converged {
+                        STATS[3].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
+                } else if let Ok(None) = &f {
+                    STATS[2].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
+                if let Some(plane) = f? {
                     return Ok(plane);
                 }
             }
@@ -290,6 +303,48 @@ struct Pass {
 }
 
 impl Pass {
+    /// ∂n/∂q: how the eigenvector `n` of the smallest eigenvalue λ₀ of B_q (Eq. 2.6 about q)
+    /// turns as q moves. With d_i = p_i − q, moving q by δ changes θ_i by −2θ'_i⟨d_i, δ⟩ and
+    /// d_i by −δ, so δB·n = −M δ with M = 2 Σ θ'_i ⟨d_i, n⟩ d_i d_iᵀ + ⟨n, Σ θ_i d_i⟩ I +
+    /// (Σ θ_i d_i) nᵀ (the first term from the third moment), and first-order perturbation
+    /// of the eigenvector gives δn = (B − λ₀ I)⁺ M δ, the pseudo-inverse on the tangent plane
+    /// of n (tangents u, v). `None` where that 2 × 2 block is singular.
+    fn normal_jacobian(&self, n: &Vector3<f64>) -> Option<Matrix3<f64>> {
+        let s = &self.third_prime;
+        let at = |i: usize, j: usize, k: usize| {
+            let mut v = [i, j, k];
+            v.sort_unstable();
+            s[match v {
+                [0, 0, 0] => 0,
+                [0, 0, 1] => 1,
+                [0, 0, 2] => 2,
+                [0, 1, 1] => 3,
+                [0, 1, 2] => 4,
+                [0, 2, 2] => 5,
+                [1, 1, 1] => 6,
+                [1, 1, 2] => 7,
+                [1, 2, 2] => 8,
+                _ => 9,
+            }]
+        };
+        let tn = Matrix3::from_fn(|j, k| n.x * at(0, j, k) + n.y * at(1, j, k) + n.z * at(2, j, k));
+        let m = tn * 2.0 + Matrix3::identity() * n.dot(&self.first) + self.first * n.transpose();
+        let b = &self.covariance;
+        let l0 = n.dot(&(b * n));
+        let (u, v) = tangents(n);
+        let (buu, buv, bvv) = (u.dot(&(b * u)) - l0, u.dot(&(b * v)), v.dot(&(b * v)) - l0);
+        let det = buu * bvv - buv * buv;
+        if !(det.is_finite() && det > 0.0) {
+            return None;
+        }
+        // (B − λ₀ I)⁺ = [u v] A⁻¹ [u v]ᵀ with A the 2 × 2 block.
+        let (iuu, iuv, ivv) = (bvv / det, -buv / det, buu / det);
+        let pinv = u * u.transpose() * iuu
+            + (u * v.transpose() + v * u.transpose()) * iuv
+            + v * v.transpose() * ivv;
+        Some(pinv * m)
+    }
+
     /// ∂E/∂t of Eq. 2.2 at q along the unit normal m (Eq. 2.7 for any weight, normalised by
     /// Σ θ_i). With h_i = ⟨m, d_i⟩, E = Σ θ_i h_i²/Σ θ_i, ∂θ_i/∂t = −2 θ'_i h_i and
     /// ∂h_i/∂t = −1, so
@@ -386,9 +441,11 @@ const CURVATURE_RANGE: (f64, f64) = (0.05, 8.0);
 /// reach.
 const FIRST_REACH: f64 = 0.25;
 
-/// The largest turn of the normal (radians) in a step of [`fast_at_q`] after which it
-/// accelerates: larger turns are far from the linear regime the acceleration assumes.
-const ANDERSON_TURN: f64 = 0.05;
+/// The largest contraction ρ of the Newton steps of [`fast_at_q`] (the ratio of one step
+/// to the last) at which it estimates the error left by the geometric series, ρ/(1 − ρ)
+/// times the last step: the iteration converges superlinearly there (ρ falls from pass to
+/// pass), so the estimate is an upper bound.
+const EARLY_RHO: f64 = 0.1;
 
 /// Crossings of the cut-off after which [`fast_at_q`] takes its iteration to straddle a
 /// jump of E: the count of neighbours with weight changed this often after steps longer than
@@ -396,8 +453,8 @@ const ANDERSON_TURN: f64 = 0.05;
 const JUMP_CROSSINGS: usize = 4;
 
 /// Most passes of [`fast_at_q`] before it hands over to the robust alternation: it
-/// typically converges in 4 to 6, and in up to 14 where the normal turns far at a large |t|
-/// (measured on the bunny with PCL's weight: 30 of 35,947 points reach 16).
+/// typically converges in 3 to 5, and in up to ~14 where the normal turns far at a large |t|
+/// and the count of neighbours with weight changes on the way.
 const FAST_PASSES: usize = 16;
 
 /// The fast path of [`NormalStep::AtQ`]: the same fixed point as the alternation of
@@ -408,10 +465,11 @@ const FAST_PASSES: usize = 16;
 /// follows from the same moments; and t takes a Newton step on it, with the curvature
 /// ∂²E/∂t² from the secant through the last two passes (2 at first: exact for constant
 /// weights, where ∂E/∂t = −2(h̄ − t)), kept in [`CURVATURE_RANGE`]. The next q is
-/// r + t n; once the normal turns by less than [`ANDERSON_TURN`] a step, it is accelerated
-/// (Anderson, depth two: [`anderson`]), as n and q converge together only linearly where
-/// |t| is large. The secant and the acceleration use only passes between which the count of
-/// neighbours with weight did not change (no jump of E between them, see below). It stops
+/// r + t n, reached by a Newton step on the fixed point of that map (its Jacobian from the
+/// turn of the normal with q, [`Pass::normal_jacobian`]), as n and q converge together only
+/// linearly where |t| is large and the plain iteration is followed. The secant uses only
+/// passes between which the count of neighbours with weight did not change (no jump of E
+/// between them, see below). It stops
 /// when t and q each moved less than `tol`, the Newton step with curvature 2 is below `tol`
 /// too, and so is the error left in n times h: the normal is that of the pass's q, so its
 /// error is about its turn per unit move of q (the turn since the last pass over the move
@@ -448,8 +506,6 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
     // The states of the last three passes, for the cycle test (against those three and two
     // passes back).
     let mut back: [Option<(Vector3<f64>, Vector3<f64>)>; 3] = [None, None, None];
-    // The last pass's residual G(c) − c and image G(c), for the acceleration.
-    let mut previous: [Option<(Vector3<f64>, Vector3<f64>)>; 2] = [None, None];
     // The count of neighbours with weight at the last pass, and the last pass it changed.
     let mut last_live = usize::MAX;
     let mut jumped = 0;
@@ -528,31 +584,56 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
         let dq = (c1 - c).norm();
         let dn = (n1 - n).norm() * h;
         let dt = (t1 - c.dot(&n)).abs();
+        // A Newton step on the fixed point c = G(c) of the map G: c ↦ c1 = t1·n1, whose
+        // plain iteration converges only linearly where n and q are coupled (a large |t|):
+        // with t held at its Newton value, ∂G/∂c ≈ t1·∂n/∂q ([`Pass::normal_jacobian`]; the
+        // turn of n moves the t-step's q sideways, ∂t1/∂c is second order there), so the
+        // next q is c + (I − t1·∂n/∂q)⁻¹ (c1 − c). Where that is singular or leaves the
+        // bracket, the plain step c1.
+        let newton = pass.normal_jacobian(&n1).and_then(|jn| {
+            let step = (Matrix3::identity() - jn * t1).try_inverse()? * (c1 - c);
+            let next = c + step;
+            (next.iter().all(|x| x.is_finite()) && next.norm() < half).then_some((next, jn))
+        });
         // The error of n1 = n(q): the normal follows q, so it is about the turn per unit move
         // of q (dn over the move since the last pass) times q's remaining distance to the
         // fixed point, about dq. No larger than dn where q moved farther than it still has
         // to go, as it does when converging.
-        let dn_left = if moved > 0.0 {
-            dn * (dq / moved).min(1.0)
+        let turn = if moved > 0.0 {
+            dn / moved
         } else {
-            dn
+            f64::INFINITY
         };
-        let done = if dq < tol && dn_left < tol && dt < tol && 0.5 * slope.abs() < tol {
-            Some(true)
+        let dn_left = dn.min(turn * dq);
+        // Converged, at the plane to return: where the Newton steps contract by ρ < EARLY_RHO
+        // between passes without a jump of E, the error left in the next q is about
+        // ρ/(1 − ρ) times its step, and that of the normal extrapolated to it along
+        // ∂n/∂q is the turn per unit move times that; both below `tol`. Otherwise where t, q
+        // and n each moved less than `tol`.
+        let early = newton.and_then(|(next, jn)| {
+            let rho = (next - c).norm() / moved;
+            let left = (next - c).norm() * rho / (1.0 - rho);
+            let normal = (n1 + jn * (next - c)).normalize();
+            (smooth && rho < EARLY_RHO && left < tol && turn * left < tol).then_some((next, normal))
+        });
+        let strict = dq < tol && dn_left < tol && dt < tol && 0.5 * slope.abs() < tol;
+        let done = if let Some(plane) = early {
+            Some((plane, true))
+        } else if strict {
+            Some(((c1, n1), true))
         } else {
             // Back where it was two or three passes ago: a jump of E (see above), not a
-            // minimum (the acceleration, when it mixes in the step across the jump, makes the
-            // cycle three passes long).
+            // minimum.
             back[..2]
                 .iter()
                 .flatten()
                 .any(|(n2, c2)| (n1 - n2).norm() * h < tol && (c1 - c2).norm() < tol)
-                .then_some(false)
+                .then_some(((c1, n1), false))
         };
-        if let Some(converged) = done {
+        if let Some(((offset, normal), converged)) = done {
             // The plane at the last step's q, checked for neighbours with weight there
             // without another pass of moments.
-            let distance = c1.norm();
+            let distance = offset.norm();
             if distance > hood.covered {
                 return Err(MlsError::OutOfReach {
                     at: hood.at,
@@ -561,67 +642,19 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
                 });
             }
             return Ok(
-                has_plane_neighbours(hood, weight, &c1).then_some(ReferencePlane {
-                    offset: c1,
-                    normal: orient(n1, hood.hint.as_ref()),
+                has_plane_neighbours(hood, weight, &offset).then_some(ReferencePlane {
+                    offset,
+                    normal: orient(normal, hood.hint.as_ref()),
                     iterations: passes + 1,
                     converged,
                 }),
             );
         }
         back = [back[1], back[2], Some((n1, c1))];
-        // Anderson acceleration of depth two on the map G: c ↦ c1, whose convergence is
-        // linear where n and q are coupled (a large |t|): the next q is the combination of
-        // the last three images that least-squares cancels their residuals G(c) − c (depth
-        // one where only two are known or the two differences of residuals are nearly
-        // parallel).
-        let residual = c1 - c;
-        let mut next = c1;
-        if dn < ANDERSON_TURN * h && smooth {
-            if let Some(mixed) = anderson(residual, c1, &previous)
-                && mixed.norm() < half
-            {
-                next = mixed;
-            }
-        } else {
-            previous = [None, None];
-        }
-        previous = [previous[1], Some((residual, c1))];
+        let next = newton.map_or(c1, |(next, _)| next);
         (n, c) = (n1, next);
     }
     Ok(None)
-}
-
-/// The Anderson-mixed next q of [`fast_at_q`] from the newest residual f = G(c) − c and image
-/// g = G(c), and up to two earlier (residual, image) pairs, oldest first: with the
-/// differences ΔF, ΔG of consecutive residuals and images, γ least-squares minimises
-/// ‖f − ΔF γ‖ and the next q is g − ΔG γ. Two differences are used where their Gram matrix
-/// is well conditioned (determinant above 10⁻⁶ of the product of its diagonal, about 0.06°
-/// between them), one otherwise; `None` without history or where no step is finite.
-fn anderson(
-    f: Vector3<f64>,
-    g: Vector3<f64>,
-    previous: &[Option<(Vector3<f64>, Vector3<f64>)>; 2],
-) -> Option<Vector3<f64>> {
-    let (f1, g1) = previous[1]?;
-    let (df1, dg1) = (f - f1, g - g1);
-    let a11 = df1.norm_squared();
-    if let Some((f2, g2)) = previous[0] {
-        let (df2, dg2) = (f1 - f2, g1 - g2);
-        let (a12, a22) = (df1.dot(&df2), df2.norm_squared());
-        let det = a11 * a22 - a12 * a12;
-        if det > 1e-6 * a11 * a22 {
-            let (b1, b2) = (df1.dot(&f), df2.dot(&f));
-            let gamma = ((a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det);
-            let mixed = g - dg1 * gamma.0 - dg2 * gamma.1;
-            if mixed.iter().all(|x| x.is_finite()) {
-                return Some(mixed);
-            }
-        }
-    }
-    let gamma = f.dot(&df1) / a11;
-    let mixed = g - dg1 * gamma;
-    mixed.iter().all(|x| x.is_finite()).then_some(mixed)
 }
 
 /// Whether at least [`MIN_PLANE_NEIGHBOURS`] neighbours have weight at q = r + `c`: the
