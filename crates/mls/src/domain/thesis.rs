@@ -1054,6 +1054,46 @@ mod tests {
     }
 
     #[test]
+    fn normal_jacobian_matches_finite_differences() {
+        let (o, idx) = hood_data();
+        let w = Gaussian::new(0.6f64).unwrap();
+        let hood = Neighbourhood {
+            at: QueryPoint::new([0.0; 3]),
+            offsets: &o,
+            indices: &idx,
+            hint: None,
+            h: 0.6,
+            radius: w.radius(),
+            covered: f64::INFINITY,
+        };
+        let normal_at = |c: &Vector3<f64>| {
+            let b = pass_at(&hood, &w, c).covariance;
+            let n = smallest_eigenvector_near(&b, Some(&Vector3::z()), hood.at).unwrap();
+            if n.z < 0.0 { -n } else { n }
+        };
+        for c in [
+            Vector3::new(0.0, 0.0, -0.05),
+            Vector3::new(0.1, -0.05, 0.02),
+        ] {
+            let n = normal_at(&c);
+            let jn = pass_at(&hood, &w, &c).normal_jacobian(&n).unwrap();
+            let step = 1e-6;
+            for axis in 0..3 {
+                let mut e = Vector3::zeros();
+                e[axis] = step;
+                let num = (normal_at(&(c + e)) - normal_at(&(c - e))) / (2.0 * step);
+                // Central differences: O(step²) ≈ 1e-12 truncation plus ~1e-10 cancellation.
+                let err = (num - jn.column(axis)).norm();
+                assert!(
+                    err < 1e-7,
+                    "c {c:?} axis {axis}: {num:?} vs {:?}",
+                    jn.column(axis)
+                );
+            }
+        }
+    }
+
+    #[test]
     fn finds_a_tilted_plane_from_above_it() {
         // Points on the plane z = 0.1x − 0.2y − 0.05; r = 0 is above it.
         let mut o = Vec::new();
