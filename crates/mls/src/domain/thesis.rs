@@ -11,9 +11,6 @@ use crate::error::MlsError;
 use crate::frame::tangents;
 use crate::weight::Weight;
 
-#[allow(missing_docs)]
-pub static STATS: [std::sync::atomic::AtomicUsize; 4] =
-    [const { std::sync::atomic::AtomicUsize::new(0) }; 4];
 /// The thesis's bracket for t, ±h/2 (section 2.2.3), in units of h.
 const BRACKET: f64 = 0.5;
 
@@ -201,17 +198,7 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             if let Some(n) = pca {
                 let t0 = n.dot(&centroid);
                 let t0 = if t0.abs() < BRACKET * h { t0 } else { 0.0 };
-                let f = fast_at_q(hood, weight, n, t0, tol, self.max_iterations);
-                if let Ok(Some(p)) = &f {
-                    STATS[0].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    STATS[1].fetch_add(p.iterations, std::sync::atomic::Ordering::Relaxed);
-                    if !p.converged {
-                        STATS[3].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    }
-                } else if let Ok(None) = &f {
-                    STATS[2].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                }
-                if let Some(plane) = f? {
+                if let Some(plane) = fast_at_q(hood, weight, n, t0, tol, self.max_iterations)? {
                     return Ok(plane);
                 }
             }
