@@ -456,12 +456,19 @@ const FAST_PASSES: usize = 16;
 /// turn of the normal with q, [`Pass::normal_jacobian`]), as n and q converge together only
 /// linearly where |t| is large and the plain iteration is followed. The secant uses only
 /// passes between which the count of neighbours with weight did not change (no jump of E
-/// between them, see below). It stops
-/// when t and q each moved less than `tol`, the Newton step with curvature 2 is below `tol`
-/// too, and so is the error left in n times h: the normal is that of the pass's q, so its
-/// error is about its turn per unit move of q (the turn since the last pass over the move
-/// of q since then) times q's remaining distance, the last step of q. It returns the q of
-/// that step, checked (by [`has_plane_neighbours`], not another pass) to have
+/// between them, see below). It stops at the first of:
+///
+/// - the Newton steps contract by ρ < [`EARLY_RHO`] between passes without such a jump:
+///   the error left in the next q is then about ρ/(1 − ρ) times its step, and that of the
+///   normal extrapolated to it along ∂n/∂q about its turn per unit move of q times that;
+///   both below `tol`, it returns that q and that normal;
+/// - t and q each moved less than `tol`, the Newton step with curvature 2 is below `tol`
+///   too, and so is the error left in n times h: the normal is that of the pass's q, so
+///   its error is about its turn per unit move of q (the turn since the last pass over the
+///   move of q since then) times q's remaining distance, the last step of q; it returns
+///   the q of the plain step and that normal.
+///
+/// Either plane is checked (by [`has_plane_neighbours`], not another pass) to have
 /// [`MIN_PLANE_NEIGHBOURS`]. Starting at q = r + `t0`·`n`, the foot of r on the PCA plane
 /// at r, it descends to the nearest local minimum of E(t) (each step is downhill, its
 /// curvature being positive).
@@ -539,7 +546,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
             return Ok(Some(plane));
         }
         // The same neighbours have weight as at the last pass: E is smooth between the two
-        // (no jump at a cut-off), so their slopes and images may be combined.
+        // (no jump at a cut-off), so their slopes may be combined and their steps compared.
         let smooth = jumped < passes;
         if passes == limit {
             // Out of passes: where the set of neighbours with weight changed in the last
