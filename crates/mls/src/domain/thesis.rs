@@ -83,10 +83,10 @@ const INITIAL_STEP: f64 = 0.05;
 ///    [`ReferencePlane::converged`].
 ///
 /// For [`NormalStep::AtQ`], steps 2–4 are first tried by the fast path [`fast_at_q`], which
-/// reaches the same fixed point with one pass over the neighbourhood per iteration (3 to 6
+/// reaches the same fixed point with one pass over the neighbourhood per iteration (3 to 5
 /// passes on scanned data, where the alternation above takes about 20), starting from the
 /// foot of r on the PCA plane at r; the alternation runs only where that path gives up (a
-/// step out of the bracket, a degenerate covariance, no convergence in 12 passes).
+/// step out of the bracket, a degenerate covariance, no convergence in 16 passes).
 ///
 /// Every step sums over the neighbourhood as given, in its order, and allocates nothing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -175,9 +175,10 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
         let tol = rel * h;
         let start = moments(hood, weight, &Vector3::zeros());
         start.require_plane(hood.at)?;
-        let n0 = match hood.hint {
-            Some(n) => n,
-            None => smallest_eigenvector_near(&start.second, None, hood.at)?,
+        // The normal of the alternation's start, found only where the alternation runs.
+        let n0 = || match hood.hint {
+            Some(n) => Ok(n),
+            None => smallest_eigenvector_near(&start.second, None, hood.at),
         };
         if self.normal_step == NormalStep::AtQ {
             // The weighted-PCA plane at r: the covariance about the weighted centroid m̄,
@@ -189,7 +190,7 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
                 Some(n) => Some(n),
                 None => smallest_eigenvector_near(
                     &(start.second - centroid * centroid.transpose() * start.sum),
-                    Some(&n0),
+                    None,
                     hood.at,
                 )
                 .ok(),
@@ -220,7 +221,7 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             Ok(())
         };
         covers(BRACKET)?;
-        let mut n = n0;
+        let mut n = n0()?;
         let mut t = 0.0;
         let mut iterations = 0;
         let mut converged = false;
@@ -289,6 +290,48 @@ struct Pass {
 }
 
 impl Pass {
+    /// ∂n/∂q: how the eigenvector `n` of the smallest eigenvalue λ₀ of B_q (Eq. 2.6 about q)
+    /// turns as q moves. With d_i = p_i − q, moving q by δ changes θ_i by −2θ'_i⟨d_i, δ⟩ and
+    /// d_i by −δ, so δB·n = −M δ with M = 2 Σ θ'_i ⟨d_i, n⟩ d_i d_iᵀ + ⟨n, Σ θ_i d_i⟩ I +
+    /// (Σ θ_i d_i) nᵀ (the first term from the third moment), and first-order perturbation
+    /// of the eigenvector gives δn = (B − λ₀ I)⁺ M δ, the pseudo-inverse on the tangent plane
+    /// of n (tangents u, v). `None` where that 2 × 2 block is singular.
+    fn normal_jacobian(&self, n: &Vector3<f64>) -> Option<Matrix3<f64>> {
+        let s = &self.third_prime;
+        let at = |i: usize, j: usize, k: usize| {
+            let mut v = [i, j, k];
+            v.sort_unstable();
+            s[match v {
+                [0, 0, 0] => 0,
+                [0, 0, 1] => 1,
+                [0, 0, 2] => 2,
+                [0, 1, 1] => 3,
+                [0, 1, 2] => 4,
+                [0, 2, 2] => 5,
+                [1, 1, 1] => 6,
+                [1, 1, 2] => 7,
+                [1, 2, 2] => 8,
+                _ => 9,
+            }]
+        };
+        let tn = Matrix3::from_fn(|j, k| n.x * at(0, j, k) + n.y * at(1, j, k) + n.z * at(2, j, k));
+        let m = tn * 2.0 + Matrix3::identity() * n.dot(&self.first) + self.first * n.transpose();
+        let b = &self.covariance;
+        let l0 = n.dot(&(b * n));
+        let (u, v) = tangents(n);
+        let (buu, buv, bvv) = (u.dot(&(b * u)) - l0, u.dot(&(b * v)), v.dot(&(b * v)) - l0);
+        let det = buu * bvv - buv * buv;
+        if !(det.is_finite() && det > 0.0) {
+            return None;
+        }
+        // (B − λ₀ I)⁺ = [u v] A⁻¹ [u v]ᵀ with A the 2 × 2 block.
+        let (iuu, iuv, ivv) = (bvv / det, -buv / det, buu / det);
+        let pinv = u * u.transpose() * iuu
+            + (u * v.transpose() + v * u.transpose()) * iuv
+            + v * v.transpose() * ivv;
+        Some(pinv * m)
+    }
+
     /// ∂E/∂t of Eq. 2.2 at q along the unit normal m (Eq. 2.7 for any weight, normalised by
     /// Σ θ_i). With h_i = ⟨m, d_i⟩, E = Σ θ_i h_i²/Σ θ_i, ∂θ_i/∂t = −2 θ'_i h_i and
     /// ∂h_i/∂t = −1, so
@@ -379,17 +422,27 @@ const CURVATURE_RANGE: (f64, f64) = (0.05, 8.0);
 
 /// How far q goes from r, in units of h, in most queries of the fast path (the first
 /// gather, [`ReferenceDomain::first_reach`]): on the zippered bunny with PCL's weight
-/// (h = R, ~50 neighbours) about 93% of the points stay within it (measured); the others
-/// are gathered again with the full reach.
-const FIRST_REACH: f64 = 0.15;
+/// (h = R, ~50 neighbours) about 98% of the points stay within it (measured: 618 of 35,947
+/// go farther; 2,162 at 0.15, where the larger gather of the 6% costs more than the 36%
+/// more candidates of 0.25 over 0.15 for all); the others are gathered again with the full
+/// reach.
+const FIRST_REACH: f64 = 0.25;
 
-/// The largest turn of the normal (radians) in a step of [`fast_at_q`] after which it
-/// accelerates: larger turns are far from the linear regime the acceleration assumes.
-const ANDERSON_TURN: f64 = 0.05;
+/// The largest contraction ρ of the Newton steps of [`fast_at_q`] (the ratio of one step
+/// to the last) at which it estimates the error left by the geometric series, ρ/(1 − ρ)
+/// times the last step: the iteration converges superlinearly there (ρ falls from pass to
+/// pass), so the estimate is an upper bound.
+const EARLY_RHO: f64 = 0.1;
+
+/// Crossings of the cut-off after which [`fast_at_q`] takes its iteration to straddle a
+/// jump of E: the count of neighbours with weight changed this often after steps longer than
+/// [`SECANT_MIN`]·h, where a converging iteration takes shorter steps after a few passes.
+const JUMP_CROSSINGS: usize = 4;
 
 /// Most passes of [`fast_at_q`] before it hands over to the robust alternation: it
-/// typically converges in 3 to 6.
-const FAST_PASSES: usize = 12;
+/// typically converges in 3 to 5, and in up to ~14 where the normal turns far at a large |t|
+/// and the count of neighbours with weight changes on the way.
+const FAST_PASSES: usize = 16;
 
 /// The fast path of [`NormalStep::AtQ`]: the same fixed point as the alternation of
 /// [`track_t`] and [`turn_about_q`] (n the eigenvector of the smallest eigenvalue of B_q,
@@ -399,13 +452,26 @@ const FAST_PASSES: usize = 12;
 /// follows from the same moments; and t takes a Newton step on it, with the curvature
 /// ∂²E/∂t² from the secant through the last two passes (2 at first: exact for constant
 /// weights, where ∂E/∂t = −2(h̄ − t)), kept in [`CURVATURE_RANGE`]. The next q is
-/// r + t n; once the normal turns by less than [`ANDERSON_TURN`] a step, it is accelerated
-/// (Anderson, depth one), as n and q converge together only linearly where |t| is large. It
-/// stops when t, n (times h) and q each moved less than `tol` and the Newton step with
-/// curvature 2 is below `tol` too, and returns the q of that step, checked (by
-/// [`has_plane_neighbours`], not another pass) to have [`MIN_PLANE_NEIGHBOURS`]. Starting at
-/// q = r + `t0`·`n`, the foot of r on the PCA plane at r, it descends to the nearest local
-/// minimum of E(t) (each step is downhill, its curvature being positive).
+/// r + t n, reached by a Newton step on the fixed point of that map (its Jacobian from the
+/// turn of the normal with q, [`Pass::normal_jacobian`]), as n and q converge together only
+/// linearly where |t| is large and the plain iteration is followed. The secant uses only
+/// passes between which the count of neighbours with weight did not change (no jump of E
+/// between them, see below). It stops at the first of:
+///
+/// - the Newton steps contract by ρ < [`EARLY_RHO`] between passes without such a jump:
+///   the error left in the next q is then about ρ/(1 − ρ) times its step, and that of the
+///   normal extrapolated to it along ∂n/∂q about its turn per unit move of q times that;
+///   both below `tol`, it returns that q and that normal;
+/// - t and q each moved less than `tol`, the Newton step with curvature 2 is below `tol`
+///   too, and so is the error left in n times h: the normal is that of the pass's q, so
+///   its error is about its turn per unit move of q (the turn since the last pass over the
+///   move of q since then) times q's remaining distance, the last step of q; it returns
+///   the q of the plain step and that normal.
+///
+/// Either plane is checked (by [`has_plane_neighbours`], not another pass) to have
+/// [`MIN_PLANE_NEIGHBOURS`]. Starting at q = r + `t0`·`n`, the foot of r on the PCA plane
+/// at r, it descends to the nearest local minimum of E(t) (each step is downhill, its
+/// curvature being positive).
 ///
 /// `Err(OutOfReach)` where q would go farther from r than [`Neighbourhood::covered`] (the
 /// surface then gathers again). `None` hands over to the robust alternation, which searches
@@ -414,11 +480,11 @@ const FAST_PASSES: usize = 12;
 ///
 /// A weight cut off where it is not zero (PCL's e^{−d²/R²} within R, say) makes E jump where
 /// a neighbour crosses the cut-off. Where the minimum falls on such a jump there is no
-/// stationary point: the iteration alternates between two planes on either side. When a
-/// pass returns to within `tol` of the state two passes back, or when the passes run out
-/// while the count of neighbours with weight changed in the last three, the plane is
-/// returned with `converged: false` (as the robust alternation returns it after
-/// `max_iterations`).
+/// stationary point: the iteration alternates between planes on either side. When a pass
+/// returns to within `tol` of the state two or three passes back, when the count of
+/// neighbours with weight has changed [`JUMP_CROSSINGS`] times after long steps, or when
+/// the passes run out while that count changed in the last three, the plane is returned
+/// with `converged: false` (as the robust alternation returns it after `max_iterations`).
 fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
     hood: &Neighbourhood<'_>,
     weight: &W,
@@ -431,13 +497,16 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
     let mut c = n * t0;
     let mut curvature = 2.0;
     let mut last: Option<(f64, f64)> = None;
-    // The state two passes back, for the cycle test.
-    let mut back: [Option<(Vector3<f64>, Vector3<f64>)>; 2] = [None, None];
-    // The last pass's residual G(c) − c and image G(c), for the acceleration.
-    let mut previous: Option<(Vector3<f64>, Vector3<f64>)> = None;
+    // The states of the last three passes, for the cycle test (against those three and two
+    // passes back).
+    let mut back: [Option<(Vector3<f64>, Vector3<f64>)>; 3] = [None, None, None];
     // The count of neighbours with weight at the last pass, and the last pass it changed.
     let mut last_live = usize::MAX;
     let mut jumped = 0;
+    // Passes at which that count changed after a step longer than SECANT_MIN·h, and the
+    // last pass's q.
+    let mut crossings = 0;
+    let mut c_prev = c;
     let limit = max.min(FAST_PASSES);
     for passes in 1..=limit {
         let distance = c.norm();
@@ -458,10 +527,27 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
             iterations: passes,
             converged: false,
         };
+        // How far q moved since the last pass (infinite at the first).
+        let moved = if passes > 1 {
+            (c - c_prev).norm()
+        } else {
+            f64::INFINITY
+        };
         if last_live != pass.live {
             jumped = passes;
+            if passes > 1 && moved > SECANT_MIN * h {
+                crossings += 1;
+            }
         }
         last_live = pass.live;
+        c_prev = c;
+        if crossings >= JUMP_CROSSINGS {
+            // Back and forth across the cut-off: no stationary point (see above).
+            return Ok(Some(plane));
+        }
+        // The same neighbours have weight as at the last pass: E is smooth between the two
+        // (no jump at a cut-off), so their slopes may be combined and their steps compared.
+        let smooth = jumped < passes;
         if passes == limit {
             // Out of passes: where the set of neighbours with weight changed in the last
             // three, the iteration straddles a jump of E (see above) and has no stationary
@@ -475,6 +561,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
         // The plane through q with normal n1 is at t from r.
         let t = c.dot(&n1);
         if let Some((tp, sp)) = last
+            && smooth
             && (t - tp).abs() > SECANT_MIN * h
         {
             let secant = (slope - sp) / (t - tp);
@@ -491,18 +578,56 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
         let dq = (c1 - c).norm();
         let dn = (n1 - n).norm() * h;
         let dt = (t1 - c.dot(&n)).abs();
-        let done = if dq < tol && dn < tol && dt < tol && 0.5 * slope.abs() < tol {
-            Some(true)
+        // A Newton step on the fixed point c = G(c) of the map G: c ↦ c1 = t1·n1, whose
+        // plain iteration converges only linearly where n and q are coupled (a large |t|):
+        // with t held at its Newton value, ∂G/∂c ≈ t1·∂n/∂q ([`Pass::normal_jacobian`]; the
+        // turn of n moves the t-step's q sideways, ∂t1/∂c is second order there), so the
+        // next q is c + (I − t1·∂n/∂q)⁻¹ (c1 − c). Where that is singular or leaves the
+        // bracket, the plain step c1.
+        let newton = pass.normal_jacobian(&n1).and_then(|jn| {
+            let step = (Matrix3::identity() - jn * t1).try_inverse()? * (c1 - c);
+            let next = c + step;
+            (next.iter().all(|x| x.is_finite()) && next.norm() < half).then_some((next, jn))
+        });
+        // The error of n1 = n(q): the normal follows q, so it is about the turn per unit move
+        // of q (dn over the move since the last pass) times q's remaining distance to the
+        // fixed point, about dq. No larger than dn where q moved farther than it still has
+        // to go, as it does when converging.
+        let turn = if moved > 0.0 {
+            dn / moved
         } else {
-            // Back where it was two passes ago: a jump of E (see above), not a minimum.
-            back[0]
-                .is_some_and(|(n2, c2)| (n1 - n2).norm() * h < tol && (c1 - c2).norm() < tol)
-                .then_some(false)
+            f64::INFINITY
         };
-        if let Some(converged) = done {
+        let dn_left = dn.min(turn * dq);
+        // Converged, at the plane to return: where the Newton steps contract by ρ < EARLY_RHO
+        // between passes without a jump of E, the error left in the next q is about
+        // ρ/(1 − ρ) times its step, and that of the normal extrapolated to it along
+        // ∂n/∂q is the turn per unit move times that; both below `tol`. Otherwise where t, q
+        // and n each moved less than `tol`.
+        let early = newton.and_then(|(next, jn)| {
+            let rho = (next - c).norm() / moved;
+            let left = (next - c).norm() * rho / (1.0 - rho);
+            let normal = (n1 + jn * (next - c)).normalize();
+            (smooth && rho < EARLY_RHO && left < tol && turn * left < tol).then_some((next, normal))
+        });
+        let strict = dq < tol && dn_left < tol && dt < tol && 0.5 * slope.abs() < tol;
+        let done = if let Some(plane) = early {
+            Some((plane, true))
+        } else if strict {
+            Some(((c1, n1), true))
+        } else {
+            // Back where it was two or three passes ago: a jump of E (see above), not a
+            // minimum.
+            back[..2]
+                .iter()
+                .flatten()
+                .any(|(n2, c2)| (n1 - n2).norm() * h < tol && (c1 - c2).norm() < tol)
+                .then_some(((c1, n1), false))
+        };
+        if let Some(((offset, normal), converged)) = done {
             // The plane at the last step's q, checked for neighbours with weight there
             // without another pass of moments.
-            let distance = c1.norm();
+            let distance = offset.norm();
             if distance > hood.covered {
                 return Err(MlsError::OutOfReach {
                     at: hood.at,
@@ -511,31 +636,16 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
                 });
             }
             return Ok(
-                has_plane_neighbours(hood, weight, &c1).then_some(ReferencePlane {
-                    offset: c1,
-                    normal: orient(n1, hood.hint.as_ref()),
+                has_plane_neighbours(hood, weight, &offset).then_some(ReferencePlane {
+                    offset,
+                    normal: orient(normal, hood.hint.as_ref()),
                     iterations: passes + 1,
                     converged,
                 }),
             );
         }
-        back = [back[1], Some((n1, c1))];
-        // Anderson acceleration of depth one on the map G: c ↦ c1, whose convergence is
-        // linear where n and q are coupled (a large |t|): the next q is the combination of
-        // the last two images that least-squares cancels their residuals G(c) − c.
-        let residual = c1 - c;
-        let mut next = c1;
-        if dn < ANDERSON_TURN * h
-            && let Some((rp, gp)) = previous
-        {
-            let dr: Vector3<f64> = residual - rp;
-            let gamma = residual.dot(&dr) / dr.norm_squared();
-            let mixed = c1 - (c1 - gp) * gamma;
-            if gamma.is_finite() && mixed.norm() < half {
-                next = mixed;
-            }
-        }
-        previous = Some((residual, c1));
+        back = [back[1], back[2], Some((n1, c1))];
+        let next = newton.map_or(c1, |(next, _)| next);
         (n, c) = (n1, next);
     }
     Ok(None)
@@ -575,7 +685,7 @@ fn energy_t<S: Real, W: Weight<S> + ?Sized>(
 ) -> Option<(f64, f64)> {
     let (mut sw, mut sn, mut dsw, mut dsn) = (0.0, 0.0, 0.0, 0.0);
     let c = n * t;
-    for (k, o) in hood.offsets.iter().enumerate() {
+    for (k, o) in hood.offsets[..hood.reachable(&c)].iter().enumerate() {
         let d = o - c;
         let (_, w, dw) = hood.weight_at(weight, k, &d);
         if w == 0.0 && dw == 0.0 {
@@ -765,7 +875,7 @@ fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
     let (nu, nv) = (x[0] / s, x[1] / s);
     let (mut sw, mut sn) = (0.0, 0.0);
     let (mut dsw, mut dsn) = ([0.0; 2], [0.0; 2]);
-    for (k, o) in hood.offsets.iter().enumerate() {
+    for (k, o) in hood.offsets[..hood.reachable(&c)].iter().enumerate() {
         let d = o - c;
         let (_, w, dw) = hood.weight_at(weight, k, &d);
         if w == 0.0 && dw == 0.0 {
@@ -932,6 +1042,46 @@ mod tests {
                     (num - g[i]).abs() < 1e-7,
                     "t {t} axis {i}: {num} vs {}",
                     g[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn normal_jacobian_matches_finite_differences() {
+        let (o, idx) = hood_data();
+        let w = Gaussian::new(0.6f64).unwrap();
+        let hood = Neighbourhood {
+            at: QueryPoint::new([0.0; 3]),
+            offsets: &o,
+            indices: &idx,
+            hint: None,
+            h: 0.6,
+            radius: w.radius(),
+            covered: f64::INFINITY,
+        };
+        let normal_at = |c: &Vector3<f64>| {
+            let b = pass_at(&hood, &w, c).covariance;
+            let n = smallest_eigenvector_near(&b, Some(&Vector3::z()), hood.at).unwrap();
+            if n.z < 0.0 { -n } else { n }
+        };
+        for c in [
+            Vector3::new(0.0, 0.0, -0.05),
+            Vector3::new(0.1, -0.05, 0.02),
+        ] {
+            let n = normal_at(&c);
+            let jn = pass_at(&hood, &w, &c).normal_jacobian(&n).unwrap();
+            let step = 1e-6;
+            for axis in 0..3 {
+                let mut e = Vector3::zeros();
+                e[axis] = step;
+                let num = (normal_at(&(c + e)) - normal_at(&(c - e))) / (2.0 * step);
+                // Central differences: O(step²) ≈ 1e-12 truncation plus ~1e-10 cancellation.
+                let err = (num - jn.column(axis)).norm();
+                assert!(
+                    err < 1e-7,
+                    "c {c:?} axis {axis}: {num:?} vs {:?}",
+                    jn.column(axis)
                 );
             }
         }
