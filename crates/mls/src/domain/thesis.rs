@@ -73,7 +73,10 @@ const INITIAL_STEP: f64 = 0.05;
 ///      through the chart (q moves with the normal by t·δn), so the plane found from P(r)
 ///      differs slightly from the one found from r (as Amenta and Kil, "Defining point-set
 ///      surfaces", 2004, observed of this definition); the tests measure
-///      ‖P(P(r)) − P(r)‖ ≲ 2·10⁻⁸·h.
+///      ‖P(P(r)) − P(r)‖ up to 2.1·10⁻⁶·h on a sphere. With a compact weight (the cubic
+///      of Eq. 2.8) the conjugate gradients can also leave the reach where few points carry
+///      weight (queries 0.2–0.3·h off the surface), which is reported as
+///      [`MlsError::OutOfReach`](crate::MlsError::OutOfReach).
 ///
 ///    Either step turns n by at most atan(0.5) ≈ 27° per iteration.
 /// 4. Steps 2–3 repeat until t, n (times h) and q each change by less than the tolerance ε,
@@ -118,7 +121,7 @@ pub enum NormalStep {
     AtQ,
     /// q moves on the current plane H = (t, n) and the normal follows it,
     /// n = (q − r)/‖q − r‖ (section 2.2.3, literally), by conjugate gradients. Not exactly
-    /// idempotent (≲ 2·10⁻⁸·h).
+    /// idempotent (measured up to 2.1·10⁻⁶·h).
     OnPlane,
 }
 
