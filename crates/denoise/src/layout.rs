@@ -60,9 +60,14 @@ impl Layout {
                 .map(|chunk| {
                     let mut rows = Rows::default();
                     for v in chunk {
-                        let v = VertexId(v);
-                        rows.ring.extend(mesh.neighbours(v).map(|u| u.0));
-                        rows.faces.extend(mesh.vertex_faces(v).map(|f| f.0));
+                        // One walk around the vertex gives both its ring and its faces, in
+                        // the orders of `neighbours` and `vertex_faces`.
+                        for h in mesh.outgoing(VertexId(v)) {
+                            rows.ring.push(mesh.target(h).0);
+                            if let Some(f) = mesh.face(h) {
+                                rows.faces.push(f.0);
+                            }
+                        }
                         rows.ring_len.push(rows.ring.len() as u32);
                         rows.face_len.push(rows.faces.len() as u32);
                     }
