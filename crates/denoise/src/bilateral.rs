@@ -373,7 +373,7 @@ impl<S: Real> BilateralDenoiser<S> {
         let layout = Layout::new(mesh);
         let mut work = layout.gather(mesh.positions());
         let triangles = if self.preserves_volume_of(mesh) {
-            layout.mesh_triangles()
+            layout.triangles()
         } else {
             &[]
         };

@@ -11,8 +11,9 @@
 //!   lie close to it in memory — the reverse Cuthill–McKee idea without the reversal;
 //! - the 1-rings and the faces around each vertex are stored as compressed sparse rows in
 //!   that numbering, in the mesh's own counter-clockwise order;
-//! - the faces are renumbered in the order they are first met walking the vertices in the
-//!   new order.
+//! - the faces keep the mesh's numbering (renumbering them in the order first met, tried
+//!   for locality, cost a sequential pass over every face entry, about a twentieth of a
+//!   three-pass run on the closed bunny, for no measurable gain in the passes).
 //!
 //! Nothing the filter sums changes order: a vertex's ring and faces keep the mesh's order,
 //! so a breadth-first search from a vertex meets the same vertices in the same order under
@@ -35,14 +36,11 @@ pub(crate) struct Layout {
     /// Internal indices of the 1-rings, each counter-clockwise as in the mesh.
     ring: Vec<u32>,
     face_start: Vec<u32>,
-    /// Internal face indices around each vertex, counter-clockwise as in the mesh.
+    /// The mesh's face indices around each vertex, counter-clockwise as in the mesh.
     faces: Vec<u32>,
-    /// The corners of the internal faces, as internal vertex indices, in the mesh's corner
-    /// order.
+    /// The corners of the mesh's faces, in the mesh's face and corner order, as internal
+    /// vertex indices (so sums over the faces, such as the volume, run in the mesh's order).
     triangles: Vec<[u32; 3]>,
-    /// The corners of the mesh's faces in the mesh's face order, as internal vertex indices
-    /// (for sums that must run in the mesh's face order, such as the volume).
-    mesh_triangles: Vec<[u32; 3]>,
 }
 
 impl Layout {
@@ -123,30 +121,16 @@ impl Layout {
             face_start: rows.face_start,
             faces: rows.faces,
             triangles: Vec::new(),
-            mesh_triangles: Vec::new(),
         };
-        // Faces numbered as first met around the vertices in the new order.
-        let mut face_internal = vec![UNSEEN; mesh.face_count()];
-        let mut first: Vec<u32> = Vec::with_capacity(mesh.face_count());
-        for f in layout.faces.iter_mut() {
-            let slot = &mut face_internal[*f as usize];
-            if *slot == UNSEEN {
-                *slot = first.len() as u32;
-                first.push(*f);
-            }
-            *f = *slot;
-        }
-        let relabel =
-            |f: pss_core::mesh::FaceId| mesh.face_vertices(f).map(|v| internal[v.index()]);
-        let triangles: Vec<[u32; 3]> = first
-            .par_iter()
-            .map(|&f| relabel(pss_core::mesh::FaceId(f)))
-            .collect();
-        layout.mesh_triangles = (0..mesh.face_count() as u32)
+        // The faces keep the mesh's numbering: the rows hold mesh face ids, and the corners
+        // are renumbered.
+        layout.triangles = (0..mesh.face_count() as u32)
             .into_par_iter()
-            .map(|f| relabel(pss_core::mesh::FaceId(f)))
+            .map(|f| {
+                mesh.face_vertices(pss_core::mesh::FaceId(f))
+                    .map(|v| internal[v.index()])
+            })
             .collect();
-        layout.triangles = triangles;
         layout.order = order;
         layout
     }
@@ -182,14 +166,9 @@ impl Layout {
         &self.faces[self.face_start[v] as usize..self.face_start[v + 1] as usize]
     }
 
-    /// The corners of every internal face.
+    /// The corners of every face, in the mesh's face order, as internal vertex indices.
     pub(crate) fn triangles(&self) -> &[[u32; 3]] {
         &self.triangles
-    }
-
-    /// The mesh's faces, in the mesh's order, with internal corners.
-    pub(crate) fn mesh_triangles(&self) -> &[[u32; 3]] {
-        &self.mesh_triangles
     }
 
     /// `positions` (in the mesh's numbering) in the internal numbering.
@@ -509,7 +488,7 @@ mod tests {
         }
         let internal = layout.gather(mesh.positions());
         assert_eq!(layout.scatter(&internal), mesh.positions());
-        for (t, f) in layout.mesh_triangles().iter().zip(mesh.faces()) {
+        for (t, f) in layout.triangles().iter().zip(mesh.faces()) {
             assert_eq!(
                 t.map(|c| layout.mesh_vertex(c as usize) as u32),
                 mesh.face_vertices(f).map(|v| v.0)
