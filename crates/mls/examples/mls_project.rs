@@ -15,9 +15,7 @@
 //! the projection, beyond what was allocated before it (the input, its index and the
 //! surface), is counted by a global allocator and printed per point.
 
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use pss_core::prelude::KdTreeIndex;
@@ -29,30 +27,8 @@ use pss_mls::{
     Weight,
 };
 
-/// Counts the bytes in use and their peak.
-struct Counting;
-
-static IN_USE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator and only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let p = unsafe { System.alloc(layout) };
-        if !p.is_null() {
-            let now = IN_USE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
-            PEAK.fetch_max(now, Ordering::Relaxed);
-        }
-        p
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) };
-        IN_USE.fetch_sub(layout.size(), Ordering::Relaxed);
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
+#[path = "support/counting_alloc.rs"]
+mod counting_alloc;
 
 struct Args {
     input: PathBuf,
@@ -205,8 +181,7 @@ fn project<S: Real, D: ReferenceDomain<S>>(
     surface: &MlsSurface<'_, S, KdTreeIndex<S>, Gaussian<S>, D>,
     points: &[Point3<S>],
 ) -> Result<Output<S>, Box<dyn std::error::Error>> {
-    let before = IN_USE.load(Ordering::Relaxed);
-    PEAK.store(before, Ordering::Relaxed);
+    let before = counting_alloc::start();
     let mut best = f64::INFINITY;
     let mut results = Vec::new();
     for _ in 0..args.repeat {
@@ -215,7 +190,7 @@ fn project<S: Real, D: ReferenceDomain<S>>(
         results = surface.project_points(points, None)?;
         best = best.min(start.elapsed().as_secs_f64());
     }
-    let peak = PEAK.load(Ordering::Relaxed) - before;
+    let peak = counting_alloc::peak_since(before);
     let n = points.len();
     println!(
         "pss-mls {} {} degree {} radius {:.6e} threads {}: {n} points in {best:.3} s = {:.0} points/s; peak heap beyond input {:.1} B/point",

@@ -4,36 +4,12 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use common::sphere;
 use pss_core::prelude::KdTreeIndex;
 use pss_mls::{Degree, Gaussian, MlsSurface, ThesisSolver, default_radius};
 
-struct Counting;
-
-static IN_USE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator and only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let p = unsafe { System.alloc(layout) };
-        if !p.is_null() {
-            let now = IN_USE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
-            PEAK.fetch_max(now, Ordering::Relaxed);
-        }
-        p
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) };
-        IN_USE.fetch_sub(layout.size(), Ordering::Relaxed);
-    }
-}
-
-#[global_allocator]
-static ALLOCATOR: Counting = Counting;
+#[path = "../examples/support/counting_alloc.rs"]
+mod counting_alloc;
 
 #[test]
 fn lean_batch_needs_under_200_bytes_a_point() {
@@ -48,10 +24,9 @@ fn lean_batch_needs_under_200_bytes_a_point() {
         Degree::new(2).unwrap(),
     )
     .unwrap();
-    let before = IN_USE.load(Ordering::Relaxed);
-    PEAK.store(before, Ordering::Relaxed);
+    let before = counting_alloc::start();
     let out = surface.project_points(&pts, None).unwrap();
-    let peak = PEAK.load(Ordering::Relaxed) - before;
+    let peak = counting_alloc::peak_since(before);
     let per_point = peak as f64 / pts.len() as f64;
     println!(
         "lean batch: {per_point:.1} B/point beyond the input ({} B a result)",
