@@ -1009,19 +1009,28 @@ mod tests {
         (o, idx)
     }
 
-    #[test]
-    fn analytic_gradients_match_finite_differences() {
-        let (o, idx) = hood_data();
-        let w = Gaussian::new(0.6f64).unwrap();
-        let hood = Neighbourhood {
+    /// The neighbourhood of [`hood_data`]'s offsets about the origin, under `w` (h = 0.6).
+    fn hood_of<'a>(
+        o: &'a [Vector3<f64>],
+        idx: &'a [usize],
+        w: &Gaussian<f64>,
+    ) -> Neighbourhood<'a> {
+        Neighbourhood {
             at: QueryPoint::new([0.0; 3]),
-            offsets: &o,
-            indices: &idx,
+            offsets: o,
+            indices: idx,
             hint: None,
             h: 0.6,
             radius: w.radius(),
             covered: f64::INFINITY,
-        };
+        }
+    }
+
+    #[test]
+    fn analytic_gradients_match_finite_differences() {
+        let (o, idx) = hood_data();
+        let w = Gaussian::new(0.6f64).unwrap();
+        let hood = hood_of(&o, &idx, &w);
         let n = Vector3::new(0.1, -0.2, 1.0).normalize();
         for t in [-0.2, 0.0, 0.13] {
             let e = |t| energy_t(&hood, &w, &n, t).unwrap();
@@ -1054,15 +1063,7 @@ mod tests {
     fn normal_jacobian_matches_finite_differences() {
         let (o, idx) = hood_data();
         let w = Gaussian::new(0.6f64).unwrap();
-        let hood = Neighbourhood {
-            at: QueryPoint::new([0.0; 3]),
-            offsets: &o,
-            indices: &idx,
-            hint: None,
-            h: 0.6,
-            radius: w.radius(),
-            covered: f64::INFINITY,
-        };
+        let hood = hood_of(&o, &idx, &w);
         let normal_at = |c: &Vector3<f64>| {
             let b = pass_at(&hood, &w, c).covariance;
             let n = smallest_eigenvector_near(&b, Some(&Vector3::z()), hood.at).unwrap();
