@@ -184,7 +184,7 @@ pub enum VertexNormals<S: Real> {
 impl<S: Real> VertexNormals<S> {
     /// The unit normal from the area vectors `area[f]` of `faces` (zero where they sum to
     /// nothing, or every weight underflows).
-    fn of(&self, faces: &[u32], area: &[Vector3<S>]) -> Vector3<S> {
+    fn of(&self, faces: &[u32], area: &[FaceArea<S>]) -> Vector3<S> {
         let unit = |v: Vector3<S>| {
             let len = v.norm();
             if greater(len, S::zero()) {
@@ -196,7 +196,7 @@ impl<S: Real> VertexNormals<S> {
         let mut n = unit(
             faces
                 .iter()
-                .fold(Vector3::zeros(), |s, &f| s + area[f as usize]),
+                .fold(Vector3::zeros(), |s, &f| s + area[f as usize].vector),
         );
         if let VertexNormals::MeanShift { sigma } = *self {
             let scale = S::one() / (sigma * sigma);
@@ -205,12 +205,11 @@ impl<S: Real> VertexNormals<S> {
                     break;
                 }
                 let shifted = faces.iter().fold(Vector3::zeros(), |s, &f| {
-                    let a = area[f as usize];
-                    let len = a.norm();
-                    if !greater(len, S::zero()) {
+                    let FaceArea { vector: a, length } = area[f as usize];
+                    if !greater(length, S::zero()) {
                         return s;
                     }
-                    let cos = n.dot(&a) / len;
+                    let cos = n.dot(&a) / length;
                     s + a * (-(S::one() - cos) * scale).exp()
                 });
                 n = unit(shifted);
@@ -379,7 +378,7 @@ impl<S: Real> BilateralDenoiser<S> {
         };
         let target = crate::surface::volume_and_centroid(&work, triangles).0;
         let mut buffers = PassBuffers {
-            area: vec![Vector3::zeros(); layout.triangles().len()],
+            area: vec![FaceArea::new(Vector3::zeros()); layout.triangles().len()],
             normals: vec![Vector3::zeros(); layout.vertex_count()],
             visits: Scratch::new(Visits::default),
             neighbours: None,
@@ -446,13 +445,13 @@ impl<S: Real> BilateralDenoiser<S> {
     /// The first half of a pass: the face area vectors and the unit vertex normals of
     /// `positions` into `work` (internal numbering).
     fn normals(&self, layout: &Layout, positions: &[Point3<S>], work: &mut PassBuffers<S>) {
-        // Twice the area-weighted normal of every face, once per pass.
+        // Twice the area-weighted normal of every face, and its length, once per pass.
         work.area
             .par_iter_mut()
             .zip(layout.triangles().par_iter())
             .for_each(|(a, t)| {
                 let [p, q, r] = t.map(|i| positions[i as usize]);
-                *a = (q - p).cross(&(r - p));
+                *a = FaceArea::new((q - p).cross(&(r - p)));
             });
         // The vertex normals from the faces of their k-rings (zero where there is none).
         let (rings, how, area) = (self.params.normal_rings, self.params.normals, &work.area);
@@ -610,10 +609,27 @@ fn spread<S: Real>(layout: &Layout, positions: &[Point3<S>], work: &PassBuffers<
     median(sds)
 }
 
+/// Twice the area-weighted normal of a face, and its length (twice the face's area), taken
+/// once per pass for the vertices around it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FaceArea<S: Real> {
+    vector: Vector3<S>,
+    length: S,
+}
+
+impl<S: Real> FaceArea<S> {
+    fn new(vector: Vector3<S>) -> Self {
+        FaceArea {
+            vector,
+            length: vector.norm(),
+        }
+    }
+}
+
 /// The flat arrays of a pass, made once per [`Smoother::smooth`] call.
 struct PassBuffers<S: Real> {
-    /// Twice the area-weighted normal of every internal face.
-    area: Vec<Vector3<S>>,
+    /// Twice the area-weighted normal of every face, with its length.
+    area: Vec<FaceArea<S>>,
     /// The unit normal of every internal vertex (zero where it has none).
     normals: Vec<Vector3<S>>,
     /// Visit marks for the searches (the neighbourhoods, the k-ring normals).
@@ -679,7 +695,8 @@ mod tests {
             Vector3::z(),
             Vector3::x(),
             Vector3::z(),
-        ];
+        ]
+        .map(FaceArea::new);
         let faces: Vec<u32> = (0..6).collect();
         let weighted = VertexNormals::AreaWeighted.of(&faces, &area);
         // The area-weighted normal leans atan(2/4) = 26.57° towards the other side.
@@ -690,7 +707,7 @@ mod tests {
         assert!(tilt(shifted) < 1.0, "{}", tilt(shifted));
         assert!((shifted.norm() - 1.0).abs() < 1e-12);
         // Faces that agree give their common normal either way; no faces give no normal.
-        let flat = [Vector3::new(0.0, 0.0, 2.0); 3];
+        let flat = [FaceArea::new(Vector3::new(0.0, 0.0, 2.0)); 3];
         for how in [
             VertexNormals::AreaWeighted,
             VertexNormals::MeanShift { sigma: 0.5 },
