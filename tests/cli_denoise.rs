@@ -9,7 +9,7 @@ use common::*;
 use std::path::{Path, PathBuf};
 
 fn fandisk() -> Option<PathBuf> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/fandisk.off");
+    let path = bundled("fandisk.off");
     if path.is_file() {
         Some(path)
     } else {
