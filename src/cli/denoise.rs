@@ -55,7 +55,7 @@ pub struct DenoiseArgs {
     #[arg(long, requires = "pick")]
     pub radius: Option<f64>,
     /// Normals from the k-ring's faces (1 for the 1-ring; 2 or more for very noisy data).
-    /// Default: 1, or with --adaptive the ring the measured noise calls for.
+    /// Default: 1 (with --adaptive too).
     #[arg(long)]
     pub normals_ring: Option<usize>,
     /// Take each vertex normal as the mode of its ring's face normals, found by mean shift

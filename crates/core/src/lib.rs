@@ -4,8 +4,10 @@
 //! - [`PointCloud`]: positions with optional normals, colours, confidence and named scalars;
 //! - [`BoundingBox`] and [`Polygons`];
 //! - [`spatial`]: radius and k-nearest queries behind one trait, [`SpatialIndex`];
-//! - [`mesh`]: the half-edge mesh.
+//! - [`mesh`]: the half-edge mesh;
+//! - [`batch_exp`]: `exp(−x)` over a slice of weight exponents, vectorised.
 
+pub mod batch_exp;
 pub mod bbox;
 pub mod cloud;
 pub mod error;

@@ -6,7 +6,7 @@ use pss_core::{Point3, Real, Vector3};
 use rayon::prelude::*;
 
 use crate::error::{DenoiseError, positive};
-use crate::kernel::{Accumulator, BilateralKernel, offset_statistics};
+use crate::kernel::{Accumulator, BATCH, Batch, BilateralKernel, offset_statistics};
 use crate::layout::{BLOCK, Layout, Neighbours, Rows32, Visits, k_ring_faces};
 use crate::parallel::Scratch;
 use crate::params::{greater, median};
@@ -480,15 +480,19 @@ impl<S: Real> BilateralDenoiser<S> {
         let normals = &work.normals;
         let relax = self.params.tangential_relaxation;
         let step = relaxation_step(kernel);
-        let update = |i: usize, near: &[u32]| {
+        let update = |i: usize, near: &[u32], batch: &mut Batch<S>| {
             let (p, n) = (positions[i], normals[i]);
             let mut acc = Accumulator::new();
-            for &w in near {
-                let d = positions[w as usize] - p;
-                let d2 = d.norm_squared();
-                if d2 <= limit {
-                    acc.add(kernel, &n, &d, d2);
+            for chunk in near.chunks(BATCH) {
+                // Every neighbour is written to the next slot, and counted while within ρ.
+                let mut within = 0;
+                for &w in chunk {
+                    let d = positions[w as usize] - p;
+                    let d2 = d.norm_squared();
+                    batch.put(within, kernel, &n, &d, d2);
+                    within += usize::from(d2 <= limit);
                 }
+                acc.add_batch(batch, within);
             }
             // A vertex without a normal has offsets of zero and stays.
             let moved = p + n * acc.offset();
@@ -503,13 +507,13 @@ impl<S: Real> BilateralDenoiser<S> {
                 .par_chunks_mut(BLOCK)
                 .enumerate()
                 .map(|(c, out)| {
-                    let mut visits = work.visits.slot();
-                    let mut rows = Rows32::default();
+                    let (mut visits, mut batch) = (work.visits.slot(), Batch::new());
+                    let mut rows = Rows32::for_block();
                     for (k, q) in out.iter_mut().enumerate() {
                         let i = c * BLOCK + k;
                         let near = visits.radius_search(layout, positions, i, limit);
                         rows.push(near);
-                        *q = update(i, near);
+                        *q = update(i, near, &mut batch);
                     }
                     rows
                 })
@@ -517,9 +521,10 @@ impl<S: Real> BilateralDenoiser<S> {
             work.neighbours = Some(Neighbours::from_blocks(blocks));
         } else if let Some(neighbours) = &work.neighbours {
             next.par_chunks_mut(BLOCK).enumerate().for_each(|(c, out)| {
+                let mut batch = Batch::new();
                 for (k, q) in out.iter_mut().enumerate() {
                     let i = c * BLOCK + k;
-                    *q = update(i, neighbours.of(i));
+                    *q = update(i, neighbours.of(i), &mut batch);
                 }
             });
         }

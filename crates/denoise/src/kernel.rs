@@ -1,5 +1,6 @@
 //! The bilateral filter of one vertex over the offsets of its neighbours (section 4.2.2).
 
+use pss_core::batch_exp::{exp_neg, exp_neg_in_place};
 use pss_core::{Point3, Real, Vector3};
 
 use crate::error::{DenoiseError, positive};
@@ -9,7 +10,9 @@ use crate::error::{DenoiseError, positive};
 /// - the closeness weight `W_c(t) = exp(−t² / 2σ_c²)`, over the distance `t = ‖v − q‖`;
 /// - the similarity weight `W_s(h) = exp(−h² / 2σ_s²)`, over the offset `h`.
 ///
-/// The product is evaluated as one exponential, `exp(−t²/2σ_c² − h²/2σ_s²)`.
+/// The product is evaluated as one exponential, `exp(−t²/2σ_c² − h²/2σ_s²)`, by
+/// [`pss_core::batch_exp`] (within 2·10⁻¹⁶ relative of libm's, and vectorised over a
+/// neighbourhood by [`Accumulator`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BilateralKernel<S: Real> {
     sigma_c: S,
@@ -53,7 +56,13 @@ impl<S: Real> BilateralKernel<S> {
     /// The weight `W_c(t) · W_s(h)` for a squared distance `t²` and an offset `h`.
     #[inline]
     pub fn weight(&self, dist2: S, offset: S) -> S {
-        (-(dist2 * self.closeness + offset * offset * self.similarity)).exp()
+        S::of_f64(exp_neg(self.exponent(dist2, offset).as_f64()))
+    }
+
+    /// `−ln(W_c(t) · W_s(h)) = t²/2σ_c² + h²/2σ_s²`.
+    #[inline]
+    fn exponent(&self, dist2: S, offset: S) -> S {
+        dist2 * self.closeness + offset * offset * self.similarity
     }
 
     /// The filtered offset `d` of vertex `v` with unit normal `n` (section 4.2.2), given its
@@ -75,18 +84,75 @@ impl<S: Real> BilateralKernel<S> {
     where
         I: IntoIterator<Item = Point3<S>>,
     {
-        let mut acc = Accumulator::new();
+        let (mut acc, mut batch) = (Accumulator::new(), Batch::new());
+        let mut waiting = 0;
         for q in neighbours {
             let d = q - v;
-            acc.add(self, n, &d, d.norm_squared());
+            batch.put(waiting, self, n, &d, d.norm_squared());
+            waiting += 1;
+            if waiting == BATCH {
+                acc.add_batch(&mut batch, waiting);
+                waiting = 0;
+            }
         }
+        acc.add_batch(&mut batch, waiting);
         acc.offset()
     }
 }
 
-/// The running sums of [`BilateralKernel::offset`], for callers that meet the neighbours one
-/// at a time (the mesh filter adds each as its breadth-first search accepts it). Adding the
-/// same neighbours in the same order gives the same bits as [`BilateralKernel::offset`].
+/// Neighbours a [`Batch`] holds: more than a typical neighbourhood within ρ = 2σ_c (about 26
+/// on the closed bunny), so that most vertices take one batch.
+pub const BATCH: usize = 32;
+
+/// The offsets and weight exponents of up to [`BATCH`] neighbours of a vertex, waiting for
+/// their weights: [`Accumulator::add_batch`] takes the exponentials of a whole batch in one
+/// vectorised loop ([`pss_core::batch_exp`]), where one libm call per neighbour was about a
+/// third of a filter pass.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Batch<S: Real> {
+    offsets: [S; BATCH],
+    /// The weights' exponents, replaced by the weights in [`Accumulator::add_batch`].
+    weights: [S; BATCH],
+}
+
+impl<S: Real> Batch<S> {
+    /// An empty batch.
+    #[inline]
+    pub fn new() -> Self {
+        Batch {
+            offsets: [S::zero(); BATCH],
+            weights: [S::zero(); BATCH],
+        }
+    }
+
+    /// Writes slot `slot` (`< BATCH`) with the neighbour at `d = q − v` from the vertex,
+    /// `dist2 = ‖d‖²`, over the tangent plane of unit normal `n`. Callers may write a slot
+    /// and then not count it (a neighbour beyond ρ), so that the loop has no branch.
+    #[inline(always)]
+    pub fn put(
+        &mut self,
+        slot: usize,
+        kernel: &BilateralKernel<S>,
+        n: &Vector3<S>,
+        d: &Vector3<S>,
+        dist2: S,
+    ) {
+        let h = n.dot(d);
+        self.offsets[slot] = h;
+        self.weights[slot] = kernel.exponent(dist2, h);
+    }
+}
+
+impl<S: Real> Default for Batch<S> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The running sums of [`BilateralKernel::offset`], for callers that meet the neighbours in
+/// batches (the mesh filter, over its gathered neighbourhoods). Adding the same neighbours in
+/// the same order gives the same bits as [`BilateralKernel::offset`], however they are split
+/// into batches: the sums run in the neighbours' order.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Accumulator<S: Real> {
     sum: S,
@@ -103,14 +169,15 @@ impl<S: Real> Accumulator<S> {
         }
     }
 
-    /// Adds the neighbour at `d = q − v` from the vertex, with `dist2 = ‖d‖²`, over the
-    /// tangent plane of unit normal `n`.
+    /// Adds the first `len` neighbours of `batch`, in order.
     #[inline]
-    pub fn add(&mut self, kernel: &BilateralKernel<S>, n: &Vector3<S>, d: &Vector3<S>, dist2: S) {
-        let h = n.dot(d);
-        let w = kernel.weight(dist2, h);
-        self.sum += w * h;
-        self.normaliser += w;
+    pub fn add_batch(&mut self, batch: &mut Batch<S>, len: usize) {
+        let (weights, offsets) = (&mut batch.weights[..len], &batch.offsets[..len]);
+        exp_neg_in_place(weights);
+        for (&w, &h) in weights.iter().zip(offsets) {
+            self.sum += w * h;
+            self.normaliser += w;
+        }
     }
 
     /// The filtered offset `Σ w_i h_i / Σ w_i`; zero when nothing was added (or every weight

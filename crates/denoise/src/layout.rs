@@ -260,6 +260,15 @@ pub(crate) struct Rows32 {
 }
 
 impl Rows32 {
+    /// Empty rows with room for a block of [`BLOCK`] vertices of 32 neighbours each (more
+    /// than a typical neighbourhood within ρ), so that filling them rarely reallocates.
+    pub(crate) fn for_block() -> Self {
+        Rows32 {
+            end: Vec::with_capacity(BLOCK),
+            index: Vec::with_capacity(32 * BLOCK),
+        }
+    }
+
     /// Appends the next vertex's row.
     #[inline]
     pub(crate) fn push(&mut self, row: &[u32]) {
@@ -344,14 +353,19 @@ impl Visits {
             if queue.len() < end + ring.len() {
                 queue.resize(2 * (end + ring.len()), 0);
             }
+            // The ring's accepted vertices go to the slots after the queue's end (a local
+            // slice, so its bounds stay in registers).
+            let slots = &mut queue[end..end + ring.len()];
+            let mut taken = 0;
             for &w in ring {
                 let mark = &mut marks[w as usize];
                 let fresh = *mark != stamp;
                 *mark = stamp;
                 let near = (positions[w as usize] - p).norm_squared() <= limit;
-                queue[end] = w;
-                end += usize::from(fresh & near);
+                slots[taken] = w;
+                taken += usize::from(fresh & near);
             }
+            end += taken;
             head += 1;
         }
         &self.queue[1..end]

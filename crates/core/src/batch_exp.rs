@@ -1,0 +1,136 @@
+//! `exp(−x)` over a slice, in a form the compiler vectorises: the Gaussian weights of a
+//! neighbourhood (the bilateral filter's `W_c · W_s`, Eq. 4.2 of the thesis) are a few dozen
+//! independent exponentials, and calling libm's scalar `exp` for each was the largest single
+//! cost of a filter pass (about a third of its cycles on the closed bunny).
+//!
+//! The method is the textbook one (Cody and Waite's reduction):
+//!
+//! - `k = round(x / ln 2)`, by adding and subtracting 1.5·2⁵² (exact for `|x / ln 2| < 2⁵¹`);
+//! - `r = k·ln 2 − x`, with ln 2 split into a high part of 32 significant bits (so `k·ln2_hi`
+//!   is exact for `|k| < 2²¹`) and the rest, so `|r| ≤ ln 2 / 2` to within an ulp;
+//! - `exp(r)` by its Taylor series to degree 13, whose truncation error is below
+//!   `(ln 2 / 2)¹⁴ / 14! ≈ 4·10⁻¹⁹`, far below an ulp;
+//! - `exp(−x) = 2⁻ᵏ · exp(r)`, with `2⁻ᵏ` built from its exponent bits.
+//!
+//! Every step is plain arithmetic and bit operations without branches or table lookups, so a
+//! loop over a slice runs two lanes at a time on SSE2 (and wider where the target allows).
+//! The result is within 2·10⁻¹⁶ relative of the exact value over the whole range (the tests
+//! check 4·10⁻¹⁶ against libm on a dense sweep) and the same bits on every machine and thread
+//! count, since it uses no fused operations and no lookup of the CPU.
+
+use crate::Real;
+
+/// Above this, `exp(−x)` is taken as zero. libm would still return subnormals up to 745;
+/// a weight below 10⁻³⁰⁷ next to any other weight changes no sum.
+pub const EXP_NEG_CUTOFF: f64 = 708.0;
+
+/// Replaces every `x` of `values` by `exp(−x)`. The inputs are exponents of weights, so
+/// `x ≥ 0`; a NaN stays NaN and `x > EXP_NEG_CUTOFF` (infinity included) gives zero.
+///
+/// In `f32` the values are computed in `f64` and rounded once.
+pub fn exp_neg_in_place<S: Real>(values: &mut [S]) {
+    for v in values {
+        *v = S::of_f64(exp_neg(v.as_f64()));
+    }
+}
+
+/// `exp(−x)` for `x ≥ 0` (see the [module documentation](self)).
+#[inline]
+pub fn exp_neg(x: f64) -> f64 {
+    const LOG2E: f64 = std::f64::consts::LOG2_E;
+    // ln 2 = LN2_HI + LN2_LO, LN2_HI with its low 21 bits zero (fdlibm's split, by bits).
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    const SHIFTER: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
+    // 1 / i! for i = 13 down to 2.
+    const INV_FACT: [f64; 12] = [
+        1.0 / 6_227_020_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+    ];
+    // NaN and values past the cut-off are handled by the selects at the end; the arithmetic
+    // runs on a value in range so that every lane stays finite.
+    let clamped = if x < EXP_NEG_CUTOFF {
+        x
+    } else {
+        EXP_NEG_CUTOFF
+    };
+    let t = clamped * LOG2E + SHIFTER;
+    let k = t - SHIFTER;
+    let r = (k * LN2_HI - clamped) + k * LN2_LO;
+    let mut p = INV_FACT[0];
+    for c in &INV_FACT[1..] {
+        p = p * r + c;
+    }
+    p = (p * r + 1.0) * r + 1.0;
+    // k as an integer: the low bits of t's significand (t = 1.5·2⁵² + k exactly).
+    let k_int = t.to_bits().wrapping_sub(SHIFTER.to_bits()) as i64;
+    let scale = f64::from_bits(((1023 - k_int) as u64) << 52);
+    let y = p * scale;
+    if x <= EXP_NEG_CUTOFF {
+        y
+    } else if x > EXP_NEG_CUTOFF {
+        0.0
+    } else {
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn relative(a: f64, b: f64) -> f64 {
+        ((a - b) / b).abs()
+    }
+
+    #[test]
+    fn agrees_with_libm_over_the_range() {
+        // A dense sweep of [0, 708] plus the small values where weights live (offsets of a
+        // few σ): the worst relative error against libm (itself within an ulp).
+        let mut worst: f64 = 0.0;
+        let mut x = 0.0;
+        while x <= EXP_NEG_CUTOFF {
+            worst = worst.max(relative(exp_neg(x), (-x).exp()));
+            x += 1.0e-3 * (1.0 + x).sqrt();
+        }
+        for i in 0..100_000 {
+            let x = i as f64 * 1e-4;
+            worst = worst.max(relative(exp_neg(x), (-x).exp()));
+        }
+        assert!(worst < 4e-16, "worst relative error {worst:e}");
+        assert_eq!(exp_neg(0.0), 1.0);
+    }
+
+    #[test]
+    fn edges_underflow_to_zero_and_keep_nan() {
+        assert!(exp_neg(EXP_NEG_CUTOFF) > 0.0);
+        assert_eq!(exp_neg(EXP_NEG_CUTOFF + 1e-9), 0.0);
+        assert_eq!(exp_neg(1e300), 0.0);
+        assert_eq!(exp_neg(f64::INFINITY), 0.0);
+        assert!(exp_neg(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn slices_of_either_precision() {
+        let mut a = [0.0f64, 0.5, 2.0, 800.0];
+        exp_neg_in_place(&mut a);
+        assert_eq!(a[0], 1.0);
+        assert!(relative(a[1], (-0.5f64).exp()) < 4e-16);
+        assert!(relative(a[2], (-2.0f64).exp()) < 4e-16);
+        assert_eq!(a[3], 0.0);
+        let mut b = [0.25f32, 3.0];
+        exp_neg_in_place(&mut b);
+        assert_eq!(b[0], (-0.25f64).exp() as f32);
+        assert_eq!(b[1], (-3.0f64).exp() as f32);
+    }
+}
