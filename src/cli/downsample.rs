@@ -32,6 +32,11 @@ pub struct DownsampleArgs {
     /// input point (checked over discs of radius h/4, the region `pss distance` samples).
     #[arg(long)]
     pub error: Option<f64>,
+    /// With --count: keep every input point within this many target spacings of a kept
+    /// point (the target spacing is the input's mean nearest-neighbour distance × √(input
+    /// count / N)); 0 turns the guard off, removing by least contribution alone.
+    #[arg(long, default_value_t = pss_mls::resample::DEFAULT_COVER)]
+    pub cover: f64,
     /// Project the points onto the MLS surface first (thesis Figure 2.7).
     #[arg(long)]
     pub project: bool,
@@ -51,6 +56,12 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
     if args.count == Some(0) {
         return Err("--count 0: must be at least 1".into());
     }
+    if !(args.cover.is_finite() && args.cover >= 0.0) {
+        return Err(format!(
+            "--cover {}: must be non-negative and finite",
+            args.cover
+        ));
+    }
     if let Some(e) = args.error.filter(|e| !(e.is_finite() && *e >= 0.0)) {
         return Err(format!("--error {e}: must be non-negative and finite"));
     }
@@ -69,6 +80,7 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
         count: args.count,
         error: args.error.map(|e| e * diag),
         project_first: args.project,
+        cover: (args.cover > 0.0).then_some(args.cover),
     };
     if !quiet {
         eprintln!(
@@ -92,12 +104,16 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
     let seconds = start.elapsed().as_secs_f64();
     if !quiet {
         eprintln!(
-            "kept {} of {} points in {seconds:.3} s (stop: {:?}; {} contributions computed, {} removals refused)",
+            "kept {} of {} points in {seconds:.3} s (stop: {:?}; {} contributions computed, {} removals refused{})",
             result.kept.len(),
             points.len(),
             result.stop,
             result.evaluations,
-            result.refused
+            result.refused,
+            result
+                .cover
+                .map(|r| format!("; covering radius {r:.3e}"))
+                .unwrap_or_default()
         );
         eprintln!("{}", uniformity_line("after", &measure(&result.points)?));
     }

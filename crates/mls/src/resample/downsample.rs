@@ -6,6 +6,7 @@ use pss_core::spatial::KdTreeIndex;
 use pss_core::{Point3, Real, Rgb, SpatialIndex};
 use rayon::prelude::*;
 
+use super::cover::{Cover, DEFAULT_COVER, target_spacing};
 use super::live::{LiveIndex, NeighbourCache};
 use super::queue::IndexedHeap;
 use super::{DistanceOptions, Mls, ResampleError, check_finite, of_f64, to_f64};
@@ -29,6 +30,15 @@ pub struct DownsampleOptions {
     /// Project the points onto S_P first, as the thesis does (Figure 2.7), so that the
     /// result holds projected points; otherwise the result is a subset of the input.
     pub project_first: bool,
+    /// With a count: the covering radius of the kept set, in target spacings (the mean
+    /// spacing of N points sampled like the input, s̄·√(n/N) with s̄ the input's mean
+    /// nearest-neighbour distance): never remove a point whose removal would leave an
+    /// input point farther than this from every kept point. Should the guard refuse every
+    /// remaining removal before the count, the radius grows by steps of 10% until the count
+    /// is reached ([`Downsampled::cover`] gives the final one). `None` (or without a count)
+    /// removes by least contribution alone, as the thesis does. Default (with
+    /// [`DownsampleOptions::count`]): [`DEFAULT_COVER`] = 1.
+    pub cover: Option<f64>,
 }
 
 impl DownsampleOptions {
@@ -38,6 +48,7 @@ impl DownsampleOptions {
             count: Some(count),
             error: None,
             project_first: false,
+            cover: Some(DEFAULT_COVER),
         }
     }
 
@@ -47,6 +58,7 @@ impl DownsampleOptions {
             count: None,
             error: Some(epsilon),
             project_first: false,
+            cover: None,
         }
     }
 }
@@ -80,8 +92,12 @@ pub struct Downsampled<S: Real> {
     pub stop: StopReason,
     /// Contributions computed (initial ones included); check projections are not counted.
     pub evaluations: usize,
-    /// Removals refused because they would break the error bound.
+    /// Removals refused because they would break the error bound or the coverage (at each
+    /// covering radius tried).
     pub refused: usize,
+    /// With a coverage guard, the covering radius it held (absolute): every input point is
+    /// within this distance of a kept point.
+    pub cover: Option<f64>,
     /// With an error bound: the largest first-order bound of ‖P_R(x) − P_P(x)‖ over the
     /// check discs (every one checked when last affected); [`bounded_error`] recomputes it
     /// from scratch.
@@ -110,6 +126,12 @@ pub struct Downsampled<S: Real> {
 /// below ε (the tests measure it with seeds of their own, on a torus and the bunny). The
 /// checks cost some seven projections per input point near each tried removal, several
 /// times the contributions' cost.
+///
+/// With a count and [`DownsampleOptions::cover`], a removal is also refused when it would
+/// leave an input point farther than the covering radius from every kept point (the
+/// guard of [`super::cover`]): least contribution alone thins flat regions most, and on
+/// thin sheets (the bunny's ears) the holes it leaves let the reduced set's surface reach
+/// across the sheet. The guard only refuses removals, so it never weakens the error bound.
 ///
 /// The contribution and the check both use `mls.domain`: the thesis's solver
 /// ([`crate::ThesisSolver::exact_projection`]) or a fast plane ([`crate::PcaPlane`],
@@ -156,6 +178,15 @@ where
             name: "count",
             value: "0".into(),
             reason: "must be at least 1",
+        });
+    }
+    if let Some(k) = options.cover
+        && !(k.is_finite() && k > 0.0)
+    {
+        return Err(ResampleError::InvalidParameter {
+            name: "cover",
+            value: k.to_string(),
+            reason: "must be positive and finite (or absent: no coverage guard)",
         });
     }
     if let Some(e) = options.error
@@ -259,6 +290,10 @@ where
         }
     }
 
+    let mut cover: Option<Cover<S>> = options
+        .cover
+        .zip(options.count)
+        .and_then(|(k, count)| target_spacing(&cache, n, count).map(|s| Cover::new(k * s, n)));
     let mut remaining = n;
     let mut refused = 0;
     let mut affected = Vec::new();
@@ -267,6 +302,14 @@ where
             break StopReason::Count;
         }
         let Some((i, c)) = heap.pop() else {
+            if let Some(freed) = cover.as_mut().and_then(Cover::relax) {
+                for j in freed {
+                    if contributions[j].is_finite() {
+                        heap.set(j, contributions[j]);
+                    }
+                }
+                continue;
+            }
             break StopReason::Exhausted;
         };
         if options.error.is_some_and(|e| c > e) {
@@ -274,6 +317,14 @@ where
             break StopReason::ErrorBound;
         }
         live[i].store(false, Ordering::Relaxed);
+        if let Some(guard) = cover.as_mut()
+            && !guard.allows(i, &live, &cache, gather, work_index, &work)
+        {
+            // Pinned: off the queue until the radius grows.
+            live[i].store(true, Ordering::Relaxed);
+            refused += 1;
+            continue;
+        }
         if let Some(eps) = options.error {
             // The centres first: a disc's bound is at least its centre's error, and most
             // refusals show there, at a seventh of the cost.
@@ -313,6 +364,9 @@ where
                 continue;
             }
         }
+        if let Some(guard) = cover.as_mut() {
+            guard.commit(i);
+        }
         remaining -= 1;
         contributions[i] = f64::NAN;
         affected.clear();
@@ -327,7 +381,7 @@ where
         evaluations += affected.len();
         for (&j, c) in affected.iter().zip(updated) {
             contributions[j] = c;
-            if c.is_finite() {
+            if c.is_finite() && !cover.as_ref().is_some_and(|g| g.pinned(j)) {
                 heap.set(j, c);
             } else {
                 heap.remove(j);
@@ -345,6 +399,7 @@ where
         stop,
         evaluations,
         refused,
+        cover: cover.as_ref().map(Cover::radius),
         max_error: options
             .error
             .map(|_| errors.chunks(DISC).map(disc_bound).fold(0.0, f64::max)),

@@ -34,6 +34,7 @@
 //! ```
 
 mod circle;
+mod cover;
 mod distance;
 mod downsample;
 mod live;
@@ -42,6 +43,7 @@ mod uniformity;
 mod upsample;
 
 pub use circle::{EmptyCircle, largest_empty_circle};
+pub use cover::DEFAULT_COVER;
 pub use distance::{DistanceOptions, SurfaceDistance, distance};
 pub use downsample::bounded_error;
 pub use downsample::{DownsampleOptions, Downsampled, StopReason, contribution_colors, downsample};
