@@ -62,7 +62,8 @@ fn downsampling_reaches_its_count_and_is_the_same_at_any_thread_count() {
     assert!(one.kept.windows(2).all(|w| w[0] < w[1]));
     assert!(one.contributions.iter().all(|c| *c >= 0.0));
     // The torus's waves are kept: the reduced surface is defined at 99% of the input points
-    // and its RMS distance there is below 2e-3 of the diagonal (1.15e-3 measured).
+    // and its RMS distance there is below 2e-3 of the diagonal (5.1e-4 measured; 1.15e-3
+    // without the coverage guard).
     let errors = errors_at_inputs(&points, &one.points, &mls);
     let finite: Vec<f64> = errors.iter().copied().filter(|e| e.is_finite()).collect();
     let diag = diagonal(&points).unwrap();
@@ -87,6 +88,69 @@ fn downsampling_reaches_its_count_and_is_the_same_at_any_thread_count() {
     )
     .unwrap();
     assert_eq!(projected.kept.len(), 700);
+}
+
+/// The covering radius of `kept` over `points`: the largest distance from a point to its
+/// nearest kept point.
+fn coverage(points: &[Point3<f64>], kept: &[Point3<f64>]) -> f64 {
+    let index = KdTreeIndex::new(kept);
+    let mut out = Vec::new();
+    points
+        .iter()
+        .map(|p| {
+            index.knn(p, 1, &mut out);
+            out[0].dist2.sqrt()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn downsampling_to_a_count_keeps_every_input_point_within_the_covering_radius() {
+    let points = wavy_torus(60, 30);
+    let mls = Mls::new(gaussian(&points), PcaPlane, degree2());
+    let options = DownsampleOptions::count(400);
+    let guarded = downsample(&points, &mls, &options).unwrap();
+    let radius = guarded.cover.unwrap();
+    let plain = downsample(
+        &points,
+        &mls,
+        &DownsampleOptions {
+            cover: None,
+            ..options
+        },
+    )
+    .unwrap();
+    // A radius so small that the guard refuses every removal before the count: it grows.
+    let tight = downsample(
+        &points,
+        &mls,
+        &DownsampleOptions {
+            cover: Some(0.3),
+            ..options
+        },
+    )
+    .unwrap();
+    println!(
+        "torus 1800 → 400: covering radius {radius:.4} held ({:.4} measured, {} refused); \
+         without the guard {:.4}; from 0.3 target spacings it grew to {:.4}",
+        coverage(&points, &guarded.points),
+        guarded.refused,
+        coverage(&points, &plain.points),
+        tight.cover.unwrap()
+    );
+    assert_eq!(guarded.kept.len(), 400);
+    assert!(coverage(&points, &guarded.points) <= radius);
+    // Least contribution alone thins the flat parts further: the guard did something.
+    assert_eq!(plain.cover, None);
+    assert_eq!(plain.refused, 0);
+    assert!(coverage(&points, &plain.points) > radius);
+    // The tight run reached its count, at a larger radius than it started from, which
+    // holds.
+    assert_eq!(tight.kept.len(), 400);
+    assert_eq!(tight.stop, StopReason::Count);
+    let grown = tight.cover.unwrap();
+    assert!(grown > 0.3 * radius * 1.05, "{grown}");
+    assert!(coverage(&points, &tight.points) <= grown);
 }
 
 #[test]
@@ -324,6 +388,13 @@ fn bad_input_is_an_error_not_a_panic() {
     assert!(uniformity(&nan, 24).is_err());
     assert!(downsample(&points, &mls, &DownsampleOptions::count(0)).is_err());
     assert!(downsample(&points, &mls, &DownsampleOptions::error(-1.0)).is_err());
+    for cover in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let options = DownsampleOptions {
+            cover: Some(cover),
+            ..DownsampleOptions::count(10)
+        };
+        assert!(downsample(&points, &mls, &options).is_err(), "{cover}");
+    }
     assert!(upsample(&points, &mls, &UpsampleOptions::new(0.0)).is_err());
     assert!(downsample(&points[..1], &mls, &DownsampleOptions::count(1)).is_err());
     assert!(uniformity(&points[..2], 24).is_err());

@@ -85,7 +85,6 @@ impl<S: Real> Cover<S> {
     /// has a kept point within the radius. Neighbours come from `cache` (rows of `gather`
     /// in `index`) when the radius is within it, else from `index`. On refusal `i` is
     /// pinned; on success [`Cover::commit`] must follow if the removal is made.
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn allows<I: SpatialIndex<S> + ?Sized>(
         &mut self,
         i: usize,
