@@ -20,8 +20,9 @@ use common::wavy_torus;
 /// random numbers.
 const SEEDS: [u64; 3] = [0xD15, 0x5EED, 2027];
 
-/// Down-samples `points` with the bound `relative` × the diagonal (and the optional count),
-/// then asserts that each independent sampling of d(S_P, S_R) has its maximum below the
+/// Down-samples `points` with the bound `relative` × the diagonal (and the optional count,
+/// with the default coverage guard, as `pss downsample --count N --error E` runs), then
+/// asserts that each independent sampling of d(S_P, S_R) has its maximum below the
 /// bound, and that the result's own figure agrees with a fresh [`bounded_error`].
 fn bound_holds(name: &str, points: &[Point3<f64>], relative: f64, count: Option<usize>) {
     let index = KdTreeIndex::new(points);
@@ -32,17 +33,19 @@ fn bound_holds(name: &str, points: &[Point3<f64>], relative: f64, count: Option<
     let start = Instant::now();
     let options = DownsampleOptions {
         count,
+        cover: count.map(|_| DEFAULT_COVER),
         ..DownsampleOptions::error(eps)
     };
     let r = downsample(points, &mls, &options).unwrap();
     let seconds = start.elapsed().as_secs_f64();
     println!(
         "{name}, ε = {relative:.0e} of the diagonal: {} → {} points in {seconds:.1} s \
-         (stop {:?}, {} refused), enforced bound {:.3} ε",
+         (stop {:?}, {} refused, covering radius {:?}), enforced bound {:.3} ε",
         points.len(),
         r.kept.len(),
         r.stop,
         r.refused,
+        r.cover,
         r.max_error.unwrap() / eps
     );
     // It did reduce.
