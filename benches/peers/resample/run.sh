@@ -115,15 +115,22 @@ for size in $sizes; do
     cell=$(echo "$line" | sed -n 's/.*cell \([^ ]*\) .*/\1/p')
     t=$(echo "$line" | peer_time)
     row "down $size | CGAL grid_simplify (cell $cell) | $t | - | $(rate $((35947 - grid_n)) "$t") | $(metrics "$work/grid-$size.xyz" "$bunny")"
-    counts="$grid_n"
-    [ "$grid_n" != "$size" ] && counts="$grid_n $size"
-    for n in $counts; do
+    # pss at the grid's count and the round one (default coverage guard), and at the grid's
+    # count by least contribution alone (--cover 0, the thesis's rule).
+    runs="$grid_n:1"
+    [ "$grid_n" != "$size" ] && runs+=" $size:1"
+    runs+=" $grid_n:0"
+    for run in $runs; do
+        n=${run%%:*} cover=${run##*:}
         times=()
         for t in $threads; do
-            RAYON_NUM_THREADS=$t "$pss" downsample "$bunny" -o "$work/pss-$n.ply" --count "$n" 2>"$work/pss-down-$n-$t.log"
-            times+=("$(pss_time "$work/pss-down-$n-$t.log")")
+            RAYON_NUM_THREADS=$t "$pss" downsample "$bunny" -o "$work/pss-$n-c$cover.ply" --count "$n" \
+                --cover "$cover" 2>"$work/pss-down-$n-c$cover-$t.log"
+            times+=("$(pss_time "$work/pss-down-$n-c$cover-$t.log")")
         done
-        row "down $size | pss downsample --count $n (PCA plane) | ${times[0]} | ${times[1]:--} | $(rate $((35947 - n)) "${times[0]}") | $(metrics "$work/pss-$n.ply" "$bunny")"
+        name="pss downsample --count $n (PCA plane)"
+        [ "$cover" = 0 ] && name="pss downsample --count $n --cover 0 (least contribution alone)"
+        row "down $size | $name | ${times[0]} | ${times[1]:--} | $(rate $((35947 - n)) "${times[0]}") | $(metrics "$work/pss-$n-c$cover.ply" "$bunny")"
     done
     times=()
     for t in $threads; do

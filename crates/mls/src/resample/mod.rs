@@ -3,7 +3,8 @@
 //! error between two MLS surfaces (sections 2.3 and 3.5), and the uniformity of a sampling.
 //!
 //! - [`downsample`]: removes the point whose removal changes the surface least, by an indexed
-//!   priority queue, until a target count or an error bound;
+//!   priority queue, until a target count or an error bound; to a count, a coverage guard
+//!   keeps every input point within one target spacing of a kept point;
 //! - [`upsample`]: inserts projected Voronoi vertices until no empty circle is larger than a
 //!   bound;
 //! - [`distance`]: the mean, RMS and maximum distance between two MLS surfaces, by sampling
