@@ -153,5 +153,14 @@ fn bad_arguments_are_one_line_errors() {
         "99999999",
     ]);
     fails_with_one_line(&["downsample", s(&input), "-o", s(&out), "--error=-0.5"]);
+    fails_with_one_line(&[
+        "downsample",
+        s(&input),
+        "-o",
+        s(&out),
+        "--count",
+        "10",
+        "--cover=-1",
+    ]);
     assert!(!out.exists(), "nothing is written on failure");
 }
