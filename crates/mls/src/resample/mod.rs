@@ -3,7 +3,8 @@
 //! error between two MLS surfaces (sections 2.3 and 3.5), and the uniformity of a sampling.
 //!
 //! - [`downsample`]: removes the point whose removal changes the surface least, by an indexed
-//!   priority queue, until a target count or an error bound;
+//!   priority queue, until a target count or an error bound; to a count, a coverage guard
+//!   keeps every input point within one target spacing of a kept point;
 //! - [`upsample`]: inserts projected Voronoi vertices until no empty circle is larger than a
 //!   bound;
 //! - [`distance`]: the mean, RMS and maximum distance between two MLS surfaces, by sampling
@@ -34,6 +35,7 @@
 //! ```
 
 mod circle;
+mod cover;
 mod distance;
 mod downsample;
 mod live;
@@ -42,6 +44,7 @@ mod uniformity;
 mod upsample;
 
 pub use circle::{EmptyCircle, largest_empty_circle};
+pub use cover::DEFAULT_COVER;
 pub use distance::{DistanceOptions, SurfaceDistance, distance};
 pub use downsample::bounded_error;
 pub use downsample::{DownsampleOptions, Downsampled, StopReason, contribution_colors, downsample};
