@@ -37,8 +37,15 @@ const INITIAL_STEP: f64 = 0.05;
 /// E(n, t) = Σ θ_i ⟨n, p_i − r − t n⟩² / Σ θ_i, with θ_i = θ(‖p_i − q‖) measured from
 /// q = r + t n, so that the operator is a true projection (section 2.2.2).
 ///
-/// 1. The initial normal is the hint where one is given, otherwise the eigenvector of the
-///    smallest eigenvalue of the weighted covariance B about r (Eqs. 2.5, 2.6); t = 0.
+/// 1. The initial normal is the hint where one is given, otherwise that of the weighted PCA
+///    at r: the eigenvector of the smallest eigenvalue of the weighted covariance about the
+///    weighted centroid, B − Σθ_i m̄ m̄ᵀ with B about r (Eqs. 2.5, 2.6) and m̄ the centroid's
+///    offset from r; t = 0. The thesis leaves this estimate open ("might be given as part
+///    of the input ... or could be computed"); B alone is its fallback, where the PCA
+///    covariance is degenerate. B's own eigenvector is tangential where r lies farther from
+///    the surface than about half the tangential reach of its weights (queries 0.6·h off
+///    with PCL's weight, e^{−d²/R²} cut at R = h), and along a tangential normal E(t) has no
+///    minimum: from it, 144 of 20,000 points of a sphere with noise σ = 0.2·h found none.
 /// 2. With n fixed, t is minimised by descending from the current t (0 at first) to the
 ///    nearest local minimum of E(t) in [−h/2, h/2]: a Newton step on ∂E/∂t (Eq. 2.7, here
 ///    for any weight and normalised by Σ θ_i) with ∂²E/∂t² ≈ 2 (exact for constant
@@ -178,26 +185,29 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
         let tol = rel * h;
         let start = moments(hood, weight, &Vector3::zeros());
         start.require_plane(hood.at)?;
-        // The normal of the alternation's start, found only where the alternation runs.
-        let n0 = || match hood.hint {
+        // The weighted-PCA plane at r: the covariance about the weighted centroid m̄,
+        // B_r − Σθ_i m̄ m̄ᵀ, whose normal is right even where r is so far off the surface
+        // that the smallest spread of B_r about r (Eq. 2.5) is tangential (r farther from the
+        // surface than about half the tangential reach of its weights); t where E(t) is
+        // least with the weights frozen at r, the foot of r on that plane ⟨n, m̄⟩.
+        let centroid = start.first / start.sum;
+        let pca = match hood.hint {
+            Some(n) => Some(n),
+            None => smallest_eigenvector_near(
+                &(start.second - centroid * centroid.transpose() * start.sum),
+                None,
+                hood.at,
+            )
+            .ok(),
+        };
+        // The normal of the alternation's start: the PCA normal where there is one (the
+        // thesis leaves the initial estimate open, section 2.2.3; from B_r's tangential
+        // eigenvector the descent along t finds no minimum), else that of B_r (Eq. 2.6).
+        let n0 = || match pca {
             Some(n) => Ok(n),
             None => smallest_eigenvector_near(&start.second, None, hood.at),
         };
         if self.normal_step == NormalStep::AtQ {
-            // The weighted-PCA plane at r: the covariance about the weighted centroid m̄,
-            // B_r − Σθ_i m̄ m̄ᵀ, whose normal is right even where r is so far off the surface
-            // that the smallest spread of B_r about r is tangential; t where E(t) is least
-            // with the weights frozen at r, the foot of r on that plane ⟨n, m̄⟩.
-            let centroid = start.first / start.sum;
-            let pca = match hood.hint {
-                Some(n) => Some(n),
-                None => smallest_eigenvector_near(
-                    &(start.second - centroid * centroid.transpose() * start.sum),
-                    None,
-                    hood.at,
-                )
-                .ok(),
-            };
             if let Some(n) = pca {
                 let t0 = n.dot(&centroid);
                 let t0 = if t0.abs() < BRACKET * h { t0 } else { 0.0 };
