@@ -1,11 +1,13 @@
 // PCL's moving least squares on a point cloud, timed: the peer of pss-mls in run.sh.
 //
-//   pcl_mls INPUT.pcd|INPUT.ply OUTPUT.ply RADIUS H THREADS [simple|orthogonal] [REPEAT]
+//   pcl_mls INPUT.pcd|INPUT.ply OUTPUT.ply RADIUS H THREADS [simple|orthogonal] [REPEAT] [QUERIES]
 //
 // RADIUS is the neighbour search radius, H the Gaussian's scale (PCL's weight is
 // exp(-d²/sqr_gauss_param); sqr_gauss_param = H² makes it the same weight as pss-mls's
 // Gaussian exp(-d²/h²)). Degree 2, normals computed, no up-sampling. Prints the best time of
-// REPEAT runs of process(), which includes building PCL's kd-tree.
+// REPEAT runs of process(), which includes building PCL's kd-tree. With QUERIES (a .pcd or .ply),
+// the output is those points projected instead of the input's (PCL's DISTINCT_CLOUD: each query
+// onto the local polynomial of its nearest input point).
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
@@ -27,13 +29,21 @@ int main(int argc, char** argv) {
   const int threads = std::atoi(argv[5]);
   const std::string method = argc > 6 ? argv[6] : "simple";
   const int repeat = argc > 7 ? std::atoi(argv[7]) : 1;
+  const auto load = [](const std::string& path, pcl::PointCloud<pcl::PointXYZ>& c) {
+    const bool pcd = path.size() > 4 && path.substr(path.size() - 4) == ".pcd";
+    const int read = pcd ? pcl::io::loadPCDFile(path, c) : pcl::io::loadPLYFile(path, c);
+    if (read < 0 || c.empty()) {
+      std::fprintf(stderr, "cannot read %s\n", path.c_str());
+      return false;
+    }
+    return true;
+  };
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
-  const std::string input = argv[1];
-  const bool pcd = input.size() > 4 && input.substr(input.size() - 4) == ".pcd";
-  const int read = pcd ? pcl::io::loadPCDFile(input, *cloud) : pcl::io::loadPLYFile(input, *cloud);
-  if (read < 0 || cloud->empty()) {
-    std::fprintf(stderr, "cannot read %s\n", argv[1]);
-    return 1;
+  if (!load(argv[1], *cloud)) return 1;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr queries;
+  if (argc > 8) {
+    queries.reset(new pcl::PointCloud<pcl::PointXYZ>);
+    if (!load(argv[8], *queries)) return 1;
   }
   pcl::PointCloud<pcl::PointNormal> out;
   double best = 1e300;
@@ -46,7 +56,12 @@ int main(int argc, char** argv) {
     mls.setPolynomialOrder(2);
     mls.setComputeNormals(true);
     mls.setNumberOfThreads(threads);
-    mls.setUpsamplingMethod(pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal>::NONE);
+    if (queries) {
+      mls.setUpsamplingMethod(pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal>::DISTINCT_CLOUD);
+      mls.setDistinctCloud(queries);
+    } else {
+      mls.setUpsamplingMethod(pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal>::NONE);
+    }
     mls.setProjectionMethod(method == "orthogonal" ? pcl::MLSResult::ORTHOGONAL : pcl::MLSResult::SIMPLE);
     out.clear();
     const auto start = std::chrono::steady_clock::now();

@@ -102,3 +102,45 @@ fn projection_removes_noise_on_a_sphere_and_a_torus() {
         torus_distance(p, 1.0, 0.35)
     });
 }
+
+/// PCL's weight (e^{−d²/R²} cut off at R = h, R holding ~50 neighbours) on a sphere with noise
+/// σ ≈ 0.2·h: points 3–4σ off the surface lie ~0.7·h from it, where the weighted covariance
+/// about r (Eq. 2.5) has a tangential smallest eigenvector. The thesis solver starts from the
+/// weighted-PCA normal there and finds every minimum (from Eq. 2.5's normal, 145 of these
+/// 20,000 points found none and were returned unprojected), and removes the noise as the
+/// plane-and-polynomial fits of the other domains do (measured: mean distance thesis 4.26e-3,
+/// PCA plane 4.20e-3 on every third point, input 1.61e-2).
+#[test]
+fn thesis_solver_projects_points_far_off_a_noisy_sphere_with_pcls_weight() {
+    let noisy = add_noise(&sphere(20_000, 1.0), 0.02, 1);
+    let index = KdTreeIndex::new(&noisy);
+    let radius = pss_mls::surface::neighbour_radius(&noisy, &index, 50).unwrap();
+    let weight = Gaussian::with_threshold(radius, (-1.0f64).exp()).unwrap();
+    let distance = |p: &Point3<f64>| p.coords.norm() - 1.0;
+    let input = noisy.iter().map(|p| distance(p).abs()).sum::<f64>() / noisy.len() as f64;
+    let s = MlsSurface::new(
+        &noisy,
+        &index,
+        weight,
+        ThesisSolver::default(),
+        Degree::new(2).unwrap(),
+    )
+    .unwrap();
+    let res = s.project_points(&noisy, None).unwrap();
+    let failed = res.iter().filter(|r| r.is_err()).count();
+    assert_eq!(failed, 0, "{failed} of {} failed", noisy.len());
+    let err = res
+        .iter()
+        .flatten()
+        .map(|(p, _)| distance(p).abs())
+        .sum::<f64>()
+        / noisy.len() as f64;
+    let (pca, _) = projected_error(&noisy, &index, weight, PcaPlane, &distance);
+    println!(
+        "σ = 0.02, R = {radius:.4}: input {input:.3e}, thesis {err:.3e}, pca (every third) {pca:.3e}"
+    );
+    // Averaging over ~50 neighbours: well over 3× (measured 3.8×), and within 5% of the PCA
+    // plane's fit, which has no minimisation to fail.
+    assert!(input / err > 3.0, "only {:.2}×", input / err);
+    assert!(err < 1.05 * pca, "thesis {err:.3e} vs pca {pca:.3e}");
+}
