@@ -87,7 +87,7 @@ const INITIAL_STEP: f64 = 0.05;
 ///
 ///    Either step turns n by at most atan(0.5) ≈ 27° per iteration.
 /// 4. Steps 2–3 repeat until t, n (times h) and q each change by less than the tolerance ε,
-///    or `max_iterations` is reached, or the state returns to within ε of that two
+///    or `max_iterations` is reached, or the state returns to within ε of that two to four
 ///    iterations back (a cycle across a jump of E, which a weight cut off where it is not
 ///    zero produces); the last two are reported, not errors: see
 ///    [`ReferencePlane::converged`].
@@ -240,8 +240,8 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
         let mut converged = false;
         // The length of the last conjugate-gradient step, the next line search's first trial.
         let mut cg_step = INITIAL_STEP;
-        // The state two iterations back, for the cycle test.
-        let mut back: [Option<(Vector3<f64>, f64)>; 2] = [None, None];
+        // The states of the last four iterations, for the cycle test.
+        let mut back: [Option<(Vector3<f64>, f64)>; 4] = [None; 4];
         while iterations < self.max_iterations {
             iterations += 1;
             let mut t1 = None;
@@ -270,11 +270,16 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
                 converged = true;
                 break;
             }
-            if back[0].is_some_and(|(n1, t1)| (n - n1).norm() * h < tol && (t - t1).abs() < tol) {
-                // A two-cycle across a jump of E (see `fast_at_q`): it will not converge.
+            if back[..3]
+                .iter()
+                .flatten()
+                .any(|(n1, t1)| (n - n1).norm() * h < tol && (t - t1).abs() < tol)
+            {
+                // A cycle of two to four iterations across a jump of E (see `fast_at_q`): it
+                // will not converge.
                 break;
             }
-            back = [back[1], Some((n, t))];
+            back = [back[1], back[2], back[3], Some((n, t))];
         }
         let offset = n * t;
         require_plane_neighbours(hood, weight, &offset)?;
@@ -310,24 +315,13 @@ impl Pass {
     /// of the eigenvector gives δn = (B − λ₀ I)⁺ M δ, the pseudo-inverse on the tangent plane
     /// of n (tangents u, v). `None` where that 2 × 2 block is singular.
     fn normal_jacobian(&self, n: &Vector3<f64>) -> Option<Matrix3<f64>> {
-        let s = &self.third_prime;
-        let at = |i: usize, j: usize, k: usize| {
-            let mut v = [i, j, k];
-            v.sort_unstable();
-            s[match v {
-                [0, 0, 0] => 0,
-                [0, 0, 1] => 1,
-                [0, 0, 2] => 2,
-                [0, 1, 1] => 3,
-                [0, 1, 2] => 4,
-                [0, 2, 2] => 5,
-                [1, 1, 1] => 6,
-                [1, 1, 2] => 7,
-                [1, 2, 2] => 8,
-                _ => 9,
-            }]
-        };
-        let tn = Matrix3::from_fn(|j, k| n.x * at(0, j, k) + n.y * at(1, j, k) + n.z * at(2, j, k));
+        // T·n, T the symmetric third moment: (T·n)_jk = Σ_i n_i T_ijk, from its 10 distinct
+        // entries xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz.
+        let [xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz] = self.third_prime;
+        let row = |a: f64, b: f64, c: f64| n.x * a + n.y * b + n.z * c;
+        let (t00, t01, t02) = (row(xxx, xxy, xxz), row(xxy, xyy, xyz), row(xxz, xyz, xzz));
+        let (t11, t12, t22) = (row(xyy, yyy, yyz), row(xyz, yyz, yzz), row(xzz, yzz, zzz));
+        let tn = Matrix3::new(t00, t01, t02, t01, t11, t12, t02, t12, t22);
         let m = tn * 2.0 + Matrix3::identity() * n.dot(&self.first) + self.first * n.transpose();
         let b = &self.covariance;
         let l0 = n.dot(&(b * n));
