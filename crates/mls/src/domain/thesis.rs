@@ -4,8 +4,8 @@ use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
 use super::{
-    MIN_PLANE_NEIGHBOURS, Neighbourhood, ReferenceDomain, ReferencePlane, find_root, moments,
-    orient, require_plane_neighbours, smallest_eigenvector_near,
+    MIN_PLANE_NEIGHBOURS, Moments, Neighbourhood, ReferenceDomain, ReferencePlane, find_root,
+    moments, orient, require_plane_neighbours, smallest_eigenvector_near,
 };
 use crate::error::MlsError;
 use crate::frame::tangents;
@@ -183,7 +183,7 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             .tolerance
             .unwrap_or_else(|| 0.01 * S::EPSILON.as_f64().sqrt());
         let tol = rel * h;
-        let start = moments(hood, weight, &Vector3::zeros());
+        let start = moments_at_r(hood, weight);
         start.require_plane(hood.at)?;
         // The weighted-PCA plane at r: the covariance about the weighted centroid m̄,
         // B_r − Σθ_i m̄ m̄ᵀ, whose normal is right even where r is so far off the surface
@@ -416,6 +416,39 @@ fn pass_at<S: Real, W: Weight<S> + ?Sized>(
         covariance: Matrix3::new(b[0], b[1], b[2], b[1], b[3], b[4], b[2], b[4], b[5]),
         first_prime,
         third_prime: t,
+    }
+}
+
+/// The moments of [`moments`] about r itself (c = 0), for the start: Σ θ_i, Σ θ_i d_i and
+/// B_r = Σ θ_i d_i d_iᵀ (Eq. 2.5) with d_i = p_i − r, the covariance summed in its six
+/// distinct entries (as [`pass_at`] does) instead of by a rank-one update of all nine.
+fn moments_at_r<S: Real, W: Weight<S> + ?Sized>(hood: &Neighbourhood<'_>, weight: &W) -> Moments {
+    let (mut live, mut sum) = (0, 0.0);
+    let mut first = Vector3::zeros();
+    let mut b = [0.0; 6];
+    for (k, d) in hood.offsets[..hood.reachable(&Vector3::zeros())]
+        .iter()
+        .enumerate()
+    {
+        let (_, w, _) = hood.weight_at(weight, k, d);
+        if w > 0.0 {
+            let wd = d * w;
+            live += 1;
+            sum += w;
+            first += wd;
+            b[0] += wd.x * d.x;
+            b[1] += wd.x * d.y;
+            b[2] += wd.x * d.z;
+            b[3] += wd.y * d.y;
+            b[4] += wd.y * d.z;
+            b[5] += wd.z * d.z;
+        }
+    }
+    Moments {
+        live,
+        sum,
+        first,
+        second: Matrix3::new(b[0], b[1], b[2], b[1], b[3], b[4], b[2], b[4], b[5]),
     }
 }
 
