@@ -4,8 +4,8 @@ use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
 use super::{
-    MIN_PLANE_NEIGHBOURS, Neighbourhood, ReferenceDomain, ReferencePlane, find_root, moments,
-    orient, require_plane_neighbours, smallest_eigenvector_near,
+    MIN_PLANE_NEIGHBOURS, Moments, Neighbourhood, ReferenceDomain, ReferencePlane, find_root,
+    moments, orient, require_plane_neighbours, smallest_eigenvector_near,
 };
 use crate::error::MlsError;
 use crate::frame::tangents;
@@ -37,8 +37,15 @@ const INITIAL_STEP: f64 = 0.05;
 /// E(n, t) = Σ θ_i ⟨n, p_i − r − t n⟩² / Σ θ_i, with θ_i = θ(‖p_i − q‖) measured from
 /// q = r + t n, so that the operator is a true projection (section 2.2.2).
 ///
-/// 1. The initial normal is the hint where one is given, otherwise the eigenvector of the
-///    smallest eigenvalue of the weighted covariance B about r (Eqs. 2.5, 2.6); t = 0.
+/// 1. The initial normal is the hint where one is given, otherwise that of the weighted PCA
+///    at r: the eigenvector of the smallest eigenvalue of the weighted covariance about the
+///    weighted centroid, B − Σθ_i m̄ m̄ᵀ with B about r (Eqs. 2.5, 2.6) and m̄ the centroid's
+///    offset from r; t = 0. The thesis leaves this estimate open ("might be given as part
+///    of the input ... or could be computed"); B alone is its fallback, where the PCA
+///    covariance is degenerate. B's own eigenvector is tangential where r lies farther from
+///    the surface than about half the tangential reach of its weights (queries 0.6·h off
+///    with PCL's weight, e^{−d²/R²} cut at R = h), and along a tangential normal E(t) has no
+///    minimum: from it, 144 of 20,000 points of a sphere with noise σ = 0.2·h found none.
 /// 2. With n fixed, t is minimised by descending from the current t (0 at first) to the
 ///    nearest local minimum of E(t) in [−h/2, h/2]: a Newton step on ∂E/∂t (Eq. 2.7, here
 ///    for any weight and normalised by Σ θ_i) with ∂²E/∂t² ≈ 2 (exact for constant
@@ -80,7 +87,7 @@ const INITIAL_STEP: f64 = 0.05;
 ///
 ///    Either step turns n by at most atan(0.5) ≈ 27° per iteration.
 /// 4. Steps 2–3 repeat until t, n (times h) and q each change by less than the tolerance ε,
-///    or `max_iterations` is reached, or the state returns to within ε of that two
+///    or `max_iterations` is reached, or the state returns to within ε of that two to four
 ///    iterations back (a cycle across a jump of E, which a weight cut off where it is not
 ///    zero produces); the last two are reported, not errors: see
 ///    [`ReferencePlane::converged`].
@@ -176,28 +183,31 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             .tolerance
             .unwrap_or_else(|| 0.01 * S::EPSILON.as_f64().sqrt());
         let tol = rel * h;
-        let start = moments(hood, weight, &Vector3::zeros());
+        let start = moments_at_r(hood, weight);
         start.require_plane(hood.at)?;
-        // The normal of the alternation's start, found only where the alternation runs.
-        let n0 = || match hood.hint {
+        // The weighted-PCA plane at r: the covariance about the weighted centroid m̄,
+        // B_r − Σθ_i m̄ m̄ᵀ, whose normal is right even where r is so far off the surface
+        // that the smallest spread of B_r about r (Eq. 2.5) is tangential (r farther from the
+        // surface than about half the tangential reach of its weights); t where E(t) is
+        // least with the weights frozen at r, the foot of r on that plane ⟨n, m̄⟩.
+        let centroid = start.first / start.sum;
+        let pca = match hood.hint {
+            Some(n) => Some(n),
+            None => smallest_eigenvector_near(
+                &(start.second - centroid * centroid.transpose() * start.sum),
+                None,
+                hood.at,
+            )
+            .ok(),
+        };
+        // The normal of the alternation's start: the PCA normal where there is one (the
+        // thesis leaves the initial estimate open, section 2.2.3; from B_r's tangential
+        // eigenvector the descent along t finds no minimum), else that of B_r (Eq. 2.6).
+        let n0 = || match pca {
             Some(n) => Ok(n),
             None => smallest_eigenvector_near(&start.second, None, hood.at),
         };
         if self.normal_step == NormalStep::AtQ {
-            // The weighted-PCA plane at r: the covariance about the weighted centroid m̄,
-            // B_r − Σθ_i m̄ m̄ᵀ, whose normal is right even where r is so far off the surface
-            // that the smallest spread of B_r about r is tangential; t where E(t) is least
-            // with the weights frozen at r, the foot of r on that plane ⟨n, m̄⟩.
-            let centroid = start.first / start.sum;
-            let pca = match hood.hint {
-                Some(n) => Some(n),
-                None => smallest_eigenvector_near(
-                    &(start.second - centroid * centroid.transpose() * start.sum),
-                    None,
-                    hood.at,
-                )
-                .ok(),
-            };
             if let Some(n) = pca {
                 let t0 = n.dot(&centroid);
                 let t0 = if t0.abs() < BRACKET * h { t0 } else { 0.0 };
@@ -230,8 +240,8 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
         let mut converged = false;
         // The length of the last conjugate-gradient step, the next line search's first trial.
         let mut cg_step = INITIAL_STEP;
-        // The state two iterations back, for the cycle test.
-        let mut back: [Option<(Vector3<f64>, f64)>; 2] = [None, None];
+        // The states of the last four iterations, for the cycle test.
+        let mut back: [Option<(Vector3<f64>, f64)>; 4] = [None; 4];
         while iterations < self.max_iterations {
             iterations += 1;
             let mut t1 = None;
@@ -260,11 +270,16 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
                 converged = true;
                 break;
             }
-            if back[0].is_some_and(|(n1, t1)| (n - n1).norm() * h < tol && (t - t1).abs() < tol) {
-                // A two-cycle across a jump of E (see `fast_at_q`): it will not converge.
+            if back[..3]
+                .iter()
+                .flatten()
+                .any(|(n1, t1)| (n - n1).norm() * h < tol && (t - t1).abs() < tol)
+            {
+                // A cycle of two to four iterations across a jump of E (see `fast_at_q`): it
+                // will not converge.
                 break;
             }
-            back = [back[1], Some((n, t))];
+            back = [back[1], back[2], back[3], Some((n, t))];
         }
         let offset = n * t;
         require_plane_neighbours(hood, weight, &offset)?;
@@ -300,24 +315,13 @@ impl Pass {
     /// of the eigenvector gives δn = (B − λ₀ I)⁺ M δ, the pseudo-inverse on the tangent plane
     /// of n (tangents u, v). `None` where that 2 × 2 block is singular.
     fn normal_jacobian(&self, n: &Vector3<f64>) -> Option<Matrix3<f64>> {
-        let s = &self.third_prime;
-        let at = |i: usize, j: usize, k: usize| {
-            let mut v = [i, j, k];
-            v.sort_unstable();
-            s[match v {
-                [0, 0, 0] => 0,
-                [0, 0, 1] => 1,
-                [0, 0, 2] => 2,
-                [0, 1, 1] => 3,
-                [0, 1, 2] => 4,
-                [0, 2, 2] => 5,
-                [1, 1, 1] => 6,
-                [1, 1, 2] => 7,
-                [1, 2, 2] => 8,
-                _ => 9,
-            }]
-        };
-        let tn = Matrix3::from_fn(|j, k| n.x * at(0, j, k) + n.y * at(1, j, k) + n.z * at(2, j, k));
+        // T·n, T the symmetric third moment: (T·n)_jk = Σ_i n_i T_ijk, from its 10 distinct
+        // entries xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz.
+        let [xxx, xxy, xxz, xyy, xyz, xzz, yyy, yyz, yzz, zzz] = self.third_prime;
+        let row = |a: f64, b: f64, c: f64| n.x * a + n.y * b + n.z * c;
+        let (t00, t01, t02) = (row(xxx, xxy, xxz), row(xxy, xyy, xyz), row(xxz, xyz, xzz));
+        let (t11, t12, t22) = (row(xyy, yyy, yyz), row(xyz, yyz, yzz), row(xzz, yzz, zzz));
+        let tn = Matrix3::new(t00, t01, t02, t01, t11, t12, t02, t12, t22);
         let m = tn * 2.0 + Matrix3::identity() * n.dot(&self.first) + self.first * n.transpose();
         let b = &self.covariance;
         let l0 = n.dot(&(b * n));
@@ -412,6 +416,39 @@ fn pass_at<S: Real, W: Weight<S> + ?Sized>(
         covariance: Matrix3::new(b[0], b[1], b[2], b[1], b[3], b[4], b[2], b[4], b[5]),
         first_prime,
         third_prime: t,
+    }
+}
+
+/// The moments of [`moments`] about r itself (c = 0), for the start: Σ θ_i, Σ θ_i d_i and
+/// B_r = Σ θ_i d_i d_iᵀ (Eq. 2.5) with d_i = p_i − r, the covariance summed in its six
+/// distinct entries (as [`pass_at`] does) instead of by a rank-one update of all nine.
+fn moments_at_r<S: Real, W: Weight<S> + ?Sized>(hood: &Neighbourhood<'_>, weight: &W) -> Moments {
+    let (mut live, mut sum) = (0, 0.0);
+    let mut first = Vector3::zeros();
+    let mut b = [0.0; 6];
+    for (k, d) in hood.offsets[..hood.reachable(&Vector3::zeros())]
+        .iter()
+        .enumerate()
+    {
+        let (_, w, _) = hood.weight_at(weight, k, d);
+        if w > 0.0 {
+            let wd = d * w;
+            live += 1;
+            sum += w;
+            first += wd;
+            b[0] += wd.x * d.x;
+            b[1] += wd.x * d.y;
+            b[2] += wd.x * d.z;
+            b[3] += wd.y * d.y;
+            b[4] += wd.y * d.z;
+            b[5] += wd.z * d.z;
+        }
+    }
+    Moments {
+        live,
+        sum,
+        first,
+        second: Matrix3::new(b[0], b[1], b[2], b[1], b[3], b[4], b[2], b[4], b[5]),
     }
 }
 
