@@ -119,8 +119,10 @@ impl<S: Real> UniformGrid<S> {
             ids: Vec::new(),
             dist2: Vec::new(),
             hits: Vec::new(),
+            keys: Vec::new(),
             bucket: Vec::new(),
             sorted: Vec::new(),
+            sorted_keys: Vec::new(),
             counts: Vec::new(),
         }
     }
@@ -206,9 +208,10 @@ impl<S: Real> SpatialIndex<S> for UniformGrid<S> {
 /// The widest block a [`GridCursor`] holds around a cell, in cells each way.
 const MAX_BLOCK: f64 = 8.0;
 
-/// The most candidates of one bucket of a [`GridCursor`]'s bucket sort that the insertion
-/// pass settles: past it (many points at nearly one distance) a comparison sort takes over,
-/// so a query never costs more than O(k log k) in its k neighbours.
+/// The most moves per hit that the insertion pass of a [`GridCursor`]'s bucket sort makes
+/// (about the number of hits in one bucket): past it (many points at nearly one distance) a
+/// comparison sort takes over, so a query never costs more than O(k log k) in its k
+/// neighbours.
 const MAX_BUCKET: usize = 32;
 
 /// Radius queries into a [`UniformGrid`] that reuse their candidates from one query to the
@@ -238,10 +241,14 @@ pub struct GridCursor<'g, S: Real> {
     dist2: Vec<S>,
     /// The positions in the block of one query's neighbours, in block order.
     hits: Vec<usize>,
+    /// The squared distance of each hit, in `f64`, in the order of `hits`.
+    keys: Vec<f64>,
     /// The bucket of each hit in the bucket sort.
     bucket: Vec<usize>,
     /// The hits sorted by (squared distance, index).
     sorted: Vec<usize>,
+    /// The squared distances of `sorted` while the insertion pass settles it.
+    sorted_keys: Vec<f64>,
     /// Bucket starts of the bucket sort.
     counts: Vec<usize>,
 }
@@ -334,9 +341,17 @@ impl<S: Real> GridCursor<'_, S> {
     /// Sorts the hits into `sorted` by (squared distance, index): a counting sort into
     /// 2·hits buckets of equal width in d² over [0, r²] (on a sampled surface the neighbours
     /// spread evenly in d², so buckets hold one or none), then an insertion pass that settles
-    /// each bucket exactly, in time linear in the hits unless a bucket holds more than
-    /// [`MAX_BUCKET`], where a comparison sort takes over. The bucket of a distance is
-    /// monotone in it, so the buckets are already in order among themselves.
+    /// each bucket exactly. The bucket of a distance is monotone in it, so the buckets are
+    /// already in order among themselves, and the insertion pass moves each hit only past
+    /// the others of its bucket: linear time unless many hits share a bucket (many points at
+    /// nearly one distance), where a comparison sort takes over once the pass has made
+    /// [`MAX_BUCKET`] moves per hit, so a query never costs more than O(k log k).
+    ///
+    /// The distances are read once, widened to `f64` (exactly), and travel with the
+    /// positions, so that the passes compare contiguous numbers rather than look them up. A
+    /// squared distance is never negative, −0 or NaN (the hits passed `d² <= r²`), so on them
+    /// the numeric order of `f64` is the order of the bits that [`super::sort_neighbours`]
+    /// compares, and equal numbers are equal bits: ties go to the index.
     fn sort(&mut self, r2: S) {
         let kept = self.hits.len();
         let (dist2, ids) = (&self.dist2, &self.ids);
@@ -349,43 +364,64 @@ impl<S: Real> GridCursor<'_, S> {
             self.sorted.sort_unstable_by_key(key);
             return;
         }
-        // Clamped before the conversion: a distance that overflows S lands in the last
-        // bucket, monotonically.
+        // The bucket of d is d·scale, clamped to the last bucket and rounded to the nearest
+        // integer by adding 2^52 (where the spacing of f64 is 1): each step is monotone and
+        // the result lies in 0..buckets, for an addition where a conversion to an integer
+        // would cost a range check.
         let last = (buckets - 1) as f64;
-        self.bucket.clear();
-        self.bucket.extend(
-            self.hits
-                .iter()
-                .map(|&at| (dist2[at].as_f64() * scale).min(last) as usize),
-        );
+        const ROUND: f64 = (1u64 << 52) as f64;
+        const MANTISSA: u64 = (1 << 52) - 1;
+        let bucket_of = |d: f64| {
+            let x = d * scale;
+            let x = if x < last { x } else { last };
+            ((x + ROUND).to_bits() & MANTISSA) as usize
+        };
+        self.keys.resize(kept, 0.0);
+        self.bucket.resize(kept, 0);
         self.counts.clear();
         self.counts.resize(buckets + 1, 0);
-        for &b in &self.bucket {
-            self.counts[b + 1] += 1;
+        // Local slices keep the passes' pointers in registers.
+        let (hits, keys, bucket) = (&self.hits[..], &mut self.keys[..], &mut self.bucket[..]);
+        let counts = &mut self.counts[..];
+        for ((&at, k), b) in hits.iter().zip(keys.iter_mut()).zip(bucket.iter_mut()) {
+            *k = dist2[at].as_f64();
+            *b = bucket_of(*k);
+        }
+        for &b in bucket.iter() {
+            counts[b + 1] += 1;
         }
         let mut start = 0;
-        let mut widest = 0;
-        for c in &mut self.counts {
-            widest = widest.max(*c);
+        for c in counts.iter_mut() {
             start += *c;
             *c = start;
         }
         self.sorted.resize(kept, 0);
-        for (&at, &b) in self.hits.iter().zip(&self.bucket) {
-            let slot = &mut self.counts[b];
-            self.sorted[*slot] = at;
+        self.sorted_keys.resize(kept, 0.0);
+        let (sorted, sorted_keys) = (&mut self.sorted[..], &mut self.sorted_keys[..]);
+        for ((&at, &d), &b) in hits.iter().zip(keys.iter()).zip(bucket.iter()) {
+            let slot = &mut counts[b];
+            sorted[*slot] = at;
+            sorted_keys[*slot] = d;
             *slot += 1;
         }
-        if widest > MAX_BUCKET {
-            self.sorted.sort_unstable_by_key(key);
-            return;
-        }
-        let sorted = &mut self.sorted[..];
+        let mut budget = MAX_BUCKET * kept;
         for i in 1..kept {
+            let (at, d) = (sorted[i], sorted_keys[i]);
             let mut j = i;
-            while j > 0 && key(&sorted[j]) < key(&sorted[j - 1]) {
-                sorted.swap(j - 1, j);
+            while j > 0
+                && (d < sorted_keys[j - 1]
+                    || (d == sorted_keys[j - 1] && ids[at] < ids[sorted[j - 1]]))
+            {
+                sorted[j] = sorted[j - 1];
+                sorted_keys[j] = sorted_keys[j - 1];
                 j -= 1;
+            }
+            sorted[j] = at;
+            sorted_keys[j] = d;
+            budget = budget.saturating_sub(i - j);
+            if budget == 0 {
+                sorted.sort_unstable_by_key(key);
+                return;
             }
         }
     }
