@@ -56,6 +56,19 @@ impl<S: Real> Gathered<S> {
         self.counts.push(count);
     }
 
+    /// Appends single points (multiplicity 1): their offsets p − r and, in the same order,
+    /// their data point indices (as many of each).
+    pub fn extend_singles(
+        &mut self,
+        offsets: impl Iterator<Item = V3<f64>>,
+        indices: impl Iterator<Item = usize>,
+    ) {
+        self.offsets.extend(offsets);
+        self.indices.extend(indices);
+        debug_assert_eq!(self.offsets.len(), self.indices.len());
+        self.counts.resize(self.offsets.len(), 1.0);
+    }
+
     /// The number of terms.
     pub fn len(&self) -> usize {
         self.offsets.len()

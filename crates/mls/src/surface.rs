@@ -136,6 +136,10 @@ pub struct Scratch<S: Real> {
     terms: Vec<usize>,
     /// (squared distance in S, θ, dθ/d(d²)) of each gathered point at r, for [`Memo`].
     memo: Vec<(S, S, S)>,
+    /// The squared distances in S at which [`Weight::eval_many`] evaluates the memo, and its
+    /// values there.
+    keys: Vec<S>,
+    values: Vec<(S, S)>,
     samples: Vec<LocalSample>,
 }
 
@@ -549,6 +553,8 @@ where
             gathered,
             terms,
             memo,
+            keys,
+            values,
             samples,
         } = scratch;
         let hood = |offsets, indices| Neighbourhood {
@@ -566,9 +572,11 @@ where
                     // The terms of the exact gather, from the grid's equal neighbours.
                     Some(cursor) => {
                         gathered.clear();
-                        cursor.radius_with(r, S::of_f64(gather), |n, p| {
-                            gathered.push(to_f64(&p.coords) - r64, n.index, 1.0);
-                        });
+                        let found = cursor.radius_view(r, S::of_f64(gather));
+                        gathered.extend_singles(
+                            found.positions().map(|p| to_f64(&p.coords) - r64),
+                            found.indices(),
+                        );
                     }
                     None => Exact(self.index).gather(self.points, r, gather, gathered),
                 }
@@ -585,18 +593,24 @@ where
                 }
                 let (offsets, indices) = (gathered.offsets(), gathered.indices());
                 let r2 = radius * radius;
+                // Evaluated in one call (a loop that vectorises for the Gaussian), each point
+                // beyond the radius at the radius: never asked for at r, its key is a NaN,
+                // which matches nothing.
+                keys.clear();
+                keys.extend(offsets.iter().map(|o| S::of_f64(o.norm_squared().min(r2))));
+                values.clear();
+                values.resize(count, (S::zero(), S::zero()));
+                self.weight.eval_many(keys, indices, values);
                 memo.clear();
-                memo.extend(offsets.iter().zip(indices).map(|(o, &i)| {
-                    let d2 = o.norm_squared();
-                    if d2 > r2 {
-                        // Never asked for at r; a NaN key matches nothing.
-                        (S::of_f64(f64::NAN), S::zero(), S::zero())
-                    } else {
-                        let key = S::of_f64(d2);
-                        let (w, dw) = self.weight.eval(key, i);
-                        (key, w, dw)
-                    }
-                }));
+                memo.extend(offsets.iter().zip(keys.iter()).zip(values.iter()).map(
+                    |((o, &key), &(w, dw))| {
+                        if o.norm_squared() > r2 {
+                            (S::of_f64(f64::NAN), S::zero(), S::zero())
+                        } else {
+                            (key, w, dw)
+                        }
+                    },
+                ));
                 let weight = Memo {
                     weight: &self.weight,
                     indices,

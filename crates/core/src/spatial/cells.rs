@@ -146,7 +146,13 @@ impl CellGeometry {
     /// The cell coordinate of `v` on one axis, clamped to ±2^52 (for query points, which
     /// may lie anywhere). Rounding is monotone, so `u <= v` gives `axis(u) <= axis(v)`.
     pub(crate) fn axis(&self, v: f64) -> i64 {
-        (v * self.inv_cell).floor().clamp(-MAX_CELL, MAX_CELL) as i64
+        // floor(clamp(x)) = clamp(floor(x)) for integer bounds, and below 2^52 in magnitude
+        // the truncation is exact, so one step down where it rounded up is the floor: a
+        // compare where `f64::floor` is a library call on the x86-64 baseline (no SSE4.1).
+        // A NaN stays NaN through the clamp and converts to 0, as before.
+        let x = (v * self.inv_cell).clamp(-MAX_CELL, MAX_CELL);
+        let t = x as i64;
+        if t as f64 > x { t - 1 } else { t }
     }
 
     /// The cells, clamped to `bounds`, that hold every point within exact distance `reach`

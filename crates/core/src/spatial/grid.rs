@@ -253,7 +253,40 @@ pub struct GridCursor<'g, S: Real> {
     counts: Vec<usize>,
 }
 
-impl<S: Real> GridCursor<'_, S> {
+/// The neighbours of one query of a [`GridCursor`] ([`GridCursor::radius_view`]), in the
+/// order of [`SpatialIndex::radius`].
+#[derive(Clone, Copy, Debug)]
+pub struct RadiusView<'c, 'g, S: Real> {
+    cursor: &'c GridCursor<'g, S>,
+}
+
+impl<S: Real> RadiusView<'_, '_, S> {
+    /// The number of neighbours.
+    pub fn len(&self) -> usize {
+        self.cursor.sorted.len()
+    }
+
+    /// True when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.cursor.sorted.is_empty()
+    }
+
+    /// The callers' indices of the neighbours, in order.
+    pub fn indices(&self) -> impl ExactSizeIterator<Item = usize> + '_ {
+        let ids = &self.cursor.ids;
+        self.cursor.sorted.iter().map(move |&at| ids[at])
+    }
+
+    /// The neighbours' positions, in order.
+    pub fn positions(&self) -> impl ExactSizeIterator<Item = Point3<S>> + '_ {
+        let c = self.cursor;
+        c.sorted
+            .iter()
+            .map(move |&at| Point3::new(c.xs[at], c.ys[at], c.zs[at]))
+    }
+}
+
+impl<'g, S: Real> GridCursor<'g, S> {
     /// Writes into `out` every point within `radius` of `query`, sorted by (squared distance,
     /// index): [`SpatialIndex::radius`] of the grid.
     pub fn radius(&mut self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
@@ -270,6 +303,29 @@ impl<S: Real> GridCursor<'_, S> {
         radius: S,
         mut visit: impl FnMut(Neighbour<S>, Point3<S>),
     ) {
+        self.find(query, radius);
+        for &at in &self.sorted {
+            let (index, dist2) = (self.ids[at], self.dist2[at]);
+            visit(
+                Neighbour { index, dist2 },
+                Point3::new(self.xs[at], self.ys[at], self.zs[at]),
+            );
+        }
+    }
+
+    /// The points within `radius` of `query`, in the order of [`Self::radius`], as a view
+    /// of the cursor's arrays: [`Self::radius_with`] for a caller that copies them out in
+    /// bulk (one tight loop an array, where a visit per point interleaves them).
+    pub fn radius_view(&mut self, query: &Point3<S>, radius: S) -> RadiusView<'_, 'g, S> {
+        self.find(query, radius);
+        RadiusView { cursor: self }
+    }
+
+    /// Leaves in `sorted` the held positions of the points within `radius` of `query`, in
+    /// the order of [`Self::radius`], refilling the block first where it does not hold the
+    /// query's ball.
+    fn find(&mut self, query: &Point3<S>, radius: S) {
+        self.sorted.clear();
         if !valid_radius_query(query, radius) {
             return;
         }
@@ -303,13 +359,6 @@ impl<S: Real> GridCursor<'_, S> {
         }
         self.scan(query, radius * radius);
         self.sort(radius * radius);
-        for &at in &self.sorted {
-            let (index, dist2) = (self.ids[at], self.dist2[at]);
-            visit(
-                Neighbour { index, dist2 },
-                Point3::new(self.xs[at], self.ys[at], self.zs[at]),
-            );
-        }
     }
 
     /// Finds the held points with `dist2 <= r2` and writes their positions in the block,

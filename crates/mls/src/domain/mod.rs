@@ -56,7 +56,7 @@ pub struct Neighbourhood<'a> {
 impl Neighbourhood<'_> {
     /// θ and dθ/d(d²) for neighbour `k` at offset `c` = q − r from r, with the neglect
     /// radius applied: (0, 0) beyond it. Returns the squared distance too.
-    #[inline]
+    #[inline(always)]
     pub fn weight_at<S: Real, W: Weight<S> + ?Sized>(
         &self,
         weight: &W,
