@@ -201,16 +201,16 @@ const INVERSE_FACTORIALS: [f64; 14] = [
 /// e^x for x ≤ 0 (the Gaussian's exponent), within about 2 ulp, as one branch-free
 /// sequence that vectorises (a call of the C library's `exp` per neighbour does not): x =
 /// k·ln 2 + r with k = round(x/ln 2) and |r| ≤ ln 2/2 (Cody–Waite: ln 2 split into a high
-/// part with 32 trailing zero bits, which k multiplies exactly, and a low part), e^r by its
-/// Taylor polynomial of degree 13 (truncation error r¹⁴/14! < 5·10⁻¹⁸ relative), and 2^k
-/// written into the exponent bits. The integer k comes from adding 1.5·2⁵², which rounds
-/// x/ln 2 to an integer in the low bits. Results below 2⁻¹⁰²² (x < −708: weights 10³⁰⁰
-/// times under any neglect threshold) are flushed to 0; x above 709 is taken as 709 (not
-/// reached by the Gaussian); a NaN stays NaN.
+/// part whose low 21 mantissa bits are zero, which k (|k| ≤ 1022) multiplies exactly, and a
+/// low part), e^r by its Taylor polynomial of degree 13 (truncation error r¹⁴/14! < 5·10⁻¹⁸
+/// relative), and 2^k written into the exponent bits. The integer k comes from adding
+/// 1.5·2⁵², which rounds x/ln 2 to an integer in the low bits. Results below 2⁻¹⁰²² (x <
+/// −708: weights 10³⁰⁰ times under any neglect threshold) are flushed to 0; x above 709 is
+/// taken as 709 (not reached by the Gaussian); a NaN stays NaN.
 #[inline(always)]
 fn exp_nonpositive(x: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LN2_HI: f64 = 0.693_147_180_369_123_8;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     const SHIFT: f64 = 6_755_399_441_055_744.0;
     let xc = if x > 709.0 { 709.0 } else { x };
     let t = xc * std::f64::consts::LOG2_E + SHIFT;
