@@ -583,7 +583,7 @@ where
                 if self.domain.reach() > 0.0 {
                     // Single points only: the weight as it is, indexed by data point.
                     let hood = hood(gathered.offsets(), gathered.indices());
-                    return self.model_in(&hood, &self.weight, r64, samples);
+                    return self.model_in(&hood, &self.weight, r64, None, samples);
                 }
                 // A direct domain weighs from r: the weights there, computed once, serve
                 // every sum that asks for them (the plane's and, for q = r, the fit's).
@@ -616,7 +616,13 @@ where
                     indices,
                     memo,
                 };
-                self.model_in(&hood(offsets, &terms[..count]), &weight, r64, samples)
+                self.model_in(
+                    &hood(offsets, &terms[..count]),
+                    &weight,
+                    r64,
+                    Some((indices, keys, values)),
+                    samples,
+                )
             }
             Some(source) => {
                 source.gather(self.points, r, gather, gathered);
@@ -633,6 +639,7 @@ where
                     &hood(gathered.offsets(), &terms[..count]),
                     &weight,
                     r64,
+                    None,
                     samples,
                 )
             }
@@ -641,26 +648,61 @@ where
 
     /// The plane, frame and fit for the neighbourhood `hood` of r (at `r64`) under `weight`,
     /// with the domain's reach checked.
+    ///
+    /// `batch` carries the data point index of each neighbour where `weight` is the surface's
+    /// own weight at those points, memoised or not (the direct domains' [`Memo`]): the fit's
+    /// weights at a q other than r are then evaluated in one [`Weight::eval_many`] call, the
+    /// same bits as one by one.
     fn model_in<V: Weight<S>>(
         &self,
         hood: &Neighbourhood<'_>,
         weight: &V,
         r64: V3<f64>,
+        batch: Option<(&[usize], &mut Vec<S>, &mut Vec<(S, S)>)>,
         samples: &mut Vec<LocalSample>,
     ) -> Result<LocalModel, MlsError> {
         let (at, h) = (hood.at, hood.h);
         let plane = self.domain.find(hood, weight)?;
         let frame = Frame::new(nalgebra::Point3::from(r64 + plane.offset), plane.normal);
+        let sample = |d: V3<f64>, w: f64| LocalSample {
+            x: frame.u.dot(&d),
+            y: frame.v.dot(&d),
+            f: frame.normal.dot(&d),
+            w,
+        };
         samples.clear();
-        for (k, o) in hood.offsets.iter().enumerate() {
-            let d = o - plane.offset;
-            let (_, w, _) = hood.weight_at(weight, k, &d);
-            samples.push(LocalSample {
-                x: frame.u.dot(&d),
-                y: frame.v.dot(&d),
-                f: frame.normal.dot(&d),
-                w,
-            });
+        match batch {
+            Some((data, keys, values)) if plane.offset != V3::zeros() => {
+                // Neighbourhood::weight_at in bulk: θ at S::of_f64(d²) within the radius, 0
+                // beyond it (evaluated at the radius and dropped, to stay in the weight's
+                // domain).
+                let r2 = hood.radius * hood.radius;
+                let offset = plane.offset;
+                keys.clear();
+                keys.extend(
+                    hood.offsets
+                        .iter()
+                        .map(|o| S::of_f64((o - offset).norm_squared().min(r2))),
+                );
+                values.clear();
+                values.resize(keys.len(), (S::zero(), S::zero()));
+                self.weight.eval_many(keys, data, values);
+                for (o, &(w, _)) in hood.offsets.iter().zip(values.iter()) {
+                    let d = o - offset;
+                    let w = if d.norm_squared() > r2 {
+                        0.0
+                    } else {
+                        w.as_f64()
+                    };
+                    samples.push(sample(d, w));
+                }
+            }
+            _ => {
+                for (k, o) in hood.offsets.iter().enumerate() {
+                    let d = o - plane.offset;
+                    samples.push(sample(d, hood.weight_at(weight, k, &d).1));
+                }
+            }
         }
         let neighbours = samples.iter().filter(|s| s.w > 0.0).count();
         let fit = fit_polynomial(samples, self.degree, h, &self.fit, at)?;
