@@ -201,6 +201,10 @@ impl<S: Real, W: Weight<S>> Weight<S> for Memo<'_, S, W> {
     }
 }
 
+/// What [`MlsSurface::model_in`] needs to evaluate the fit's weights in bulk: the data
+/// point index of each neighbour, and buffers for the squared distances and the values.
+type Batch<'b, S> = (&'b [usize], &'b mut Vec<S>, &'b mut Vec<(S, S)>);
+
 /// The local model found for one query: the domain's plane, the frame on it and the fit.
 struct LocalModel {
     plane: ReferencePlane,
@@ -658,7 +662,7 @@ where
         hood: &Neighbourhood<'_>,
         weight: &V,
         r64: V3<f64>,
-        batch: Option<(&[usize], &mut Vec<S>, &mut Vec<(S, S)>)>,
+        batch: Option<Batch<'_, S>>,
         samples: &mut Vec<LocalSample>,
     ) -> Result<LocalModel, MlsError> {
         let (at, h) = (hood.at, hood.h);
