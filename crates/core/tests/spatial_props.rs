@@ -582,7 +582,7 @@ fn spatial_dynamic_ids_are_stable() {
 /// candidates a block (several masks of 64), a sampled surface (one neighbour a bucket, the
 /// insertion pass), 2000 duplicates (one bucket past the insertion pass's limit, the
 /// comparison sort) and radius 0 (no buckets at all); neighbours and positions as the brute
-/// force's, to the bit.
+/// force's, to the bit, through the visit and the bulk view.
 #[test]
 fn spatial_grid_cursor_sort_branches() {
     let mut rng = 0x2545_F491_4F6C_DD1Du64;
@@ -620,6 +620,11 @@ fn spatial_grid_cursor_sort_branches() {
             for (n, at) in got.iter().zip(&positions) {
                 assert_eq!(pts[n.index], *at);
             }
+            // The bulk view of the same query: the same neighbours, in the same order.
+            let view = cursor.radius_view(&q, radius);
+            assert_eq!(view.len(), want.len());
+            assert!(view.indices().eq(want.iter().map(|n| n.index)));
+            assert!(view.positions().eq(want.iter().map(|n| pts[n.index])));
         }
     }
 }
