@@ -136,6 +136,10 @@ pub struct Scratch<S: Real> {
     terms: Vec<usize>,
     /// (squared distance in S, θ, dθ/d(d²)) of each gathered point at r, for [`Memo`].
     memo: Vec<(S, S, S)>,
+    /// The squared distances in S at which [`Weight::eval_many`] evaluates the memo, and its
+    /// values there.
+    keys: Vec<S>,
+    values: Vec<(S, S)>,
     samples: Vec<LocalSample>,
 }
 
@@ -196,6 +200,10 @@ impl<S: Real, W: Weight<S>> Weight<S> for Memo<'_, S, W> {
         }
     }
 }
+
+/// What [`MlsSurface::model_in`] needs to evaluate the fit's weights in bulk: the data
+/// point index of each neighbour, and buffers for the squared distances and the values.
+type Batch<'b, S> = (&'b [usize], &'b mut Vec<S>, &'b mut Vec<(S, S)>);
 
 /// The local model found for one query: the domain's plane, the frame on it and the fit.
 struct LocalModel {
@@ -549,6 +557,8 @@ where
             gathered,
             terms,
             memo,
+            keys,
+            values,
             samples,
         } = scratch;
         let hood = |offsets, indices| Neighbourhood {
@@ -566,16 +576,18 @@ where
                     // The terms of the exact gather, from the grid's equal neighbours.
                     Some(cursor) => {
                         gathered.clear();
-                        cursor.radius_with(r, S::of_f64(gather), |n, p| {
-                            gathered.push(to_f64(&p.coords) - r64, n.index, 1.0);
-                        });
+                        let found = cursor.radius_view(r, S::of_f64(gather));
+                        gathered.extend_singles(
+                            found.positions().map(|p| to_f64(&p.coords) - r64),
+                            found.indices(),
+                        );
                     }
                     None => Exact(self.index).gather(self.points, r, gather, gathered),
                 }
                 if self.domain.reach() > 0.0 {
                     // Single points only: the weight as it is, indexed by data point.
                     let hood = hood(gathered.offsets(), gathered.indices());
-                    return self.model_in(&hood, &self.weight, r64, samples);
+                    return self.model_in(&hood, &self.weight, r64, None, samples);
                 }
                 // A direct domain weighs from r: the weights there, computed once, serve
                 // every sum that asks for them (the plane's and, for q = r, the fit's).
@@ -585,24 +597,36 @@ where
                 }
                 let (offsets, indices) = (gathered.offsets(), gathered.indices());
                 let r2 = radius * radius;
+                // Evaluated in one call (a loop that vectorises for the Gaussian), each point
+                // beyond the radius at the radius: never asked for at r, its key is a NaN,
+                // which matches nothing.
+                keys.clear();
+                keys.extend(offsets.iter().map(|o| S::of_f64(o.norm_squared().min(r2))));
+                values.clear();
+                values.resize(count, (S::zero(), S::zero()));
+                self.weight.eval_many(keys, indices, values);
                 memo.clear();
-                memo.extend(offsets.iter().zip(indices).map(|(o, &i)| {
-                    let d2 = o.norm_squared();
-                    if d2 > r2 {
-                        // Never asked for at r; a NaN key matches nothing.
-                        (S::of_f64(f64::NAN), S::zero(), S::zero())
-                    } else {
-                        let key = S::of_f64(d2);
-                        let (w, dw) = self.weight.eval(key, i);
-                        (key, w, dw)
-                    }
-                }));
+                memo.extend(offsets.iter().zip(keys.iter()).zip(values.iter()).map(
+                    |((o, &key), &(w, dw))| {
+                        if o.norm_squared() > r2 {
+                            (S::of_f64(f64::NAN), S::zero(), S::zero())
+                        } else {
+                            (key, w, dw)
+                        }
+                    },
+                ));
                 let weight = Memo {
                     weight: &self.weight,
                     indices,
                     memo,
                 };
-                self.model_in(&hood(offsets, &terms[..count]), &weight, r64, samples)
+                self.model_in(
+                    &hood(offsets, &terms[..count]),
+                    &weight,
+                    r64,
+                    Some((indices, keys, values)),
+                    samples,
+                )
             }
             Some(source) => {
                 source.gather(self.points, r, gather, gathered);
@@ -619,6 +643,7 @@ where
                     &hood(gathered.offsets(), &terms[..count]),
                     &weight,
                     r64,
+                    None,
                     samples,
                 )
             }
@@ -627,26 +652,61 @@ where
 
     /// The plane, frame and fit for the neighbourhood `hood` of r (at `r64`) under `weight`,
     /// with the domain's reach checked.
+    ///
+    /// `batch` carries the data point index of each neighbour where `weight` is the surface's
+    /// own weight at those points, memoised or not (the direct domains' [`Memo`]): the fit's
+    /// weights at a q other than r are then evaluated in one [`Weight::eval_many`] call, the
+    /// same bits as one by one.
     fn model_in<V: Weight<S>>(
         &self,
         hood: &Neighbourhood<'_>,
         weight: &V,
         r64: V3<f64>,
+        batch: Option<Batch<'_, S>>,
         samples: &mut Vec<LocalSample>,
     ) -> Result<LocalModel, MlsError> {
         let (at, h) = (hood.at, hood.h);
         let plane = self.domain.find(hood, weight)?;
         let frame = Frame::new(nalgebra::Point3::from(r64 + plane.offset), plane.normal);
+        let sample = |d: V3<f64>, w: f64| LocalSample {
+            x: frame.u.dot(&d),
+            y: frame.v.dot(&d),
+            f: frame.normal.dot(&d),
+            w,
+        };
         samples.clear();
-        for (k, o) in hood.offsets.iter().enumerate() {
-            let d = o - plane.offset;
-            let (_, w, _) = hood.weight_at(weight, k, &d);
-            samples.push(LocalSample {
-                x: frame.u.dot(&d),
-                y: frame.v.dot(&d),
-                f: frame.normal.dot(&d),
-                w,
-            });
+        match batch {
+            Some((data, keys, values)) if plane.offset != V3::zeros() => {
+                // Neighbourhood::weight_at in bulk: θ at S::of_f64(d²) within the radius, 0
+                // beyond it (evaluated at the radius and dropped, to stay in the weight's
+                // domain).
+                let r2 = hood.radius * hood.radius;
+                let offset = plane.offset;
+                keys.clear();
+                keys.extend(
+                    hood.offsets
+                        .iter()
+                        .map(|o| S::of_f64((o - offset).norm_squared().min(r2))),
+                );
+                values.clear();
+                values.resize(keys.len(), (S::zero(), S::zero()));
+                self.weight.eval_many(keys, data, values);
+                for (o, &(w, _)) in hood.offsets.iter().zip(values.iter()) {
+                    let d = o - offset;
+                    let w = if d.norm_squared() > r2 {
+                        0.0
+                    } else {
+                        w.as_f64()
+                    };
+                    samples.push(sample(d, w));
+                }
+            }
+            _ => {
+                for (k, o) in hood.offsets.iter().enumerate() {
+                    let d = o - plane.offset;
+                    samples.push(sample(d, hood.weight_at(weight, k, &d).1));
+                }
+            }
         }
         let neighbours = samples.iter().filter(|s| s.w > 0.0).count();
         let fit = fit_polynomial(samples, self.degree, h, &self.fit, at)?;
