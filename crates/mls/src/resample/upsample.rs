@@ -45,12 +45,13 @@ pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-6;
 /// so that results depend on the seed only, not on the thread count.
 const BATCH: usize = 64;
 
-/// Where the moves of a settling point shrink slowly, by a ratio between this one and
-/// [`MAX_EXTRAPOLATED_RATIO`], along nearly one direction (cosine above [`MIN_ALIGNMENT`]),
-/// the next projection starts from the fixed point that a linear convergence at that ratio
-/// predicts (Aitken's extrapolation) rather than from the last point (see [`settle`]).
-/// Below this ratio plain steps converge fast enough.
-const MIN_EXTRAPOLATED_RATIO: f64 = 0.25;
+/// Where two plain moves of a settling point in a row, from its second projection on, lie
+/// along nearly one line (|cosine| above [`MIN_ALIGNMENT`]) and the second is ρ times the
+/// first with |ρ| between this and [`MAX_EXTRAPOLATED_RATIO`] (ρ < 0 where the iterates
+/// overshoot and alternate about the fixed point), the next projection starts from the fixed
+/// point that a linear convergence at that ρ predicts (Aitken's extrapolation) rather than
+/// from the last point (see [`settle`]). Below this |ρ| plain steps converge fast enough.
+const MIN_EXTRAPOLATED_RATIO: f64 = 0.03;
 
 /// See [`MIN_EXTRAPOLATED_RATIO`].
 const MAX_EXTRAPOLATED_RATIO: f64 = 0.95;
@@ -776,12 +777,15 @@ fn packing_bound(
 /// projection on a move is over half the one before (where the operator jumps, its
 /// iterates can cycle).
 ///
-/// The iterates converge linearly: each move is about ρ times the one before (ρ ≈ 0.002 to
-/// 0.02 typically on the bunny, up to about 0.5 where the weights change fast). Where two
-/// plain moves in a row show a slow ρ along one direction, the next projection starts from
-/// the fixed point that ρ predicts (see [`MIN_EXTRAPOLATED_RATIO`]); the point is accepted
-/// only by the move of a projection, never by a prediction (where the operator jumps, at
-/// the weight's neglect radius say, a prediction can be off by far more than `tolerance`).
+/// The iterates converge linearly: each move is about ρ times the one before (|ρ| ≈ 0.002
+/// to 0.02 typically on the bunny, up to about 0.5 where the weights change fast; on about
+/// a quarter of the bunny's centres ρ ≈ −0.06 to −0.3: the iterates alternate about the
+/// fixed point along the normal). The first move, from the lifted start, follows no such
+/// rate. Where two later plain moves in a row show a slow ρ along one line, the next
+/// projection starts from the fixed point that ρ predicts (see [`MIN_EXTRAPOLATED_RATIO`]);
+/// the point is accepted only by the move of a projection, never by a prediction (where the
+/// operator jumps, at the weight's neglect radius say, a prediction can be off by far more
+/// than `tolerance`).
 fn settle<S, I, W, D>(
     surface: &MlsSurface<'_, S, I, W, D>,
     mut x: Point3<S>,
@@ -811,16 +815,19 @@ where
             return None;
         }
         previous = m;
-        // The ratio of this move to the one before and the cosine between them, when both
-        // were plain steps.
-        let ratio = plain.map(|q| (m / q.norm(), d.dot(&q) / (m * q.norm())));
+        // The signed ratio of this move to the one before, when both were plain steps after
+        // the first, and the cosine between them.
+        let ratio = plain.filter(|_| step >= 2).map(|q| {
+            let cos = d.dot(&q) / (m * q.norm());
+            ((m / q.norm()).copysign(cos), cos.abs())
+        });
         match ratio {
-            Some((r, cos))
-                if r > MIN_EXTRAPOLATED_RATIO
-                    && r < MAX_EXTRAPOLATED_RATIO
+            Some((rho, cos))
+                if rho.abs() > MIN_EXTRAPOLATED_RATIO
+                    && rho.abs() < MAX_EXTRAPOLATED_RATIO
                     && cos > MIN_ALIGNMENT =>
             {
-                x = of_f64(&(to_f64(&p.point) + d * (r / (1.0 - r))));
+                x = of_f64(&(to_f64(&p.point) + d * (rho / (1.0 - rho))));
                 plain = None;
             }
             _ => {
