@@ -1,7 +1,9 @@
 //! Resampling throughput (thesis section 2.4): down-sampling the bundled bunny (35,947
-//! points) to 10,000 (2.4.1), and up-sampling the wavy torus of Figure 2.8 from 800 points
-//! to about 20,000 (2.4.2), both with the PCA plane and degree 2, as `pss downsample` and
-//! `pss upsample` run them. `cargo bench -p pss-mls --bench resample`.
+//! points) to 10,000 (2.4.1); up-sampling the wavy torus of Figure 2.8 from 800 points to
+//! about 20,000, and the peer comparison's sparse bunny (the random 5,000-point subset of
+//! `resample_peer subset … 5000 1`) back to the full bunny's mean spacing, about 38,000
+//! points (2.4.2); all with the PCA plane and degree 2, as `pss downsample` and `pss
+//! upsample` run them (benches/peers/resample). `cargo bench -p pss-mls --bench resample`.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -9,8 +11,13 @@ use std::time::Duration;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use pss_core::Point3;
 use pss_core::prelude::KdTreeIndex;
-use pss_mls::resample::{DownsampleOptions, Mls, UpsampleOptions, downsample, upsample};
+use pss_mls::resample::{
+    DEFAULT_UNIFORMITY_NEIGHBOURS, DownsampleOptions, Mls, UpsampleOptions, downsample, uniformity,
+    upsample,
+};
 use pss_mls::{Degree, Gaussian, PcaPlane, default_radius};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -22,6 +29,20 @@ fn recipe(points: &[Point3<f64>]) -> Mls<Gaussian<f64>, PcaPlane> {
     let index = KdTreeIndex::new(points);
     let weight = Gaussian::from_radius(default_radius(points, &index).unwrap()).unwrap();
     Mls::new(weight, PcaPlane, Degree::new(2).unwrap())
+}
+
+/// `n` of `points` chosen by `seed`, in their order: `resample_peer subset`'s choice (a
+/// partial Fisher–Yates shuffle by ChaCha8).
+fn subset(points: &[Point3<f64>], n: usize, seed: u64) -> Vec<Point3<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut order: Vec<usize> = (0..points.len()).collect();
+    for i in 0..n {
+        let j = rng.random_range(i..order.len());
+        order.swap(i, j);
+    }
+    let mut chosen = order[..n].to_vec();
+    chosen.sort_unstable();
+    chosen.iter().map(|&i| points[i]).collect()
 }
 
 fn bench(c: &mut Criterion) {
@@ -43,6 +64,19 @@ fn bench(c: &mut Criterion) {
     if path.is_file() {
         let bunny = pss_io::read::<f64>(&path).unwrap().model.points;
         let bunny = bunny.positions();
+        let sparse = subset(bunny, 5000, 1);
+        let spacing = uniformity(bunny, DEFAULT_UNIFORMITY_NEIGHBOURS)
+            .unwrap()
+            .mean;
+        let mls = recipe(&sparse);
+        let options = UpsampleOptions::new(spacing);
+        let inserted = upsample(&sparse, &mls, &options).unwrap().inserted;
+        group.throughput(Throughput::Elements(inserted as u64));
+        group.measurement_time(Duration::from_secs(20));
+        group.bench_function("upsample bunny 5000 → ~38000", |b| {
+            b.iter(|| upsample(&sparse, &mls, &options).unwrap())
+        });
+
         let mls = recipe(bunny);
         let options = DownsampleOptions::count(10_000);
         group.throughput(Throughput::Elements((bunny.len() - 10_000) as u64));
