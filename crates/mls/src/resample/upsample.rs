@@ -411,10 +411,14 @@ where
                         // point wherever it lands, half the bound from the others.
                         let landed = own.is_none_or(|e| (q - e.centre).norm() < e.radius);
                         landed && inside(&q) && (q - pc).norm() <= pick.gather && {
-                            dynamic.knn(&p.point, 1, &mut found);
+                            // No point nearer than the separation (the nearest's test,
+                            // by a radius query a little wider, so that rounding in S
+                            // cannot hide a point just inside).
+                            let wide = S::of_f64(separation * (1.0 + 1e-6));
+                            dynamic.radius(&p.point, wide, &mut found);
                             found
-                                .first()
-                                .is_none_or(|nb| nb.dist2.as_f64().sqrt() >= separation)
+                                .iter()
+                                .all(|nb| nb.dist2.as_f64().sqrt() >= separation)
                         }
                     });
                     let Some(p) = accepted else {
