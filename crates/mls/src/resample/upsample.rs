@@ -464,28 +464,15 @@ where
         if out.len() == round_start {
             break;
         }
-        // The sweep: judge again every point whose k nearest may have changed.
-        let fresh = KdTreeIndex::new(&out[round_start..]);
+        // The sweep: judge again every point whose k nearest may have changed: a point of
+        // the round lies within the reach of its last judgement.
         let all = KdTreeIndex::new(&out);
+        let stale = stale_points(&set, &out, round_start, &all);
         let again: Vec<Option<(Option<EmptyCircle>, f64)>> = (0..out.len())
             .into_par_iter()
-            .map_init(
-                || (Work::default(), Vec::new()),
-                |(w, nearest), c| {
-                    let stale = match set.judged[c] {
-                        Judged::Open => true,
-                        Judged::Within { reach } | Judged::Above { reach, .. } => {
-                            set.models[c].is_some() && {
-                                fresh.knn(&out[c], 1, nearest);
-                                nearest
-                                    .first()
-                                    .is_some_and(|nb| nb.dist2.as_f64().sqrt() <= reach)
-                            }
-                        }
-                    };
-                    stale.then(|| set.circle(&all, c, k, w))
-                },
-            )
+            .map_init(Work::default, |w, c| {
+                stale[c].then(|| set.circle(&all, c, k, w))
+            })
             .collect();
         for (c, j) in again.into_iter().enumerate() {
             let Some((circle, reach)) = j else {
@@ -531,6 +518,59 @@ where
         unprojected,
         capped,
     })
+}
+
+/// Which points of `out` the sweep judges again: those not judged since their neighbourhood
+/// changed, and those with a point inserted in this round (from `round_start` on, `all`
+/// indexing every point) within the reach of their last judgement. Where the round
+/// inserted many points, each point asks for its nearest new one; where it inserted few,
+/// each new point marks the points whose reach it lies in, by a radius query of the
+/// largest reach. Both compare the same squared distances (a difference and its negative
+/// square alike), so they mark the same points.
+fn stale_points<S: Real>(
+    set: &Set,
+    out: &[Point3<S>],
+    round_start: usize,
+    all: &KdTreeIndex<S>,
+) -> Vec<bool> {
+    // The reach of a point's last judgement, where a new point within it makes it stale.
+    let reach = |c: usize| match set.judged[c] {
+        Judged::Open => None,
+        Judged::Within { reach } | Judged::Above { reach, .. } => {
+            set.models[c].is_some().then_some(reach)
+        }
+    };
+    let open = |c: usize| matches!(set.judged[c], Judged::Open);
+    let fresh = out.len() - round_start;
+    if 4 * fresh >= out.len() {
+        let index = KdTreeIndex::new(&out[round_start..]);
+        return (0..out.len())
+            .into_par_iter()
+            .map_init(Vec::new, |nearest, c| {
+                open(c)
+                    || reach(c).is_some_and(|reach| {
+                        index.knn(&out[c], 1, nearest);
+                        nearest
+                            .first()
+                            .is_some_and(|nb| nb.dist2.as_f64().sqrt() <= reach)
+                    })
+            })
+            .collect();
+    }
+    let mut stale: Vec<bool> = (0..out.len()).map(open).collect();
+    let widest = (0..out.len()).filter_map(reach).fold(0.0, f64::max);
+    // A little wider, so that rounding in S cannot drop a point just within a reach.
+    let wide = S::of_f64(widest * (1.0 + 1e-6));
+    let mut found = Vec::new();
+    for q in &out[round_start..] {
+        all.radius(q, wide, &mut found);
+        for nb in &found {
+            if reach(nb.index).is_some_and(|reach| nb.dist2.as_f64().sqrt() <= reach) {
+                stale[nb.index] = true;
+            }
+        }
+    }
+    stale
 }
 
 /// The disc about a picked point where its plane is trusted for refinement: this fraction
