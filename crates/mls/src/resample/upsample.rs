@@ -45,12 +45,13 @@ pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-6;
 /// so that results depend on the seed only, not on the thread count.
 const BATCH: usize = 64;
 
-/// Where the moves of a settling point shrink slowly, by a ratio between this one and
-/// [`MAX_EXTRAPOLATED_RATIO`], along nearly one direction (cosine above [`MIN_ALIGNMENT`]),
-/// the next projection starts from the fixed point that a linear convergence at that ratio
-/// predicts (Aitken's extrapolation) rather than from the last point (see [`settle`]).
-/// Below this ratio plain steps converge fast enough.
-const MIN_EXTRAPOLATED_RATIO: f64 = 0.25;
+/// Where two plain moves of a settling point in a row, from its second projection on, lie
+/// along nearly one line (|cosine| above [`MIN_ALIGNMENT`]) and the second is ρ times the
+/// first with |ρ| between this and [`MAX_EXTRAPOLATED_RATIO`] (ρ < 0 where the iterates
+/// overshoot and alternate about the fixed point), the next projection starts from the fixed
+/// point that a linear convergence at that ρ predicts (Aitken's extrapolation) rather than
+/// from the last point (see [`settle`]). Below this |ρ| plain steps converge fast enough.
+const MIN_EXTRAPOLATED_RATIO: f64 = 0.03;
 
 /// See [`MIN_EXTRAPOLATED_RATIO`].
 const MAX_EXTRAPOLATED_RATIO: f64 = 0.95;
@@ -410,10 +411,14 @@ where
                         // point wherever it lands, half the bound from the others.
                         let landed = own.is_none_or(|e| (q - e.centre).norm() < e.radius);
                         landed && inside(&q) && (q - pc).norm() <= pick.gather && {
-                            dynamic.knn(&p.point, 1, &mut found);
+                            // No point nearer than the separation (the nearest's test,
+                            // by a radius query a little wider, so that rounding in S
+                            // cannot hide a point just inside).
+                            let wide = S::of_f64(separation * (1.0 + 1e-6));
+                            dynamic.radius(&p.point, wide, &mut found);
                             found
-                                .first()
-                                .is_none_or(|nb| nb.dist2.as_f64().sqrt() >= separation)
+                                .iter()
+                                .all(|nb| nb.dist2.as_f64().sqrt() >= separation)
                         }
                     });
                     let Some(p) = accepted else {
@@ -459,28 +464,15 @@ where
         if out.len() == round_start {
             break;
         }
-        // The sweep: judge again every point whose k nearest may have changed.
-        let fresh = KdTreeIndex::new(&out[round_start..]);
+        // The sweep: judge again every point whose k nearest may have changed: a point of
+        // the round lies within the reach of its last judgement.
         let all = KdTreeIndex::new(&out);
+        let stale = stale_points(&set, &out, round_start, &all);
         let again: Vec<Option<(Option<EmptyCircle>, f64)>> = (0..out.len())
             .into_par_iter()
-            .map_init(
-                || (Work::default(), Vec::new()),
-                |(w, nearest), c| {
-                    let stale = match set.judged[c] {
-                        Judged::Open => true,
-                        Judged::Within { reach } | Judged::Above { reach, .. } => {
-                            set.models[c].is_some() && {
-                                fresh.knn(&out[c], 1, nearest);
-                                nearest
-                                    .first()
-                                    .is_some_and(|nb| nb.dist2.as_f64().sqrt() <= reach)
-                            }
-                        }
-                    };
-                    stale.then(|| set.circle(&all, c, k, w))
-                },
-            )
+            .map_init(Work::default, |w, c| {
+                stale[c].then(|| set.circle(&all, c, k, w))
+            })
             .collect();
         for (c, j) in again.into_iter().enumerate() {
             let Some((circle, reach)) = j else {
@@ -526,6 +518,59 @@ where
         unprojected,
         capped,
     })
+}
+
+/// Which points of `out` the sweep judges again: those not judged since their neighbourhood
+/// changed, and those with a point inserted in this round (from `round_start` on, `all`
+/// indexing every point) within the reach of their last judgement. Where the round
+/// inserted many points, each point asks for its nearest new one; where it inserted few,
+/// each new point marks the points whose reach it lies in, by a radius query of the
+/// largest reach. Both compare the same squared distances (a difference and its negative
+/// square alike), so they mark the same points.
+fn stale_points<S: Real>(
+    set: &Set,
+    out: &[Point3<S>],
+    round_start: usize,
+    all: &KdTreeIndex<S>,
+) -> Vec<bool> {
+    // The reach of a point's last judgement, where a new point within it makes it stale.
+    let reach = |c: usize| match set.judged[c] {
+        Judged::Open => None,
+        Judged::Within { reach } | Judged::Above { reach, .. } => {
+            set.models[c].is_some().then_some(reach)
+        }
+    };
+    let open = |c: usize| matches!(set.judged[c], Judged::Open);
+    let fresh = out.len() - round_start;
+    if 4 * fresh >= out.len() {
+        let index = KdTreeIndex::new(&out[round_start..]);
+        return (0..out.len())
+            .into_par_iter()
+            .map_init(Vec::new, |nearest, c| {
+                open(c)
+                    || reach(c).is_some_and(|reach| {
+                        index.knn(&out[c], 1, nearest);
+                        nearest
+                            .first()
+                            .is_some_and(|nb| nb.dist2.as_f64().sqrt() <= reach)
+                    })
+            })
+            .collect();
+    }
+    let mut stale: Vec<bool> = (0..out.len()).map(open).collect();
+    let widest = (0..out.len()).filter_map(reach).fold(0.0, f64::max);
+    // A little wider, so that rounding in S cannot drop a point just within a reach.
+    let wide = S::of_f64(widest * (1.0 + 1e-6));
+    let mut found = Vec::new();
+    for q in &out[round_start..] {
+        all.radius(q, wide, &mut found);
+        for nb in &found {
+            if reach(nb.index).is_some_and(|reach| nb.dist2.as_f64().sqrt() <= reach) {
+                stale[nb.index] = true;
+            }
+        }
+    }
+    stale
 }
 
 /// The disc about a picked point where its plane is trusted for refinement: this fraction
@@ -776,12 +821,15 @@ fn packing_bound(
 /// projection on a move is over half the one before (where the operator jumps, its
 /// iterates can cycle).
 ///
-/// The iterates converge linearly: each move is about ρ times the one before (ρ ≈ 0.002 to
-/// 0.02 typically on the bunny, up to about 0.5 where the weights change fast). Where two
-/// plain moves in a row show a slow ρ along one direction, the next projection starts from
-/// the fixed point that ρ predicts (see [`MIN_EXTRAPOLATED_RATIO`]); the point is accepted
-/// only by the move of a projection, never by a prediction (where the operator jumps, at
-/// the weight's neglect radius say, a prediction can be off by far more than `tolerance`).
+/// The iterates converge linearly: each move is about ρ times the one before (|ρ| ≈ 0.002
+/// to 0.02 typically on the bunny, up to about 0.5 where the weights change fast; on about
+/// a quarter of the bunny's centres ρ ≈ −0.06 to −0.3: the iterates alternate about the
+/// fixed point along the normal). The first move, from the lifted start, follows no such
+/// rate. Where two later plain moves in a row show a slow ρ along one line, the next
+/// projection starts from the fixed point that ρ predicts (see [`MIN_EXTRAPOLATED_RATIO`]);
+/// the point is accepted only by the move of a projection, never by a prediction (where the
+/// operator jumps, at the weight's neglect radius say, a prediction can be off by far more
+/// than `tolerance`).
 fn settle<S, I, W, D>(
     surface: &MlsSurface<'_, S, I, W, D>,
     mut x: Point3<S>,
@@ -811,16 +859,19 @@ where
             return None;
         }
         previous = m;
-        // The ratio of this move to the one before and the cosine between them, when both
-        // were plain steps.
-        let ratio = plain.map(|q| (m / q.norm(), d.dot(&q) / (m * q.norm())));
+        // The signed ratio of this move to the one before, when both were plain steps after
+        // the first, and the cosine between them.
+        let ratio = plain.filter(|_| step >= 2).map(|q| {
+            let cos = d.dot(&q) / (m * q.norm());
+            ((m / q.norm()).copysign(cos), cos.abs())
+        });
         match ratio {
-            Some((r, cos))
-                if r > MIN_EXTRAPOLATED_RATIO
-                    && r < MAX_EXTRAPOLATED_RATIO
+            Some((rho, cos))
+                if rho.abs() > MIN_EXTRAPOLATED_RATIO
+                    && rho.abs() < MAX_EXTRAPOLATED_RATIO
                     && cos > MIN_ALIGNMENT =>
             {
-                x = of_f64(&(to_f64(&p.point) + d * (r / (1.0 - r))));
+                x = of_f64(&(to_f64(&p.point) + d * (rho / (1.0 - rho))));
                 plain = None;
             }
             _ => {
