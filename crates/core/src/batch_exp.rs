@@ -1,7 +1,8 @@
 //! `exp(−x)` over a slice, in a form the compiler vectorises: the Gaussian weights of a
-//! neighbourhood (the bilateral filter's `W_c · W_s`, Eq. 4.2 of the thesis) are a few dozen
-//! independent exponentials, and calling libm's scalar `exp` for each was the largest single
-//! cost of a filter pass (about a third of its cycles on the closed bunny).
+//! neighbourhood (the MLS weight θ of Eq. 2.4, the bilateral filter's `W_c · W_s` of Eq. 4.2)
+//! are a few dozen independent exponentials, and calling libm's scalar `exp` for each was the
+//! largest single cost of a filter pass (about a third of its cycles on the closed bunny) and
+//! about 16% of the thesis MLS solver's instructions.
 //!
 //! The method is the textbook one (Cody and Waite's reduction):
 //!
@@ -34,8 +35,9 @@ pub fn exp_neg_in_place<S: Real>(values: &mut [S]) {
     }
 }
 
-/// `exp(−x)` for `x ≥ 0` (see the [module documentation](self)).
-#[inline]
+/// `exp(−x)` for `x ≥ 0` (see the [module documentation](self)). Always inlined, so that a
+/// caller's loop over its neighbours vectorises.
+#[inline(always)]
 pub fn exp_neg(x: f64) -> f64 {
     const LOG2E: f64 = std::f64::consts::LOG2_E;
     // ln 2 = LN2_HI + LN2_LO, LN2_HI with its low 21 bits zero (fdlibm's split, by bits).

@@ -3,6 +3,7 @@
 //! implement outside the crate (see `examples/custom_weight.rs`).
 
 use pss_core::Real;
+use pss_core::batch_exp::exp_neg;
 
 use crate::MlsError;
 
@@ -167,62 +168,17 @@ impl<S: Real> Weight<S> for Gaussian<S> {
     }
     #[inline]
     fn eval(&self, d2: S, _index: usize) -> (S, S) {
-        let theta = S::of_f64(exp_nonpositive((-d2 * self.inv_h2).as_f64()));
+        let theta = S::of_f64(exp_neg((d2 * self.inv_h2).as_f64()));
         (theta, -theta * self.inv_h2)
     }
 
     /// The loop of [`Weight::eval`] over the points, which vectorises: its exponential is
-    /// one branch-free sequence ([`exp_nonpositive`]).
+    /// one branch-free sequence ([`pss_core::batch_exp::exp_neg`]).
     fn eval_many(&self, d2: &[S], _indices: &[usize], out: &mut [(S, S)]) {
         for (o, &d) in out.iter_mut().zip(d2) {
             *o = self.eval(d, 0);
         }
     }
-}
-
-/// 1/n! for n = 0 to 13: the Taylor coefficients of e^r in [`exp_nonpositive`].
-const INVERSE_FACTORIALS: [f64; 14] = [
-    1.0,
-    1.0,
-    0.5,
-    0.16666666666666666,
-    0.041666666666666664,
-    0.008333333333333333,
-    0.001388888888888889,
-    0.0001984126984126984,
-    2.48015873015873e-05,
-    2.7557319223985893e-06,
-    2.755731922398589e-07,
-    2.505210838544172e-08,
-    2.08767569878681e-09,
-    1.6059043836821613e-10,
-];
-
-/// e^x for x ≤ 0 (the Gaussian's exponent), within about 2 ulp, as one branch-free
-/// sequence that vectorises (a call of the C library's `exp` per neighbour does not): x =
-/// k·ln 2 + r with k = round(x/ln 2) and |r| ≤ ln 2/2 (Cody–Waite: ln 2 split into a high
-/// part whose low 21 mantissa bits are zero, which k (|k| ≤ 1022) multiplies exactly, and a
-/// low part), e^r by its Taylor polynomial of degree 13 (truncation error r¹⁴/14! < 5·10⁻¹⁸
-/// relative), and 2^k written into the exponent bits. The integer k comes from adding
-/// 1.5·2⁵², which rounds x/ln 2 to an integer in the low bits. Results below 2⁻¹⁰²² (x <
-/// −708: weights 10³⁰⁰ times under any neglect threshold) are flushed to 0; x above 709 is
-/// taken as 709 (not reached by the Gaussian); a NaN stays NaN.
-#[inline(always)]
-fn exp_nonpositive(x: f64) -> f64 {
-    const LN2_HI: f64 = 0.693_147_180_369_123_8;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    const SHIFT: f64 = 6_755_399_441_055_744.0;
-    let xc = if x > 709.0 { 709.0 } else { x };
-    let t = xc * std::f64::consts::LOG2_E + SHIFT;
-    let kf = t - SHIFT;
-    let k = t.to_bits().wrapping_sub(SHIFT.to_bits());
-    let r = (xc - kf * LN2_HI) - kf * LN2_LO;
-    let mut p = INVERSE_FACTORIALS[13];
-    for &c in INVERSE_FACTORIALS[..13].iter().rev() {
-        p = p * r + c;
-    }
-    let e = p * f64::from_bits(k.wrapping_add(1023) << 52);
-    if x < -708.0 { 0.0 } else { e }
 }
 
 /// The compactly supported cubic θ = 2x³ − 3x² + 1 with x = d/h clamped to [0, 1] (Eq. 2.8):
@@ -391,25 +347,6 @@ mod tests {
         assert!((from_r.h() - 2.0).abs() < 1e-12);
         assert!(Gaussian::new(0.0f64).is_err());
         assert!(Gaussian::with_threshold(1.0f64, 1.5).is_err());
-    }
-
-    /// The Gaussian's exponential against the C library's, which is correctly rounded or
-    /// within 1 ulp: within 4 ulp (3·10⁻¹⁶ relative; measured at most 2) over its range, and
-    /// exactly 1 at 0.
-    #[test]
-    fn exponential_is_accurate() {
-        assert_eq!(exp_nonpositive(0.0), 1.0);
-        assert_eq!(exp_nonpositive(-0.0), 1.0);
-        assert_eq!(exp_nonpositive(-800.0), 0.0);
-        assert!(exp_nonpositive(f64::NAN).is_nan());
-        let mut worst = 0.0f64;
-        for k in 0..200_000 {
-            let x = -708.0 * (k as f64 / 200_000.0).powi(3);
-            let (got, want) = (exp_nonpositive(x), x.exp());
-            worst = worst.max(((got - want) / want).abs());
-        }
-        println!("worst relative error {worst:e}");
-        assert!(worst < 4.0 * f64::EPSILON, "{worst:e}");
     }
 
     #[test]
