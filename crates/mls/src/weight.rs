@@ -3,7 +3,6 @@
 //! implement outside the crate (see `examples/custom_weight.rs`).
 
 use pss_core::Real;
-use pss_core::batch_exp::exp_neg;
 
 use crate::MlsError;
 
@@ -168,16 +167,8 @@ impl<S: Real> Weight<S> for Gaussian<S> {
     }
     #[inline]
     fn eval(&self, d2: S, _index: usize) -> (S, S) {
-        let theta = S::of_f64(exp_neg((d2 * self.inv_h2).as_f64()));
+        let theta = (-d2 * self.inv_h2).exp();
         (theta, -theta * self.inv_h2)
-    }
-
-    /// The loop of [`Weight::eval`] over the points, which vectorises: its exponential is
-    /// one branch-free sequence ([`pss_core::batch_exp::exp_neg`]).
-    fn eval_many(&self, d2: &[S], _indices: &[usize], out: &mut [(S, S)]) {
-        for (o, &d) in out.iter_mut().zip(d2) {
-            *o = self.eval(d, 0);
-        }
     }
 }
 
