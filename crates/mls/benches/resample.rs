@@ -16,12 +16,13 @@ use pss_mls::resample::{
     upsample,
 };
 use pss_mls::{Degree, Gaussian, PcaPlane, default_radius};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 use common::wavy_torus;
+#[path = "../examples/support/subset.rs"]
+mod subset;
+use subset::subset;
 
 /// The recipe `pss` uses by default: the Gaussian of the default radius, the PCA plane,
 /// degree 2.
@@ -29,20 +30,6 @@ fn recipe(points: &[Point3<f64>]) -> Mls<Gaussian<f64>, PcaPlane> {
     let index = KdTreeIndex::new(points);
     let weight = Gaussian::from_radius(default_radius(points, &index).unwrap()).unwrap();
     Mls::new(weight, PcaPlane, Degree::new(2).unwrap())
-}
-
-/// `n` of `points` chosen by `seed`, in their order: `resample_peer subset`'s choice (a
-/// partial Fisher–Yates shuffle by ChaCha8).
-fn subset(points: &[Point3<f64>], n: usize, seed: u64) -> Vec<Point3<f64>> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut order: Vec<usize> = (0..points.len()).collect();
-    for i in 0..n {
-        let j = rng.random_range(i..order.len());
-        order.swap(i, j);
-    }
-    let mut chosen = order[..n].to_vec();
-    chosen.sort_unstable();
-    chosen.iter().map(|&i| points[i]).collect()
 }
 
 fn bench(c: &mut Criterion) {

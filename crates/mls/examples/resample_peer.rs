@@ -15,8 +15,10 @@ use std::path::Path;
 
 use pss_core::{Point3, PointCloud};
 use pss_mls::resample::{DEFAULT_UNIFORMITY_NEIGHBOURS, uniformity};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+
+#[path = "support/subset.rs"]
+mod support_subset;
+use support_subset::subset;
 
 fn read(path: &str) -> Result<Vec<Point3<f64>>, Box<dyn std::error::Error>> {
     let loaded = pss_io::read::<f64>(Path::new(path))?;
@@ -55,16 +57,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     format!("subset of {n}: the input holds {} points", points.len()).into(),
                 );
             }
-            let mut rng = ChaCha8Rng::seed_from_u64(arg(4)?.parse()?);
-            let mut order: Vec<usize> = (0..points.len()).collect();
-            for i in 0..n {
-                let j = rng.random_range(i..order.len());
-                order.swap(i, j);
-            }
-            let mut chosen = order[..n].to_vec();
-            chosen.sort_unstable();
-            let subset: Vec<Point3<f64>> = chosen.iter().map(|&i| points[i]).collect();
-            let model = pss_io::Model::from_points(PointCloud::new(subset)?);
+            let chosen = subset(&points, n, arg(4)?.parse()?);
+            let model = pss_io::Model::from_points(PointCloud::new(chosen)?);
             pss_io::write(Path::new(arg(2)?), &model, &pss_io::WriteOptions::default())?;
             Ok(())
         }

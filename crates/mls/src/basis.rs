@@ -88,8 +88,17 @@ pub fn monomials<T: Real>(degree: Degree, x: T, y: T, out: &mut [T; MAX_COEFFICI
 /// coefficients known at compile time: the loops unroll and the values stay in registers.
 #[inline(always)]
 pub fn monomials_n<const N: usize>(x: f64, y: f64) -> [f64; N] {
+    scaled_monomials_n(1.0, x, y)
+}
+
+/// `w` times the first `N` monomials at (x, y), in the order of [`EXPONENTS`]: each is the
+/// product of an earlier one and x or y (one product a monomial, none for the scale), so with
+/// `w = 1` these are [`monomials_n`]'s values and the weighted moments of a fit need no
+/// separate multiplication by the weight.
+#[inline(always)]
+pub fn scaled_monomials_n<const N: usize>(w: f64, x: f64, y: f64) -> [f64; N] {
     let mut out = [0.0; N];
-    out[0] = 1.0;
+    out[0] = w;
     let (mut start, mut k) = (0, 1);
     while start + k < N {
         let next = start + k;

@@ -5,7 +5,7 @@
 //! O(1) whatever the units), solved by Cholesky, and judged by the exact 1-norm condition
 //! number ‖A‖₁‖A⁻¹‖₁ (A is at most 15 × 15, so the inverse costs less than the sums).
 
-use crate::basis::{Degree, EXPONENTS, MAX_COEFFICIENTS, Polynomial};
+use crate::basis::{Degree, EXPONENTS, MAX_COEFFICIENTS, Polynomial, scaled_monomials_n};
 use crate::error::{MlsError, QueryPoint};
 
 /// Default largest condition number accepted: 10¹⁰. The solve is in `f64`, so an accepted
@@ -155,9 +155,9 @@ fn solve<const N: usize, const M: usize>(
     debug_assert_eq!(degree.coefficients(), N);
     debug_assert_eq!(M, (2 * degree.get() + 1) * (2 * degree.get() + 2) / 2);
     for s in samples.iter().filter(|s| s.w > 0.0) {
-        // θ·xᵃyᵇ for every moment, built from θ by the recurrence of `monomials_n`; the
-        // first N (degree ≤ m) are θ times the basis, in the order of EXPONENTS.
-        let wm = weighted_monomials::<M>(s.w, s.x * inv_h, s.y * inv_h);
+        // θ·xᵃyᵇ for every moment, built from θ by the monomials' recurrence; the first N
+        // (degree ≤ m) are θ times the basis, in the order of EXPONENTS.
+        let wm = scaled_monomials_n::<M>(s.w, s.x * inv_h, s.y * inv_h);
         let f = s.f * inv_h;
         for k in 0..M {
             moments[k] += wm[k];
@@ -198,25 +198,6 @@ fn solve<const N: usize, const M: usize>(
     let mut out = [0.0; MAX_COEFFICIENTS];
     out[..N].copy_from_slice(&c);
     Some((out, condition))
-}
-
-/// w·xᵃyᵇ for the first `N` monomials xᵃyᵇ in the order of [`EXPONENTS`]: the recurrence of
-/// [`crate::basis::monomials_n`] started from w instead of 1 (one product a monomial, none for the weight).
-#[inline(always)]
-fn weighted_monomials<const N: usize>(w: f64, x: f64, y: f64) -> [f64; N] {
-    let mut out = [0.0; N];
-    out[0] = w;
-    let (mut start, mut k) = (0, 1);
-    while start + k < N {
-        let next = start + k;
-        for j in 0..k {
-            out[next + j] = out[start + j] * x;
-        }
-        out[next + k] = out[start + k - 1] * y;
-        start = next;
-        k += 1;
-    }
-    out
 }
 
 /// The position of xᵃyᵇ among the monomials ordered as [`EXPONENTS`] (by total degree, then
