@@ -21,20 +21,10 @@ data="$(cd "$root/../shared/data" 2>/dev/null && pwd)" || {
 mkdir -p "$work"
 g++ -O2 -DNDEBUG -std=c++17 -DCGAL_LINKED_WITH_TBB "$here/cgal_simplify.cpp" \
     -o "$work/cgal_simplify" -ltbb -lgmp -lmpfr
-(cd "$root" && cargo build --release -q -p pss-mls --example resample_peer)
-if [ -n "${PSS:-}" ]; then
-    pss="$PSS"
-else
-    (cd "$root" && cargo build --release -q --bin pss)
-    pss="${CARGO_TARGET_DIR:-$root/target}/release/pss"
-fi
-peer="${CARGO_TARGET_DIR:-$root/target}/release/examples/resample_peer"
+# shellcheck source=common.sh
+. "$here/common.sh"
 echo "load average at start: $(uptime | sed 's/.*load average: //')"
 
-err() {
-    "$pss" distance "$@" --json --quiet |
-        jq -r '([.mean_relative, .rms_relative, .max_relative] | map(. * 1e5 | round / 1e3 | tostring) | join(" / ")) + " (\(.failed) failed)"'
-}
 # metrics IN OUT: "error thesis | error PCA | NN min / median / max (1e-3 abs) | LEC"
 metrics() {
     local u

@@ -60,14 +60,8 @@ g++ -O2 -DNDEBUG -std=c++17 "$here/pcl_upsample.cpp" -o "$work/pcl_upsample" \
     { cat "$work/g++-pcl.log" >&2; exit 1; }
 
 # --- pss ---------------------------------------------------------------------------------
-(cd "$root" && cargo build --release -q -p pss-mls --example resample_peer)
-if [ -n "${PSS:-}" ]; then
-    pss="$PSS"
-else
-    (cd "$root" && cargo build --release -q --bin pss)
-    pss="${CARGO_TARGET_DIR:-$root/target}/release/pss"
-fi
-peer="${CARGO_TARGET_DIR:-$root/target}/release/examples/resample_peer"
+# shellcheck source=common.sh
+. "$here/common.sh"
 
 echo "machine: $(nproc) CPUs, $(lscpu | sed -n 's/^Model name: *//p'); threads: $threads"
 echo "CGAL $(sed -n 's/^#define CGAL_VERSION \([0-9.]*\).*/\1/p' /usr/include/CGAL/version.h)," \
@@ -85,10 +79,6 @@ diag=$("$pss" distance "$bunny" "$bunny" --json --quiet --samples 1 | jq .diagon
 # metrics OUT REF [REF2]: "count | mean / RMS / max error vs REF (thesis solver) | the same
 # with PCA-plane surfaces | the same vs REF2 (thesis solver) or - | nn min / median / max |
 # largest empty circle / mean spacing"
-err() {
-    "$pss" distance "$@" --json --quiet |
-        jq -r '([.mean_relative, .rms_relative, .max_relative] | map(. * 1e5 | round / 1e3 | tostring) | join(" / ")) + " (\(.failed) failed)"'
-}
 metrics() {
     local out="$1" u errs
     errs="$(err "$2" "$out") | $(err "$2" "$out" --domain pca) | "
