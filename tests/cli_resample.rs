@@ -132,6 +132,14 @@ fn bad_arguments_are_one_line_errors() {
     let Some(input) = bunny_subset(dir.path()) else {
         return;
     };
+    let line = fails_with_one_line(&[
+        "distance",
+        s(&input),
+        s(&input),
+        "--common-with",
+        s(&missing),
+    ]);
+    assert!(line.contains("missing.ply"), "{line}");
     fails_with_one_line(&["upsample", s(&input), "-o", s(&out), "--spacing=-1"]);
     fails_with_one_line(&[
         "upsample",
@@ -163,4 +171,43 @@ fn bad_arguments_are_one_line_errors() {
         "--cover=-1",
     ]);
     assert!(!out.exists(), "nothing is written on failure");
+}
+
+#[test]
+fn distance_common_with_drops_the_samples_another_set_cannot_project() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(input) = bunny_subset(dir.path()) else {
+        return;
+    };
+    // The subset without the points within 0.02 of its first point: a hole far wider than
+    // the default radius (about 3.6 spacings of 2.6e-3), so samples in it fail there.
+    let cloud = read(&input);
+    let centre = cloud.positions()[0];
+    let kept: Vec<usize> = (0..cloud.len())
+        .filter(|&i| (cloud.positions()[i] - centre).norm() > 0.02)
+        .collect();
+    let holed = dir.path().join("holed.ply");
+    pss_io::write(
+        &holed,
+        &Model::from_points(cloud.select(&kept).unwrap()),
+        &WriteOptions::default(),
+    )
+    .unwrap();
+    let figures = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["distance", s(&input), s(&input), "--json", "--quiet"];
+        args.extend_from_slice(extra);
+        serde_json::from_str(&stdout_of(&args)).unwrap()
+    };
+    let alone = figures(&[]);
+    let common = figures(&["--common-with", s(&holed)]);
+    let holed_alone = figures(&["--common-with", s(&input)]);
+    let count =
+        |v: &serde_json::Value| v["samples"].as_u64().unwrap() + v["failed"].as_u64().unwrap();
+    assert_eq!(count(&alone), cloud.len() as u64);
+    assert_eq!(count(&common), count(&alone));
+    assert_eq!(holed_alone["samples"], alone["samples"], "{holed_alone}");
+    let dropped = alone["samples"].as_u64().unwrap() - common["samples"].as_u64().unwrap();
+    assert!(dropped > 10, "{dropped} samples dropped: {common}");
+    // A set against itself: zero error on every sample, kept or not.
+    assert_eq!(common["max"].as_f64(), Some(0.0), "{common}");
 }

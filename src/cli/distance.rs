@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Point3, PointCloud};
-use pss_mls::resample::{DistanceOptions, SurfaceDistance, Uniformity, distance, uniformity};
+use pss_mls::resample::{DistanceOptions, SurfaceDistance, Uniformity, sample_errors, uniformity};
 use pss_mls::{Degree, Gaussian, default_radius};
 use serde_json::json;
 
@@ -56,8 +56,7 @@ pub(crate) use with_domain;
 
 /// Reads the positions of a point set.
 pub(crate) fn read_points(path: &Path, quiet: bool) -> Result<PointCloud<f64>, String> {
-    let loaded =
-        progress::read::<f64>(path, quiet).map_err(|e| format!("{}: {e}", path.display()))?;
+    let loaded = progress::read::<f64>(path, quiet).map_err(|e| e.to_string())?;
     if loaded.model.points.is_empty() {
         return Err(format!("{}: no points", path.display()));
     }
@@ -120,23 +119,37 @@ pub(crate) fn measure(points: &[Point3<f64>]) -> Result<Uniformity, String> {
 }
 
 /// The distance between the surfaces of `a` and `b`, each with its own radius unless one
-/// is given, with `domain`.
+/// is given, with `domain`; with sets in `common`, only over the samples that also project
+/// onto each of their surfaces (each with its own radius too).
 pub(crate) fn surface_distance(
     a: &[Point3<f64>],
     b: &[Point3<f64>],
+    common: &[&[Point3<f64>]],
     surface: SurfaceArgs,
     domain: DomainChoice,
     options: &DistanceOptions,
     quiet: bool,
 ) -> Result<SurfaceDistance, String> {
     let wa = weight_for(a, surface.radius, "surface A", quiet)?;
-    let wb = weight_for(b, surface.radius, "surface B", quiet)?;
     let degree = degree(surface.degree)?;
-    let (ia, ib) = (KdTreeIndex::new(a), KdTreeIndex::new(b));
+    let ia = KdTreeIndex::new(a);
     with_domain!(domain, |d| {
         let sa = pss_mls::MlsSurface::new(a, &ia, wa, d, degree).map_err(|e| e.to_string())?;
-        let sb = pss_mls::MlsSurface::new(b, &ib, wb, d, degree).map_err(|e| e.to_string())?;
-        distance(a, &sa, &sb, options).map_err(|e| e.to_string())
+        let errors_against = |b: &[Point3<f64>], what: &str| {
+            let wb = weight_for(b, surface.radius, what, quiet)?;
+            let ib = KdTreeIndex::new(b);
+            let sb = pss_mls::MlsSurface::new(b, &ib, wb, d, degree).map_err(|e| e.to_string())?;
+            sample_errors(a, &sa, &sb, options).map_err(|e| e.to_string())
+        };
+        let errors = errors_against(b, "surface B")?;
+        let mut mask = errors.projected();
+        for (k, c) in common.iter().enumerate() {
+            let projected = errors_against(c, &format!("common surface {}", k + 1))?.projected();
+            for (m, p) in mask.iter_mut().zip(projected) {
+                *m &= p;
+            }
+        }
+        errors.summary(Some(&mask)).map_err(|e| e.to_string())
     })
 }
 
@@ -159,6 +172,11 @@ pub struct DistanceArgs {
     pub a: PathBuf,
     /// The second point set.
     pub b: PathBuf,
+    /// Take the figures only over the samples that also project onto the MLS surface of
+    /// this set (repeatable): measure several outputs against A on the same samples, so
+    /// that one's holes, where its projections fail and drop out, do not flatter it.
+    #[arg(long, value_name = "SET")]
+    pub common_with: Vec<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -179,6 +197,12 @@ pub struct DistanceArgs {
 pub fn run(args: &DistanceArgs, quiet: bool) -> Result<(), String> {
     let a = read_points(&args.a, quiet)?;
     let b = read_points(&args.b, quiet)?;
+    let common = args
+        .common_with
+        .iter()
+        .map(|c| read_points(c, quiet))
+        .collect::<Result<Vec<_>, _>>()?;
+    let common: Vec<&[Point3<f64>]> = common.iter().map(|c| c.positions()).collect();
     let options = DistanceOptions {
         samples: args.samples,
         seed: args.seed,
@@ -187,6 +211,7 @@ pub fn run(args: &DistanceArgs, quiet: bool) -> Result<(), String> {
     let d = surface_distance(
         a.positions(),
         b.positions(),
+        &common,
         args.surface,
         args.domain,
         &options,

@@ -178,6 +178,7 @@ pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_jso
     let down_d = surface_distance(
         points,
         &down.points,
+        &[],
         surface,
         DomainChoice::Pca,
         &options,
@@ -205,6 +206,7 @@ pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_jso
     let up_d = surface_distance(
         points,
         &up.points,
+        &[],
         surface,
         DomainChoice::Pca,
         &options,

@@ -79,10 +79,15 @@ diag=$("$pss" distance "$bunny" "$bunny" --json --quiet --samples 1 | jq .diagon
 # metrics OUT REF [REF2]: "count | mean / RMS / max error vs REF (thesis solver) | the same
 # with PCA-plane surfaces | the same vs REF2 (thesis solver) or - | nn min / median / max |
 # largest empty circle / mean spacing"
+# With COMMON set (files, space-separated), the errors are taken only over the samples that
+# also project onto each of those sets' surfaces (`pss distance --common-with`), so that
+# outputs compared in one table are measured on the same samples: an output's failed
+# samples, which lie in its holes, would otherwise drop out of its own figures.
 metrics() {
-    local out="$1" u errs
-    errs="$(err "$2" "$out") | $(err "$2" "$out" --domain pca) | "
-    if [ $# -gt 2 ]; then errs+="$(err "$3" "$out") | "; else errs+="- | "; fi
+    local out="$1" u errs c common=()
+    for c in ${COMMON:-}; do common+=(--common-with "$c"); done
+    errs="$(err "$2" "$out" "${common[@]}") | $(err "$2" "$out" --domain pca "${common[@]}") | "
+    if [ $# -gt 2 ]; then errs+="$(err "$3" "$out" "${common[@]}") | "; else errs+="- | "; fi
     u=$("$peer" uniformity "$out")
     echo "$(echo "$u" | jq .points) | $errs$(echo "$u" | jq -r --argjson d "$diag" \
         '[.nn_min, .nn_median, .nn_max] | map(. / $d * 1e6 | round / 1e3 | tostring) | join(" / ")') | $(echo "$u" |
@@ -145,11 +150,10 @@ for t in $threads; do
     RAYON_NUM_THREADS=$t "$pss" upsample "$work/sparse.xyz" -o "$work/pss-up.ply" --spacing "$spacing" 2>"$work/pss-up-$t.log"
     times+=("$(pss_time "$work/pss-up-$t.log")")
 done
+times_pss=("${times[@]}")
 radius=$(sed -n 's/.*radius = \([0-9.e-]*\) .*/\1/p' "$work/pss-up-${threads%% *}.log")
 inserted=$(sed -n 's/^inserted \([0-9]*\) points.*/\1/p' "$work/pss-up-${threads%% *}.log")
 up_n=$((sparse_n + inserted))
-row "up $sparse_n | sparse input (random subset, seed 1) | - | - | - | $(metrics "$work/sparse.xyz" "$bunny")"
-row "up $sparse_n | pss upsample --spacing $spacing (PCA plane) | ${times[0]} | ${times[1]:--} | $(rate "$inserted" "${times[0]}") | $(metrics "$work/pss-up.ply" "$bunny" "$work/sparse.xyz")"
 for method in local density; do
     times=()
     for t in $threads; do
@@ -159,9 +163,19 @@ for method in local density; do
     done
     out_n=$(echo "$line" | sed -n 's/.* -> \([0-9]*\) points.*/\1/p')
     param=$(echo "$line" | sed -n 's/.*\(step\|density\) \([^ ]*\) threads.*/\1 \2/p')
+    declare "pcl_${method}_row=$method|${times[0]}|${times[1]:--}|$out_n|$param"
+done
+# The up-sampled sets are measured on the samples that all three project (COMMON).
+first=${threads%% *}
+ups="$work/pss-up.ply $work/pcl-local-$first.xyz $work/pcl-density-$first.xyz"
+row "up $sparse_n | sparse input (random subset, seed 1) | - | - | - | $(metrics "$work/sparse.xyz" "$bunny")"
+row "up $sparse_n | pss upsample --spacing $spacing (PCA plane) | ${times_pss[0]} | ${times_pss[1]:--} | $(rate "$inserted" "${times_pss[0]}") | $(COMMON="$ups" metrics "$work/pss-up.ply" "$bunny" "$work/sparse.xyz")"
+for method in local density; do
+    var="pcl_${method}_row"
+    IFS='|' read -r _ t1 t2 out_n param <<<"${!var}"
     name="SAMPLE_LOCAL_PLANE (up-radius R/2, $param)"
     [ "$method" = density ] && name="RANDOM_UNIFORM_DENSITY ($param)"
-    row "up $sparse_n | PCL MLS $name, R = $radius | ${times[0]} | ${times[1]:--} | $(rate $((out_n - sparse_n)) "${times[0]}") | $(metrics "$work/pcl-$method-${threads%% *}.xyz" "$bunny" "$work/sparse.xyz")"
+    row "up $sparse_n | PCL MLS $name, R = $radius | $t1 | $t2 | $(rate $((out_n - sparse_n)) "$t1") | $(COMMON="$ups" metrics "$work/pcl-$method-$first.xyz" "$bunny" "$work/sparse.xyz")"
 done
 
 echo "load average at end: $(uptime | sed 's/.*load average: //')"

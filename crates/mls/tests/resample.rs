@@ -354,6 +354,62 @@ fn distance_is_zero_to_itself_and_sees_an_offset() {
 }
 
 #[test]
+fn sample_errors_compare_outputs_on_common_samples() {
+    let points: Vec<Point3<f64>> = (0..900)
+        .map(|i| Point3::new((i % 30) as f64 * 0.1, (i / 30) as f64 * 0.1, 0.0))
+        .collect();
+    let mls = Mls::new(
+        gaussian(&points),
+        ThesisSolver::exact_projection(),
+        degree2(),
+    );
+    let index = KdTreeIndex::new(&points);
+    let s = mls.surface(&points, &index).unwrap();
+    let options = DistanceOptions {
+        samples: Some(300),
+        ..DistanceOptions::default()
+    };
+    let moved: Vec<Point3<f64>> = points
+        .iter()
+        .map(|p| p + Vector3::new(0.0, 0.0, 0.01))
+        .collect();
+    let mi = KdTreeIndex::new(&moved);
+    let m = mls.surface(&moved, &mi).unwrap();
+    // A second output with a hole of radius 0.5 (beyond the weight's radius of about 0.36):
+    // samples in it cannot be projected onto its surface.
+    let centre = Point3::new(1.45, 1.45, 0.0);
+    let holed: Vec<Point3<f64>> = points
+        .iter()
+        .filter(|p| (*p - centre).norm() > 0.5)
+        .copied()
+        .collect();
+    let hi = KdTreeIndex::new(&holed);
+    let h = mls.surface(&holed, &hi).unwrap();
+
+    let errors = sample_errors(&points, &s, &m, &options).unwrap();
+    assert_eq!(errors.errors.len(), 300);
+    assert_eq!(
+        errors.clone().summary(None).unwrap(),
+        distance(&points, &s, &m, &options).unwrap()
+    );
+    let in_hole = sample_errors(&points, &s, &h, &options)
+        .unwrap()
+        .projected();
+    let outside = in_hole.iter().filter(|&&p| p).count();
+    assert!(
+        (200..300).contains(&outside),
+        "{outside} of 300 outside the hole"
+    );
+    let common = errors.clone().summary(Some(&in_hole)).unwrap();
+    assert_eq!((common.samples, common.failed), (outside, 300 - outside));
+    assert!((common.max - 0.01).abs() < 1e-9, "{common:?}");
+    assert!(matches!(
+        errors.summary(Some(&in_hole[1..])),
+        Err(ResampleError::InvalidParameter { name: "mask", .. })
+    ));
+}
+
+#[test]
 fn uniformity_of_a_grid_and_its_hole() {
     let grid: Vec<Point3<f64>> = (0..400)
         .map(|i| Point3::new((i % 20) as f64 * 0.1, (i / 20) as f64 * 0.1, 0.0))

@@ -68,7 +68,8 @@ impl SurfaceDistance {
 /// same at any thread count.
 ///
 /// For the bound of section 2.3, build both surfaces with the same weight (the same h).
-/// Fails when no sample projects onto both surfaces.
+/// Fails when no sample projects onto both surfaces. [`sample_errors`] gives the same
+/// measure sample by sample.
 #[allow(clippy::type_complexity)]
 pub fn distance<S, IA, WA, DA, IB, WB, DB>(
     a_points: &[Point3<S>],
@@ -76,6 +77,31 @@ pub fn distance<S, IA, WA, DA, IB, WB, DB>(
     b: &MlsSurface<'_, S, IB, WB, DB>,
     options: &DistanceOptions,
 ) -> Result<SurfaceDistance, ResampleError>
+where
+    S: Real,
+    IA: SpatialIndex<S> + ?Sized,
+    WA: Weight<S>,
+    DA: ReferenceDomain<S>,
+    IB: SpatialIndex<S> + ?Sized,
+    WB: Weight<S>,
+    DB: ReferenceDomain<S>,
+{
+    sample_errors(a_points, a, b, options)?.summary(None)
+}
+
+/// The errors ‖P_A(x) − P_B(x)‖ of [`distance`], one per sample x, in the order of the
+/// samples, which depend on A, its surface and the options only: two calls with the same A
+/// and options and different B's measure at the same points, so their figures can be
+/// taken over the samples that every B projects ([`SampleErrors::summary`]'s mask). A
+/// comparison of outputs that fail in different places is otherwise skewed: the failures
+/// drop out of the figures, and they sit where a surface is worst (holes).
+#[allow(clippy::type_complexity)]
+pub fn sample_errors<S, IA, WA, DA, IB, WB, DB>(
+    a_points: &[Point3<S>],
+    a: &MlsSurface<'_, S, IA, WA, DA>,
+    b: &MlsSurface<'_, S, IB, WB, DB>,
+    options: &DistanceOptions,
+) -> Result<SampleErrors, ResampleError>
 where
     S: Real,
     IA: SpatialIndex<S> + ?Sized,
@@ -131,51 +157,104 @@ where
         })
         .collect();
     let mut first: Option<MlsError> = None;
-    let mut failed = 0;
+    // The samples brought onto S_A, each with its index among the samples.
     let mut on_surface = Vec::with_capacity(samples.len());
-    for r in a.project_all(&samples, None)? {
+    let mut at = Vec::with_capacity(samples.len());
+    for (i, r) in a.project_all(&samples, None)?.into_iter().enumerate() {
         match r {
-            Ok(p) => on_surface.push(p.point),
+            Ok(p) => {
+                on_surface.push(p.point);
+                at.push(i);
+            }
             Err(e) => {
-                failed += 1;
                 first.get_or_insert(e);
             }
         }
     }
     let on_a = a.project_all(&on_surface, None)?;
     let on_b = b.project_all(&on_surface, None)?;
-    let (mut sum, mut sum2, mut max, mut projected) = (0.0, 0.0, 0.0f64, 0usize);
-    for (pa, pb) in on_a.into_iter().zip(on_b) {
+    let mut errors = vec![None; count];
+    for ((pa, pb), i) in on_a.into_iter().zip(on_b).zip(at) {
         match (pa, pb) {
-            (Ok(pa), Ok(pb)) => {
-                let e = (to_f64(&pa.point) - to_f64(&pb.point)).norm();
-                sum += e;
-                sum2 += e * e;
-                max = max.max(e);
-                projected += 1;
-            }
+            (Ok(pa), Ok(pb)) => errors[i] = Some((to_f64(&pa.point) - to_f64(&pb.point)).norm()),
             (Err(e), _) | (_, Err(e)) => {
-                failed += 1;
                 first.get_or_insert(e);
             }
         }
     }
-    // Every sample failed exactly when none was projected, and then `first` holds one.
-    if projected == 0
-        && let Some(first) = first
-    {
-        return Err(ResampleError::NoSamples {
-            samples: count,
-            first,
-        });
-    }
-    let k = projected as f64;
-    Ok(SurfaceDistance {
-        samples: projected,
-        failed,
+    Ok(SampleErrors {
         diagonal,
-        mean: sum / k,
-        rms: (sum2 / k).sqrt(),
-        max,
+        errors,
+        first_failure: first,
     })
+}
+
+/// The per-sample errors of [`sample_errors`].
+#[derive(Clone, Debug)]
+pub struct SampleErrors {
+    /// The bounding-box diagonal of A's points.
+    pub diagonal: f64,
+    /// ‖P_A(x) − P_B(x)‖ for each sample x; `None` where x could not be projected onto S_A
+    /// or S_B.
+    pub errors: Vec<Option<f64>>,
+    /// The first failed projection, for the error when every sample failed.
+    pub first_failure: Option<MlsError>,
+}
+
+impl SampleErrors {
+    /// Whether each sample was projected onto both surfaces.
+    pub fn projected(&self) -> Vec<bool> {
+        self.errors.iter().map(Option::is_some).collect()
+    }
+
+    /// The figures of [`distance`] over the samples that were projected and, with a mask
+    /// (one flag per sample), are flagged in it; the others count as failed. Fails when no
+    /// sample is left, or when the mask's length is not the number of samples.
+    pub fn summary(self, mask: Option<&[bool]>) -> Result<SurfaceDistance, ResampleError> {
+        if let Some(mask) = mask
+            && mask.len() != self.errors.len()
+        {
+            return Err(ResampleError::InvalidParameter {
+                name: "mask",
+                value: mask.len().to_string(),
+                reason: "must hold one flag per sample",
+            });
+        }
+        let count = self.errors.len();
+        let kept = self
+            .errors
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| mask.is_none_or(|m| m[*i]))
+            .filter_map(|(_, e)| *e);
+        let (mut sum, mut sum2, mut max, mut projected) = (0.0, 0.0, 0.0f64, 0usize);
+        for e in kept {
+            sum += e;
+            sum2 += e * e;
+            max = max.max(e);
+            projected += 1;
+        }
+        if projected == 0 {
+            return Err(match self.first_failure {
+                Some(first) => ResampleError::NoSamples {
+                    samples: count,
+                    first,
+                },
+                None => ResampleError::TooFewPoints {
+                    what: "distance samples left by the mask",
+                    found: 0,
+                    needed: 1,
+                },
+            });
+        }
+        let k = projected as f64;
+        Ok(SurfaceDistance {
+            samples: projected,
+            failed: count - projected,
+            diagonal: self.diagonal,
+            mean: sum / k,
+            rms: (sum2 / k).sqrt(),
+            max,
+        })
+    }
 }

@@ -45,7 +45,7 @@ mod upsample;
 
 pub use circle::{EmptyCircle, largest_empty_circle};
 pub use cover::DEFAULT_COVER;
-pub use distance::{DistanceOptions, SurfaceDistance, distance};
+pub use distance::{DistanceOptions, SampleErrors, SurfaceDistance, distance, sample_errors};
 pub use downsample::bounded_error;
 pub use downsample::{DownsampleOptions, Downsampled, StopReason, contribution_colors, downsample};
 pub use live::LiveIndex;
