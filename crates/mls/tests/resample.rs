@@ -318,11 +318,24 @@ fn wavy_torus_800_to_about_20000() {
     assert_ne!(one.points, other.points);
 }
 
+/// A 30 × 30 grid of spacing 0.1 on the plane z = 0.
+fn plane_grid() -> Vec<Point3<f64>> {
+    (0..900)
+        .map(|i| Point3::new((i % 30) as f64 * 0.1, (i / 30) as f64 * 0.1, 0.0))
+        .collect()
+}
+
+/// `points` moved by `dz` along z.
+fn lifted(points: &[Point3<f64>], dz: f64) -> Vec<Point3<f64>> {
+    points
+        .iter()
+        .map(|p| p + Vector3::new(0.0, 0.0, dz))
+        .collect()
+}
+
 #[test]
 fn distance_is_zero_to_itself_and_sees_an_offset() {
-    let points: Vec<Point3<f64>> = (0..900)
-        .map(|i| Point3::new((i % 30) as f64 * 0.1, (i / 30) as f64 * 0.1, 0.0))
-        .collect();
+    let points = plane_grid();
     let mls = Mls::new(
         gaussian(&points),
         ThesisSolver::exact_projection(),
@@ -338,10 +351,7 @@ fn distance_is_zero_to_itself_and_sees_an_offset() {
     assert_eq!(d.samples + d.failed, 200);
     assert_eq!(d.max, 0.0);
     // The same points moved by 0.01 along z: the surfaces are 0.01 apart.
-    let moved: Vec<Point3<f64>> = points
-        .iter()
-        .map(|p| p + Vector3::new(0.0, 0.0, 0.01))
-        .collect();
+    let moved = lifted(&points, 0.01);
     let mi = KdTreeIndex::new(&moved);
     let m = mls.surface(&moved, &mi).unwrap();
     let d = distance(&points, &s, &m, &options).unwrap();
@@ -355,9 +365,7 @@ fn distance_is_zero_to_itself_and_sees_an_offset() {
 
 #[test]
 fn sample_errors_compare_outputs_on_common_samples() {
-    let points: Vec<Point3<f64>> = (0..900)
-        .map(|i| Point3::new((i % 30) as f64 * 0.1, (i / 30) as f64 * 0.1, 0.0))
-        .collect();
+    let points = plane_grid();
     let mls = Mls::new(
         gaussian(&points),
         ThesisSolver::exact_projection(),
@@ -369,10 +377,7 @@ fn sample_errors_compare_outputs_on_common_samples() {
         samples: Some(300),
         ..DistanceOptions::default()
     };
-    let moved: Vec<Point3<f64>> = points
-        .iter()
-        .map(|p| p + Vector3::new(0.0, 0.0, 0.01))
-        .collect();
+    let moved = lifted(&points, 0.01);
     let mi = KdTreeIndex::new(&moved);
     let m = mls.surface(&moved, &mi).unwrap();
     // A second output with a hole of radius 0.5 (beyond the weight's radius of about 0.36):
