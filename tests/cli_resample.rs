@@ -211,3 +211,38 @@ fn distance_common_with_drops_the_samples_another_set_cannot_project() {
     // A set against itself: zero error on every sample, kept or not.
     assert_eq!(common["max"].as_f64(), Some(0.0), "{common}");
 }
+
+#[test]
+fn tiny_inputs_report_what_could_not_be_done() {
+    let dir = tempfile::tempdir().unwrap();
+    let five = dir.path().join("five.xyz");
+    std::fs::write(&five, "0 0 0\n1 0 0\n0 1 0\n1 1 0.1\n0.5 0.5 0\n").unwrap();
+    let out = dir.path().join("out.ply");
+    // Five points hold too few neighbours for a degree-2 fit: nothing can be removed, and
+    // the run says so instead of failing on its uniformity report.
+    let report = stderr_of(&["downsample", s(&five), "-o", s(&out), "--count", "2"]);
+    assert!(report.contains("--count 2 not reached"), "{report}");
+    assert!(report.contains("after: 5 points"), "{report}");
+    assert_eq!(read(&out).len(), 5);
+    let two = dir.path().join("two.xyz");
+    std::fs::write(&two, "0 0 0\n1 1 1\n").unwrap();
+    let report = stderr_of(&["downsample", s(&two), "-o", s(&out), "--count", "1"]);
+    assert!(report.contains("uniformity not measured"), "{report}");
+    // No input point projects: up-sampling has nothing to start from, an error (and no
+    // output file).
+    let up = dir.path().join("up.ply");
+    let line = fails_with_one_line(&[
+        "upsample",
+        s(&five),
+        "-o",
+        s(&up),
+        "--spacing",
+        "0.1",
+        "--quiet",
+    ]);
+    assert!(
+        line.contains("none of the 5 input points projects"),
+        "{line}"
+    );
+    assert!(!up.exists());
+}

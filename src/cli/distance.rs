@@ -105,12 +105,16 @@ pub(crate) fn uniformity_json(u: &Uniformity) -> serde_json::Value {
     })
 }
 
-/// Uniformity as one line.
-pub(crate) fn uniformity_line(label: &str, u: &Uniformity) -> String {
-    format!(
-        "{label}: {} points, nearest-neighbour distance min {:.3e} median {:.3e} max {:.3e}, largest empty circle {:.3e} = {:.2} mean spacings",
-        u.points, u.min, u.median, u.max, u.largest_empty_circle, u.circle_to_spacing
-    )
+/// The uniformity of `points` as one line of the report; where it cannot be measured (too
+/// few points), a line that says why, so that the report never fails the command.
+pub(crate) fn uniformity_line(label: &str, points: &[Point3<f64>]) -> String {
+    match measure(points) {
+        Ok(u) => format!(
+            "{label}: {} points, nearest-neighbour distance min {:.3e} median {:.3e} max {:.3e}, largest empty circle {:.3e} = {:.2} mean spacings",
+            u.points, u.min, u.median, u.max, u.largest_empty_circle, u.circle_to_spacing
+        ),
+        Err(e) => format!("{label}: uniformity not measured ({e})"),
+    }
 }
 
 /// Uniformity of a set, as a string error.

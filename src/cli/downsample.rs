@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use pss_io::{Model, WriteOptions};
 use pss_mls::resample::{
-    DistanceOptions, DownsampleOptions, Mls, UpsampleOptions, contribution_colors, diagonal,
-    downsample, upsample,
+    DistanceOptions, DownsampleOptions, Mls, StopReason, UpsampleOptions, contribution_colors,
+    diagonal, downsample, upsample,
 };
 use serde_json::json;
 
@@ -92,7 +92,7 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
                 .map(|e| format!(", error bound {e:.3e} (diagonal {diag:.6})"))
                 .unwrap_or_default()
         );
-        eprintln!("{}", uniformity_line("before", &measure(points)?));
+        eprintln!("{}", uniformity_line("before", points));
     }
     let start = Instant::now();
     let result = with_domain!(args.domain, |d| downsample(
@@ -115,7 +115,16 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
                 .map(|r| format!("; covering radius {r:.3e}"))
                 .unwrap_or_default()
         );
-        eprintln!("{}", uniformity_line("after", &measure(&result.points)?));
+        if let (Some(count), StopReason::Exhausted) = (args.count, result.stop)
+            && result.kept.len() > count
+        {
+            eprintln!(
+                "note: --count {count} not reached: no remaining point can be removed (the \
+                 surface of the others is undefined there, too few neighbours within the \
+                 radius, or the removal would break --error)"
+            );
+        }
+        eprintln!("{}", uniformity_line("after", &result.points));
     }
     let mut out = cloud.select(&result.kept).map_err(|e| e.to_string())?;
     out.set_positions(result.points.clone())

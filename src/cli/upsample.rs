@@ -9,8 +9,7 @@ use pss_io::{Model, WriteOptions};
 use pss_mls::resample::{Mls, UpsampleOptions, upsample};
 
 use super::distance::{
-    DomainChoice, SurfaceArgs, degree, measure, read_points, uniformity_line, weight_for,
-    with_domain,
+    DomainChoice, SurfaceArgs, degree, read_points, uniformity_line, weight_for, with_domain,
 };
 
 /// Arguments of `pss upsample`.
@@ -66,7 +65,7 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
             "defaults: domain {:?}, degree {}, seed {}, {} neighbours",
             args.domain, args.surface.degree, args.seed, args.neighbours
         );
-        eprintln!("{}", uniformity_line("before", &measure(points)?));
+        eprintln!("{}", uniformity_line("before", points));
     }
     let start = Instant::now();
     let result = with_domain!(args.domain, |d| upsample(
@@ -76,7 +75,22 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
     ))
     .map_err(|e| e.to_string())?;
     let seconds = start.elapsed().as_secs_f64();
+    if result.unprojected == points.len() {
+        return Err(format!(
+            "up-sampling: none of the {} input points projects onto the input's MLS surface \
+             (too few neighbours within the radius? try a larger --radius or a lower --degree)",
+            points.len()
+        ));
+    }
     if !quiet {
+        if result.unprojected > 0 {
+            eprintln!(
+                "{} of {} input points do not project onto the input's MLS surface: no circle \
+                 is sought about them",
+                result.unprojected,
+                points.len()
+            );
+        }
         eprintln!(
             "inserted {} points in {seconds:.3} s ({:.0} points/s), {} steps, {} centres refused",
             result.inserted,
@@ -95,7 +109,7 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
         if result.capped {
             eprintln!("stopped at the packing bound of the bounding box");
         }
-        eprintln!("{}", uniformity_line("after", &measure(&result.points)?));
+        eprintln!("{}", uniformity_line("after", &result.points));
     }
     let out = PointCloud::new(result.points).map_err(|e| e.to_string())?;
     pss_io::write(
