@@ -259,5 +259,16 @@ fn bad_input_is_one_line_and_non_zero() {
     assert!(line.contains("--h"), "{line}");
     let line = one_error_line(&pss(&["normals", s(&one), "-o", s(&out), "--k", "0"]));
     assert!(line.contains("--k"), "{line}");
+    // Too few points for any fit: the error gives the points' own reason, not the
+    // orientation's.
+    let two = dir.path().join("two.xyz");
+    std::fs::write(&two, b"0 0 0\n1 1 1\n").unwrap();
+    for cmd in ["project", "curvature", "normals"] {
+        let line = one_error_line(&pss(&[cmd, s(&two), "-o", s(&out), "-q"]));
+        assert!(
+            line.contains("3 needed for the reference plane"),
+            "{cmd}: {line}"
+        );
+    }
     assert!(!out.exists());
 }

@@ -291,6 +291,11 @@ pub fn orient(
         }
         return Ok(normals);
     }
+    if let Some(Err(e)) = projections.first()
+        && projections.iter().all(Result::is_err)
+    {
+        return Err(format!("no point projects onto the MLS surface: {e}"));
+    }
     let index = KdTreeIndex::new(positions);
     let unoriented: Vec<Option<Vector3<f64>>> = projections
         .iter()

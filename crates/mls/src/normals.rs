@@ -482,7 +482,8 @@ fn spanning_forest<S: Real, I: SpatialIndex<S> + ?Sized>(
 /// Points whose normal is undefined even from their nearest neighbours take their tree
 /// parent's normal under [`Orientation::Mst`] (reported in
 /// [`EstimatedNormals::first_undefined`]); under [`Orientation::Canonical`] the first such
-/// point's error is returned. `index` must be built over `points`.
+/// point's error is returned, and under [`Orientation::Mst`] too when no point has a
+/// normal. `index` must be built over `points`.
 pub fn estimate_normals<S, I>(
     points: &[Point3<S>],
     index: &I,
@@ -517,6 +518,13 @@ where
             (normals, None)
         }
         Orientation::Mst { k } => {
+            // With no normal anywhere there is nothing to propagate: the reason is the
+            // points' own.
+            if estimated.iter().all(Result::is_err)
+                && let Some(e) = first_undefined
+            {
+                return Err(e);
+            }
             let unoriented: Vec<Option<Vector3<S>>> = estimated
                 .into_iter()
                 .map(|r| r.ok().map(|(n, _)| n))
