@@ -136,10 +136,14 @@ pub struct Scratch<S: Real> {
     terms: Vec<usize>,
     /// (squared distance in S, θ, dθ/d(d²)) of each gathered point at r, for [`Memo`].
     memo: Vec<(S, S, S)>,
-    /// The squared distances in S at which [`Weight::eval_many`] evaluates the memo, and its
-    /// values there.
+    /// The squared distance of each gathered point to r.
+    dist2: Vec<f64>,
+    /// The squared distances in S at which [`Weight::eval_many`] evaluates the weight, and
+    /// its values there.
     keys: Vec<S>,
     values: Vec<(S, S)>,
+    /// θ at r of each gathered point (0 beyond the radius), for a direct domain.
+    at_r: Vec<f64>,
     samples: Vec<LocalSample>,
 }
 
@@ -557,8 +561,10 @@ where
             gathered,
             terms,
             memo,
+            dist2,
             keys,
             values,
+            at_r,
             samples,
         } = scratch;
         let hood = |offsets, indices| Neighbourhood {
@@ -598,13 +604,40 @@ where
                 let (offsets, indices) = (gathered.offsets(), gathered.indices());
                 let r2 = radius * radius;
                 // Evaluated in one call (a loop that vectorises for the Gaussian), each point
-                // beyond the radius at the radius: never asked for at r, its key is a NaN,
-                // which matches nothing.
+                // beyond the radius at the radius (to stay in the weight's domain) and given
+                // weight 0: Neighbourhood::weight_at at r, in bulk.
+                dist2.clear();
+                dist2.extend(offsets.iter().map(|o| o.norm_squared()));
                 keys.clear();
-                keys.extend(offsets.iter().map(|o| S::of_f64(o.norm_squared().min(r2))));
+                keys.extend(dist2.iter().map(|&d2| S::of_f64(d2.min(r2))));
                 values.clear();
                 values.resize(count, (S::zero(), S::zero()));
                 self.weight.eval_many(keys, indices, values);
+                at_r.clear();
+                at_r.extend(
+                    dist2.iter().zip(values.iter()).map(
+                        |(&d2, &(w, _))| {
+                            if d2 > r2 { 0.0 } else { w.as_f64() }
+                        },
+                    ),
+                );
+                // Indexed by data point, for the weight as it is.
+                let direct = hood(offsets, indices);
+                if let Some(plane) = self.domain.find_at_r(&direct, at_r) {
+                    let batch = Some((indices, &mut *keys, &mut *values));
+                    return self.fit_model(
+                        &direct,
+                        plane?,
+                        &self.weight,
+                        r64,
+                        at_r,
+                        batch,
+                        samples,
+                    );
+                }
+                // A domain that needs the weight itself: the values at r memoised for it.
+                // Points beyond the radius, never asked for at r, get a NaN key, which
+                // matches nothing.
                 memo.clear();
                 memo.extend(offsets.iter().zip(keys.iter()).zip(values.iter()).map(
                     |((o, &key), &(w, dw))| {
@@ -620,11 +653,12 @@ where
                     indices,
                     memo,
                 };
+                let batch = Some((indices, keys, values));
                 self.model_in(
                     &hood(offsets, &terms[..count]),
                     &weight,
                     r64,
-                    Some((indices, keys, values)),
+                    batch,
                     samples,
                 )
             }
@@ -665,8 +699,26 @@ where
         batch: Option<Batch<'_, S>>,
         samples: &mut Vec<LocalSample>,
     ) -> Result<LocalModel, MlsError> {
-        let (at, h) = (hood.at, hood.h);
         let plane = self.domain.find(hood, weight)?;
+        self.fit_model(hood, plane, weight, r64, &[], batch, samples)
+    }
+
+    /// The frame and fit on `plane` for the neighbourhood `hood` of r (at `r64`) under
+    /// `weight`, with the domain's reach checked. `at_r` holds the weights at r of the
+    /// neighbours (as [`Neighbourhood::weight_at`] gives them) where the caller has them,
+    /// else it is empty; `batch` as for [`Self::model_in`].
+    #[allow(clippy::too_many_arguments)]
+    fn fit_model<V: Weight<S>>(
+        &self,
+        hood: &Neighbourhood<'_>,
+        plane: ReferencePlane,
+        weight: &V,
+        r64: V3<f64>,
+        at_r: &[f64],
+        batch: Option<Batch<'_, S>>,
+        samples: &mut Vec<LocalSample>,
+    ) -> Result<LocalModel, MlsError> {
+        let (at, h) = (hood.at, hood.h);
         let frame = Frame::new(nalgebra::Point3::from(r64 + plane.offset), plane.normal);
         let sample = |d: V3<f64>, w: f64| LocalSample {
             x: frame.u.dot(&d),
@@ -676,6 +728,10 @@ where
         };
         samples.clear();
         match batch {
+            _ if plane.offset == V3::zeros() && at_r.len() == hood.offsets.len() => {
+                // q = r: the weights are those at r.
+                samples.extend(hood.offsets.iter().zip(at_r).map(|(&d, &w)| sample(d, w)));
+            }
             Some((data, keys, values)) if plane.offset != V3::zeros() => {
                 // Neighbourhood::weight_at in bulk: θ at S::of_f64(d²) within the radius, 0
                 // beyond it (evaluated at the radius and dropped, to stay in the weight's
@@ -691,21 +747,21 @@ where
                 values.clear();
                 values.resize(keys.len(), (S::zero(), S::zero()));
                 self.weight.eval_many(keys, data, values);
-                for (o, &(w, _)) in hood.offsets.iter().zip(values.iter()) {
+                samples.extend(hood.offsets.iter().zip(values.iter()).map(|(o, &(w, _))| {
                     let d = o - offset;
                     let w = if d.norm_squared() > r2 {
                         0.0
                     } else {
                         w.as_f64()
                     };
-                    samples.push(sample(d, w));
-                }
+                    sample(d, w)
+                }));
             }
             _ => {
-                for (k, o) in hood.offsets.iter().enumerate() {
+                samples.extend(hood.offsets.iter().enumerate().map(|(k, o)| {
                     let d = o - plane.offset;
-                    samples.push(sample(d, hood.weight_at(weight, k, &d).1));
-                }
+                    sample(d, hood.weight_at(weight, k, &d).1)
+                }));
             }
         }
         let neighbours = samples.iter().filter(|s| s.w > 0.0).count();

@@ -364,27 +364,31 @@ impl<'g, S: Real> GridCursor<'g, S> {
     /// Finds the held points with `dist2 <= r2` and writes their positions in the block,
     /// in block order, into `hits`; `dist2` holds every held point's squared distance to `q`,
     /// `(p − q).norm_squared()` to the bit: (dx² + dy²) + dz². Two branch-free passes: the
-    /// distances over the coordinate arrays (which vectorise), then a mask of the points
-    /// within r² per 64, whose set bits are the hits.
+    /// distances over the coordinate arrays (which vectorise), then a compaction of the
+    /// positions within r².
     fn scan(&mut self, q: &Point3<S>, r2: S) {
         let n = self.ids.len();
-        self.dist2.clear();
-        let coords = self.xs.iter().zip(&self.ys).zip(&self.zs);
-        self.dist2.extend(coords.map(|((&x, &y), &z)| {
-            let (dx, dy, dz) = (x - q.x, y - q.y, z - q.z);
-            dx * dx + dy * dy + dz * dz
-        }));
-        self.hits.clear();
-        for (chunk, d2) in self.dist2[..n].chunks(64).enumerate() {
-            let mut mask = 0u64;
-            for (bit, &d) in d2.iter().enumerate() {
-                mask |= u64::from(d <= r2) << bit;
-            }
-            while mask != 0 {
-                self.hits.push(chunk * 64 + mask.trailing_zeros() as usize);
-                mask &= mask - 1;
-            }
+        self.dist2.resize(n, S::zero());
+        // An indexed loop over slices of one known length: no capacity checks, so the
+        // distances vectorise.
+        let (xs, ys, zs) = (&self.xs[..n], &self.ys[..n], &self.zs[..n]);
+        let dist2 = &mut self.dist2[..n];
+        for i in 0..n {
+            let (dx, dy, dz) = (xs[i] - q.x, ys[i] - q.y, zs[i] - q.z);
+            dist2[i] = dx * dx + dy * dy + dz * dz;
         }
+        // Branch-free compaction: every position is written, and the count moves on past
+        // those within r².
+        if self.hits.len() < n {
+            self.hits.resize(n, 0);
+        }
+        let hits = &mut self.hits[..n];
+        let mut kept = 0;
+        for (i, &d) in dist2.iter().enumerate() {
+            hits[kept] = i;
+            kept += usize::from(d <= r2);
+        }
+        self.hits.truncate(kept);
     }
 
     /// Sorts the hits into `sorted` by (squared distance, index): a counting sort into

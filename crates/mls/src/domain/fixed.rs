@@ -4,7 +4,7 @@ use nalgebra::Vector3;
 use pss_core::Real;
 
 use super::pca::smallest_eigenvector_3;
-use super::{Neighbourhood, ReferenceDomain, ReferencePlane, moments, orient};
+use super::{Neighbourhood, ReferenceDomain, ReferencePlane, orient, plane_moments};
 use crate::error::MlsError;
 use crate::weight::Weight;
 
@@ -29,18 +29,34 @@ impl<S: Real> ReferenceDomain<S> for FixedPlane {
         hood: &Neighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError> {
-        let origin = Vector3::zeros();
-        let m = moments(hood, weight, &origin);
-        m.require_plane(hood.at)?;
-        let normal = match hood.hint {
-            Some(n) => n,
-            None => orient(smallest_eigenvector_3(&m.second, hood.at)?, None),
-        };
-        Ok(ReferencePlane {
-            offset: origin,
-            normal,
-            iterations: 1,
-            converged: true,
-        })
+        plane(hood, |k, d| hood.weight_at(weight, k, d).1)
     }
+
+    fn find_at_r(
+        &self,
+        hood: &Neighbourhood<'_>,
+        weights: &[f64],
+    ) -> Option<Result<ReferencePlane, MlsError>> {
+        Some(plane(hood, |k, _| weights[k]))
+    }
+}
+
+/// The plane through r, with `weight(k, d)` the weight at r of the neighbour at offset d.
+#[inline(always)]
+fn plane(
+    hood: &Neighbourhood<'_>,
+    weight: impl Fn(usize, &Vector3<f64>) -> f64,
+) -> Result<ReferencePlane, MlsError> {
+    let m = plane_moments(hood.offsets, weight);
+    m.require_plane(hood.at)?;
+    let normal = match hood.hint {
+        Some(n) => n,
+        None => orient(smallest_eigenvector_3(&m.second(), hood.at)?, None),
+    };
+    Ok(ReferencePlane {
+        offset: Vector3::zeros(),
+        normal,
+        iterations: 1,
+        converged: true,
+    })
 }

@@ -142,6 +142,22 @@ pub trait ReferenceDomain<S: Real>: Send + Sync {
         hood: &Neighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError>;
+
+    /// The plane for the neighbourhood from the weights θ_i = θ(‖p_i − r‖) at r, given in
+    /// bulk (one per offset, 0 beyond the radius), for a domain that weighs from r alone:
+    /// the same bits as [`Self::find`] with a weight of those values at r. The direct
+    /// domains answer from the weights the surface has evaluated in one
+    /// [`Weight::eval_many`] call, where `find` would look each up through the weight.
+    /// `None` (the default) for a domain that needs the weight elsewhere; the surface then
+    /// calls `find`.
+    fn find_at_r(
+        &self,
+        hood: &Neighbourhood<'_>,
+        weights: &[f64],
+    ) -> Option<Result<ReferencePlane, MlsError>> {
+        let _ = (hood, weights);
+        None
+    }
 }
 
 /// The fewest neighbours with non-zero weight that define a plane.
@@ -199,18 +215,86 @@ fn moments<S: Real, W: Weight<S> + ?Sized>(
     m
 }
 
+/// The moments of the direct domains, from a weight per offset (`weight(k, d)` for the
+/// offset d = p_k − r; 0 for none): the count of non-zero weights, Σ θ_i, Σ θ_i d_i and the
+/// upper triangle of B = Σ θ_i d_i d_iᵀ, (0,0), (0,1), (0,2), (1,1), (1,2), (2,2). Each
+/// entry is rounded as [`moments`] (nalgebra's rank-one update) rounds it, (θ d_j)·d_i
+/// added, so a matrix read from its upper triangle is the same bits; the lower triangle,
+/// which no direct domain reads, is not computed.
+pub(crate) struct PlaneMoments {
+    pub(crate) live: usize,
+    pub(crate) sum: f64,
+    pub(crate) first: Vector3<f64>,
+    pub(crate) upper: [f64; 6],
+}
+
+#[inline(always)]
+pub(crate) fn plane_moments(
+    offsets: &[Vector3<f64>],
+    weight: impl Fn(usize, &Vector3<f64>) -> f64,
+) -> PlaneMoments {
+    let (mut live, mut sum) = (0, 0.0);
+    let mut first = [0.0f64; 3];
+    let mut upper = [0.0f64; 6];
+    for (k, d) in offsets.iter().enumerate() {
+        let w = weight(k, d);
+        if w > 0.0 {
+            live += 1;
+            sum += w;
+            let wd = [w * d.x, w * d.y, w * d.z];
+            for (f, v) in first.iter_mut().zip(wd) {
+                *f += v;
+            }
+            upper[0] += wd[0] * d.x;
+            upper[1] += wd[1] * d.x;
+            upper[2] += wd[2] * d.x;
+            upper[3] += wd[1] * d.y;
+            upper[4] += wd[2] * d.y;
+            upper[5] += wd[2] * d.z;
+        }
+    }
+    PlaneMoments {
+        live,
+        sum,
+        first: first.into(),
+        upper,
+    }
+}
+
+impl PlaneMoments {
+    /// B as a symmetric matrix (the lower triangle mirrored from the upper).
+    pub(crate) fn second(&self) -> Matrix3<f64> {
+        upper_matrix(&self.upper)
+    }
+
+    /// Fails unless at least [`MIN_PLANE_NEIGHBOURS`] neighbours have weight.
+    pub(crate) fn require_plane(&self, at: QueryPoint) -> Result<(), MlsError> {
+        require_live(self.live, at)
+    }
+}
+
+/// The symmetric 3 × 3 matrix of an upper triangle in the order of [`PlaneMoments::upper`].
+pub(crate) fn upper_matrix(u: &[f64; 6]) -> Matrix3<f64> {
+    Matrix3::new(u[0], u[1], u[2], u[1], u[3], u[4], u[2], u[4], u[5])
+}
+
+/// Fails unless `live` ≥ [`MIN_PLANE_NEIGHBOURS`].
+fn require_live(live: usize, at: QueryPoint) -> Result<(), MlsError> {
+    if live < MIN_PLANE_NEIGHBOURS {
+        return Err(MlsError::TooFewNeighbours {
+            at,
+            found: live,
+            needed: MIN_PLANE_NEIGHBOURS,
+            step: "the reference plane".into(),
+        });
+    }
+    Ok(())
+}
+
 impl Moments {
     /// Fails unless at least [`MIN_PLANE_NEIGHBOURS`] neighbours have weight.
     fn require_plane(&self, at: QueryPoint) -> Result<(), MlsError> {
-        if self.live < MIN_PLANE_NEIGHBOURS {
-            return Err(MlsError::TooFewNeighbours {
-                at,
-                found: self.live,
-                needed: MIN_PLANE_NEIGHBOURS,
-                step: "the reference plane".into(),
-            });
-        }
-        Ok(())
+        require_live(self.live, at)
     }
 }
 

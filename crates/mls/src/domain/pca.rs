@@ -3,7 +3,10 @@
 use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
-use super::{DEGENERACY_GAP, Neighbourhood, ReferenceDomain, ReferencePlane, moments, orient};
+use super::{
+    DEGENERACY_GAP, Neighbourhood, ReferenceDomain, ReferencePlane, orient, plane_moments,
+    upper_matrix,
+};
 use crate::error::{MlsError, QueryPoint};
 use crate::weight::Weight;
 
@@ -25,28 +28,55 @@ impl<S: Real> ReferenceDomain<S> for PcaPlane {
         hood: &Neighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError> {
-        let m = moments(hood, weight, &Vector3::zeros());
-        m.require_plane(hood.at)?;
-        let centroid = m.first / m.sum;
-        // The covariance about the centroid in a second pass, Σ θ_i (p_i − c)(p_i − c)ᵀ:
-        // B_r − (Σ θ_i) c cᵀ from the first would cancel, and the down-sampler's error
-        // bounds are sensitive to the last bits of the normal.
-        let mut b = Matrix3::zeros();
-        for (k, o) in hood.offsets.iter().enumerate() {
-            let (_, w, _) = hood.weight_at(weight, k, o);
-            if w > 0.0 {
-                let d = o - centroid;
-                b.ger(w, &d, &d, 1.0);
-            }
-        }
-        let normal = orient(smallest_eigenvector_3(&b, hood.at)?, hood.hint.as_ref());
-        Ok(ReferencePlane {
-            offset: normal * normal.dot(&centroid),
-            normal,
-            iterations: 1,
-            converged: true,
-        })
+        plane(hood, |k, d| hood.weight_at(weight, k, d).1)
     }
+
+    fn find_at_r(
+        &self,
+        hood: &Neighbourhood<'_>,
+        weights: &[f64],
+    ) -> Option<Result<ReferencePlane, MlsError>> {
+        Some(plane(hood, |k, _| weights[k]))
+    }
+}
+
+/// The weighted-PCA plane, with `weight(k, d)` the weight at r of the neighbour at offset d.
+#[inline(always)]
+fn plane(
+    hood: &Neighbourhood<'_>,
+    weight: impl Fn(usize, &Vector3<f64>) -> f64,
+) -> Result<ReferencePlane, MlsError> {
+    let m = plane_moments(hood.offsets, &weight);
+    m.require_plane(hood.at)?;
+    let centroid = m.first / m.sum;
+    // The covariance about the centroid in a second pass, Σ θ_i (p_i − c)(p_i − c)ᵀ:
+    // B_r − (Σ θ_i) c cᵀ from the first would cancel, and the down-sampler's error
+    // bounds are sensitive to the last bits of the normal.
+    // Each entry rounded as nalgebra's rank-one update rounds it (see `plane_moments`).
+    let mut b = [0.0f64; 6];
+    for (k, o) in hood.offsets.iter().enumerate() {
+        let w = weight(k, o);
+        if w > 0.0 {
+            let d = o - centroid;
+            let wd = [w * d.x, w * d.y, w * d.z];
+            b[0] += wd[0] * d.x;
+            b[1] += wd[1] * d.x;
+            b[2] += wd[2] * d.x;
+            b[3] += wd[1] * d.y;
+            b[4] += wd[2] * d.y;
+            b[5] += wd[2] * d.z;
+        }
+    }
+    let normal = orient(
+        smallest_eigenvector_3(&upper_matrix(&b), hood.at)?,
+        hood.hint.as_ref(),
+    );
+    Ok(ReferencePlane {
+        offset: normal * normal.dot(&centroid),
+        normal,
+        iterations: 1,
+        converged: true,
+    })
 }
 
 /// Most cyclic Jacobi sweeps: convergence is quadratic, and a 3 × 3 matrix needs 3 to 5.
