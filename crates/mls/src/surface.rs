@@ -2,7 +2,7 @@
 //! local polynomial.
 
 use nalgebra::Vector3 as V3;
-use pss_core::spatial::{GridCursor, UniformGrid};
+use pss_core::spatial::{CellOrder, GridCursor, UniformGrid};
 use pss_core::{Point3, Real, SpatialIndex, Vector3, mean_spacing_with};
 use rayon::prelude::*;
 
@@ -131,6 +131,9 @@ pub struct Projection<S: Real> {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch<S: Real> {
     gathered: Gathered<S>,
+    /// The terms of `gathered` reordered by [`MlsSurface::into_cell_order`], and their keys.
+    spare: Gathered<S>,
+    order: Vec<(([i64; 3], usize), usize)>,
     /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`] for a source other
     /// than the exact one.
     terms: Vec<usize>,
@@ -557,8 +560,13 @@ where
         // that is within the radius of q in f64 (at the full reach, Self::gather_radius).
         let gather = (radius + reach * h) * (1.0 + 1e-5);
         let covered = if partial { reach * h } else { f64::INFINITY };
+        // A domain that sums over every neighbour takes them in the grid's cell order, which
+        // the cursor gives without a sort (ReferenceDomain::needs_distance_order).
+        let cell_order = !self.domain.needs_distance_order();
         let Scratch {
             gathered,
+            spare,
+            order,
             terms,
             memo,
             dist2,
@@ -582,13 +590,22 @@ where
                     // The terms of the exact gather, from the grid's equal neighbours.
                     Some(cursor) => {
                         gathered.clear();
-                        let found = cursor.radius_view(r, S::of_f64(gather));
+                        let found = if cell_order {
+                            cursor.radius_view_in_cell_order(r, S::of_f64(gather))
+                        } else {
+                            cursor.radius_view(r, S::of_f64(gather))
+                        };
                         gathered.extend_singles(
                             found.positions().map(|p| to_f64(&p.coords) - r64),
                             found.indices(),
                         );
                     }
-                    None => Exact(self.index).gather(self.points, r, gather, gathered),
+                    None => {
+                        Exact(self.index).gather(self.points, r, gather, gathered);
+                        if cell_order {
+                            self.into_cell_order(gathered, spare, order);
+                        }
+                    }
                 }
                 if self.domain.reach() > 0.0 {
                     // Single points only: the weight as it is, indexed by data point.
@@ -664,6 +681,9 @@ where
             }
             Some(source) => {
                 source.gather(self.points, r, gather, gathered);
+                if cell_order {
+                    self.into_cell_order(gathered, spare, order);
+                }
                 let count = gathered.len();
                 if terms.len() < count {
                     terms.extend(terms.len()..count);
@@ -682,6 +702,39 @@ where
                 )
             }
         }
+    }
+
+    /// Reorders the terms of `gathered` into the [`CellOrder`] of the batch's grid (cells of
+    /// the gather radius, [`Self::batch`]), through `spare` and the key buffer `order`: the
+    /// order in which its cursor finds them, so that a domain that does not need the
+    /// distance order sums the same terms in the same order from any gather. A cluster of
+    /// a [`NeighbourSource`] is keyed by the point whose index it carries. Where no grid of
+    /// that size exists the terms stay as they are: no gather then uses one.
+    fn into_cell_order(
+        &self,
+        gathered: &mut Gathered<S>,
+        spare: &mut Gathered<S>,
+        order: &mut Vec<(([i64; 3], usize), usize)>,
+    ) {
+        let Ok(cells) = CellOrder::new(S::of_f64(self.gather_radius())) else {
+            return;
+        };
+        order.clear();
+        order.extend(
+            gathered
+                .indices()
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| (cells.key(&self.points[i], i), k)),
+        );
+        order.sort_unstable();
+        spare.clear();
+        let (offsets, indices, counts) =
+            (gathered.offsets(), gathered.indices(), gathered.counts());
+        for &(_, k) in order.iter() {
+            spare.push(offsets[k], indices[k], counts[k]);
+        }
+        std::mem::swap(gathered, spare);
     }
 
     /// The plane, frame and fit for the neighbourhood `hood` of r (at `r64`) under `weight`,

@@ -253,36 +253,66 @@ pub struct GridCursor<'g, S: Real> {
     counts: Vec<usize>,
 }
 
-/// The neighbours of one query of a [`GridCursor`] ([`GridCursor::radius_view`]), in the
-/// order of [`SpatialIndex::radius`].
+/// The neighbours of one query of a [`GridCursor`], in the order of
+/// [`SpatialIndex::radius`] ([`GridCursor::radius_view`]) or in [`CellOrder`]
+/// ([`GridCursor::radius_view_in_cell_order`]).
 #[derive(Clone, Copy, Debug)]
 pub struct RadiusView<'c, 'g, S: Real> {
     cursor: &'c GridCursor<'g, S>,
+    /// The held positions of the neighbours, in the view's order.
+    order: &'c [usize],
 }
 
 impl<S: Real> RadiusView<'_, '_, S> {
     /// The number of neighbours.
     pub fn len(&self) -> usize {
-        self.cursor.sorted.len()
+        self.order.len()
     }
 
     /// True when there are none.
     pub fn is_empty(&self) -> bool {
-        self.cursor.sorted.is_empty()
+        self.order.is_empty()
     }
 
     /// The callers' indices of the neighbours, in order.
     pub fn indices(&self) -> impl ExactSizeIterator<Item = usize> + '_ {
         let ids = &self.cursor.ids;
-        self.cursor.sorted.iter().map(move |&at| ids[at])
+        self.order.iter().map(move |&at| ids[at])
     }
 
     /// The neighbours' positions, in order.
     pub fn positions(&self) -> impl ExactSizeIterator<Item = Point3<S>> + '_ {
         let c = self.cursor;
-        c.sorted
+        self.order
             .iter()
             .map(move |&at| Point3::new(c.xs[at], c.ys[at], c.zs[at]))
+    }
+}
+
+/// The order of a [`UniformGrid`]'s points, as a key to sort by: the point's cell (x, then
+/// y, then z, for cells of the grid's side), then its index. A [`GridCursor`] holds its
+/// points in this order, so the neighbours it finds come in it without a sort
+/// ([`GridCursor::radius_view_in_cell_order`]); a caller that gathers the same neighbours
+/// another way (from a tree, say) sorts them by this key to sum them in the same order.
+#[derive(Clone, Copy, Debug)]
+pub struct CellOrder {
+    geometry: CellGeometry,
+}
+
+impl CellOrder {
+    /// The order of a grid of cells of side `cell_size` ([`UniformGrid::new`]); fails where
+    /// the grid would.
+    pub fn new<S: Real>(cell_size: S) -> Result<Self, CoreError> {
+        Ok(CellOrder {
+            geometry: CellGeometry::new(cell_size.as_f64())?,
+        })
+    }
+
+    /// The key of the finite point `p` of index `index`: for a point of the grid, its
+    /// cell there and its index.
+    pub fn key<S: Real>(&self, p: &Point3<S>, index: usize) -> ([i64; 3], usize) {
+        let c = |v: S| self.geometry.axis(v.as_f64());
+        ([c(p.x), c(p.y), c(p.z)], index)
     }
 }
 
@@ -304,6 +334,7 @@ impl<'g, S: Real> GridCursor<'g, S> {
         mut visit: impl FnMut(Neighbour<S>, Point3<S>),
     ) {
         self.find(query, radius);
+        self.sort(radius * radius);
         for &at in &self.sorted {
             let (index, dist2) = (self.ids[at], self.dist2[at]);
             visit(
@@ -318,14 +349,33 @@ impl<'g, S: Real> GridCursor<'g, S> {
     /// bulk (one tight loop an array, where a visit per point interleaves them).
     pub fn radius_view(&mut self, query: &Point3<S>, radius: S) -> RadiusView<'_, 'g, S> {
         self.find(query, radius);
-        RadiusView { cursor: self }
+        self.sort(radius * radius);
+        RadiusView {
+            cursor: self,
+            order: &self.sorted,
+        }
     }
 
-    /// Leaves in `sorted` the held positions of the points within `radius` of `query`, in
-    /// the order of [`Self::radius`], refilling the block first where it does not hold the
-    /// query's ball.
+    /// The points within `radius` of `query` (those of [`Self::radius`]), in [`CellOrder`]
+    /// of the grid instead of by distance: the order the cursor holds them in, with no
+    /// sort, for a caller that needs a deterministic order but not that one.
+    pub fn radius_view_in_cell_order(
+        &mut self,
+        query: &Point3<S>,
+        radius: S,
+    ) -> RadiusView<'_, 'g, S> {
+        self.find(query, radius);
+        RadiusView {
+            cursor: self,
+            order: &self.hits,
+        }
+    }
+
+    /// Leaves in `hits` the held positions of the points within `radius` of `query`, in
+    /// [`CellOrder`] (for [`Self::sort`] to sort), refilling the block first where it does
+    /// not hold the query's ball.
     fn find(&mut self, query: &Point3<S>, radius: S) {
-        self.sorted.clear();
+        self.hits.clear();
         if !valid_radius_query(query, radius) {
             return;
         }
@@ -358,7 +408,6 @@ impl<'g, S: Real> GridCursor<'g, S> {
             }
         }
         self.scan(query, radius * radius);
-        self.sort(radius * radius);
     }
 
     /// Finds the held points with `dist2 <= r2` and writes their positions in the block,

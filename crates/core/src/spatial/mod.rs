@@ -35,7 +35,7 @@ mod kdtree;
 
 pub use brute::BruteForce;
 pub use dynamic::DynamicIndex;
-pub use grid::{GridCursor, RadiusView, UniformGrid};
+pub use grid::{CellOrder, GridCursor, RadiusView, UniformGrid};
 pub use kdtree::KdTreeIndex;
 
 use crate::{Point3, Real};

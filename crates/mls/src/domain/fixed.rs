@@ -32,6 +32,11 @@ impl<S: Real> ReferenceDomain<S> for FixedPlane {
         plane(hood, |k, d| hood.weight_at(weight, k, d).1)
     }
 
+    /// False: the plane's sums and the fit run over every neighbour.
+    fn needs_distance_order(&self) -> bool {
+        false
+    }
+
     fn find_at_r(
         &self,
         hood: &Neighbourhood<'_>,
