@@ -66,6 +66,19 @@ pub fn fit_polynomial(
     at: QueryPoint,
 ) -> Result<Fit, MlsError> {
     let live = samples.iter().filter(|s| s.w > 0.0).count();
+    fit_counted(samples, live, degree, h, options, at)
+}
+
+/// [`fit_polynomial`] for a caller that has counted the samples of non-zero weight, `live`.
+pub(crate) fn fit_counted(
+    samples: &[LocalSample],
+    live: usize,
+    degree: Degree,
+    h: f64,
+    options: &FitOptions,
+    at: QueryPoint,
+) -> Result<Fit, MlsError> {
+    debug_assert_eq!(live, samples.iter().filter(|s| s.w > 0.0).count());
     let mut degree = degree;
     loop {
         let needed = degree.coefficients();

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use crate::basis::{Degree, Polynomial};
 use crate::domain::{Neighbourhood, ReferenceDomain, ReferencePlane};
 use crate::error::{MlsError, QueryPoint};
-use crate::fit::{Fit, FitOptions, LocalSample, fit_polynomial};
+use crate::fit::{Fit, FitOptions, LocalSample, fit_counted};
 use crate::frame::Frame;
 use crate::hierarchy::{Exact, Gathered, NeighbourSource};
 use crate::weight::Weight;
@@ -416,14 +416,19 @@ where
                 .map_init(Scratch::default, |scratch, i| f(scratch, None, i))
                 .collect();
         };
-        let mut keyed: Vec<([i64; 3], usize)> = queries
-            .iter()
-            .enumerate()
-            .map(|(i, q)| (grid.cell_key(q).unwrap_or([i64::MAX; 3]), i))
-            .collect();
-        keyed.sort_unstable();
-        let order: Vec<usize> = keyed.iter().map(|&(_, i)| i).collect();
-        drop(keyed);
+        // The queries sorted by (cell, index): where they are the surface's own points (the
+        // same slice), the grid's order of its points is that order already.
+        let order: Vec<usize> = if std::ptr::eq(queries, self.points) {
+            grid.ids().to_vec()
+        } else {
+            let mut keyed: Vec<([i64; 3], usize)> = queries
+                .iter()
+                .enumerate()
+                .map(|(i, q)| (grid.cell_key(q).unwrap_or([i64::MAX; 3]), i))
+                .collect();
+            keyed.sort_unstable();
+            keyed.iter().map(|&(_, i)| i).collect()
+        };
         let results = order
             .par_iter()
             .map_init(
@@ -818,7 +823,7 @@ where
             }
         }
         let neighbours = samples.iter().filter(|s| s.w > 0.0).count();
-        let fit = fit_polynomial(samples, self.degree, h, &self.fit, at)?;
+        let fit = fit_counted(samples, neighbours, self.degree, h, &self.fit, at)?;
         let m = LocalModel {
             plane,
             frame,

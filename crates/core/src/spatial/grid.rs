@@ -99,6 +99,12 @@ impl<S: Real> UniformGrid<S> {
         self.cell_z.len()
     }
 
+    /// The indices of the grid's points in its order: sorted by (cell, index), the
+    /// order of [`Self::cell_key`] then the index (the non-finite points left out).
+    pub fn ids(&self) -> &[usize] {
+        &self.ids
+    }
+
     /// The integer coordinates of the cell holding `p`, `None` for a point that is not
     /// finite: a key to order queries by, so that a [`GridCursor`] sees them cell by cell.
     pub fn cell_key(&self, p: &Point3<S>) -> Option<[i64; 3]> {
