@@ -228,8 +228,10 @@ struct LocalModel {
 /// reach of r, through a [`NeighbourSource`]: exactly from the index by default
 /// ([`Exact`]), or from another source such as the hierarchical
 /// [`crate::hierarchy::Octree`] ([`MlsSurface::with_source`]). They are summed in the
-/// source's (distance, index) order, so results are deterministic and independent of the
-/// thread count.
+/// source's (distance, index) order, or, for a domain that sums over every neighbour
+/// ([`ReferenceDomain::needs_distance_order`] false: the direct ones), in the
+/// [`CellOrder`] of a grid of cells of the gather radius, whichever way they were
+/// gathered; so results are deterministic and independent of the thread count.
 pub struct MlsSurface<'a, S: Real, I: SpatialIndex<S> + ?Sized, W: Weight<S>, D: ReferenceDomain<S>>
 {
     points: &'a [Point3<S>],
@@ -394,8 +396,11 @@ where
     /// the points, with cells as large as the gather radius, through a [`GridCursor`] per
     /// worker: the candidates of one block of 3 × 3 × 3 cells serve every query of its
     /// middle cell (the thesis's grid, section 2.2.4), where a tree query per point costs a
-    /// descent each. The cursor returns the index's own neighbours in its order to the bit,
-    /// so the results are those of the per-query path, whatever the order or thread count;
+    /// descent each. The cursor returns the index's own neighbours, in its order to the bit
+    /// or, for a domain that does not need that order, in the grid's [`CellOrder`] (the
+    /// order it holds them in, with no sort), which the per-query path sorts its neighbours
+    /// into; so the results are those of the per-query path, whatever the order or thread
+    /// count;
     /// the results are computed in cell order and moved back into query order in place.
     /// Another source, or a grid that cannot be built (a radius far too small for the
     /// points' extent), takes the queries one by one through the source.
