@@ -4,7 +4,7 @@
 //! as the grid's own radius query.
 
 use proptest::prelude::*;
-use pss_core::spatial::{BruteForce, DynamicIndex, KdTreeIndex, UniformGrid};
+use pss_core::spatial::{BruteForce, CellOrder, DynamicIndex, KdTreeIndex, UniformGrid};
 use pss_core::{CoreError, Neighbour, Point3, Real, SpatialIndex};
 
 /// A result as comparable bits: (index, dist2 bits in f64, exact for f32 too).
@@ -625,6 +625,16 @@ fn spatial_grid_cursor_sort_branches() {
             assert_eq!(view.len(), want.len());
             assert!(view.indices().eq(want.iter().map(|n| n.index)));
             assert!(view.positions().eq(want.iter().map(|n| pts[n.index])));
+            // In cell order: the same neighbours, sorted by the grid's CellOrder key.
+            let order = CellOrder::new(cell).unwrap();
+            let mut keyed: Vec<_> = want
+                .iter()
+                .map(|n| order.key(&pts[n.index], n.index))
+                .collect();
+            keyed.sort_unstable();
+            let view = cursor.radius_view_in_cell_order(&q, radius);
+            assert!(view.indices().eq(keyed.iter().map(|&(_, i)| i)));
+            assert!(view.positions().eq(keyed.iter().map(|&(_, i)| pts[i])));
         }
     }
 }
