@@ -131,7 +131,7 @@ pub struct Projection<S: Real> {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch<S: Real> {
     gathered: Gathered<S>,
-    /// The terms of `gathered` reordered by [`MlsSurface::into_cell_order`], and their keys.
+    /// The terms of `gathered` reordered by [`MlsSurface::sort_into_cell_order`], and their keys.
     spare: Gathered<S>,
     order: Vec<(([i64; 3], usize), usize)>,
     /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`] for a source other
@@ -613,7 +613,7 @@ where
                     None => {
                         Exact(self.index).gather(self.points, r, gather, gathered);
                         if cell_order {
-                            self.into_cell_order(gathered, spare, order);
+                            self.sort_into_cell_order(gathered, spare, order);
                         }
                     }
                 }
@@ -692,7 +692,7 @@ where
             Some(source) => {
                 source.gather(self.points, r, gather, gathered);
                 if cell_order {
-                    self.into_cell_order(gathered, spare, order);
+                    self.sort_into_cell_order(gathered, spare, order);
                 }
                 let count = gathered.len();
                 if terms.len() < count {
@@ -720,7 +720,7 @@ where
     /// distance order sums the same terms in the same order from any gather. A cluster of
     /// a [`NeighbourSource`] is keyed by the point whose index it carries. Where no grid of
     /// that size exists the terms stay as they are: no gather then uses one.
-    fn into_cell_order(
+    fn sort_into_cell_order(
         &self,
         gathered: &mut Gathered<S>,
         spare: &mut Gathered<S>,
