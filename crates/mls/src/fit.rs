@@ -66,19 +66,21 @@ pub fn fit_polynomial(
     at: QueryPoint,
 ) -> Result<Fit, MlsError> {
     let live = samples.iter().filter(|s| s.w > 0.0).count();
-    fit_counted(samples, live, degree, h, options, at)
+    fit_counted(samples.iter().copied(), live, degree, h, options, at)
 }
 
-/// [`fit_polynomial`] for a caller that has counted the samples of non-zero weight, `live`.
-pub(crate) fn fit_counted(
-    samples: &[LocalSample],
+/// [`fit_polynomial`] of the samples that `samples` yields (it is walked once a degree
+/// tried), for a caller that has counted those of non-zero weight, `live`: a caller that
+/// computes the samples as the fit reads them stores none.
+pub(crate) fn fit_counted<I: Iterator<Item = LocalSample> + Clone>(
+    samples: I,
     live: usize,
     degree: Degree,
     h: f64,
     options: &FitOptions,
     at: QueryPoint,
 ) -> Result<Fit, MlsError> {
-    debug_assert_eq!(live, samples.iter().filter(|s| s.w > 0.0).count());
+    debug_assert_eq!(live, samples.clone().filter(|s| s.w > 0.0).count());
     let mut degree = degree;
     loop {
         let needed = degree.coefficients();
@@ -90,7 +92,7 @@ pub(crate) fn fit_counted(
                 step: format!("a degree-{} fit", degree.get()),
             })
         } else {
-            solve_degree(samples, degree, h, options.max_condition, at)
+            solve_degree(samples.clone(), degree, h, options.max_condition, at)
         };
         match (attempt, degree.lower()) {
             (Err(_), Some(lower)) if options.degree_fallback => degree = lower,
@@ -101,7 +103,7 @@ pub(crate) fn fit_counted(
 
 /// Dispatches to the fixed-size solver of the degree's coefficient count.
 fn solve_degree(
-    samples: &[LocalSample],
+    samples: impl Iterator<Item = LocalSample>,
     degree: Degree,
     h: f64,
     max_condition: f64,
@@ -158,7 +160,7 @@ fn solve_degree(
 /// triangular ranges, rather than through iterators.
 #[allow(clippy::needless_range_loop)]
 fn solve<const N: usize, const M: usize>(
-    samples: &[LocalSample],
+    samples: impl Iterator<Item = LocalSample>,
     degree: Degree,
     h: f64,
 ) -> Option<([f64; MAX_COEFFICIENTS], f64)> {
@@ -167,7 +169,7 @@ fn solve<const N: usize, const M: usize>(
     let mut b = [0.0f64; N];
     debug_assert_eq!(degree.coefficients(), N);
     debug_assert_eq!(M, (2 * degree.get() + 1) * (2 * degree.get() + 2) / 2);
-    for s in samples.iter().filter(|s| s.w > 0.0) {
+    for s in samples.filter(|s| s.w > 0.0) {
         // θ·xᵃyᵇ for every moment, built from θ by the monomials' recurrence; the first N
         // (degree ≤ m) are θ times the basis, in the order of EXPONENTS.
         let wm = scaled_monomials_n::<M>(s.w, s.x * inv_h, s.y * inv_h);

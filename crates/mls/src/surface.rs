@@ -714,6 +714,24 @@ where
         }
     }
 
+    /// The fit of `samples`, and the number of them with non-zero weight.
+    fn fit_samples(
+        &self,
+        samples: &[LocalSample],
+        at: QueryPoint,
+    ) -> Result<(Fit, usize), MlsError> {
+        let neighbours = samples.iter().filter(|s| s.w > 0.0).count();
+        let fit = fit_counted(
+            samples.iter().copied(),
+            neighbours,
+            self.degree,
+            self.weight.h().as_f64(),
+            &self.fit,
+            at,
+        )?;
+        Ok((fit, neighbours))
+    }
+
     /// Reorders the terms of `gathered` into the [`CellOrder`] of the batch's grid (cells of
     /// the gather radius, [`Self::batch`]), through `spare` and the key buffer `order`: the
     /// order in which its cursor finds them, so that a domain that does not need the
@@ -790,10 +808,16 @@ where
             w,
         };
         samples.clear();
-        match batch {
+        let fit = match batch {
             _ if plane.offset == V3::zeros() && at_r.len() == hood.offsets.len() => {
-                // q = r: the weights are those at r.
-                samples.extend(hood.offsets.iter().zip(at_r).map(|(&d, &w)| sample(d, w)));
+                // q = r: the weights are those at r, and the fit reads the samples as they
+                // are computed.
+                let neighbours = at_r.iter().filter(|&&w| w > 0.0).count();
+                let fused = hood.offsets.iter().zip(at_r).map(|(&d, &w)| sample(d, w));
+                (
+                    fit_counted(fused, neighbours, self.degree, h, &self.fit, at)?,
+                    neighbours,
+                )
             }
             Some((data, keys, values)) if plane.offset != V3::zeros() => {
                 // Neighbourhood::weight_at in bulk: θ at S::of_f64(d²) within the radius, 0
@@ -819,16 +843,17 @@ where
                     };
                     sample(d, w)
                 }));
+                self.fit_samples(samples, at)?
             }
             _ => {
                 samples.extend(hood.offsets.iter().enumerate().map(|(k, o)| {
                     let d = o - plane.offset;
                     sample(d, hood.weight_at(weight, k, &d).1)
                 }));
+                self.fit_samples(samples, at)?
             }
-        }
-        let neighbours = samples.iter().filter(|s| s.w > 0.0).count();
-        let fit = fit_counted(samples, neighbours, self.degree, h, &self.fit, at)?;
+        };
+        let (fit, neighbours) = fit;
         let m = LocalModel {
             plane,
             frame,
