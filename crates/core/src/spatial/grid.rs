@@ -125,6 +125,7 @@ impl<S: Real> UniformGrid<S> {
             ids: Vec::new(),
             dist2: Vec::new(),
             hits: Vec::new(),
+            kept: 0,
             keys: Vec::new(),
             bucket: Vec::new(),
             sorted: Vec::new(),
@@ -247,6 +248,10 @@ pub struct GridCursor<'g, S: Real> {
     dist2: Vec<S>,
     /// The positions in the block of one query's neighbours, in block order.
     hits: Vec<usize>,
+    /// The number of hits of the last query, `hits[..kept]`: the buffer keeps its length
+    /// from one query to the next, so that the compaction of [`Self::scan`] writes into it
+    /// without clearing it first.
+    kept: usize,
     /// The squared distance of each hit, in `f64`, in the order of `hits`.
     keys: Vec<f64>,
     /// The bucket of each hit in the bucket sort.
@@ -373,15 +378,15 @@ impl<'g, S: Real> GridCursor<'g, S> {
         self.find(query, radius);
         RadiusView {
             cursor: self,
-            order: &self.hits,
+            order: &self.hits[..self.kept],
         }
     }
 
-    /// Leaves in `hits` the held positions of the points within `radius` of `query`, in
+    /// Leaves in `hits[..kept]` the held positions of the points within `radius` of `query`, in
     /// [`CellOrder`] (for [`Self::sort`] to sort), refilling the block first where it does
     /// not hold the query's ball.
     fn find(&mut self, query: &Point3<S>, radius: S) {
-        self.hits.clear();
+        self.kept = 0;
         if !valid_radius_query(query, radius) {
             return;
         }
@@ -417,7 +422,7 @@ impl<'g, S: Real> GridCursor<'g, S> {
     }
 
     /// Finds the held points with `dist2 <= r2` and writes their positions in the block,
-    /// in block order, into `hits`; `dist2` holds every held point's squared distance to `q`,
+    /// in block order, into `hits[..kept]`; `dist2` holds every held point's squared distance to `q`,
     /// `(p − q).norm_squared()` to the bit: (dx² + dy²) + dz². Two branch-free passes: the
     /// distances over the coordinate arrays (which vectorise), then a compaction of the
     /// positions within r².
@@ -443,7 +448,7 @@ impl<'g, S: Real> GridCursor<'g, S> {
             hits[kept] = i;
             kept += usize::from(d <= r2);
         }
-        self.hits.truncate(kept);
+        self.kept = kept;
     }
 
     /// Sorts the hits into `sorted` by (squared distance, index): a counting sort into
@@ -461,14 +466,14 @@ impl<'g, S: Real> GridCursor<'g, S> {
     /// the numeric order of `f64` is the order of the bits that [`super::sort_neighbours`]
     /// compares, and equal numbers are equal bits: ties go to the index.
     fn sort(&mut self, r2: S) {
-        let kept = self.hits.len();
+        let kept = self.kept;
         let (dist2, ids) = (&self.dist2, &self.ids);
         let key = |&at: &usize| (dist2[at].as_f64().to_bits(), ids[at]);
         self.sorted.clear();
         let buckets = (2 * kept).max(1);
         let scale = buckets as f64 / r2.as_f64();
         if !(scale.is_finite() && scale > 0.0) {
-            self.sorted.extend_from_slice(&self.hits);
+            self.sorted.extend_from_slice(&self.hits[..kept]);
             self.sorted.sort_unstable_by_key(key);
             return;
         }
@@ -489,7 +494,7 @@ impl<'g, S: Real> GridCursor<'g, S> {
         self.counts.clear();
         self.counts.resize(buckets + 1, 0);
         // Local slices keep the passes' pointers in registers.
-        let (hits, keys, bucket) = (&self.hits[..], &mut self.keys[..], &mut self.bucket[..]);
+        let (hits, keys, bucket) = (&self.hits[..kept], &mut self.keys[..], &mut self.bucket[..]);
         let counts = &mut self.counts[..];
         for ((&at, k), b) in hits.iter().zip(keys.iter_mut()).zip(bucket.iter_mut()) {
             *k = dist2[at].as_f64();
