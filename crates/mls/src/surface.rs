@@ -2,14 +2,14 @@
 //! local polynomial.
 
 use nalgebra::Vector3 as V3;
-use pss_core::spatial::{GridCursor, UniformGrid};
+use pss_core::spatial::{CellOrder, GridCursor, UniformGrid};
 use pss_core::{Point3, Real, SpatialIndex, Vector3, mean_spacing_with};
 use rayon::prelude::*;
 
 use crate::basis::{Degree, Polynomial};
 use crate::domain::{Neighbourhood, ReferenceDomain, ReferencePlane};
 use crate::error::{MlsError, QueryPoint};
-use crate::fit::{Fit, FitOptions, LocalSample, fit_polynomial};
+use crate::fit::{Fit, FitOptions, LocalSample, fit_counted};
 use crate::frame::Frame;
 use crate::hierarchy::{Exact, Gathered, NeighbourSource};
 use crate::weight::Weight;
@@ -131,15 +131,22 @@ pub struct Projection<S: Real> {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch<S: Real> {
     gathered: Gathered<S>,
+    /// The terms of `gathered` reordered by [`MlsSurface::sort_into_cell_order`], and their keys.
+    spare: Gathered<S>,
+    order: Vec<(([i64; 3], usize), usize)>,
     /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`] for a source other
     /// than the exact one.
     terms: Vec<usize>,
     /// (squared distance in S, θ, dθ/d(d²)) of each gathered point at r, for [`Memo`].
     memo: Vec<(S, S, S)>,
-    /// The squared distances in S at which [`Weight::eval_many`] evaluates the memo, and its
-    /// values there.
+    /// The squared distance of each gathered point to r.
+    dist2: Vec<f64>,
+    /// The squared distances in S at which [`Weight::eval_many`] evaluates the weight, and
+    /// its values there.
     keys: Vec<S>,
     values: Vec<(S, S)>,
+    /// θ at r of each gathered point (0 beyond the radius), for a direct domain.
+    at_r: Vec<f64>,
     samples: Vec<LocalSample>,
 }
 
@@ -221,8 +228,10 @@ struct LocalModel {
 /// reach of r, through a [`NeighbourSource`]: exactly from the index by default
 /// ([`Exact`]), or from another source such as the hierarchical
 /// [`crate::hierarchy::Octree`] ([`MlsSurface::with_source`]). They are summed in the
-/// source's (distance, index) order, so results are deterministic and independent of the
-/// thread count.
+/// source's (distance, index) order, or, for a domain that sums over every neighbour
+/// ([`ReferenceDomain::needs_distance_order`] false: the direct ones), in the
+/// [`CellOrder`] of a grid of cells of the gather radius, whichever way they were
+/// gathered; so results are deterministic and independent of the thread count.
 pub struct MlsSurface<'a, S: Real, I: SpatialIndex<S> + ?Sized, W: Weight<S>, D: ReferenceDomain<S>>
 {
     points: &'a [Point3<S>],
@@ -387,8 +396,11 @@ where
     /// the points, with cells as large as the gather radius, through a [`GridCursor`] per
     /// worker: the candidates of one block of 3 × 3 × 3 cells serve every query of its
     /// middle cell (the thesis's grid, section 2.2.4), where a tree query per point costs a
-    /// descent each. The cursor returns the index's own neighbours in its order to the bit,
-    /// so the results are those of the per-query path, whatever the order or thread count;
+    /// descent each. The cursor returns the index's own neighbours, in its order to the bit
+    /// or, for a domain that does not need that order, in the grid's [`CellOrder`] (the
+    /// order it holds them in, with no sort), which the per-query path sorts its neighbours
+    /// into; so the results are those of the per-query path, whatever the order or thread
+    /// count;
     /// the results are computed in cell order and moved back into query order in place.
     /// Another source, or a grid that cannot be built (a radius far too small for the
     /// points' extent), takes the queries one by one through the source.
@@ -409,14 +421,19 @@ where
                 .map_init(Scratch::default, |scratch, i| f(scratch, None, i))
                 .collect();
         };
-        let mut keyed: Vec<([i64; 3], usize)> = queries
-            .iter()
-            .enumerate()
-            .map(|(i, q)| (grid.cell_key(q).unwrap_or([i64::MAX; 3]), i))
-            .collect();
-        keyed.sort_unstable();
-        let order: Vec<usize> = keyed.iter().map(|&(_, i)| i).collect();
-        drop(keyed);
+        // The queries sorted by (cell, index): where they are the surface's own points (the
+        // same slice), the grid's order of its points is that order already.
+        let order: Vec<usize> = if std::ptr::eq(queries, self.points) {
+            grid.ids().to_vec()
+        } else {
+            let mut keyed: Vec<([i64; 3], usize)> = queries
+                .iter()
+                .enumerate()
+                .map(|(i, q)| (grid.cell_key(q).unwrap_or([i64::MAX; 3]), i))
+                .collect();
+            keyed.sort_unstable();
+            keyed.iter().map(|&(_, i)| i).collect()
+        };
         let results = order
             .par_iter()
             .map_init(
@@ -553,12 +570,19 @@ where
         // that is within the radius of q in f64 (at the full reach, Self::gather_radius).
         let gather = (radius + reach * h) * (1.0 + 1e-5);
         let covered = if partial { reach * h } else { f64::INFINITY };
+        // A domain that sums over every neighbour takes them in the grid's cell order, which
+        // the cursor gives without a sort (ReferenceDomain::needs_distance_order).
+        let cell_order = !self.domain.needs_distance_order();
         let Scratch {
             gathered,
+            spare,
+            order,
             terms,
             memo,
+            dist2,
             keys,
             values,
+            at_r,
             samples,
         } = scratch;
         let hood = |offsets, indices| Neighbourhood {
@@ -576,13 +600,22 @@ where
                     // The terms of the exact gather, from the grid's equal neighbours.
                     Some(cursor) => {
                         gathered.clear();
-                        let found = cursor.radius_view(r, S::of_f64(gather));
+                        let found = if cell_order {
+                            cursor.radius_view_in_cell_order(r, S::of_f64(gather))
+                        } else {
+                            cursor.radius_view(r, S::of_f64(gather))
+                        };
                         gathered.extend_singles(
                             found.positions().map(|p| to_f64(&p.coords) - r64),
                             found.indices(),
                         );
                     }
-                    None => Exact(self.index).gather(self.points, r, gather, gathered),
+                    None => {
+                        Exact(self.index).gather(self.points, r, gather, gathered);
+                        if cell_order {
+                            self.sort_into_cell_order(gathered, spare, order);
+                        }
+                    }
                 }
                 if self.domain.reach() > 0.0 {
                     // Single points only: the weight as it is, indexed by data point.
@@ -598,13 +631,40 @@ where
                 let (offsets, indices) = (gathered.offsets(), gathered.indices());
                 let r2 = radius * radius;
                 // Evaluated in one call (a loop that vectorises for the Gaussian), each point
-                // beyond the radius at the radius: never asked for at r, its key is a NaN,
-                // which matches nothing.
+                // beyond the radius at the radius (to stay in the weight's domain) and given
+                // weight 0: Neighbourhood::weight_at at r, in bulk.
+                dist2.clear();
+                dist2.extend(offsets.iter().map(|o| o.norm_squared()));
                 keys.clear();
-                keys.extend(offsets.iter().map(|o| S::of_f64(o.norm_squared().min(r2))));
+                keys.extend(dist2.iter().map(|&d2| S::of_f64(d2.min(r2))));
                 values.clear();
                 values.resize(count, (S::zero(), S::zero()));
                 self.weight.eval_many(keys, indices, values);
+                at_r.clear();
+                at_r.extend(
+                    dist2.iter().zip(values.iter()).map(
+                        |(&d2, &(w, _))| {
+                            if d2 > r2 { 0.0 } else { w.as_f64() }
+                        },
+                    ),
+                );
+                // Indexed by data point, for the weight as it is.
+                let direct = hood(offsets, indices);
+                if let Some(plane) = self.domain.find_at_r(&direct, at_r) {
+                    let batch = Some((indices, &mut *keys, &mut *values));
+                    return self.fit_model(
+                        &direct,
+                        plane?,
+                        &self.weight,
+                        r64,
+                        at_r,
+                        batch,
+                        samples,
+                    );
+                }
+                // A domain that needs the weight itself: the values at r memoised for it.
+                // Points beyond the radius, never asked for at r, get a NaN key, which
+                // matches nothing.
                 memo.clear();
                 memo.extend(offsets.iter().zip(keys.iter()).zip(values.iter()).map(
                     |((o, &key), &(w, dw))| {
@@ -620,16 +680,20 @@ where
                     indices,
                     memo,
                 };
+                let batch = Some((indices, keys, values));
                 self.model_in(
                     &hood(offsets, &terms[..count]),
                     &weight,
                     r64,
-                    Some((indices, keys, values)),
+                    batch,
                     samples,
                 )
             }
             Some(source) => {
                 source.gather(self.points, r, gather, gathered);
+                if cell_order {
+                    self.sort_into_cell_order(gathered, spare, order);
+                }
                 let count = gathered.len();
                 if terms.len() < count {
                     terms.extend(terms.len()..count);
@@ -650,6 +714,57 @@ where
         }
     }
 
+    /// The fit of `samples`, and the number of them with non-zero weight.
+    fn fit_samples(
+        &self,
+        samples: &[LocalSample],
+        at: QueryPoint,
+    ) -> Result<(Fit, usize), MlsError> {
+        let neighbours = samples.iter().filter(|s| s.w > 0.0).count();
+        let fit = fit_counted(
+            samples.iter().copied(),
+            neighbours,
+            self.degree,
+            self.weight.h().as_f64(),
+            &self.fit,
+            at,
+        )?;
+        Ok((fit, neighbours))
+    }
+
+    /// Reorders the terms of `gathered` into the [`CellOrder`] of the batch's grid (cells of
+    /// the gather radius, [`Self::batch`]), through `spare` and the key buffer `order`: the
+    /// order in which its cursor finds them, so that a domain that does not need the
+    /// distance order sums the same terms in the same order from any gather. A cluster of
+    /// a [`NeighbourSource`] is keyed by the point whose index it carries. Where no grid of
+    /// that size exists the terms stay as they are: no gather then uses one.
+    fn sort_into_cell_order(
+        &self,
+        gathered: &mut Gathered<S>,
+        spare: &mut Gathered<S>,
+        order: &mut Vec<(([i64; 3], usize), usize)>,
+    ) {
+        let Ok(cells) = CellOrder::new(S::of_f64(self.gather_radius())) else {
+            return;
+        };
+        order.clear();
+        order.extend(
+            gathered
+                .indices()
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| (cells.key(&self.points[i], i), k)),
+        );
+        order.sort_unstable();
+        spare.clear();
+        let (offsets, indices, counts) =
+            (gathered.offsets(), gathered.indices(), gathered.counts());
+        for &(_, k) in order.iter() {
+            spare.push(offsets[k], indices[k], counts[k]);
+        }
+        std::mem::swap(gathered, spare);
+    }
+
     /// The plane, frame and fit for the neighbourhood `hood` of r (at `r64`) under `weight`,
     /// with the domain's reach checked.
     ///
@@ -665,8 +780,26 @@ where
         batch: Option<Batch<'_, S>>,
         samples: &mut Vec<LocalSample>,
     ) -> Result<LocalModel, MlsError> {
-        let (at, h) = (hood.at, hood.h);
         let plane = self.domain.find(hood, weight)?;
+        self.fit_model(hood, plane, weight, r64, &[], batch, samples)
+    }
+
+    /// The frame and fit on `plane` for the neighbourhood `hood` of r (at `r64`) under
+    /// `weight`, with the domain's reach checked. `at_r` holds the weights at r of the
+    /// neighbours (as [`Neighbourhood::weight_at`] gives them) where the caller has them,
+    /// else it is empty; `batch` as for [`Self::model_in`].
+    #[allow(clippy::too_many_arguments)]
+    fn fit_model<V: Weight<S>>(
+        &self,
+        hood: &Neighbourhood<'_>,
+        plane: ReferencePlane,
+        weight: &V,
+        r64: V3<f64>,
+        at_r: &[f64],
+        batch: Option<Batch<'_, S>>,
+        samples: &mut Vec<LocalSample>,
+    ) -> Result<LocalModel, MlsError> {
+        let (at, h) = (hood.at, hood.h);
         let frame = Frame::new(nalgebra::Point3::from(r64 + plane.offset), plane.normal);
         let sample = |d: V3<f64>, w: f64| LocalSample {
             x: frame.u.dot(&d),
@@ -675,7 +808,17 @@ where
             w,
         };
         samples.clear();
-        match batch {
+        let fit = match batch {
+            _ if plane.offset == V3::zeros() && at_r.len() == hood.offsets.len() => {
+                // q = r: the weights are those at r, and the fit reads the samples as they
+                // are computed.
+                let neighbours = at_r.iter().filter(|&&w| w > 0.0).count();
+                let fused = hood.offsets.iter().zip(at_r).map(|(&d, &w)| sample(d, w));
+                (
+                    fit_counted(fused, neighbours, self.degree, h, &self.fit, at)?,
+                    neighbours,
+                )
+            }
             Some((data, keys, values)) if plane.offset != V3::zeros() => {
                 // Neighbourhood::weight_at in bulk: θ at S::of_f64(d²) within the radius, 0
                 // beyond it (evaluated at the radius and dropped, to stay in the weight's
@@ -691,25 +834,26 @@ where
                 values.clear();
                 values.resize(keys.len(), (S::zero(), S::zero()));
                 self.weight.eval_many(keys, data, values);
-                for (o, &(w, _)) in hood.offsets.iter().zip(values.iter()) {
+                samples.extend(hood.offsets.iter().zip(values.iter()).map(|(o, &(w, _))| {
                     let d = o - offset;
                     let w = if d.norm_squared() > r2 {
                         0.0
                     } else {
                         w.as_f64()
                     };
-                    samples.push(sample(d, w));
-                }
+                    sample(d, w)
+                }));
+                self.fit_samples(samples, at)?
             }
             _ => {
-                for (k, o) in hood.offsets.iter().enumerate() {
+                samples.extend(hood.offsets.iter().enumerate().map(|(k, o)| {
                     let d = o - plane.offset;
-                    samples.push(sample(d, hood.weight_at(weight, k, &d).1));
-                }
+                    sample(d, hood.weight_at(weight, k, &d).1)
+                }));
+                self.fit_samples(samples, at)?
             }
-        }
-        let neighbours = samples.iter().filter(|s| s.w > 0.0).count();
-        let fit = fit_polynomial(samples, self.degree, h, &self.fit, at)?;
+        };
+        let (fit, neighbours) = fit;
         let m = LocalModel {
             plane,
             frame,

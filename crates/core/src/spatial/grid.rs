@@ -99,6 +99,12 @@ impl<S: Real> UniformGrid<S> {
         self.cell_z.len()
     }
 
+    /// The indices of the grid's points in its order: sorted by (cell, index), the
+    /// order of [`Self::cell_key`] then the index (the non-finite points left out).
+    pub fn ids(&self) -> &[usize] {
+        &self.ids
+    }
+
     /// The integer coordinates of the cell holding `p`, `None` for a point that is not
     /// finite: a key to order queries by, so that a [`GridCursor`] sees them cell by cell.
     pub fn cell_key(&self, p: &Point3<S>) -> Option<[i64; 3]> {
@@ -119,6 +125,7 @@ impl<S: Real> UniformGrid<S> {
             ids: Vec::new(),
             dist2: Vec::new(),
             hits: Vec::new(),
+            kept: 0,
             keys: Vec::new(),
             bucket: Vec::new(),
             sorted: Vec::new(),
@@ -241,6 +248,10 @@ pub struct GridCursor<'g, S: Real> {
     dist2: Vec<S>,
     /// The positions in the block of one query's neighbours, in block order.
     hits: Vec<usize>,
+    /// The number of hits of the last query, `hits[..kept]`: the buffer keeps its length
+    /// from one query to the next, so that the compaction of [`Self::scan`] writes into it
+    /// without clearing it first.
+    kept: usize,
     /// The squared distance of each hit, in `f64`, in the order of `hits`.
     keys: Vec<f64>,
     /// The bucket of each hit in the bucket sort.
@@ -253,36 +264,66 @@ pub struct GridCursor<'g, S: Real> {
     counts: Vec<usize>,
 }
 
-/// The neighbours of one query of a [`GridCursor`] ([`GridCursor::radius_view`]), in the
-/// order of [`SpatialIndex::radius`].
+/// The neighbours of one query of a [`GridCursor`], in the order of
+/// [`SpatialIndex::radius`] ([`GridCursor::radius_view`]) or in [`CellOrder`]
+/// ([`GridCursor::radius_view_in_cell_order`]).
 #[derive(Clone, Copy, Debug)]
 pub struct RadiusView<'c, 'g, S: Real> {
     cursor: &'c GridCursor<'g, S>,
+    /// The held positions of the neighbours, in the view's order.
+    order: &'c [usize],
 }
 
 impl<S: Real> RadiusView<'_, '_, S> {
     /// The number of neighbours.
     pub fn len(&self) -> usize {
-        self.cursor.sorted.len()
+        self.order.len()
     }
 
     /// True when there are none.
     pub fn is_empty(&self) -> bool {
-        self.cursor.sorted.is_empty()
+        self.order.is_empty()
     }
 
     /// The callers' indices of the neighbours, in order.
     pub fn indices(&self) -> impl ExactSizeIterator<Item = usize> + '_ {
         let ids = &self.cursor.ids;
-        self.cursor.sorted.iter().map(move |&at| ids[at])
+        self.order.iter().map(move |&at| ids[at])
     }
 
     /// The neighbours' positions, in order.
     pub fn positions(&self) -> impl ExactSizeIterator<Item = Point3<S>> + '_ {
         let c = self.cursor;
-        c.sorted
+        self.order
             .iter()
             .map(move |&at| Point3::new(c.xs[at], c.ys[at], c.zs[at]))
+    }
+}
+
+/// The order of a [`UniformGrid`]'s points, as a key to sort by: the point's cell (x, then
+/// y, then z, for cells of the grid's side), then its index. A [`GridCursor`] holds its
+/// points in this order, so the neighbours it finds come in it without a sort
+/// ([`GridCursor::radius_view_in_cell_order`]); a caller that gathers the same neighbours
+/// another way (from a tree, say) sorts them by this key to sum them in the same order.
+#[derive(Clone, Copy, Debug)]
+pub struct CellOrder {
+    geometry: CellGeometry,
+}
+
+impl CellOrder {
+    /// The order of a grid of cells of side `cell_size` ([`UniformGrid::new`]); fails where
+    /// the grid would.
+    pub fn new<S: Real>(cell_size: S) -> Result<Self, CoreError> {
+        Ok(CellOrder {
+            geometry: CellGeometry::new(cell_size.as_f64())?,
+        })
+    }
+
+    /// The key of the finite point `p` of index `index`: for a point of the grid, its
+    /// cell there and its index.
+    pub fn key<S: Real>(&self, p: &Point3<S>, index: usize) -> ([i64; 3], usize) {
+        let c = |v: S| self.geometry.axis(v.as_f64());
+        ([c(p.x), c(p.y), c(p.z)], index)
     }
 }
 
@@ -304,6 +345,7 @@ impl<'g, S: Real> GridCursor<'g, S> {
         mut visit: impl FnMut(Neighbour<S>, Point3<S>),
     ) {
         self.find(query, radius);
+        self.sort(radius * radius);
         for &at in &self.sorted {
             let (index, dist2) = (self.ids[at], self.dist2[at]);
             visit(
@@ -318,14 +360,33 @@ impl<'g, S: Real> GridCursor<'g, S> {
     /// bulk (one tight loop an array, where a visit per point interleaves them).
     pub fn radius_view(&mut self, query: &Point3<S>, radius: S) -> RadiusView<'_, 'g, S> {
         self.find(query, radius);
-        RadiusView { cursor: self }
+        self.sort(radius * radius);
+        RadiusView {
+            cursor: self,
+            order: &self.sorted,
+        }
     }
 
-    /// Leaves in `sorted` the held positions of the points within `radius` of `query`, in
-    /// the order of [`Self::radius`], refilling the block first where it does not hold the
-    /// query's ball.
+    /// The points within `radius` of `query` (those of [`Self::radius`]), in [`CellOrder`]
+    /// of the grid instead of by distance: the order the cursor holds them in, with no
+    /// sort, for a caller that needs a deterministic order but not that one.
+    pub fn radius_view_in_cell_order(
+        &mut self,
+        query: &Point3<S>,
+        radius: S,
+    ) -> RadiusView<'_, 'g, S> {
+        self.find(query, radius);
+        RadiusView {
+            cursor: self,
+            order: &self.hits[..self.kept],
+        }
+    }
+
+    /// Leaves in `hits[..kept]` the held positions of the points within `radius` of `query`, in
+    /// [`CellOrder`] (for [`Self::sort`] to sort), refilling the block first where it does
+    /// not hold the query's ball.
     fn find(&mut self, query: &Point3<S>, radius: S) {
-        self.sorted.clear();
+        self.kept = 0;
         if !valid_radius_query(query, radius) {
             return;
         }
@@ -358,33 +419,36 @@ impl<'g, S: Real> GridCursor<'g, S> {
             }
         }
         self.scan(query, radius * radius);
-        self.sort(radius * radius);
     }
 
     /// Finds the held points with `dist2 <= r2` and writes their positions in the block,
-    /// in block order, into `hits`; `dist2` holds every held point's squared distance to `q`,
+    /// in block order, into `hits[..kept]`; `dist2` holds every held point's squared distance to `q`,
     /// `(p − q).norm_squared()` to the bit: (dx² + dy²) + dz². Two branch-free passes: the
-    /// distances over the coordinate arrays (which vectorise), then a mask of the points
-    /// within r² per 64, whose set bits are the hits.
+    /// distances over the coordinate arrays (which vectorise), then a compaction of the
+    /// positions within r².
     fn scan(&mut self, q: &Point3<S>, r2: S) {
         let n = self.ids.len();
-        self.dist2.clear();
-        let coords = self.xs.iter().zip(&self.ys).zip(&self.zs);
-        self.dist2.extend(coords.map(|((&x, &y), &z)| {
-            let (dx, dy, dz) = (x - q.x, y - q.y, z - q.z);
-            dx * dx + dy * dy + dz * dz
-        }));
-        self.hits.clear();
-        for (chunk, d2) in self.dist2[..n].chunks(64).enumerate() {
-            let mut mask = 0u64;
-            for (bit, &d) in d2.iter().enumerate() {
-                mask |= u64::from(d <= r2) << bit;
-            }
-            while mask != 0 {
-                self.hits.push(chunk * 64 + mask.trailing_zeros() as usize);
-                mask &= mask - 1;
-            }
+        self.dist2.resize(n, S::zero());
+        // An indexed loop over slices of one known length: no capacity checks, so the
+        // distances vectorise.
+        let (xs, ys, zs) = (&self.xs[..n], &self.ys[..n], &self.zs[..n]);
+        let dist2 = &mut self.dist2[..n];
+        for i in 0..n {
+            let (dx, dy, dz) = (xs[i] - q.x, ys[i] - q.y, zs[i] - q.z);
+            dist2[i] = dx * dx + dy * dy + dz * dz;
         }
+        // Branch-free compaction: every position is written, and the count moves on past
+        // those within r².
+        if self.hits.len() < n {
+            self.hits.resize(n, 0);
+        }
+        let hits = &mut self.hits[..n];
+        let mut kept = 0;
+        for (i, &d) in dist2.iter().enumerate() {
+            hits[kept] = i;
+            kept += usize::from(d <= r2);
+        }
+        self.kept = kept;
     }
 
     /// Sorts the hits into `sorted` by (squared distance, index): a counting sort into
@@ -402,14 +466,14 @@ impl<'g, S: Real> GridCursor<'g, S> {
     /// the numeric order of `f64` is the order of the bits that [`super::sort_neighbours`]
     /// compares, and equal numbers are equal bits: ties go to the index.
     fn sort(&mut self, r2: S) {
-        let kept = self.hits.len();
+        let kept = self.kept;
         let (dist2, ids) = (&self.dist2, &self.ids);
         let key = |&at: &usize| (dist2[at].as_f64().to_bits(), ids[at]);
         self.sorted.clear();
         let buckets = (2 * kept).max(1);
         let scale = buckets as f64 / r2.as_f64();
         if !(scale.is_finite() && scale > 0.0) {
-            self.sorted.extend_from_slice(&self.hits);
+            self.sorted.extend_from_slice(&self.hits[..kept]);
             self.sorted.sort_unstable_by_key(key);
             return;
         }
@@ -430,7 +494,7 @@ impl<'g, S: Real> GridCursor<'g, S> {
         self.counts.clear();
         self.counts.resize(buckets + 1, 0);
         // Local slices keep the passes' pointers in registers.
-        let (hits, keys, bucket) = (&self.hits[..], &mut self.keys[..], &mut self.bucket[..]);
+        let (hits, keys, bucket) = (&self.hits[..kept], &mut self.keys[..], &mut self.bucket[..]);
         let counts = &mut self.counts[..];
         for ((&at, k), b) in hits.iter().zip(keys.iter_mut()).zip(bucket.iter_mut()) {
             *k = dist2[at].as_f64();
