@@ -7,7 +7,8 @@
 //! operations without fused multiply–adds, longer in latency than libm's table-driven `exp`,
 //! so it pays only where a loop runs several lanes at once. (Called one weight at a time in the
 //! MLS solvers, it made the thesis solver about 15% slower on the bunny despite 14% fewer
-//! instructions, so pss-mls's Gaussian keeps libm's.)
+//! instructions; pss-mls's Gaussian uses [`exp_neg_estrin`], the same series with a chain
+//! less than half as long, in one value and in batches alike.)
 //!
 //! The method is the textbook one (Cody and Waite's reduction):
 //!
@@ -92,6 +93,62 @@ pub fn exp_neg(x: f64) -> f64 {
     }
 }
 
+/// [`exp_neg`] with its polynomial evaluated by Estrin's scheme instead of Horner's: the
+/// same reduction and the same degree-13 Taylor series, split into independent pairs of
+/// terms combined by powers r², r⁴ of the reduced argument, and 1 + (r + r²·q) summed last
+/// so that the leading terms round once. Its chain of dependent operations is 11 long instead
+/// of 28, so it costs little more than libm's `exp` where it is called one value at a time,
+/// and still vectorises over a slice. Within 4·10⁻¹⁶ relative of libm (the tests check a
+/// dense sweep); not the same bits as [`exp_neg`].
+#[inline(always)]
+pub fn exp_neg_estrin(x: f64) -> f64 {
+    const LOG2E: f64 = std::f64::consts::LOG2_E;
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
+    const SHIFTER: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
+    // 1 / i! for i = 2 to 13.
+    const C: [f64; 12] = [
+        0.5,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    let clamped = if x < EXP_NEG_CUTOFF {
+        x
+    } else {
+        EXP_NEG_CUTOFF
+    };
+    let t = clamped * LOG2E + SHIFTER;
+    let k = t - SHIFTER;
+    let r = (k * LN2_HI - clamped) + k * LN2_LO;
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let a = |i: usize| C[i] + C[i + 1] * r;
+    let b0 = a(0) + r2 * a(2);
+    let b1 = a(4) + r2 * a(6);
+    let b2 = a(8) + r2 * a(10);
+    let q = b0 + r4 * (b1 + r4 * b2);
+    let p = 1.0 + (r + r2 * q);
+    let k_int = t.to_bits().wrapping_sub(SHIFTER.to_bits()) as i64;
+    let scale = f64::from_bits(((1023 - k_int) as u64) << 52);
+    let y = p * scale;
+    if x <= EXP_NEG_CUTOFF {
+        y
+    } else if x > EXP_NEG_CUTOFF {
+        0.0
+    } else {
+        x
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -116,6 +173,26 @@ mod tests {
         }
         assert!(worst < 4e-16, "worst relative error {worst:e}");
         assert_eq!(exp_neg(0.0), 1.0);
+    }
+
+    #[test]
+    fn estrin_agrees_with_libm_over_the_range() {
+        let mut worst: f64 = 0.0;
+        let mut x = 0.0;
+        while x <= EXP_NEG_CUTOFF {
+            worst = worst.max(relative(exp_neg_estrin(x), (-x).exp()));
+            x += 1.0e-3 * (1.0 + x).sqrt();
+        }
+        for i in 0..100_000 {
+            let x = i as f64 * 1e-4;
+            worst = worst.max(relative(exp_neg_estrin(x), (-x).exp()));
+        }
+        assert!(worst < 4e-16, "worst relative error {worst:e}");
+        assert_eq!(exp_neg_estrin(0.0), 1.0);
+        assert!(exp_neg_estrin(EXP_NEG_CUTOFF) > 0.0);
+        assert_eq!(exp_neg_estrin(EXP_NEG_CUTOFF + 1e-9), 0.0);
+        assert_eq!(exp_neg_estrin(f64::INFINITY), 0.0);
+        assert!(exp_neg_estrin(f64::NAN).is_nan());
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! implement outside the crate (see `examples/custom_weight.rs`).
 
 use pss_core::Real;
+use pss_core::batch_exp::exp_neg_estrin;
 
 use crate::MlsError;
 
@@ -167,7 +168,27 @@ impl<S: Real> Weight<S> for Gaussian<S> {
     }
     #[inline]
     fn eval(&self, d2: S, _index: usize) -> (S, S) {
-        let theta = (-d2 * self.inv_h2).exp();
+        self.at(d2)
+    }
+
+    /// The same bits as [`Weight::eval`], in a loop that vectorises: the exponential is
+    /// [`exp_neg_estrin`]'s branch-free polynomial, which runs two lanes at a time (SSE2).
+    fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
+        let n = d2.len().min(indices.len()).min(out.len());
+        for (o, &d) in out[..n].iter_mut().zip(&d2[..n]) {
+            *o = self.at(d);
+        }
+    }
+}
+
+impl<S: Real> Gaussian<S> {
+    /// θ = e^{−d²/h²} (Eq. 2.4) and dθ/d(d²) = −θ/h², the exponential by
+    /// [`exp_neg_estrin`] (within 4·10⁻¹⁶ relative of libm's, and of a short enough chain of
+    /// operations to cost about as much as libm's one value at a time; in `f32`, computed in
+    /// `f64` and rounded once).
+    #[inline(always)]
+    fn at(&self, d2: S) -> (S, S) {
+        let theta = S::of_f64(exp_neg_estrin((d2 * self.inv_h2).as_f64()));
         (theta, -theta * self.inv_h2)
     }
 }

@@ -183,7 +183,8 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             .tolerance
             .unwrap_or_else(|| 0.01 * S::EPSILON.as_f64().sqrt());
         let tol = rel * h;
-        let start = moments_at_r(hood, weight);
+        let mut batch = Batch::new();
+        let start = moments_at_r(hood, weight, &mut batch);
         start.require_plane(hood.at)?;
         // The weighted-PCA plane at r: the covariance about the weighted centroid m̄,
         // B_r − Σθ_i m̄ m̄ᵀ, whose normal is right even where r is so far off the surface
@@ -211,7 +212,9 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             if let Some(n) = pca {
                 let t0 = n.dot(&centroid);
                 let t0 = if t0.abs() < BRACKET * h { t0 } else { 0.0 };
-                if let Some(plane) = fast_at_q(hood, weight, n, t0, tol, self.max_iterations)? {
+                if let Some(plane) =
+                    fast_at_q(hood, weight, n, t0, tol, self.max_iterations, &mut batch)?
+                {
                     return Ok(plane);
                 }
             }
@@ -292,6 +295,69 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
     }
 }
 
+/// Neighbours whose weights one [`Weight::eval_many`] call evaluates.
+const BATCH: usize = 32;
+
+/// Buffers for [`Batch::for_each`], on the stack and reused from pass to pass.
+struct Batch<S: Real> {
+    d2: [f64; BATCH],
+    keys: [S; BATCH],
+    values: [(S, S); BATCH],
+}
+
+impl<S: Real> Batch<S> {
+    fn new() -> Self {
+        Batch {
+            d2: [0.0; BATCH],
+            keys: [S::zero(); BATCH],
+            values: [(S::zero(), S::zero()); BATCH],
+        }
+    }
+
+    /// Calls `f(d_i, θ_i, θ'_i)` for every offset that can reach q = r + `c`
+    /// ([`Neighbourhood::reachable`]), in order, with d_i = p_i − q and the values of
+    /// [`Neighbourhood::weight_at`] (zero beyond the radius), bit for bit: the weights of
+    /// [`BATCH`] neighbours at a time are evaluated by one [`Weight::eval_many`] call (a
+    /// loop that vectorises for the Gaussian), those beyond the radius at the radius (to
+    /// stay in the weight's domain) and then dropped.
+    #[inline(always)]
+    fn for_each<W: Weight<S> + ?Sized>(
+        &mut self,
+        hood: &Neighbourhood<'_>,
+        weight: &W,
+        c: &Vector3<f64>,
+        mut f: impl FnMut(&Vector3<f64>, f64, f64),
+    ) {
+        let reachable = hood.reachable(c);
+        let r2 = hood.radius * hood.radius;
+        let mut start = 0;
+        while start < reachable {
+            let end = reachable.min(start + BATCH);
+            let offsets = &hood.offsets[start..end];
+            let len = offsets.len();
+            for ((o, d2), key) in offsets.iter().zip(&mut self.d2).zip(&mut self.keys) {
+                let x = (o - c).norm_squared();
+                *d2 = x;
+                *key = S::of_f64(x.min(r2));
+            }
+            weight.eval_many(
+                &self.keys[..len],
+                &hood.indices[start..end],
+                &mut self.values[..len],
+            );
+            for ((o, &d2), &(w, dw)) in offsets.iter().zip(&self.d2).zip(&self.values) {
+                let (w, dw) = if d2 > r2 {
+                    (0.0, 0.0)
+                } else {
+                    (w.as_f64(), dw.as_f64())
+                };
+                f(&(o - c), w, dw);
+            }
+            start = end;
+        }
+    }
+}
+
 /// The weighted moments of one pass over the neighbourhood at q = r + c, for [`fast_at_q`]:
 /// with d_i = p_i − q, θ_i = θ(‖d_i‖²) and θ'_i = dθ/d(d²) there, Σ θ_i, Σ θ_i d_i,
 /// B_q = Σ θ_i d_i d_iᵀ (Eq. 2.5 about q), Σ θ'_i d_i and the symmetric third moment
@@ -366,6 +432,7 @@ fn pass_at<S: Real, W: Weight<S> + ?Sized>(
     hood: &Neighbourhood<'_>,
     weight: &W,
     c: &Vector3<f64>,
+    batch: &mut Batch<S>,
 ) -> Pass {
     let mut live = 0;
     let mut sum = 0.0;
@@ -373,12 +440,8 @@ fn pass_at<S: Real, W: Weight<S> + ?Sized>(
     let mut first_prime = Vector3::zeros();
     let mut b = [0.0; 6];
     let mut t = [0.0; 10];
-    for (k, o) in hood.offsets[..hood.reachable(c)].iter().enumerate() {
-        let d = o - c;
-        let (_, w, dw) = hood.weight_at(weight, k, &d);
-        if w == 0.0 && dw == 0.0 {
-            continue;
-        }
+    // Branch-free: a neighbour beyond the radius adds zeros.
+    batch.for_each(hood, weight, c, |d, w, dw| {
         live += usize::from(w > 0.0);
         let (xx, xy, xz, yy, yz, zz) = (
             d.x * d.x,
@@ -408,7 +471,7 @@ fn pass_at<S: Real, W: Weight<S> + ?Sized>(
         t[7] += p.y * yz;
         t[8] += p.y * zz;
         t[9] += p.z * zz;
-    }
+    });
     Pass {
         live,
         sum,
@@ -422,28 +485,27 @@ fn pass_at<S: Real, W: Weight<S> + ?Sized>(
 /// The moments of [`moments`] about r itself (c = 0), for the start: Σ θ_i, Σ θ_i d_i and
 /// B_r = Σ θ_i d_i d_iᵀ (Eq. 2.5) with d_i = p_i − r, the covariance summed in its six
 /// distinct entries (as [`pass_at`] does) instead of by a rank-one update of all nine.
-fn moments_at_r<S: Real, W: Weight<S> + ?Sized>(hood: &Neighbourhood<'_>, weight: &W) -> Moments {
+fn moments_at_r<S: Real, W: Weight<S> + ?Sized>(
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+    batch: &mut Batch<S>,
+) -> Moments {
     let (mut live, mut sum) = (0, 0.0);
     let mut first = Vector3::zeros();
     let mut b = [0.0; 6];
-    for (k, d) in hood.offsets[..hood.reachable(&Vector3::zeros())]
-        .iter()
-        .enumerate()
-    {
-        let (_, w, _) = hood.weight_at(weight, k, d);
-        if w > 0.0 {
-            let wd = d * w;
-            live += 1;
-            sum += w;
-            first += wd;
-            b[0] += wd.x * d.x;
-            b[1] += wd.x * d.y;
-            b[2] += wd.x * d.z;
-            b[3] += wd.y * d.y;
-            b[4] += wd.y * d.z;
-            b[5] += wd.z * d.z;
-        }
-    }
+    // Branch-free: a neighbour beyond the radius adds zeros.
+    batch.for_each(hood, weight, &Vector3::zeros(), |d, w, _| {
+        let wd = d * w;
+        live += usize::from(w > 0.0);
+        sum += w;
+        first += wd;
+        b[0] += wd.x * d.x;
+        b[1] += wd.x * d.y;
+        b[2] += wd.x * d.z;
+        b[3] += wd.y * d.y;
+        b[4] += wd.y * d.z;
+        b[5] += wd.z * d.z;
+    });
     Moments {
         live,
         sum,
@@ -532,6 +594,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
     t0: f64,
     tol: f64,
     max: usize,
+    batch: &mut Batch<S>,
 ) -> Result<Option<ReferencePlane>, MlsError> {
     let (h, half) = (hood.h, BRACKET * hood.h);
     let mut c = n * t0;
@@ -557,7 +620,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
                 limit: hood.covered,
             });
         }
-        let pass = pass_at(hood, weight, &c);
+        let pass = pass_at(hood, weight, &c, batch);
         if pass.live < MIN_PLANE_NEIGHBOURS || pass.sum.is_nan() || pass.sum <= 0.0 {
             return Ok(None);
         }
@@ -724,21 +787,16 @@ fn energy_t<S: Real, W: Weight<S> + ?Sized>(
     t: f64,
 ) -> Option<(f64, f64)> {
     let (mut sw, mut sn, mut dsw, mut dsn) = (0.0, 0.0, 0.0, 0.0);
-    let c = n * t;
-    for (k, o) in hood.offsets[..hood.reachable(&c)].iter().enumerate() {
-        let d = o - c;
-        let (_, w, dw) = hood.weight_at(weight, k, &d);
-        if w == 0.0 && dw == 0.0 {
-            continue;
-        }
-        let hk = n.dot(&d);
+    // Branch-free: a neighbour beyond the radius adds zeros.
+    Batch::<S>::new().for_each(hood, weight, &(n * t), |d, w, dw| {
+        let hk = n.dot(d);
         // ∂‖d‖²/∂t = −2⟨d, n⟩ and ∂h/∂t = −1.
         let dw_dt = -2.0 * dw * hk;
         sw += w;
         sn += w * hk * hk;
         dsw += dw_dt;
         dsn += dw_dt * hk * hk - 2.0 * w * hk;
-    }
+    });
     (sw > 0.0).then(|| (sn / sw, (dsn * sw - sn * dsw) / (sw * sw)))
 }
 
@@ -915,15 +973,11 @@ fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
     let (nu, nv) = (x[0] / s, x[1] / s);
     let (mut sw, mut sn) = (0.0, 0.0);
     let (mut dsw, mut dsn) = ([0.0; 2], [0.0; 2]);
-    for (k, o) in hood.offsets[..hood.reachable(&c)].iter().enumerate() {
-        let d = o - c;
-        let (_, w, dw) = hood.weight_at(weight, k, &d);
-        if w == 0.0 && dw == 0.0 {
-            continue;
-        }
-        let hk = n.dot(&d);
-        let du = chart.u.dot(&d);
-        let dv = chart.v.dot(&d);
+    // Branch-free: a neighbour beyond the radius adds zeros.
+    Batch::<S>::new().for_each(hood, weight, &c, |d, w, dw| {
+        let hk = n.dot(d);
+        let du = chart.u.dot(d);
+        let dv = chart.v.dot(d);
         // ∂h/∂a = ⟨∂n/∂a, d⟩ + ⟨n, ∂d/∂a⟩ with ∂n/∂a = (u − n⟨n, u⟩)/s, ∂d/∂a = −t0 u;
         // ∂‖d‖²/∂a = −2 t0 ⟨d, u⟩. The same for b with v.
         let ha = (du - nu * hk) / s - chart.t0 * nu;
@@ -936,7 +990,7 @@ fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
         dsw[1] += wb;
         dsn[0] += wa * hk * hk + 2.0 * w * hk * ha;
         dsn[1] += wb * hk * hk + 2.0 * w * hk * hb;
-    }
+    });
     if sw <= 0.0 {
         return (0.0, [0.0; 2]);
     }
@@ -1102,7 +1156,7 @@ mod tests {
         let w = Gaussian::new(0.6f64).unwrap();
         let hood = hood_of(&o, &idx, &w);
         let normal_at = |c: &Vector3<f64>| {
-            let b = pass_at(&hood, &w, c).covariance;
+            let b = pass_at(&hood, &w, c, &mut Batch::new()).covariance;
             let n = smallest_eigenvector_near(&b, Some(&Vector3::z()), hood.at).unwrap();
             if n.z < 0.0 { -n } else { n }
         };
@@ -1111,7 +1165,9 @@ mod tests {
             Vector3::new(0.1, -0.05, 0.02),
         ] {
             let n = normal_at(&c);
-            let jn = pass_at(&hood, &w, &c).normal_jacobian(&n).unwrap();
+            let jn = pass_at(&hood, &w, &c, &mut Batch::new())
+                .normal_jacobian(&n)
+                .unwrap();
             let step = 1e-6;
             for axis in 0..3 {
                 let mut e = Vector3::zeros();
