@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Interleaved A/B of pss-mls binaries against PCL's MovingLeastSquares (SIMPLE) on the bunny:
-# ROUNDS rounds of PCL, then each given mls_project binary, for each domain, at 1 thread and
+# ROUNDS rounds of PCL, then each given mls_project binary, for each domain, at THREADS (1) and
 # --repeat REPEAT (3; each sample is the best of those); prints every sample and the medians, with the load average before and after.
 # Needs the PCL peer built by run.sh (its pcl_mls binary and bunny.pcd under WORK).
 #
 #   benches/peers/pcl_mls/ab.sh OLD_MLS_PROJECT NEW_MLS_PROJECT
-#   ROUNDS=7 REPEAT=10 DOMAINS="fixed pca" PRECISIONS="f64 f32" benches/peers/pcl_mls/ab.sh A B
+#   ROUNDS=7 REPEAT=10 THREADS=2 DOMAINS="fixed pca" PRECISIONS="f64 f32" benches/peers/pcl_mls/ab.sh A B
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../../.." && pwd)"
 work="${WORK:-${CARGO_TARGET_DIR:-$root/target}/peers/pcl_mls}"
@@ -17,18 +17,19 @@ bins=("$@")
 [ ${#bins[@]} -ge 1 ] || { echo "usage: ab.sh MLS_PROJECT..." >&2; exit 2; }
 radius="${RADIUS:-4.9943658227274475e-3}"
 repeat="${REPEAT:-3}"
+threads="${THREADS:-1}"
 rate() { sed -n 's/.*= \([0-9]*\) points\/s.*/\1/p'; }
 median() { sort -n | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
 out=$(mktemp -d)
-echo "load before: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "threads $threads; load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for r in $(seq "$rounds"); do
-    "$work/pcl_mls" "$work/bunny.pcd" "$out/pcl.ply" "$radius" "$radius" 1 simple "$repeat" 2>/dev/null | rate >> "$out/pcl"
+    "$work/pcl_mls" "$work/bunny.pcd" "$out/pcl.ply" "$radius" "$radius" "$threads" simple "$repeat" 2>/dev/null | rate >> "$out/pcl"
     for p in $precisions; do
         flag=""; [ "$p" = f32 ] && flag="--f32"
         for d in $domains; do
             for i in "${!bins[@]}"; do
                 "${bins[$i]}" "$bunny" "$out/o.ply" --radius "$radius" --h "$radius" --domain "$d" \
-                    --threads 1 --repeat "$repeat" $flag 2>/dev/null | rate >> "$out/$d-$p-$i"
+                    --threads "$threads" --repeat "$repeat" $flag 2>/dev/null | rate >> "$out/$d-$p-$i"
             done
         done
     done
