@@ -171,8 +171,9 @@ impl<S: Real> Weight<S> for Gaussian<S> {
         self.at(d2)
     }
 
-    /// The same bits as [`Weight::eval`], in a loop that vectorises: the exponential is
-    /// [`exp_neg_estrin`]'s branch-free polynomial, which runs two lanes at a time (SSE2).
+    /// The same bits as [`Weight::eval`], in a loop that vectorises in `f64`: the
+    /// exponential is then [`exp_neg_estrin`]'s branch-free polynomial, which runs two lanes
+    /// at a time (SSE2).
     fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
         let n = d2.len().min(indices.len()).min(out.len());
         for (o, &d) in out[..n].iter_mut().zip(&d2[..n]) {
@@ -182,13 +183,20 @@ impl<S: Real> Weight<S> for Gaussian<S> {
 }
 
 impl<S: Real> Gaussian<S> {
-    /// θ = e^{−d²/h²} (Eq. 2.4) and dθ/d(d²) = −θ/h², the exponential by
+    /// θ = e^{−d²/h²} (Eq. 2.4) and dθ/d(d²) = −θ/h². In `f64` the exponential is
     /// [`exp_neg_estrin`] (within 4·10⁻¹⁶ relative of libm's, and of a short enough chain of
-    /// operations to cost about as much as libm's one value at a time; in `f32`, computed in
-    /// `f64` and rounded once).
+    /// operations to cost about as much as libm's one value at a time). In `f32` it stays
+    /// libm's `expf`, which takes fewer instructions than the `f64` polynomial with its
+    /// conversions (measured: 3.5% more for the whole thesis projection of the bunny).
     #[inline(always)]
     fn at(&self, d2: S) -> (S, S) {
-        let theta = S::of_f64(exp_neg_estrin((d2 * self.inv_h2).as_f64()));
+        let x = d2 * self.inv_h2;
+        // A constant after monomorphisation: is S narrower than f64?
+        let theta = if S::EPSILON.as_f64() > f64::EPSILON {
+            (-x).exp()
+        } else {
+            S::of_f64(exp_neg_estrin(x.as_f64()))
+        };
         (theta, -theta * self.inv_h2)
     }
 }

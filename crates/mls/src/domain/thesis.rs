@@ -295,8 +295,10 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
     }
 }
 
-/// Neighbours whose weights one [`Weight::eval_many`] call evaluates.
-const BATCH: usize = 32;
+/// Neighbours whose weights one [`Weight::eval_many`] call evaluates: one or two calls a
+/// pass with ~50 neighbours within the radius (64 took 0.4% fewer instructions than 32 on
+/// the bunny, the same bits).
+const BATCH: usize = 64;
 
 /// Buffers for [`Batch::for_each`], on the stack and reused from pass to pass.
 struct Batch<S: Real> {
