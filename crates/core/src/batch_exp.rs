@@ -157,36 +157,32 @@ mod tests {
         ((a - b) / b).abs()
     }
 
-    #[test]
-    fn agrees_with_libm_over_the_range() {
-        // A dense sweep of [0, 708] plus the small values where weights live (offsets of a
-        // few σ): the worst relative error against libm (itself within an ulp).
+    /// The worst relative error of `f` against libm (itself within an ulp) over a dense
+    /// sweep of [0, 708] plus the small values where weights live (offsets of a few σ).
+    fn worst_against_libm(f: fn(f64) -> f64) -> f64 {
         let mut worst: f64 = 0.0;
         let mut x = 0.0;
         while x <= EXP_NEG_CUTOFF {
-            worst = worst.max(relative(exp_neg(x), (-x).exp()));
+            worst = worst.max(relative(f(x), (-x).exp()));
             x += 1.0e-3 * (1.0 + x).sqrt();
         }
         for i in 0..100_000 {
             let x = i as f64 * 1e-4;
-            worst = worst.max(relative(exp_neg(x), (-x).exp()));
+            worst = worst.max(relative(f(x), (-x).exp()));
         }
+        worst
+    }
+
+    #[test]
+    fn agrees_with_libm_over_the_range() {
+        let worst = worst_against_libm(exp_neg);
         assert!(worst < 4e-16, "worst relative error {worst:e}");
         assert_eq!(exp_neg(0.0), 1.0);
     }
 
     #[test]
     fn estrin_agrees_with_libm_over_the_range() {
-        let mut worst: f64 = 0.0;
-        let mut x = 0.0;
-        while x <= EXP_NEG_CUTOFF {
-            worst = worst.max(relative(exp_neg_estrin(x), (-x).exp()));
-            x += 1.0e-3 * (1.0 + x).sqrt();
-        }
-        for i in 0..100_000 {
-            let x = i as f64 * 1e-4;
-            worst = worst.max(relative(exp_neg_estrin(x), (-x).exp()));
-        }
+        let worst = worst_against_libm(exp_neg_estrin);
         assert!(worst < 4e-16, "worst relative error {worst:e}");
         assert_eq!(exp_neg_estrin(0.0), 1.0);
         assert!(exp_neg_estrin(EXP_NEG_CUTOFF) > 0.0);
