@@ -1,7 +1,10 @@
 //! A view of a fixed index that hides removed points: the changing point set of a
 //! down-sampling, seen through one [`SpatialIndex`] so that one [`crate::MlsSurface`] serves
-//! the whole process; and the neighbour lists of fixed query positions, computed once.
+//! the whole process; the neighbour lists of fixed query positions, computed once; and a
+//! view that answers the nearly repeated radius queries of a settling up-sampled point from
+//! one wider query.
 
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use pss_core::{Neighbour, Point3, Real, SpatialIndex};
@@ -158,6 +161,124 @@ impl<S: Real, I: SpatialIndex<S> + ?Sized> SpatialIndex<S> for LiveIndex<'_, S, 
     }
 }
 
+/// How much wider than asked [`NearbyQueries`] searches, as a fraction of the radius: the
+/// later queries it can answer from that search lie within about this fraction of the radius
+/// from the first.
+const NEARBY_SLACK: f64 = 0.02;
+
+/// A [`SpatialIndex`] over a complete index (built over `points`, by position) that answers
+/// a radius query near an earlier one from that query's answer: the projections of one
+/// settling point (about three, each within a small fraction of the gather radius of the one
+/// before, see `upsample::settle`) gather nearly the same neighbours.
+///
+/// A radius query at q of radius r that misses the memo searches the inner index at radius
+/// R = r·(1 + [`NEARBY_SLACK`]) and keeps that list, with q, as the calling thread's memo. A
+/// later query at q′ of radius r′ with ‖q′ − q‖ + r′ ≤ R·(1 − 10⁻³) (in `f64`) is answered
+/// from the list: every point within r′ of q′ lies within R of q, with a margin of 10⁻³ of
+/// R that covers the rounding of squared distances in `S` (a few of S's epsilons). The list
+/// is filtered by the inner index's own predicate, the squared distance (p − q′)·(p − q′)
+/// in `S` at most r′², and sorted in the shared (squared distance, index) order
+/// ([`pss_core::spatial::sort_neighbours`]'s key): the same
+/// neighbours in the same order, to the bit, as the inner index's answer (for an index that
+/// computes its squared distances in `S` so, as [`pss_core::spatial::KdTreeIndex`] does).
+/// The results are therefore those of the inner index whatever the memo holds, so they do
+/// not depend on which thread ran what before.
+///
+/// One memo per rayon worker (by [`rayon::current_thread_index`]), and one more for other
+/// threads, each behind a mutex that only its thread takes (other threads share theirs).
+pub(crate) struct NearbyQueries<'a, S: Real, I: ?Sized> {
+    inner: &'a I,
+    points: &'a [Point3<S>],
+    memos: Vec<Mutex<Memo<S>>>,
+}
+
+/// The last wide search of one thread: its centre (in `f64`), its radius (the `S` radius
+/// searched, in `f64`) and its answer.
+struct Memo<S: Real> {
+    centre: nalgebra::Point3<f64>,
+    radius: f64,
+    list: Vec<Neighbour<S>>,
+}
+
+impl<'a, S: Real, I: SpatialIndex<S> + ?Sized> NearbyQueries<'a, S, I> {
+    /// The view of `inner`, which must be complete over `points`
+    /// ([`SpatialIndex::is_complete`]), with a memo for each thread of the current rayon pool.
+    pub(crate) fn new(inner: &'a I, points: &'a [Point3<S>]) -> Self {
+        let memos = (0..=rayon::current_num_threads())
+            .map(|_| {
+                Mutex::new(Memo {
+                    centre: nalgebra::Point3::origin(),
+                    radius: -1.0,
+                    list: Vec::new(),
+                })
+            })
+            .collect();
+        NearbyQueries {
+            inner,
+            points,
+            memos,
+        }
+    }
+}
+
+impl<S: Real, I: SpatialIndex<S> + ?Sized> SpatialIndex<S> for NearbyQueries<'_, S, I> {
+    fn len(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
+        let q = nalgebra::Point3::new(query.x.as_f64(), query.y.as_f64(), query.z.as_f64());
+        let r = radius.as_f64();
+        let wide = S::of_f64(r * (1.0 + NEARBY_SLACK));
+        if !(self.inner.is_complete()
+            && q.iter().all(|c| c.is_finite())
+            && r.is_finite()
+            && r >= 0.0
+            && wide.as_f64().is_finite())
+        {
+            self.inner.radius(query, radius, out);
+            return;
+        }
+        let slot = rayon::current_thread_index()
+            .unwrap_or(usize::MAX)
+            .min(self.memos.len() - 1);
+        let mut memo = self.memos[slot]
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if (q - memo.centre).norm() + r > memo.radius * (1.0 - 1e-3) {
+            let memo = &mut *memo;
+            self.inner.radius(query, wide, &mut memo.list);
+            memo.centre = q;
+            memo.radius = wide.as_f64();
+        }
+        out.clear();
+        let r2 = radius * radius;
+        out.extend(memo.list.iter().filter_map(|nb| {
+            let dist2 = (self.points[nb.index] - query).norm_squared();
+            (dist2 <= r2).then_some(Neighbour {
+                index: nb.index,
+                dist2,
+            })
+        }));
+        // The list is in the order of distance from the memo's centre, a small move away:
+        // nearly the order from the query, which an insertion sort restores in about one
+        // pass. The keys are distinct (by index), so any sort gives this order.
+        let key = |n: &Neighbour<S>| (n.dist2.as_f64().to_bits(), n.index);
+        for i in 1..out.len() {
+            let mut j = i;
+            while j > 0 && key(&out[j - 1]) > key(&out[j]) {
+                out.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        debug_assert!(out.windows(2).all(|w| key(&w[0]) < key(&w[1])));
+    }
+
+    fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>) {
+        self.inner.knn(query, k, out);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -211,5 +332,48 @@ mod tests {
             }
         }
         assert_eq!(cache.row(17), cache.row(400));
+    }
+
+    #[test]
+    fn nearby_queries_answer_as_the_index_does() {
+        // A jittered grid with duplicates: distances tie and differ in the last bits.
+        let mut points: Vec<Point3<f64>> = (0..900)
+            .map(|i| {
+                let (x, y) = ((i % 30) as f64 * 0.1, (i / 30) as f64 * 0.1);
+                Point3::new(x + 1e-3 * (i as f64 * 0.7).sin(), y, 0.05 * (x * y).sin())
+            })
+            .collect();
+        points.push(points[17]);
+        points.push(points[400]);
+        let index = KdTreeIndex::new(&points);
+        let view = NearbyQueries::new(&index, &points);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for i in 0..300 {
+            // Runs of queries creeping from one start, at two radii, as a settling point's.
+            let start = points[(i * 7) % points.len()] + nalgebra::Vector3::new(0.01, -0.02, 0.03);
+            for step in 0..6 {
+                let q = start + nalgebra::Vector3::new(1.0, 0.5, -0.3) * (1e-3 * step as f64);
+                for r in [0.3, 0.31, 0.45] {
+                    index.radius(&q, r, &mut a);
+                    view.radius(&q, r, &mut b);
+                    assert_eq!(a, b, "{q:?} {r}");
+                }
+            }
+        }
+        view.knn(&points[3], 5, &mut b);
+        index.knn(&points[3], 5, &mut a);
+        assert_eq!(a, b);
+        // In parallel, from the pool's workers.
+        let all: Vec<Vec<Neighbour<f64>>> = (0..points.len())
+            .into_par_iter()
+            .map_init(Vec::new, |out, i| {
+                view.radius(&points[i], 0.25, out);
+                out.clone()
+            })
+            .collect();
+        for (i, got) in all.iter().enumerate() {
+            index.radius(&points[i], 0.25, &mut a);
+            assert_eq!(&a, got);
+        }
     }
 }

@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::circle::{EmptyCircle, Planar, RefineLimits};
+use super::live::NearbyQueries;
 use super::{Mls, ResampleError, check_finite, of_f64, to_f64};
 use crate::basis::Polynomial;
 use crate::domain::ReferenceDomain;
@@ -228,6 +229,11 @@ where
     }
     let index = KdTreeIndex::new(points);
     let surface = mls.surface(points, &index)?;
+    // The same surface for the settling projections, gathering through a view that answers
+    // each settling point's nearly repeated queries from one wider search: the same
+    // neighbours, to the bit.
+    let nearby = NearbyQueries::new(&index, points);
+    let settling = mls.surface(points, &nearby)?;
     let tolerance = options.tolerance * mls.weight.h().as_f64();
     let n = points.len();
     let mut set = Set {
@@ -379,14 +385,15 @@ where
                     // plane, where the lifted one does not settle within its circle; a later
                     // centre, which only adds to the refinement, is dropped once its iterates
                     // stop shrinking.
-                    let lifted = settle(&surface, of_f64(l), tolerance, own.is_some(), scratch);
+                    let lifted = settle(&settling, of_f64(l), tolerance, own.is_some(), scratch);
                     match own {
                         Some(e)
                             if lifted.as_ref().is_none_or(|p| {
                                 (to_f64(&p.point) - e.centre).norm() >= e.radius
                             }) =>
                         {
-                            settle(&surface, of_f64(&e.centre), tolerance, true, scratch).or(lifted)
+                            settle(&settling, of_f64(&e.centre), tolerance, true, scratch)
+                                .or(lifted)
                         }
                         _ => lifted,
                     }
@@ -466,14 +473,23 @@ where
         }
         // The sweep: judge again every point whose k nearest may have changed: a point of
         // the round lies within the reach of its last judgement.
-        let all = KdTreeIndex::new(&out);
-        let stale = stale_points(&set, &out, round_start, &all);
-        let again: Vec<Option<(Option<EmptyCircle>, f64)>> = (0..out.len())
-            .into_par_iter()
-            .map_init(Work::default, |w, c| {
-                stale[c].then(|| set.circle(&all, c, k, w))
-            })
-            .collect();
+        // The dynamic index holds the same points and answers as a tree built over them
+        // would (the shared order); a tree's queries are faster, which pays for building
+        // one only where many points are judged again.
+        let stale = stale_points(&set, &out, round_start, &dynamic);
+        let judge = |index: &dyn SpatialIndex<S>| -> Vec<Option<(Option<EmptyCircle>, f64)>> {
+            (0..out.len())
+                .into_par_iter()
+                .map_init(Work::default, |w, c| {
+                    stale[c].then(|| set.circle(index, c, k, w))
+                })
+                .collect()
+        };
+        let again = if 8 * stale.iter().filter(|s| **s).count() > out.len() {
+            judge(&KdTreeIndex::new(&out))
+        } else {
+            judge(&dynamic)
+        };
         for (c, j) in again.into_iter().enumerate() {
             let Some((circle, reach)) = j else {
                 continue;
@@ -531,7 +547,7 @@ fn stale_points<S: Real>(
     set: &Set,
     out: &[Point3<S>],
     round_start: usize,
-    all: &KdTreeIndex<S>,
+    all: &DynamicIndex<S>,
 ) -> Vec<bool> {
     // The reach of a point's last judgement, where a new point within it makes it stale.
     let reach = |c: usize| match set.judged[c] {
