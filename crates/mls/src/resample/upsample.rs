@@ -39,6 +39,11 @@ pub struct UpsampleOptions {
 }
 
 /// Default [`UpsampleOptions::tolerance`]: 10⁻⁶·h.
+///
+/// Not larger: at 10⁻⁵·h (about 1.8·10⁻⁷ of the diagonal on the benchmark's sparse bunny,
+/// 10% fewer projections there) a point can be accepted after one small move where the
+/// operator jumps: on the wavy torus of the tests, a later projection moved one such point
+/// by 1.2·10⁻⁴ (at 10⁻⁶·h every point there moves by less than 10⁻⁶ of the diagonal).
 pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-6;
 
 /// Picks handled together: their circles, refinements and projections are computed in
