@@ -47,6 +47,9 @@ fn main() {
     let weight = Gaussian::from_radius(default_radius(&sparse, &index).unwrap()).unwrap();
     let mls = Mls::new(weight, PcaPlane, Degree::new(2).unwrap());
     let mut options = UpsampleOptions::new(spacing);
+    if let Some(seed) = std::env::var("SEED").ok().and_then(|t| t.parse().ok()) {
+        options.seed = seed;
+    }
     if let Some(t) = std::env::var("TOL").ok().and_then(|t| t.parse().ok()) {
         options.tolerance = t;
     }

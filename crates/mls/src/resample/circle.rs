@@ -1,6 +1,8 @@
-//! The largest empty circle of a local Voronoi diagram (section 2.4.2), through spade's
-//! Delaunay triangulation: the circumcentres of its triangles are the Voronoi vertices, and
-//! their circumcircles are empty.
+//! The largest empty circle of a local Voronoi diagram (section 2.4.2), through a Delaunay
+//! triangulation: the circumcentres of its triangles are the Voronoi vertices, and their
+//! circumcircles are empty. The circle of a point is found with a [`SmallDelaunay`] (the hot
+//! path of up-sampling builds one per point); a refinement, which inserts centres one by one
+//! into a larger neighbourhood, uses spade's triangulation.
 
 use nalgebra::{Point3, Vector3};
 use std::collections::BinaryHeap;
@@ -8,6 +10,7 @@ use std::collections::BinaryHeap;
 use spade::handles::{FixedFaceHandle, FixedVertexHandle, InnerTag};
 use spade::{DelaunayTriangulation, Point2, PositionInTriangulation, Triangulation};
 
+use super::delaunay::SmallDelaunay;
 use crate::frame::tangents;
 
 /// Coordinates this close to zero (in units of the reach) are snapped to zero: spade
@@ -42,13 +45,15 @@ pub fn largest_empty_circle(
     Planar::default().largest_empty_circle(origin, normal, neighbours, reach)
 }
 
-/// A Delaunay triangulation on a local plane, kept between calls so that its buffers are
+/// Delaunay triangulations on a local plane, kept between calls so that their buffers are
 /// reused (one per thread): the hot path of up-sampling builds one per point.
 #[derive(Default)]
 pub(crate) struct Planar {
     tri: DelaunayTriangulation<Point2<f64>>,
-    /// Circumcircles of the inner faces, as (r², centre, a vertex of the face).
-    faces: Vec<(f64, Point2<f64>, FixedVertexHandle)>,
+    /// The small triangulation of [`Planar::largest_empty_circle`].
+    small: SmallDelaunay,
+    /// Circumcircles of its triangles, as (r², centre).
+    faces: Vec<(f64, Point2<f64>)>,
     /// The faces around a vertex just inserted by [`Planar::refine`].
     around: Vec<FixedFaceHandle<InnerTag>>,
 }
@@ -117,16 +122,10 @@ impl Planar {
         true
     }
 
-    /// Whether `c` lies in the convex hull of the triangulation, walking from `hint`.
-    fn in_hull(&self, c: Point2<f64>, hint: FixedVertexHandle) -> bool {
-        !matches!(
-            self.tri.locate_with_hint(c, hint),
-            PositionInTriangulation::OutsideOfConvexHull(_)
-                | PositionInTriangulation::NoTriangulation
-        )
-    }
-
-    /// [`largest_empty_circle`], reusing this triangulation's buffers: the same circle.
+    /// [`largest_empty_circle`], reusing the buffers: the same circle.
+    ///
+    /// The triangulation is a [`SmallDelaunay`]: exact predicates, like spade's, the same
+    /// triangles, and the circumcircles computed as it builds them.
     pub(crate) fn largest_empty_circle(
         &mut self,
         origin: &Point3<f64>,
@@ -138,20 +137,22 @@ impl Planar {
             return None;
         }
         let plane = LocalPlane::new(origin, normal, reach);
-        if !self.triangulate(&plane, neighbours) {
+        let small = &mut self.small;
+        if !small.build(neighbours.iter().map(|p| {
+            let q = plane.to_plane(p);
+            [q.x, q.y]
+        })) {
             return None;
         }
         self.faces.clear();
-        for face in self.tri.inner_faces() {
-            let (c, r2) = face.circumcircle();
+        for (c, r2) in small.circles() {
             let r = r2.sqrt();
-            if r.is_finite() && (c.x * c.x + c.y * c.y).sqrt() + r <= 1.0 {
-                self.faces.push((r2, c, face.vertices()[0].fix()));
+            if r.is_finite() && (c[0] * c[0] + c[1] * c[1]).sqrt() + r <= 1.0 {
+                self.faces.push((r2, Point2::new(c[0], c[1])));
             }
         }
         // Largest first (ties by position, for determinism): the first in the hull wins.
-        let order = |a: &(f64, Point2<f64>, FixedVertexHandle),
-                     b: &(f64, Point2<f64>, FixedVertexHandle)| {
+        let order = |a: &(f64, Point2<f64>), b: &(f64, Point2<f64>)| {
             a.0.total_cmp(&b.0)
                 .then(b.1.x.total_cmp(&a.1.x))
                 .then(b.1.y.total_cmp(&a.1.y))
@@ -162,8 +163,8 @@ impl Planar {
                 .iter()
                 .enumerate()
                 .max_by(|a, b| order(a.1, b.1))?;
-            if self.in_hull(f.1, f.2) {
-                break (f.0, f.1);
+            if small.in_hull([f.1.x, f.1.y]) {
+                break *f;
             }
             self.faces.swap_remove(i);
         };

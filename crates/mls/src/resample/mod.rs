@@ -36,6 +36,7 @@
 
 mod circle;
 mod cover;
+mod delaunay;
 mod distance;
 mod downsample;
 mod live;
