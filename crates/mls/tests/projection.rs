@@ -11,7 +11,7 @@ use pss_core::prelude::{BruteForce, KdTreeIndex};
 use pss_core::{Point3, Real, SpatialIndex, Vector3};
 use pss_mls::{
     CompactCubic, Degree, Epsilon, FixedPlane, Gaussian, Interpolating, MlsError, MlsSurface,
-    PcaPlane, ReferenceDomain, ThesisSolver, Weight, default_radius,
+    PcaPlane, Projection, ReferenceDomain, ThesisSolver, Weight, default_radius,
 };
 
 /// The unit sphere sampled by 3000 points (spacing ≈ 0.065) and the default radius.
@@ -368,6 +368,44 @@ fn one_thread_and_many_give_the_same_bits() {
         );
         assert_eq!(a.normal.map(f64::to_bits), b.normal.map(f64::to_bits));
         assert_eq!(a.diagnostics, b.diagnostics);
+    }
+}
+
+/// For the direct domains, one point's projection gives the batch's bits: the per-point
+/// gather sorts its neighbours into the order in which the batch's grid finds them, by
+/// packed keys, or by a full sort where a neighbourhood is too large to pack (over 4096
+/// points here, with the wide radius).
+#[test]
+fn one_point_gives_the_batch_bits_for_the_direct_domains() {
+    let pts: Vec<Point3<f64>> = (0..6400)
+        .map(|i| {
+            let (x, y) = ((i % 80) as f64 * 0.01, (i / 80) as f64 * 0.01);
+            Point3::new(x, y, 0.1 * (3.0 * x).sin() * (2.0 * y).cos())
+        })
+        .collect();
+    let index = KdTreeIndex::new(&pts);
+    let queries: Vec<Point3<f64>> = pts.iter().step_by(97).copied().collect();
+    for radius in [default_radius(&pts, &index).unwrap(), 0.5] {
+        let w = Gaussian::from_radius(radius).unwrap();
+        type Results = Vec<Result<Projection<f64>, MlsError>>;
+        let check = |domain: &str, one: Results, batch: Results| {
+            for (k, (a, b)) in one.iter().zip(&batch).enumerate() {
+                let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
+                assert_eq!(
+                    a.point.coords.map(f64::to_bits),
+                    b.point.coords.map(f64::to_bits),
+                    "{domain}, radius {radius}, query {k}"
+                );
+                assert_eq!(a.normal.map(f64::to_bits), b.normal.map(f64::to_bits));
+            }
+        };
+        let degree = Degree::new(2).unwrap();
+        let s = MlsSurface::new(&pts, &index, w, FixedPlane, degree).unwrap();
+        let one = queries.iter().map(|q| s.project(q)).collect();
+        check("fixed", one, s.project_all(&queries, None).unwrap());
+        let s = MlsSurface::new(&pts, &index, w, PcaPlane, degree).unwrap();
+        let one = queries.iter().map(|q| s.project(q)).collect();
+        check("pca", one, s.project_all(&queries, None).unwrap());
     }
 }
 
