@@ -242,8 +242,12 @@ struct LocalModel {
 /// [`crate::hierarchy::Octree`] ([`MlsSurface::with_source`]). They are summed in the
 /// source's (distance, index) order, or, for a domain that sums over every neighbour
 /// ([`ReferenceDomain::needs_distance_order`] false: the direct ones), in the
-/// [`CellOrder`] of a grid of cells of the gather radius, whichever way they were
-/// gathered; so results are deterministic and independent of the thread count.
+/// [`CellOrder`] of a grid of cells of the gather radius where the batch's grid gathers
+/// them (and the octree's gather is sorted into it, so that θ = 0 gives the batch's
+/// bits); a single query's exact gather keeps the index's order. So results are
+/// deterministic and independent of the thread count; for the direct domains a single
+/// query and the batch sum the same terms in two orders, and agree to rounding (a few
+/// units of 10⁻¹⁶ relative), not to the bit.
 pub struct MlsSurface<'a, S: Real, I: SpatialIndex<S> + ?Sized, W: Weight<S>, D: ReferenceDomain<S>>
 {
     points: &'a [Point3<S>],
@@ -410,9 +414,9 @@ where
     /// middle cell (the thesis's grid, section 2.2.4), where a tree query per point costs a
     /// descent each. The cursor returns the index's own neighbours, in its order to the bit
     /// or, for a domain that does not need that order, in the grid's [`CellOrder`] (the
-    /// order it holds them in, with no sort), which the per-query path sorts its neighbours
-    /// into; so the results are those of the per-query path, whatever the order or thread
-    /// count;
+    /// order it holds them in, with no sort); so the results are those of the per-query
+    /// path (to the bit, or for the direct domains to rounding), whatever the order or
+    /// thread count;
     /// the results are computed in cell order and moved back into query order in place.
     /// Another source, or a grid that cannot be built (a radius far too small for the
     /// points' extent), takes the queries one by one through the source.
@@ -582,8 +586,11 @@ where
         // that is within the radius of q in f64 (at the full reach, Self::gather_radius).
         let gather = (radius + reach * h) * (1.0 + 1e-5);
         let covered = if partial { reach * h } else { f64::INFINITY };
-        // A domain that sums over every neighbour takes them in the grid's cell order, which
-        // the cursor gives without a sort (ReferenceDomain::needs_distance_order).
+        // A domain that sums over every neighbour takes them in the grid's cell order where
+        // the cursor gives it without a sort, and from the octree sorted into it
+        // (ReferenceDomain::needs_distance_order); one exact query keeps the index's order:
+        // a sort there would cost the per-point users (the resamplers) 15–25% for bits
+        // that only the batch's rounding would match.
         let cell_order = !self.domain.needs_distance_order();
         let Scratch {
             gathered,
@@ -626,9 +633,6 @@ where
                     }
                     None => {
                         Exact(self.index).gather(self.points, r, gather, gathered);
-                        if cell_order {
-                            self.sort_into_cell_order(gathered, spare, order, cells, packed);
-                        }
                     }
                 }
                 if self.domain.reach() > 0.0 {
@@ -746,12 +750,13 @@ where
         Ok((fit, neighbours))
     }
 
-    /// Reorders the terms of `gathered` into the [`CellOrder`] of the batch's grid (cells of
-    /// the gather radius, [`Self::batch`]), through `spare` and the buffers `order`, `keyed` and `packed`: the
-    /// order in which its cursor finds them, so that a domain that does not need the
-    /// distance order sums the same terms in the same order from any gather. A cluster of
-    /// a [`NeighbourSource`] is keyed by the point whose index it carries. Where no grid of
-    /// that size exists the terms stay as they are: no gather then uses one.
+    /// Reorders the terms of a [`NeighbourSource`]'s gather into the [`CellOrder`] of the
+    /// batch's grid (cells of the gather radius, [`Self::batch`]), through `spare` and the
+    /// buffers `order`, `keyed` and `packed`: the order in which its cursor finds them, so
+    /// that a domain that does not need the distance order sums the same terms in the same
+    /// order as the batch (the octree at θ = 0 gives its bits). A cluster is keyed by the
+    /// point whose index it carries. Where no grid of that size exists the terms stay as
+    /// they are: no gather then uses one.
     fn sort_into_cell_order(
         &self,
         gathered: &mut Gathered<S>,

@@ -371,12 +371,13 @@ fn one_thread_and_many_give_the_same_bits() {
     }
 }
 
-/// For the direct domains, one point's projection gives the batch's bits: the per-point
-/// gather sorts its neighbours into the order in which the batch's grid finds them, by
-/// packed keys, or by a full sort where a neighbourhood is too large to pack (over 4096
-/// points here, with the wide radius).
+/// For the direct domains one point's projection sums its neighbours in the index's order
+/// and the batch in its grid's: the two agree to rounding. Bound: 1e-14·h in position and
+/// 1e-12 in the normal (the sums of about 50 and of over 4096 terms, the wide radius,
+/// differ by a few ulps; the eigenvector and the fit amplify that by their conditioning,
+/// small here).
 #[test]
-fn one_point_gives_the_batch_bits_for_the_direct_domains() {
+fn one_point_agrees_with_the_batch_for_the_direct_domains() {
     let pts: Vec<Point3<f64>> = (0..6400)
         .map(|i| {
             let (x, y) = ((i % 80) as f64 * 0.01, (i / 80) as f64 * 0.01);
@@ -387,16 +388,16 @@ fn one_point_gives_the_batch_bits_for_the_direct_domains() {
     let queries: Vec<Point3<f64>> = pts.iter().step_by(97).copied().collect();
     for radius in [default_radius(&pts, &index).unwrap(), 0.5] {
         let w = Gaussian::from_radius(radius).unwrap();
+        let h = w.h();
         type Results = Vec<Result<Projection<f64>, MlsError>>;
         let check = |domain: &str, one: Results, batch: Results| {
             for (k, (a, b)) in one.iter().zip(&batch).enumerate() {
                 let (a, b) = (a.as_ref().unwrap(), b.as_ref().unwrap());
-                assert_eq!(
-                    a.point.coords.map(f64::to_bits),
-                    b.point.coords.map(f64::to_bits),
-                    "{domain}, radius {radius}, query {k}"
+                let (dp, dn) = ((a.point - b.point).norm(), (a.normal - b.normal).norm());
+                assert!(
+                    dp <= 1e-14 * h && dn <= 1e-12,
+                    "{domain}, radius {radius}, query {k}: {dp:e}, {dn:e}"
                 );
-                assert_eq!(a.normal.map(f64::to_bits), b.normal.map(f64::to_bits));
             }
         };
         let degree = Degree::new(2).unwrap();

@@ -32,9 +32,9 @@ pub const DEGENERACY_GAP: f64 = 1e-10;
 pub struct Neighbourhood<'a> {
     /// The query, for error messages.
     pub at: QueryPoint,
-    /// Offsets p_i − r of every gathered neighbour, sorted by (distance, index), or in the
-    /// grid's cell order for a domain that does not need that
-    /// ([`ReferenceDomain::needs_distance_order`]).
+    /// Offsets p_i − r of every gathered neighbour, sorted by (distance, index), or, for a
+    /// domain that does not need that ([`ReferenceDomain::needs_distance_order`]), in
+    /// some deterministic order (the batch's grid's cell order, or the index's).
     pub offsets: &'a [Vector3<f64>],
     /// The index to pass to the weight for each offset: the data point's index for the
     /// exact gather; the term's number for another [`crate::hierarchy::NeighbourSource`],
@@ -147,10 +147,10 @@ pub trait ReferenceDomain<S: Real>: Send + Sync {
 
     /// Whether the domain needs [`Neighbourhood::offsets`] sorted by (distance, index), as
     /// [`Neighbourhood::reachable`] does (the default, true). A domain that sums over every
-    /// neighbour answers false: the surface then hands the neighbours over in the grid's
-    /// [`pss_core::spatial::CellOrder`], which its batch gather gives without a sort, and
-    /// sorts the neighbours of any other gather into that order, so that the bits are the
-    /// same whichever way they were gathered.
+    /// neighbour answers false: the surface then hands the neighbours of its batch gather
+    /// over in the grid's [`pss_core::spatial::CellOrder`], which that gather gives
+    /// without a sort (and sorts an octree's gather into it); a single query's exact
+    /// gather keeps the index's order, so the two agree to rounding.
     fn needs_distance_order(&self) -> bool {
         true
     }
