@@ -45,11 +45,6 @@ pub fn exp_neg_in_place<S: Real>(values: &mut [S]) {
 /// caller's loop over its neighbours vectorises.
 #[inline(always)]
 pub fn exp_neg(x: f64) -> f64 {
-    const LOG2E: f64 = std::f64::consts::LOG2_E;
-    // ln 2 = LN2_HI + LN2_LO, LN2_HI with its low 21 bits zero (fdlibm's split, by bits).
-    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
-    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
-    const SHIFTER: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
     // 1 / i! for i = 13 down to 2.
     const INV_FACT: [f64; 12] = [
         1.0 / 6_227_020_800.0,
@@ -65,8 +60,28 @@ pub fn exp_neg(x: f64) -> f64 {
         1.0 / 6.0,
         0.5,
     ];
-    // NaN and values past the cut-off are handled by the selects at the end; the arithmetic
-    // runs on a value in range so that every lane stays finite.
+    let (r, t) = reduce(x);
+    let mut p = INV_FACT[0];
+    for c in &INV_FACT[1..] {
+        p = p * r + c;
+    }
+    p = (p * r + 1.0) * r + 1.0;
+    scale_back(x, p, t)
+}
+
+/// 1.5 · 2⁵²: added to x·log₂e, it rounds k = round(x·log₂e) into the significand's low bits.
+const SHIFTER: f64 = 6_755_399_441_055_744.0;
+
+/// The Cody–Waite reduction of both exps: r = k·ln 2 − x with k = round(x·log₂e), |r| ≤ ln 2 / 2,
+/// in two steps of ln 2 = LN2_HI + LN2_LO (LN2_HI with its low 21 bits zero, fdlibm's split,
+/// by bits), and t = x·log₂e + [`SHIFTER`], which carries k. NaN and values past the cut-off
+/// are handled by [`scale_back`]; the arithmetic runs on a value in range so that every
+/// lane stays finite.
+#[inline(always)]
+fn reduce(x: f64) -> (f64, f64) {
+    const LOG2E: f64 = std::f64::consts::LOG2_E;
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
     let clamped = if x < EXP_NEG_CUTOFF {
         x
     } else {
@@ -74,12 +89,13 @@ pub fn exp_neg(x: f64) -> f64 {
     };
     let t = clamped * LOG2E + SHIFTER;
     let k = t - SHIFTER;
-    let r = (k * LN2_HI - clamped) + k * LN2_LO;
-    let mut p = INV_FACT[0];
-    for c in &INV_FACT[1..] {
-        p = p * r + c;
-    }
-    p = (p * r + 1.0) * r + 1.0;
+    ((k * LN2_HI - clamped) + k * LN2_LO, t)
+}
+
+/// exp(−x) = exp(r)·2⁻ᵏ from p = exp(r) and [`reduce`]'s t, built from the exponent bits;
+/// zero past the cut-off, NaN for NaN.
+#[inline(always)]
+fn scale_back(x: f64, p: f64, t: f64) -> f64 {
     // k as an integer: the low bits of t's significand (t = 1.5·2⁵² + k exactly).
     let k_int = t.to_bits().wrapping_sub(SHIFTER.to_bits()) as i64;
     let scale = f64::from_bits(((1023 - k_int) as u64) << 52);
@@ -102,10 +118,6 @@ pub fn exp_neg(x: f64) -> f64 {
 /// dense sweep); not the same bits as [`exp_neg`].
 #[inline(always)]
 pub fn exp_neg_estrin(x: f64) -> f64 {
-    const LOG2E: f64 = std::f64::consts::LOG2_E;
-    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
-    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
-    const SHIFTER: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
     // 1 / i! for i = 2 to 13.
     const C: [f64; 12] = [
         0.5,
@@ -121,14 +133,7 @@ pub fn exp_neg_estrin(x: f64) -> f64 {
         1.0 / 479_001_600.0,
         1.0 / 6_227_020_800.0,
     ];
-    let clamped = if x < EXP_NEG_CUTOFF {
-        x
-    } else {
-        EXP_NEG_CUTOFF
-    };
-    let t = clamped * LOG2E + SHIFTER;
-    let k = t - SHIFTER;
-    let r = (k * LN2_HI - clamped) + k * LN2_LO;
+    let (r, t) = reduce(x);
     let r2 = r * r;
     let r4 = r2 * r2;
     let a = |i: usize| C[i] + C[i + 1] * r;
@@ -136,17 +141,7 @@ pub fn exp_neg_estrin(x: f64) -> f64 {
     let b1 = a(4) + r2 * a(6);
     let b2 = a(8) + r2 * a(10);
     let q = b0 + r4 * (b1 + r4 * b2);
-    let p = 1.0 + (r + r2 * q);
-    let k_int = t.to_bits().wrapping_sub(SHIFTER.to_bits()) as i64;
-    let scale = f64::from_bits(((1023 - k_int) as u64) << 52);
-    let y = p * scale;
-    if x <= EXP_NEG_CUTOFF {
-        y
-    } else if x > EXP_NEG_CUTOFF {
-        0.0
-    } else {
-        x
-    }
+    scale_back(x, 1.0 + (r + r2 * q), t)
 }
 
 #[cfg(test)]
