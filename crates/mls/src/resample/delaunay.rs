@@ -417,17 +417,22 @@ mod tests {
             .map(|(t, _)| (d.points[t.v[0] as usize], d.points[t.v[1] as usize]))
     }
 
-    /// A deterministic scatter in the unit disc.
-    fn scatter(n: usize, seed: u64) -> Vec<[f64; 2]> {
+    /// A deterministic generator of uniform values in [0, 1) (xorshift, seeded).
+    pub(super) fn uniform(seed: u64) -> impl FnMut() -> f64 {
         let mut s = seed
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        let mut next = || {
+        move || {
             s ^= s << 13;
             s ^= s >> 7;
             s ^= s << 17;
             (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    /// A deterministic scatter in the unit disc.
+    fn scatter(n: usize, seed: u64) -> Vec<[f64; 2]> {
+        let mut next = uniform(seed);
         (0..n)
             .map(|_| {
                 let (r, a) = (next().sqrt() * 0.9, next() * std::f64::consts::TAU);
@@ -538,15 +543,7 @@ mod against_spade {
     #[test]
     fn same_qualifying_circles_as_spade() {
         for seed in 0..200u64 {
-            let mut s = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let mut next = || {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                (s >> 11) as f64 / (1u64 << 53) as f64
-            };
+            let mut next = tests::uniform(seed);
             // Scattered points, and (odd seeds) a grid jittered by 10⁻¹³, nearly co-circular
             // by fours, where the exact predicates decide every diagonal.
             let mut pts: Vec<[f64; 2]> = if seed % 2 == 0 {
