@@ -14,15 +14,6 @@ use crate::frame::Frame;
 use crate::hierarchy::{Exact, Gathered, NeighbourSource};
 use crate::weight::Weight;
 
-/// Cells an axis that one point's neighbours can span in the grid of
-/// [`MlsSurface::sort_into_cell_order`] (three, and one to spare), and the bits of a term's
-/// index and of its number in that function's packed keys: 6 + 46 + 12 = 64.
-const AXIS_BUCKETS: usize = 4;
-/// See [`AXIS_BUCKETS`].
-const INDEX_BITS: u32 = 46;
-/// See [`AXIS_BUCKETS`].
-const TERM_BITS: u32 = 12;
-
 /// The default neglect radius is this many mean spacings: 3.6 (see [`default_radius`]).
 pub const DEFAULT_RADIUS_FACTOR: f64 = 3.6;
 
@@ -140,12 +131,10 @@ pub struct Projection<S: Real> {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch<S: Real> {
     gathered: Gathered<S>,
-    /// The terms of `gathered` reordered by [`MlsSurface::sort_into_cell_order`], and their keys.
+    /// The terms of `gathered` reordered by [`MlsSurface::sort_into_cell_order`], and their
+    /// (cell-order key, term number).
     spare: Gathered<S>,
-    order: Vec<usize>,
-    /// The cell of each gathered term, and its packed key, for that order.
-    cells: Vec<[i64; 3]>,
-    packed: Vec<u64>,
+    order: Vec<(([i64; 3], usize), usize)>,
     /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`] for a source other
     /// than the exact one.
     terms: Vec<usize>,
@@ -596,8 +585,6 @@ where
             gathered,
             spare,
             order,
-            cells,
-            packed,
             terms,
             memo,
             dist2,
@@ -631,9 +618,7 @@ where
                             found.indices(),
                         );
                     }
-                    None => {
-                        Exact(self.index).gather(self.points, r, gather, gathered);
-                    }
+                    None => Exact(self.index).gather(self.points, r, gather, gathered),
                 }
                 if self.domain.reach() > 0.0 {
                     // Single points only: the weight as it is, indexed by data point.
@@ -710,7 +695,7 @@ where
             Some(source) => {
                 source.gather(self.points, r, gather, gathered);
                 if cell_order {
-                    self.sort_into_cell_order(gathered, spare, order, cells, packed);
+                    self.sort_into_cell_order(gathered, spare, order);
                 }
                 let count = gathered.len();
                 if terms.len() < count {
@@ -752,60 +737,33 @@ where
 
     /// Reorders the terms of a [`NeighbourSource`]'s gather into the [`CellOrder`] of the
     /// batch's grid (cells of the gather radius, [`Self::batch`]), through `spare` and the
-    /// buffers `order`, `keyed` and `packed`: the order in which its cursor finds them, so
-    /// that a domain that does not need the distance order sums the same terms in the same
-    /// order as the batch (the octree at θ = 0 gives its bits). A cluster is keyed by the
-    /// point whose index it carries. Where no grid of that size exists the terms stay as
-    /// they are: no gather then uses one.
+    /// key buffer `order`: the order in which its cursor finds them, so that a domain that
+    /// does not need the distance order sums the same terms in the same order as the batch
+    /// (the octree at θ = 0 gives its bits). A cluster is keyed by the point whose index it
+    /// carries. Where no grid of that size exists the terms stay as they are: no gather then
+    /// uses one.
     fn sort_into_cell_order(
         &self,
         gathered: &mut Gathered<S>,
         spare: &mut Gathered<S>,
-        order: &mut Vec<usize>,
-        keyed: &mut Vec<[i64; 3]>,
-        packed: &mut Vec<u64>,
+        order: &mut Vec<(([i64; 3], usize), usize)>,
     ) {
         let Ok(cells) = CellOrder::new(S::of_f64(self.gather_radius())) else {
             return;
         };
-        // Each term's cell; the neighbours of one point span at most three cells an axis
-        // (cells of the gather radius), so relative to the lowest cell on each axis a cell
-        // is one of 4³ buckets, numbered in the cells' (x, y, z) order. One integer a term,
-        // (bucket, index, term number) in 6 + 46 + 12 bits, then sorts in the (cell, index)
-        // order with plain integer compares. Any other span or size takes a full sort.
-        let indices = gathered.indices();
-        keyed.clear();
-        keyed.extend(indices.iter().map(|&i| cells.key(&self.points[i], i).0));
-        let low = keyed.iter().fold([i64::MAX; 3], |m, c| {
-            [m[0].min(c[0]), m[1].min(c[1]), m[2].min(c[2])]
-        });
-        let span = AXIS_BUCKETS as i64;
-        let packs = indices.len() <= 1 << TERM_BITS
-            && indices.iter().all(|&i| (i as u64) < 1 << INDEX_BITS)
-            && keyed.iter().all(|c| (0..3).all(|a| c[a] - low[a] < span));
         order.clear();
-        if packs {
-            packed.clear();
-            packed.extend(keyed.iter().zip(indices).enumerate().map(|(k, (c, &i))| {
-                let bucket = ((c[0] - low[0]) * span + (c[1] - low[1])) * span + (c[2] - low[2]);
-                ((bucket as u64) << (INDEX_BITS + TERM_BITS)) | ((i as u64) << TERM_BITS) | k as u64
-            }));
-            packed.sort_unstable();
-            let term = (1u64 << TERM_BITS) - 1;
-            order.extend(packed.iter().map(|&key| (key & term) as usize));
-        } else {
-            let mut full: Vec<(([i64; 3], usize), usize)> = keyed
+        order.extend(
+            gathered
+                .indices()
                 .iter()
-                .zip(indices)
                 .enumerate()
-                .map(|(k, (&c, &i))| ((c, i), k))
-                .collect();
-            full.sort_unstable();
-            order.extend(full.iter().map(|&(_, k)| k));
-        }
-        let (offsets, counts) = (gathered.offsets(), gathered.counts());
+                .map(|(k, &i)| (cells.key(&self.points[i], i), k)),
+        );
+        order.sort_unstable();
         spare.clear();
-        for &k in order.iter() {
+        let (offsets, indices, counts) =
+            (gathered.offsets(), gathered.indices(), gathered.counts());
+        for &(_, k) in order.iter() {
             spare.push(offsets[k], indices[k], counts[k]);
         }
         std::mem::swap(gathered, spare);
@@ -854,7 +812,7 @@ where
             w,
         };
         samples.clear();
-        let fit = match batch {
+        let (fit, neighbours) = match batch {
             _ if plane.offset == V3::zeros() && at_r.len() == hood.offsets.len() => {
                 // q = r: the weights are those at r, and the fit reads the samples as they
                 // are computed.
@@ -899,7 +857,6 @@ where
                 self.fit_samples(samples, at)?
             }
         };
-        let (fit, neighbours) = fit;
         let m = LocalModel {
             plane,
             frame,
