@@ -253,16 +253,10 @@ pub(crate) fn plane_moments(
         if w > 0.0 {
             live += 1;
             sum += w;
-            let wd = [w * d.x, w * d.y, w * d.z];
+            let wd = add_outer_upper(&mut upper, w, d);
             for (f, v) in first.iter_mut().zip(wd) {
                 *f += v;
             }
-            upper[0] += wd[0] * d.x;
-            upper[1] += wd[1] * d.x;
-            upper[2] += wd[2] * d.x;
-            upper[3] += wd[1] * d.y;
-            upper[4] += wd[2] * d.y;
-            upper[5] += wd[2] * d.z;
         }
     }
     PlaneMoments {
@@ -271,6 +265,20 @@ pub(crate) fn plane_moments(
         first: first.into(),
         upper,
     }
+}
+
+/// Adds θ d dᵀ to the upper triangle `upper` (in the order of [`PlaneMoments::upper`]), each
+/// entry rounded as nalgebra's rank-one update rounds it, (θ d_j)·d_i; returns θ d.
+#[inline(always)]
+pub(crate) fn add_outer_upper(upper: &mut [f64; 6], w: f64, d: &Vector3<f64>) -> [f64; 3] {
+    let wd = [w * d.x, w * d.y, w * d.z];
+    upper[0] += wd[0] * d.x;
+    upper[1] += wd[1] * d.x;
+    upper[2] += wd[2] * d.x;
+    upper[3] += wd[1] * d.y;
+    upper[4] += wd[2] * d.y;
+    upper[5] += wd[2] * d.z;
+    wd
 }
 
 impl PlaneMoments {

@@ -4,8 +4,8 @@ use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
 use super::{
-    DEGENERACY_GAP, Neighbourhood, ReferenceDomain, ReferencePlane, orient, plane_moments,
-    upper_matrix,
+    DEGENERACY_GAP, Neighbourhood, ReferenceDomain, ReferencePlane, add_outer_upper, orient,
+    plane_moments, upper_matrix,
 };
 use crate::error::{MlsError, QueryPoint};
 use crate::weight::Weight;
@@ -57,19 +57,12 @@ fn plane(
     // The covariance about the centroid in a second pass, Σ θ_i (p_i − c)(p_i − c)ᵀ:
     // B_r − (Σ θ_i) c cᵀ from the first would cancel, and the down-sampler's error
     // bounds are sensitive to the last bits of the normal.
-    // Each entry rounded as nalgebra's rank-one update rounds it (see `plane_moments`).
+    // Each entry rounded as nalgebra's rank-one update rounds it (`add_outer_upper`).
     let mut b = [0.0f64; 6];
     for (k, o) in hood.offsets.iter().enumerate() {
         let w = weight(k, o);
         if w > 0.0 {
-            let d = o - centroid;
-            let wd = [w * d.x, w * d.y, w * d.z];
-            b[0] += wd[0] * d.x;
-            b[1] += wd[1] * d.x;
-            b[2] += wd[2] * d.x;
-            b[3] += wd[1] * d.y;
-            b[4] += wd[2] * d.y;
-            b[5] += wd[2] * d.z;
+            add_outer_upper(&mut b, w, &(o - centroid));
         }
     }
     let normal = orient(
