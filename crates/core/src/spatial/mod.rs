@@ -96,7 +96,13 @@ pub fn neighbour_order<S: Real>(a: &Neighbour<S>, b: &Neighbour<S>) -> std::cmp:
 /// numeric order, so (bits of the distance widened to `f64`, index) orders exactly as
 /// [`neighbour_order`], with cheaper comparisons.
 pub fn sort_neighbours<S: Real>(out: &mut [Neighbour<S>]) {
-    out.sort_unstable_by_key(|n| (n.dist2.as_f64().to_bits(), n.index));
+    out.sort_unstable_by_key(neighbour_key);
+}
+
+/// The integer key of [`sort_neighbours`]: (bits of the squared distance widened to `f64`,
+/// index), which orders as [`neighbour_order`] does.
+pub fn neighbour_key<S: Real>(n: &Neighbour<S>) -> (u64, usize) {
+    (n.dist2.as_f64().to_bits(), n.index)
 }
 
 /// Keeps the `k` first neighbours of `out` in the shared order, sorted: a selection, then a

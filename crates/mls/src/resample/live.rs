@@ -7,6 +7,7 @@
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use pss_core::spatial::neighbour_key;
 use pss_core::{Neighbour, Point3, Real, SpatialIndex};
 use rayon::prelude::*;
 
@@ -263,7 +264,7 @@ impl<S: Real, I: SpatialIndex<S> + ?Sized> SpatialIndex<S> for NearbyQueries<'_,
         // The list is in the order of distance from the memo's centre, a small move away:
         // nearly the order from the query, which an insertion sort restores in about one
         // pass. The keys are distinct (by index), so any sort gives this order.
-        let key = |n: &Neighbour<S>| (n.dist2.as_f64().to_bits(), n.index);
+        let key = neighbour_key::<S>;
         for i in 1..out.len() {
             let mut j = i;
             while j > 0 && key(&out[j - 1]) > key(&out[j]) {
