@@ -237,6 +237,16 @@ fn check<S: Real>(
                 radius
             );
         }
+        // The unordered answer: the same points, so the same once sorted.
+        kd.radius_unordered(&query, radius, &mut got);
+        pss_core::spatial::sort_neighbours(&mut got);
+        prop_assert_eq!(
+            bits(&got),
+            bits(&want),
+            "kdtree unordered {:?} r={:?}",
+            query,
+            radius
+        );
         brute.knn(&query, q.k, &mut want);
         if query.iter().all(|c| c.is_finite_value()) {
             prop_assert_eq!(want.len(), q.k.min(brute.len()));

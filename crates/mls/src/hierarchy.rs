@@ -130,6 +130,30 @@ impl<S: Real, I: SpatialIndex<S> + ?Sized> NeighbourSource<S> for Exact<'_, I> {
     /// the index's (squared distance, index) order.
     fn gather(&self, points: &[Point3<S>], r: &Point3<S>, radius: f64, out: &mut Gathered<S>) {
         self.0.radius(r, S::of_f64(radius), &mut out.neighbours);
+        Self::singles(points, r, out);
+    }
+}
+
+impl<I: ?Sized> Exact<'_, I> {
+    /// As [`NeighbourSource::gather`], in the index's unordered order
+    /// ([`SpatialIndex::radius_unordered`]): for a domain that sums over every neighbour,
+    /// where the order changes only the rounding.
+    pub(crate) fn gather_unordered<S: Real>(
+        &self,
+        points: &[Point3<S>],
+        r: &Point3<S>,
+        radius: f64,
+        out: &mut Gathered<S>,
+    ) where
+        I: SpatialIndex<S>,
+    {
+        self.0
+            .radius_unordered(r, S::of_f64(radius), &mut out.neighbours);
+        Self::singles(points, r, out);
+    }
+
+    /// The terms of the neighbours in `out.neighbours`, each alone, in their order.
+    fn singles<S: Real>(points: &[Point3<S>], r: &Point3<S>, out: &mut Gathered<S>) {
         out.clear();
         let r64 = to_f64(r);
         for k in 0..out.neighbours.len() {

@@ -233,10 +233,11 @@ struct LocalModel {
 /// ([`ReferenceDomain::needs_distance_order`] false: the direct ones), in the
 /// [`CellOrder`] of a grid of cells of the gather radius where the batch's grid gathers
 /// them (and the octree's gather is sorted into it, so that θ = 0 gives the batch's
-/// bits); a single query's exact gather keeps the index's order. So results are
-/// deterministic and independent of the thread count; for the direct domains a single
-/// query and the batch sum the same terms in two orders, and agree to rounding (a few
-/// units of 10⁻¹⁶ relative), not to the bit.
+/// bits); a single query's exact gather takes the index's unordered answer
+/// ([`SpatialIndex::radius_unordered`]: the kd-tree's visiting order, sorted for the other
+/// indexes). So results are deterministic and independent of the thread count; for the
+/// direct domains a single query and the batch sum the same terms in two orders, and agree
+/// to rounding (a few units of 10⁻¹⁶ relative), not to the bit.
 pub struct MlsSurface<'a, S: Real, I: SpatialIndex<S> + ?Sized, W: Weight<S>, D: ReferenceDomain<S>>
 {
     points: &'a [Point3<S>],
@@ -577,9 +578,9 @@ where
         let covered = if partial { reach * h } else { f64::INFINITY };
         // A domain that sums over every neighbour takes them in the grid's cell order where
         // the cursor gives it without a sort, and from the octree sorted into it
-        // (ReferenceDomain::needs_distance_order); one exact query keeps the index's order:
-        // a sort there would cost the per-point users (the resamplers) 15–25% for bits
-        // that only the batch's rounding would match.
+        // (ReferenceDomain::needs_distance_order); one exact query takes the index's
+        // unordered answer: a sort there would cost the per-point users (the resamplers)
+        // 15–25% for bits that only the batch's rounding would match.
         let cell_order = !self.domain.needs_distance_order();
         let Scratch {
             gathered,
@@ -617,6 +618,9 @@ where
                             found.positions().map(|p| to_f64(&p.coords) - r64),
                             found.indices(),
                         );
+                    }
+                    None if cell_order => {
+                        Exact(self.index).gather_unordered(self.points, r, gather, gathered)
                     }
                     None => Exact(self.index).gather(self.points, r, gather, gathered),
                 }

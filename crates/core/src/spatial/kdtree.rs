@@ -98,6 +98,13 @@ impl<S: Real> SpatialIndex<S> for KdTreeIndex<S> {
     }
 
     fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
+        self.radius_unordered(query, radius, out);
+        sort_neighbours(out);
+    }
+
+    /// The points within `radius` in the order kiddo's tree visits them from `query`: a
+    /// function of the tree and the query.
+    fn radius_unordered(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
         out.clear();
         if !valid_radius_query(query, radius) {
             return;
@@ -109,7 +116,6 @@ impl<S: Real> SpatialIndex<S> for KdTreeIndex<S> {
             f64::INFINITY
         };
         self.collect_within(query, reach2, r2, out);
-        sort_neighbours(out);
     }
 
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>) {

@@ -64,6 +64,16 @@ pub trait SpatialIndex<S: Real>: Send + Sync {
     /// (squared distance, index).
     fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>);
 
+    /// Writes into `out` the same points as [`SpatialIndex::radius`], in an order that need
+    /// not be sorted but is deterministic: a function of the index's state and the query
+    /// alone, so the same at any thread count. For callers whose use of the neighbours
+    /// depends on their order only through rounding (sums over all of them), which then
+    /// skip the sort. The default sorts, as `radius` does; [`KdTreeIndex`] gives its tree's
+    /// visiting order.
+    fn radius_unordered(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
+        self.radius(query, radius, out);
+    }
+
     /// True when the index answers for every finite point of the slice it was built over,
     /// under its position in that slice, and nothing else: then any other index built over
     /// the same slice returns the same sets, and a caller holding the slice may answer a

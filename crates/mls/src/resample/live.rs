@@ -7,7 +7,9 @@
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use pss_core::spatial::neighbour_key;
+use pss_core::spatial::sort_neighbours;
+
+use super::{of_f64, to_f64};
 use pss_core::{Neighbour, Point3, Real, SpatialIndex};
 use rayon::prelude::*;
 
@@ -162,117 +164,157 @@ impl<S: Real, I: SpatialIndex<S> + ?Sized> SpatialIndex<S> for LiveIndex<'_, S, 
     }
 }
 
-/// How much wider than asked [`NearbyQueries`] searches, as a fraction of the radius: the
-/// later queries it can answer from that search lie within about this fraction of the radius
-/// from the first.
-const NEARBY_SLACK: f64 = 0.02;
-
 /// A [`SpatialIndex`] over a complete index (built over `points`, by position) that answers
-/// a radius query near an earlier one from that query's answer: the projections of one
-/// settling point (about three, each within a small fraction of the gather radius of the one
-/// before, see `upsample::settle`) gather nearly the same neighbours.
+/// the radius queries near a *focus*, set by the caller, from one search there: the settling
+/// projections of one refinement's centres (see `upsample`), dozens of queries within a
+/// small part of the gather radius of one another, gather nearly the same neighbours.
 ///
-/// A radius query at q of radius r that misses the memo searches the inner index at radius
-/// R = r·(1 + [`NEARBY_SLACK`]) and keeps that list, with q, as the calling thread's memo. A
-/// later query at q′ of radius r′ with ‖q′ − q‖ + r′ ≤ R·(1 − 10⁻³) (in `f64`) is answered
-/// from the list: every point within r′ of q′ lies within R of q, with a margin of 10⁻³ of
-/// R that covers the rounding of squared distances in `S` (a few of S's epsilons). The list
-/// is filtered by the inner index's own predicate, the squared distance (p − q′)·(p − q′)
-/// in `S` at most r′², and sorted in the shared (squared distance, index) order
-/// ([`pss_core::spatial::sort_neighbours`]'s key): the same
-/// neighbours in the same order, to the bit, as the inner index's answer (for an index that
-/// computes its squared distances in `S` so, as [`pss_core::spatial::KdTreeIndex`] does).
-/// The results are therefore those of the inner index whatever the memo holds, so they do
-/// not depend on which thread ran what before.
+/// [`FocusedQueries::focus`] searches the inner index once, at a centre c and a radius R,
+/// and keeps the list as the calling thread's focus. A later query of that thread at q of
+/// radius r with ‖q − c‖ + r ≤ R·(1 − 10⁻³) (in `f64`) is answered from the list: every point
+/// within r of q lies within R of c, with a margin of 10⁻³ of R that covers the rounding of
+/// squared distances in `S` (a few of S's epsilons). The list is filtered by the inner
+/// index's own predicate, the squared distance (p − q)·(p − q) in `S` at most r², so the
+/// answer holds the same points as the inner index's. [`SpatialIndex::radius`] then sorts
+/// it into the shared (squared distance, index) order, the inner index's answer to the bit;
+/// [`SpatialIndex::radius_unordered`] keeps the list's order, the inner index's unordered
+/// answer at the focus, with no sort. A query outside the focus goes to the inner index.
 ///
-/// One memo per rayon worker (by [`rayon::current_thread_index`]), and one more for other
+/// So `radius` is the inner index's whatever the focus, and `radius_unordered` is a function
+/// of the query and the calling thread's focus: deterministic where each group of queries
+/// runs on one thread after its own `focus` call, as the up-sampling's do (one rayon task
+/// per refinement, which focuses first).
+///
+/// One focus per rayon worker (by [`rayon::current_thread_index`]), and one more for other
 /// threads, each behind a mutex that only its thread takes (other threads share theirs).
-pub(crate) struct NearbyQueries<'a, S: Real, I: ?Sized> {
+pub(crate) struct FocusedQueries<'a, S: Real, I: ?Sized> {
     inner: &'a I,
     points: &'a [Point3<S>],
-    memos: Vec<Mutex<Memo<S>>>,
+    foci: Vec<Mutex<Focus<S>>>,
 }
 
-/// The last wide search of one thread: its centre (in `f64`), its radius (the `S` radius
-/// searched, in `f64`) and its answer.
-struct Memo<S: Real> {
+/// One thread's focus: its centre (in `f64`), its radius (the `S` radius searched, in `f64`;
+/// negative for none) and the inner index's unordered answer there, as the points' indices
+/// and, alongside, copies of their positions (a query scans them in order, with no
+/// indirection).
+struct Focus<S: Real> {
     centre: nalgebra::Point3<f64>,
     radius: f64,
-    list: Vec<Neighbour<S>>,
+    found: Vec<Neighbour<S>>,
+    positions: Vec<Point3<S>>,
 }
 
-impl<'a, S: Real, I: SpatialIndex<S> + ?Sized> NearbyQueries<'a, S, I> {
+impl<'a, S: Real, I: SpatialIndex<S> + ?Sized> FocusedQueries<'a, S, I> {
     /// The view of `inner`, which must be complete over `points`
-    /// ([`SpatialIndex::is_complete`]), with a memo for each thread of the current rayon pool.
+    /// ([`SpatialIndex::is_complete`]), with a focus for each thread of the current rayon
+    /// pool, none set.
     pub(crate) fn new(inner: &'a I, points: &'a [Point3<S>]) -> Self {
-        let memos = (0..=rayon::current_num_threads())
+        let foci = (0..=rayon::current_num_threads())
             .map(|_| {
-                Mutex::new(Memo {
+                Mutex::new(Focus {
                     centre: nalgebra::Point3::origin(),
                     radius: -1.0,
-                    list: Vec::new(),
+                    found: Vec::new(),
+                    positions: Vec::new(),
                 })
             })
             .collect();
-        NearbyQueries {
+        FocusedQueries {
             inner,
             points,
-            memos,
+            foci,
         }
+    }
+
+    /// Sets the calling thread's focus: the points within `radius` of `centre`. Without
+    /// effect (the thread's queries all go to the inner index) for an index that is not
+    /// complete or a centre or radius that is not finite.
+    pub(crate) fn focus(&self, centre: &nalgebra::Point3<f64>, radius: f64) {
+        let mut focus = self.thread_focus();
+        focus.radius = -1.0;
+        let wide = S::of_f64(radius);
+        if !(self.inner.is_complete()
+            && centre.iter().all(|c| c.is_finite())
+            && radius >= 0.0
+            && wide.as_f64().is_finite())
+        {
+            return;
+        }
+        let focus = &mut *focus;
+        self.inner
+            .radius_unordered(&of_f64(centre), wide, &mut focus.found);
+        focus.positions.clear();
+        focus
+            .positions
+            .extend(focus.found.iter().map(|nb| self.points[nb.index]));
+        focus.centre = *centre;
+        focus.radius = wide.as_f64();
+    }
+
+    fn thread_focus(&self) -> std::sync::MutexGuard<'_, Focus<S>> {
+        let slot = rayon::current_thread_index()
+            .unwrap_or(usize::MAX)
+            .min(self.foci.len() - 1);
+        self.foci[slot]
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// The points of the thread's focus within `radius` of `query`, in the focus's order,
+    /// when the focus covers that ball; false (and `out` untouched) when it does not.
+    fn answer_in_focus(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) -> bool {
+        let q = to_f64(query);
+        let r = radius.as_f64();
+        let focus = self.thread_focus();
+        if !(q.iter().all(|c| c.is_finite())
+            && r.is_finite()
+            && r >= 0.0
+            && (q - focus.centre).norm() + r <= focus.radius * (1.0 - 1e-3))
+        {
+            return false;
+        }
+        // Every candidate is written, and the count moves on only for those within the
+        // radius: a loop without branches on the data.
+        let r2 = radius * radius;
+        out.clear();
+        out.resize(
+            focus.found.len(),
+            Neighbour {
+                index: 0,
+                dist2: S::zero(),
+            },
+        );
+        let mut kept = 0;
+        for (nb, p) in focus.found.iter().zip(&focus.positions) {
+            let dist2 = (p - query).norm_squared();
+            out[kept] = Neighbour {
+                index: nb.index,
+                dist2,
+            };
+            kept += usize::from(dist2 <= r2);
+        }
+        out.truncate(kept);
+        true
     }
 }
 
-impl<S: Real, I: SpatialIndex<S> + ?Sized> SpatialIndex<S> for NearbyQueries<'_, S, I> {
+impl<S: Real, I: SpatialIndex<S> + ?Sized> SpatialIndex<S> for FocusedQueries<'_, S, I> {
     fn len(&self) -> usize {
         self.inner.len()
     }
 
     fn radius(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
-        let q = nalgebra::Point3::new(query.x.as_f64(), query.y.as_f64(), query.z.as_f64());
-        let r = radius.as_f64();
-        let wide = S::of_f64(r * (1.0 + NEARBY_SLACK));
-        if !(self.inner.is_complete()
-            && q.iter().all(|c| c.is_finite())
-            && r.is_finite()
-            && r >= 0.0
-            && wide.as_f64().is_finite())
-        {
+        if self.answer_in_focus(query, radius, out) {
+            sort_neighbours(out);
+        } else {
             self.inner.radius(query, radius, out);
-            return;
         }
-        let slot = rayon::current_thread_index()
-            .unwrap_or(usize::MAX)
-            .min(self.memos.len() - 1);
-        let mut memo = self.memos[slot]
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        if (q - memo.centre).norm() + r > memo.radius * (1.0 - 1e-3) {
-            let memo = &mut *memo;
-            self.inner.radius(query, wide, &mut memo.list);
-            memo.centre = q;
-            memo.radius = wide.as_f64();
+    }
+
+    fn radius_unordered(&self, query: &Point3<S>, radius: S, out: &mut Vec<Neighbour<S>>) {
+        if !self.answer_in_focus(query, radius, out) {
+            self.inner.radius_unordered(query, radius, out);
         }
-        out.clear();
-        let r2 = radius * radius;
-        out.extend(memo.list.iter().filter_map(|nb| {
-            let dist2 = (self.points[nb.index] - query).norm_squared();
-            (dist2 <= r2).then_some(Neighbour {
-                index: nb.index,
-                dist2,
-            })
-        }));
-        // The list is in the order of distance from the memo's centre, a small move away:
-        // nearly the order from the query, which an insertion sort restores in about one
-        // pass. The keys are distinct (by index), so any sort gives this order.
-        let key = neighbour_key::<S>;
-        for i in 1..out.len() {
-            let mut j = i;
-            while j > 0 && key(&out[j - 1]) > key(&out[j]) {
-                out.swap(j - 1, j);
-                j -= 1;
-            }
-        }
-        debug_assert!(out.windows(2).all(|w| key(&w[0]) < key(&w[1])));
     }
 
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>) {
@@ -336,7 +378,7 @@ mod tests {
     }
 
     #[test]
-    fn nearby_queries_answer_as_the_index_does() {
+    fn focused_queries_answer_as_the_index_does() {
         // A jittered grid with duplicates: distances tie and differ in the last bits.
         let mut points: Vec<Point3<f64>> = (0..900)
             .map(|i| {
@@ -347,34 +389,68 @@ mod tests {
         points.push(points[17]);
         points.push(points[400]);
         let index = KdTreeIndex::new(&points);
-        let view = NearbyQueries::new(&index, &points);
+        let view = FocusedQueries::new(&index, &points);
         let (mut a, mut b) = (Vec::new(), Vec::new());
+        let sorted = |mut v: Vec<Neighbour<f64>>| {
+            v.sort_by_key(|n| n.index);
+            v
+        };
+        let mut answered = 0;
         for i in 0..300 {
-            // Runs of queries creeping from one start, at two radii, as a settling point's.
+            // Queries creeping from a focus, some beyond it, at three radii.
             let start = points[(i * 7) % points.len()] + nalgebra::Vector3::new(0.01, -0.02, 0.03);
+            view.focus(&start, 0.4);
             for step in 0..6 {
-                let q = start + nalgebra::Vector3::new(1.0, 0.5, -0.3) * (1e-3 * step as f64);
+                let q = start + nalgebra::Vector3::new(1.0, 0.5, -0.3) * (0.02 * step as f64);
                 for r in [0.3, 0.31, 0.45] {
+                    // Sorted: the index's answer to the bit; unordered: the same points, in
+                    // the order of the focus's list (or the index's own where it is not
+                    // covered), and the same again for the same focus.
                     index.radius(&q, r, &mut a);
                     view.radius(&q, r, &mut b);
                     assert_eq!(a, b, "{q:?} {r}");
+                    view.radius_unordered(&q, r, &mut b);
+                    let first = b.clone();
+                    assert_eq!(sorted(a.clone()), sorted(b.clone()), "{q:?} {r}");
+                    view.focus(&start, 0.4);
+                    view.radius_unordered(&q, r, &mut b);
+                    assert_eq!(first, b);
+                    answered += usize::from(view.answer_in_focus(&q, r, &mut b));
                 }
             }
         }
+        // Both the focus and the index answered some.
+        assert!(answered > 300 && answered < 300 * 18, "{answered}");
         view.knn(&points[3], 5, &mut b);
         index.knn(&points[3], 5, &mut a);
         assert_eq!(a, b);
-        // In parallel, from the pool's workers.
-        let all: Vec<Vec<Neighbour<f64>>> = (0..points.len())
-            .into_par_iter()
-            .map_init(Vec::new, |out, i| {
-                view.radius(&points[i], 0.25, out);
-                out.clone()
-            })
-            .collect();
-        for (i, got) in all.iter().enumerate() {
+        // A focus that is not finite is no focus.
+        view.focus(&nalgebra::Point3::new(f64::NAN, 0.0, 0.0), 0.4);
+        assert!(!view.answer_in_focus(&points[5], 0.1, &mut b));
+        // In parallel, each task focusing first: the same answers at any thread count.
+        let run = |threads: usize| -> Vec<Vec<Neighbour<f64>>> {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    let view = FocusedQueries::new(&index, &points);
+                    (0..points.len())
+                        .into_par_iter()
+                        .map_init(Vec::new, |out, i| {
+                            let c = points[(i / 10) * 10];
+                            view.focus(&nalgebra::Point3::new(c.x, c.y, c.z), 0.5);
+                            view.radius_unordered(&points[i], 0.25, out);
+                            out.clone()
+                        })
+                        .collect()
+                })
+        };
+        let one = run(1);
+        assert_eq!(one, run(3));
+        for (i, got) in one.iter().enumerate() {
             index.radius(&points[i], 0.25, &mut a);
-            assert_eq!(&a, got);
+            assert_eq!(sorted(a.clone()), sorted(got.clone()));
         }
     }
 }

@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::circle::{EmptyCircle, Planar, RefineLimits};
-use super::live::NearbyQueries;
+use super::live::FocusedQueries;
 use super::{Mls, ResampleError, check_finite, of_f64, to_f64};
 use crate::basis::Polynomial;
 use crate::domain::ReferenceDomain;
@@ -38,13 +38,14 @@ pub struct UpsampleOptions {
     pub tolerance: f64,
 }
 
-/// Default [`UpsampleOptions::tolerance`]: 10⁻⁶·h.
+/// Default [`UpsampleOptions::tolerance`]: 10⁻⁵·h.
 ///
-/// Not larger: at 10⁻⁵·h (about 1.8·10⁻⁷ of the diagonal on the benchmark's sparse bunny,
-/// 10% fewer projections there) a point can be accepted after one small move where the
-/// operator jumps: on the wavy torus of the tests, a later projection moved one such point
-/// by 1.2·10⁻⁴ (at 10⁻⁶·h every point there moves by less than 10⁻⁶ of the diagonal).
-pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-6;
+/// An inserted point is one whose own projection was computed and moved it by at most
+/// this, so projecting it again moves it by at most 10⁻⁵·h, up to the rounding by which a batch projection differs from a single one: under the 10⁻⁶ of the
+/// diagonal that the tests ask for wherever h is under a tenth of the diagonal (on the
+/// benchmark's sparse bunny 10⁻⁵·h is 1.8·10⁻⁷ of it). A tenth of this costs about 10% more
+/// projections there and moves nothing that matters.
+pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-5;
 
 /// Picks handled together: their circles, refinements and projections are computed in
 /// parallel against the set as it was before the batch, then applied in order. A constant,
@@ -67,6 +68,12 @@ const MIN_ALIGNMENT: f64 = 0.99;
 
 /// Most projections of one inserted point while it settles (see [`settle`]).
 const MAX_SETTLE_STEPS: usize = 12;
+
+/// The focus of a refinement's settling projections (see [`Set::settle_centres`]) reaches
+/// this fraction of the gather radius beyond the farthest start: the iterates move by far
+/// less from their starts (about 10⁻³·h typically), and a query beyond the focus is answered
+/// by the index, only slower.
+const FOCUS_SLACK: f64 = 0.05;
 
 /// An inserted point must lie at least this fraction of the bound from every point already
 /// in the set. Together with the bounding box this caps the insertions (see [`upsample`]),
@@ -159,9 +166,10 @@ impl<S: Real> Upsampled<S> {
 /// surface's normal under the centre, from c's local polynomial). The new centres are
 /// lifted onto c's local polynomial (Eq. 2.3) and projected onto S_P, the MLS surface of
 /// the input, again until a projection moves them by at most
-/// [`UpsampleOptions::tolerance`] (three projections, typically, from the lifted point),
-/// so they end on S_P as a plain projection defines it. c's own centre, where it does not
-/// settle within its circle from the lifted point, is settled again from the plane.
+/// [`UpsampleOptions::tolerance`] (two or three projections, typically, from the lifted
+/// point); the point inserted is the last one projected, whose own projection is that
+/// close, so it lies on S_P as a plain projection defines it. c's own centre, where it does
+/// not settle within its circle from the lifted point, is settled again from the plane.
 ///
 /// **Checks.** A projected centre is inserted only when it lands within the weight's
 /// radius of the input's bounding box, within the gathered neighbourhood of c, at least
@@ -188,7 +196,8 @@ impl<S: Real> Upsampled<S> {
 /// circles are computed in parallel (rayon) against the set as it was before the batch;
 /// then, in draw order, a pick is kept unless its gathered neighbourhood meets that of a
 /// pick kept before it in the batch; the kept ones are refined and projected in parallel,
-/// and applied in draw order. Kept neighbourhoods are disjoint and insertions stay within
+/// one task a pick (whose settling projections gather from one search about the pick, see
+/// `FocusedQueries`), and applied in draw order. Kept neighbourhoods are disjoint and insertions stay within
 /// their own, so the refinements do not see each other. The result depends on the seed
 /// only, not on the thread count. Projections use `mls.domain`: the thesis's solver
 /// ([`crate::ThesisSolver::exact_projection`]) puts the points on S_P to its tolerance.
@@ -237,8 +246,9 @@ where
     // The same surface for the settling projections, gathering through a view that answers
     // each settling point's nearly repeated queries from one wider search: the same
     // neighbours, to the bit.
-    let nearby = NearbyQueries::new(&index, points);
-    let settling = mls.surface(points, &nearby)?;
+    let focused = FocusedQueries::new(&index, points);
+    let settling = mls.surface(points, &focused)?;
+    let gather = mls.gather_radius::<S>();
     let tolerance = options.tolerance * mls.weight.h().as_f64();
     let n = points.len();
     let mut set = Set {
@@ -364,53 +374,22 @@ where
                     retire.push(t);
                 }
             }
-            // Refine in parallel, then project every centre in parallel.
-            let refined: Vec<Vec<nalgebra::Point3<f64>>> = kept
+            // Refine and settle each pick's centres in one task per pick, in parallel.
+            let refined: Vec<Refinement<S>> = kept
                 .par_iter()
-                .map_init(Work::default, |w, pick| {
-                    set.refine(&dynamic, pick, bound, w)
-                })
-                .collect();
-            // Each lifted centre, and for a pick's own circle's centre the centre on the plane,
-            // from which it settles where it does not settle from the lifted point.
-            let starts: Vec<(nalgebra::Point3<f64>, Option<EmptyCircle>)> = kept
-                .iter()
-                .zip(&refined)
-                .flat_map(|(pick, centres)| {
-                    centres
-                        .iter()
-                        .enumerate()
-                        .map(|(i, l)| (*l, pick.circle.filter(|_| i == 0)))
-                })
-                .collect();
-            let mut projected = starts
-                .par_iter()
-                .map_init(Scratch::default, |scratch, (l, own)| {
-                    // A pick's own centre is given every step, and a second start, on the
-                    // plane, where the lifted one does not settle within its circle; a later
-                    // centre, which only adds to the refinement, is dropped once its iterates
-                    // stop shrinking.
-                    let lifted = settle(&settling, of_f64(l), tolerance, own.is_some(), scratch);
-                    match own {
-                        Some(e)
-                            if lifted.as_ref().is_none_or(|p| {
-                                (to_f64(&p.point) - e.centre).norm() >= e.radius
-                            }) =>
-                        {
-                            settle(&settling, of_f64(&e.centre), tolerance, true, scratch)
-                                .or(lifted)
-                        }
-                        _ => lifted,
-                    }
-                })
-                .collect::<Vec<_>>()
-                .into_iter();
-            let patches: Vec<Vec<Option<Projection<S>>>> = refined
-                .iter()
-                .map(|centres| centres.iter().map(|_| projected.next().flatten()).collect())
+                .map_init(
+                    || (Work::default(), Scratch::default()),
+                    |(w, scratch), pick| {
+                        let centres = set.refine(&dynamic, pick, bound, w);
+                        let patch = set.settle_centres(
+                            &settling, &focused, pick, &centres, gather, tolerance, scratch,
+                        );
+                        (centres, patch)
+                    },
+                )
                 .collect();
             // Apply in draw order.
-            for ((pick, patch), centres) in kept.iter().zip(patches).zip(&refined) {
+            for (pick, (centres, patch)) in kept.iter().zip(refined) {
                 let c = pick.point;
                 let pc = set.positions[c];
                 let whole = centres.len() < MAX_REFINED && patch.iter().all(Option::is_some);
@@ -449,7 +428,7 @@ where
                     debug_assert_eq!(id, out.len());
                     out.push(p.point);
                     set.push(&p);
-                    inserted_normals.push(p.normal);
+                    inserted_normals.push(p.projection.normal);
                     set.judged[c] = Judged::Open;
                     if out.len() - n >= cap {
                         capped = true;
@@ -670,6 +649,17 @@ impl Model {
     }
 }
 
+/// The centres of one pick's refinement, lifted onto its polynomial, and what each settled
+/// to (`None` where it did not).
+type Refinement<S> = (Vec<nalgebra::Point3<f64>>, Vec<Option<Settled<S>>>);
+
+/// A point that [`settle`] accepted, with its projection onto the surface, which moves it by
+/// at most the settle tolerance; the normal and local model are the projection's.
+struct Settled<S: Real> {
+    point: Point3<S>,
+    projection: Projection<S>,
+}
+
 /// A pick kept for refinement.
 struct Kept {
     point: usize,
@@ -692,10 +682,10 @@ struct Work<S: Real> {
 
 impl Set {
     /// Appends an inserted point.
-    fn push<S: Real>(&mut self, p: &Projection<S>) {
+    fn push<S: Real>(&mut self, p: &Settled<S>) {
         self.positions.push(to_f64(&p.point));
-        self.normals.push(vec_f64(&p.normal));
-        self.models.push(Some(Model::of(p)));
+        self.normals.push(vec_f64(&p.projection.normal));
+        self.models.push(Some(Model::of(&p.projection)));
         self.judged.push(Judged::Open);
         self.refused.push(false);
     }
@@ -797,6 +787,62 @@ impl Set {
     }
 }
 
+impl Set {
+    /// Settles the centres of the refinement of `pick` (`centres`, lifted, its own circle's
+    /// first) onto the surface ([`settle`]), from the lifted points, and a pick's own centre,
+    /// where it does not settle within its circle from there, again from the plane. The
+    /// calling thread's focus of `focused` is set first to the ball about the pick that
+    /// holds every start and every point within the gather radius `gather` of one, with a
+    /// margin of [`FOCUS_SLACK`] of `gather` for the iterates' moves.
+    #[allow(clippy::too_many_arguments)]
+    fn settle_centres<S, I, W, D>(
+        &self,
+        surface: &MlsSurface<'_, S, FocusedQueries<'_, S, I>, W, D>,
+        focused: &FocusedQueries<'_, S, I>,
+        pick: &Kept,
+        centres: &[nalgebra::Point3<f64>],
+        gather: f64,
+        tolerance: f64,
+        scratch: &mut Scratch<S>,
+    ) -> Vec<Option<Settled<S>>>
+    where
+        S: Real,
+        I: SpatialIndex<S> + ?Sized,
+        W: Weight<S>,
+        D: ReferenceDomain<S>,
+    {
+        let pc = self.positions[pick.point];
+        let farthest = centres
+            .iter()
+            .chain(pick.circle.as_ref().map(|e| &e.centre))
+            .map(|x| (x - pc).norm())
+            .fold(0.0, f64::max);
+        focused.focus(&pc, farthest + gather * (1.0 + FOCUS_SLACK));
+        centres
+            .iter()
+            .enumerate()
+            .map(|(i, l)| {
+                // A pick's own centre is given every step, and a second start, on the plane,
+                // where the lifted one does not settle within its circle; a later centre,
+                // which only adds to the refinement, is dropped once its iterates stop
+                // shrinking.
+                let own = pick.circle.filter(|_| i == 0);
+                let lifted = settle(surface, of_f64(l), tolerance, own.is_some(), scratch);
+                match own {
+                    Some(e)
+                        if lifted
+                            .as_ref()
+                            .is_none_or(|p| (to_f64(&p.point) - e.centre).norm() >= e.radius) =>
+                    {
+                        settle(surface, of_f64(&e.centre), tolerance, true, scratch).or(lifted)
+                    }
+                    _ => lifted,
+                }
+            })
+            .collect()
+    }
+}
+
 fn vec_f64<S: Real>(v: &Vector3<S>) -> nalgebra::Vector3<f64> {
     nalgebra::Vector3::new(v.x.as_f64(), v.y.as_f64(), v.z.as_f64())
 }
@@ -835,29 +881,31 @@ fn packing_bound(
     }
 }
 
-/// Projects `x` until a projection moves it by at most `tolerance`: the fixed point of the
-/// operator near `x`. No normal hint is given, so that the point settles under the operator
-/// exactly as a later plain projection applies it. `None` when a projection fails, or it
-/// does not settle in [`MAX_SETTLE_STEPS`], or, unless `patient`, from the third
-/// projection on a move is over half the one before (where the operator jumps, its
-/// iterates can cycle).
+/// Projects `x` until a projection moves it by at most `tolerance`, and returns the point
+/// it started from: a point whose own projection is verified to move it by at most
+/// `tolerance` (not that projection's unverified result). No normal hint is given, so that
+/// the point settles under the operator exactly as a later plain projection applies it.
+/// `None` when a projection fails, or it does not settle in [`MAX_SETTLE_STEPS`], or,
+/// unless `patient`, from the third projection on a move is over half the one before
+/// (where the operator jumps, its iterates can cycle).
 ///
 /// The iterates converge linearly: each move is about ρ times the one before (|ρ| ≈ 0.002
 /// to 0.02 typically on the bunny, up to about 0.5 where the weights change fast; on about
 /// a quarter of the bunny's centres ρ ≈ −0.06 to −0.3: the iterates alternate about the
 /// fixed point along the normal). The first move, from the lifted start, follows no such
 /// rate. Where two later plain moves in a row show a slow ρ along one line, the next
-/// projection starts from the fixed point that ρ predicts (see [`MIN_EXTRAPOLATED_RATIO`]);
-/// the point is accepted only by the move of a projection, never by a prediction (where the
-/// operator jumps, at the weight's neglect radius say, a prediction can be off by far more
-/// than `tolerance`).
+/// projection starts from the fixed point that ρ predicts (see [`MIN_EXTRAPOLATED_RATIO`]).
+/// Whichever way a point was reached, it is accepted only once its own projection has been
+/// computed and moves it by at most `tolerance`: where the operator jumps (at the weight's
+/// neglect radius, say) neither a prediction nor a projection's result can be trusted
+/// unseen, but a projected-again point moves by exactly what was checked.
 fn settle<S, I, W, D>(
     surface: &MlsSurface<'_, S, I, W, D>,
     mut x: Point3<S>,
     tolerance: f64,
     patient: bool,
     scratch: &mut Scratch<S>,
-) -> Option<Projection<S>>
+) -> Option<Settled<S>>
 where
     S: Real,
     I: SpatialIndex<S> + ?Sized,
@@ -872,7 +920,10 @@ where
         let d = to_f64(&p.point) - to_f64(&x);
         let m = d.norm();
         if m <= tolerance {
-            return Some(p);
+            return Some(Settled {
+                point: x,
+                projection: p,
+            });
         }
         // Near a fixed point the moves shrink by a factor of about 0.02 a projection; moves
         // that stop halving from the third on are a cycle, not a slow approach.
