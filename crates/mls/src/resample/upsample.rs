@@ -41,9 +41,10 @@ pub struct UpsampleOptions {
 /// Default [`UpsampleOptions::tolerance`]: 10⁻⁵·h.
 ///
 /// An inserted point is one whose own projection was computed and moved it by at most
-/// this, so projecting it again moves it by at most 10⁻⁵·h, up to the rounding by which a batch projection differs from a single one: under the 10⁻⁶ of the
-/// diagonal that the tests ask for wherever h is under a tenth of the diagonal (on the
-/// benchmark's sparse bunny 10⁻⁵·h is 1.8·10⁻⁷ of it). A tenth of this costs about 10% more
+/// this, so projecting it again moves it by at most 10⁻⁵·h, up to the rounding by which a
+/// batch projection differs from a single one: under the 10⁻⁶ of the diagonal that the
+/// tests ask for wherever h is under a tenth of the diagonal (on the benchmark's sparse
+/// bunny 10⁻⁵·h is 1.8·10⁻⁷ of it). A tenth of this costs about 10% more
 /// projections there and moves nothing that matters.
 pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-5;
 
