@@ -819,28 +819,40 @@ impl Set {
             .map(|x| (x - pc).norm())
             .fold(0.0, f64::max);
         focused.focus(&pc, farthest + gather * (1.0 + FOCUS_SLACK));
-        centres
-            .iter()
-            .enumerate()
-            .map(|(i, l)| {
-                // A pick's own centre is given every step, and a second start, on the plane,
-                // where the lifted one does not settle within its circle; a later centre,
-                // which only adds to the refinement, is dropped once its iterates stop
-                // shrinking.
-                let own = pick.circle.filter(|_| i == 0);
-                let lifted = settle(surface, of_f64(l), tolerance, own.is_some(), scratch);
-                match own {
-                    Some(e)
-                        if lifted
-                            .as_ref()
-                            .is_none_or(|p| (to_f64(&p.point) - e.centre).norm() >= e.radius) =>
-                    {
-                        settle(surface, of_f64(&e.centre), tolerance, true, scratch).or(lifted)
-                    }
-                    _ => lifted,
+        // The centres settled so far, with their local models.
+        let mut done: Vec<(nalgebra::Point3<f64>, Model)> = Vec::new();
+        let mut out = Vec::with_capacity(centres.len());
+        for (i, l) in centres.iter().enumerate() {
+            // The start: the lifted centre, moved onto the local polynomial of the nearest
+            // centre settled before it where that is nearer than the pick (the surface's
+            // fixed points follow a nearer fit more closely: fewer projections to settle).
+            let start = done
+                .iter()
+                .map(|(p, m)| ((p - l).norm_squared(), m))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .filter(|(d2, _)| *d2 < (l - pc).norm_squared())
+                .map_or(*l, |(_, m)| m.lift(l).0);
+            // A pick's own centre is given every step, and a second start, on the plane,
+            // where the lifted one does not settle within its circle; a later centre, which
+            // only adds to the refinement, is dropped once its iterates stop shrinking.
+            let own = pick.circle.filter(|_| i == 0);
+            let lifted = settle(surface, of_f64(&start), tolerance, own.is_some(), scratch);
+            let settled = match own {
+                Some(e)
+                    if lifted
+                        .as_ref()
+                        .is_none_or(|p| (to_f64(&p.point) - e.centre).norm() >= e.radius) =>
+                {
+                    settle(surface, of_f64(&e.centre), tolerance, true, scratch).or(lifted)
                 }
-            })
-            .collect()
+                _ => lifted,
+            };
+            if let Some(p) = &settled {
+                done.push((to_f64(&p.point), Model::of(&p.projection)));
+            }
+            out.push(settled);
+        }
+        out
     }
 }
 
