@@ -10,8 +10,8 @@ use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
 
 use super::{
-    Neighbour, dist2_lower, keep_nearest, neighbour_order, search_reach, sort_neighbours,
-    valid_point, valid_radius_query,
+    Neighbour, dist2_lower, dist2_upper, keep_nearest, neighbour_key, search_reach,
+    sort_neighbours, valid_point, valid_radius_query,
 };
 use crate::{CoreError, Point3, Real};
 
@@ -300,16 +300,105 @@ pub(crate) fn knn_query<S: Real, C: CellStore<S>>(
             break;
         }
         if out.len() >= k {
-            out.select_nth_unstable_by(k - 1, neighbour_order);
-            let kth = out[k - 1].dist2.as_f64();
+            out.select_nth_unstable_by_key(k - 1, neighbour_key);
+            let kth = out[k - 1].dist2;
             let g = geo.covered(&q, &c0, m);
-            if g > 0.0 && kth < dist2_lower::<S>(g * g) {
+            if g > 0.0 && kth.as_f64() < dist2_lower::<S>(g * g) {
+                break;
+            }
+            // The k nearest all have dist2 <= kth: the k found are nearer than the rest
+            // found, and every point not yet scanned that could rank among them lies in the
+            // box of cells about the ball of that squared distance. Where that box adds
+            // fewer lookups than the next ring, scan its cells outside the block, for
+            // points within that distance only, and stop.
+            let rest = Outside::new(geo, query, kth, &c0, m, &bounds);
+            let cost = rest.as_ref().map_or(0.0, |r| r.cost(store));
+            if spent + cost <= budget && cost <= Ring::new(&c0, m + 1, &bounds).cost(store) {
+                out.truncate(k);
+                if let Some(rest) = rest {
+                    rest.scan(store, query, kth, out);
+                }
                 break;
             }
         }
         m += 1;
     }
     keep_nearest(out, k);
+}
+
+/// The cells of the box about a ball that lie outside the block of cells within Chebyshev
+/// distance `m` of `c0` (which a k-nearest query has scanned).
+struct Outside {
+    c0: Cell,
+    m: i64,
+    /// The box, clamped to the occupied box.
+    lo: Cell,
+    hi: Cell,
+}
+
+impl Outside {
+    /// The box of every point whose squared distance from `q`, computed in `S`, is at most
+    /// `d2` (exactly: within `√dist2_upper(d2)`), outside the block `c0 ± m`; `None` when
+    /// the box is empty.
+    fn new<S: Real>(
+        geo: &CellGeometry,
+        q: &Point3<S>,
+        d2: S,
+        c0: &Cell,
+        m: i64,
+        bounds: &Bounds,
+    ) -> Option<Self> {
+        let d2 = d2.as_f64();
+        let reach = if d2.is_finite() {
+            dist2_upper::<S>(d2).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        let (lo, hi) = geo.ball(q, reach, bounds)?;
+        Some(Outside { c0: *c0, m, lo, hi })
+    }
+
+    /// Calls `f` with each row `(x, y)` and its `z` range outside the block.
+    fn rows(&self, mut f: impl FnMut(i64, i64, (i64, i64))) {
+        let (z_lo, z_hi) = (
+            self.c0[2].saturating_sub(self.m),
+            self.c0[2].saturating_add(self.m),
+        );
+        for x in self.lo[0]..=self.hi[0] {
+            for y in self.lo[1]..=self.hi[1] {
+                let in_block = x.abs_diff(self.c0[0]) <= self.m as u64
+                    && y.abs_diff(self.c0[1]) <= self.m as u64;
+                if !in_block {
+                    f(x, y, (self.lo[2], self.hi[2]));
+                    continue;
+                }
+                if self.lo[2] < z_lo {
+                    f(x, y, (self.lo[2], self.hi[2].min(z_lo - 1)));
+                }
+                if self.hi[2] > z_hi {
+                    f(x, y, (self.lo[2].max(z_hi + 1), self.hi[2]));
+                }
+            }
+        }
+    }
+
+    /// Lookups that [`Self::scan`] makes.
+    fn cost<S: Real, C: CellStore<S>>(&self, store: &C) -> f64 {
+        let mut cost = 0.0;
+        self.rows(|_, _, z| cost += store.row_cost(z));
+        cost
+    }
+
+    /// Appends the points of the cells outside the block with `dist2 <= r2`.
+    fn scan<S: Real, C: CellStore<S>>(
+        &self,
+        store: &C,
+        q: &Point3<S>,
+        r2: S,
+        out: &mut Vec<Neighbour<S>>,
+    ) {
+        self.rows(|x, y, z| store.scan_row(q, x, y, z, r2, out));
+    }
 }
 
 /// One ring of cells, clamped to the occupied box: the rows of the block's `x, y` range,

@@ -32,6 +32,13 @@ struct Triangle {
     /// and whether the triangle is well enough conditioned for the in-circle filter
     /// ([`WELL_CONDITIONED`]).
     circle: ([f64; 2], f64, bool),
+    /// Whether it has [`INFINITE`] as a vertex.
+    ghost: bool,
+    /// Whether it is part of the triangulation (false once a cavity took it and no new
+    /// triangle reused its slot).
+    alive: bool,
+    /// Whether it lies in the cavity of the insertion in progress.
+    in_cavity: bool,
 }
 
 /// A triangle (v0, v0 + b, v0 + c) is well conditioned when 2|b × c| ≥ this times
@@ -59,8 +66,16 @@ fn circumcircle(t: [[f64; 2]; 3]) -> ([f64; 2], f64, bool) {
 }
 
 impl Triangle {
-    fn is_ghost(&self) -> bool {
-        self.v.contains(&INFINITE)
+    /// A live triangle, out of any cavity.
+    fn new(v: [u32; 3], n: [u32; 3], circle: ([f64; 2], f64, bool)) -> Self {
+        Triangle {
+            v,
+            n,
+            circle,
+            ghost: v.contains(&INFINITE),
+            alive: true,
+            in_cavity: false,
+        }
     }
 }
 
@@ -70,13 +85,10 @@ pub(crate) struct SmallDelaunay {
     /// An unused slot for the vertex at infinity, then the points inserted.
     points: Vec<[f64; 2]>,
     triangles: Vec<Triangle>,
-    /// Whether each triangle is part of the triangulation (false once a cavity took it).
-    alive: Vec<bool>,
     /// Slots of dead triangles, for reuse.
     free: Vec<u32>,
-    /// The cavity of the insertion in progress, and its marks (by triangle).
+    /// The cavity of the insertion in progress.
     cavity: Vec<u32>,
-    in_cavity: Vec<bool>,
     /// The cavity's boundary edges (a, b, the triangle beyond, the slot of its edge).
     boundary: Vec<(u32, u32, u32, u32)>,
     /// For each vertex, the new triangle whose boundary edge starts there, and the one
@@ -87,7 +99,21 @@ pub(crate) struct SmallDelaunay {
     slots: Vec<u32>,
     /// The points not yet inserted when the first triangle is made.
     pending: Vec<[f64; 2]>,
+    /// The centroid of the first triangle, inside the hull from then on: the pole of the
+    /// angles of [`SECTORS`].
+    pole: [f64; 2],
+    /// For each of [`SECTORS`] equal angles about the pole, the ghost triangle made last
+    /// whose hull edge spans angles there (it may have died since): where a point outside
+    /// the hull, as most are in nearest-first order, finds a ghost that it conflicts with
+    /// without a walk through the triangulation.
+    sectors: [u32; SECTORS],
+    /// The sector of each point (by index into `points`).
+    point_sectors: Vec<u8>,
 }
+
+/// The number of angular sectors of [`SmallDelaunay::sectors`]: about twice the hull
+/// edges of a few dozen points.
+const SECTORS: usize = 32;
 
 fn coord(p: [f64; 2]) -> Coord<f64> {
     Coord { x: p[0], y: p[1] }
@@ -98,6 +124,38 @@ fn orient(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     orient2d(coord(a), coord(b), coord(c))
 }
 
+/// The sector of `p` about `pole` (see [`SmallDelaunay::sectors`]), by its pseudo-angle:
+/// dy / (|dx| + |dy|) unfolded to [0, 4), a monotone function of the angle without a
+/// trigonometric call. Any sector serves where that is not finite (at the pole).
+fn sector(pole: [f64; 2], p: [f64; 2]) -> usize {
+    let (dx, dy) = (p[0] - pole[0], p[1] - pole[1]);
+    let r = dy / (dx.abs() + dy.abs());
+    let a = if dx < 0.0 {
+        2.0 - r
+    } else if dy < 0.0 {
+        4.0 + r
+    } else {
+        r
+    };
+    // A NaN converts to 0.
+    ((a * (SECTORS as f64 / 4.0)) as usize).min(SECTORS - 1)
+}
+
+/// Files the ghost triangle `g`, whose hull edge runs from a point in sector `a` to one in
+/// sector `b` (clockwise about the pole), under every sector from `b` counter-clockwise to
+/// `a`: the angles its edge spans.
+fn file_ghost(sectors: &mut [u32; SECTORS], a: u8, b: u8, g: u32) {
+    let (mut i, end) = (b as usize, a as usize);
+    // At most once round, should rounding make the edge look reversed.
+    for _ in 0..SECTORS {
+        sectors[i] = g;
+        if i == end {
+            break;
+        }
+        i = (i + 1) % SECTORS;
+    }
+}
+
 impl SmallDelaunay {
     /// Triangulates `points`, inserted in the given order (each next to the one before is
     /// fastest); a point equal to one before it is skipped. False when a point is not finite.
@@ -105,9 +163,7 @@ impl SmallDelaunay {
         self.points.clear();
         self.points.push([f64::NAN; 2]);
         self.triangles.clear();
-        self.alive.clear();
         self.free.clear();
-        self.in_cavity.clear();
         self.pending.clear();
         for p in points {
             if !(p[0].is_finite() && p[1].is_finite()) {
@@ -141,29 +197,26 @@ impl SmallDelaunay {
         // The real triangle 0 = (1, 2, 3); ghosts 1, 2, 3 across its edges (2, 3), (3, 1),
         // (1, 2), each listing its hull edge reversed.
         self.triangles.extend([
-            Triangle {
-                v: [1, 2, 3],
-                n: [1, 2, 3],
-                circle: circumcircle([a, b, c]),
-            },
-            Triangle {
-                v: [3, 2, INFINITE],
-                n: [3, 2, 0],
-                circle: GHOST,
-            },
-            Triangle {
-                v: [1, 3, INFINITE],
-                n: [1, 3, 0],
-                circle: GHOST,
-            },
-            Triangle {
-                v: [2, 1, INFINITE],
-                n: [2, 1, 0],
-                circle: GHOST,
-            },
+            Triangle::new([1, 2, 3], [1, 2, 3], circumcircle([a, b, c])),
+            Triangle::new([3, 2, INFINITE], [3, 2, 0], GHOST),
+            Triangle::new([1, 3, INFINITE], [1, 3, 0], GHOST),
+            Triangle::new([2, 1, INFINITE], [2, 1, 0], GHOST),
         ]);
-        self.alive.extend([true; 4]);
-        self.in_cavity.resize(4, false);
+        self.pole = [(a[0] + b[0] + c[0]) / 3.0, (a[1] + b[1] + c[1]) / 3.0];
+        self.sectors = [NONE; SECTORS];
+        self.point_sectors.clear();
+        self.point_sectors.push(0);
+        for p in [a, b, c] {
+            self.point_sectors.push(sector(self.pole, p) as u8);
+        }
+        for g in 1..4 {
+            let v = self.triangles[g].v;
+            let (a, b) = (
+                self.point_sectors[v[0] as usize],
+                self.point_sectors[v[1] as usize],
+            );
+            file_ghost(&mut self.sectors, a, b, g as u32);
+        }
         let mut last = 0;
         for (i, &p) in pending.iter().enumerate() {
             if i != 0
@@ -178,6 +231,21 @@ impl SmallDelaunay {
         true
     }
 
+    /// A ghost triangle that `p`, in sector `at`, conflicts with: the ghost filed there or
+    /// one of its two neighbours on the hull; otherwise (`Err`) a real triangle to walk
+    /// from, next to the hull there where the ghost still stands.
+    fn locate_outside(&self, p: [f64; 2], at: u8, start: u32) -> Result<u32, u32> {
+        let g = self.sectors[at as usize];
+        if g == NONE || !self.triangles[g as usize].alive || !self.triangles[g as usize].ghost {
+            return Err(start);
+        }
+        let n = self.triangles[g as usize].n;
+        [g, n[0], n[1]]
+            .into_iter()
+            .find(|&t| self.conflicts(t, p))
+            .ok_or(n[2])
+    }
+
     /// The vertices of triangle `t`'s edge opposite its vertex `i`, in its order.
     fn edge(&self, t: u32, i: usize) -> (u32, u32) {
         let v = self.triangles[t as usize].v;
@@ -187,7 +255,7 @@ impl SmallDelaunay {
     /// A triangle whose closure contains `p`, or a ghost triangle whose edge `p` lies
     /// strictly outside, walking from the real triangle `start`.
     fn locate(&self, p: [f64; 2], start: u32) -> u32 {
-        let usable = |t: u32| self.alive[t as usize] && !self.triangles[t as usize].is_ghost();
+        let usable = |t: u32| self.triangles[t as usize].alive && !self.triangles[t as usize].ghost;
         let mut t = if usable(start) {
             start
         } else {
@@ -200,7 +268,7 @@ impl SmallDelaunay {
         // guards against a bug, with a scan.
         for _ in 0..4 * self.triangles.len() + 8 {
             let tri = self.triangles[t as usize];
-            if tri.is_ghost() {
+            if tri.ghost {
                 return t;
             }
             let mut next = None;
@@ -223,7 +291,7 @@ impl SmallDelaunay {
             }
         }
         (0..self.triangles.len() as u32)
-            .find(|&t| self.alive[t as usize] && self.conflicts(t, p))
+            .find(|&t| self.triangles[t as usize].alive && self.conflicts(t, p))
             .unwrap_or(start)
     }
 
@@ -231,7 +299,7 @@ impl SmallDelaunay {
     /// for a ghost, strictly outside its edge or on the edge strictly between its ends.
     fn conflicts(&self, t: u32, p: [f64; 2]) -> bool {
         let tri = &self.triangles[t as usize];
-        if tri.is_ghost() {
+        if tri.ghost {
             // The hull edge, with the points on its right.
             let (a, b) = (
                 self.points[tri.v[0] as usize],
@@ -266,7 +334,12 @@ impl SmallDelaunay {
     /// Inserts `p`, walking from the real triangle `start`; returns a real triangle of the
     /// new vertex, or `None` for a duplicate.
     fn insert(&mut self, p: [f64; 2], start: u32) -> Option<u32> {
-        let t = self.locate(p, start);
+        // Where `p` conflicts with a ghost, its cavity is the same whichever of its
+        // triangles the search starts from (the conflicting triangles are connected).
+        let at = sector(self.pole, p) as u8;
+        let t = self
+            .locate_outside(p, at, start)
+            .unwrap_or_else(|walk_from| self.locate(p, walk_from));
         let tri = &self.triangles[t as usize];
         if tri
             .v
@@ -278,7 +351,7 @@ impl SmallDelaunay {
         self.cavity.clear();
         self.boundary.clear();
         self.cavity.push(t);
-        self.in_cavity[t as usize] = true;
+        self.triangles[t as usize].in_cavity = true;
         // The cavity, by a search from t; its boundary edges (a, b, the triangle beyond, and
         // the slot of that triangle's edge (b, a)) as they are met.
         let mut k = 0;
@@ -287,11 +360,11 @@ impl SmallDelaunay {
             k += 1;
             for i in 0..3 {
                 let o = self.triangles[c as usize].n[i];
-                if self.in_cavity[o as usize] {
+                if self.triangles[o as usize].in_cavity {
                     continue;
                 }
                 if self.conflicts(o, p) {
-                    self.in_cavity[o as usize] = true;
+                    self.triangles[o as usize].in_cavity = true;
                     self.cavity.push(o);
                 } else {
                     let v = self.triangles[c as usize].v;
@@ -305,30 +378,34 @@ impl SmallDelaunay {
                 }
             }
         }
-        for &c in &self.cavity {
-            self.in_cavity[c as usize] = false;
-            self.alive[c as usize] = false;
+        // The new triangles take the cavity's slots (a cavity of m triangles, a disc with
+        // every vertex on its boundary, has m + 2 boundary edges), then dead ones, then new
+        // ones; a slot left over dies.
+        let (b, m) = (self.boundary.len(), self.cavity.len());
+        for &c in &self.cavity[b.min(m)..] {
+            let t = &mut self.triangles[c as usize];
+            (t.alive, t.in_cavity) = (false, false);
             self.free.push(c);
         }
         let q = self.points.len() as u32;
         self.points.push(p);
+        self.point_sectors.push(at);
         if self.starts.len() < self.points.len() {
             self.starts.resize(self.points.len(), NONE);
             self.ends.resize(self.points.len(), NONE);
         }
         self.slots.clear();
-        for j in 0..self.boundary.len() {
-            let slot = self.free.pop().unwrap_or_else(|| {
-                self.triangles.push(Triangle {
-                    v: [NONE; 3],
-                    n: [NONE; 3],
-                    circle: GHOST,
+        self.slots.extend_from_slice(&self.cavity[..b.min(m)]);
+        for j in 0..b {
+            if j >= m {
+                let slot = self.free.pop().unwrap_or_else(|| {
+                    self.triangles
+                        .push(Triangle::new([NONE; 3], [NONE; 3], GHOST));
+                    (self.triangles.len() - 1) as u32
                 });
-                self.alive.push(false);
-                self.in_cavity.push(false);
-                (self.triangles.len() - 1) as u32
-            });
-            self.slots.push(slot);
+                self.slots.push(slot);
+            }
+            let slot = self.slots[j];
             let (a, b, _, _) = self.boundary[j];
             self.starts[a as usize] = slot;
             self.ends[b as usize] = slot;
@@ -336,6 +413,15 @@ impl SmallDelaunay {
         let mut real = None;
         for (j, &(a, b, o, back)) in self.boundary.iter().enumerate() {
             let s = self.slots[j];
+            if a == INFINITE || b == INFINITE {
+                // The new ghost's hull edge joins the vertex before or after q to q.
+                let (from, to) = if a == INFINITE {
+                    (self.point_sectors[b as usize], at)
+                } else {
+                    (at, self.point_sectors[a as usize])
+                };
+                file_ghost(&mut self.sectors, from, to, s);
+            }
             // (a, b, q), rotated to (b, q, a) or (q, a, b) where a or b is the vertex at
             // infinity, so that a ghost lists its hull edge first. Across (b, q) lies the new
             // triangle whose boundary edge starts at b, across (q, a) the one whose boundary
@@ -350,8 +436,7 @@ impl SmallDelaunay {
                 let t = [self.points[a as usize], self.points[b as usize], p];
                 ([a, b, q], [after, before, o], circumcircle(t))
             };
-            self.triangles[s as usize] = Triangle { v, n, circle };
-            self.alive[s as usize] = true;
+            self.triangles[s as usize] = Triangle::new(v, n, circle);
             self.triangles[o as usize].n[back as usize] = s;
         }
         real
@@ -371,19 +456,15 @@ impl SmallDelaunay {
     }
 
     fn real(&self) -> impl Iterator<Item = &Triangle> + '_ {
-        self.triangles
-            .iter()
-            .zip(&self.alive)
-            .filter(|(t, alive)| **alive && !t.is_ghost())
-            .map(|(t, _)| t)
+        self.triangles.iter().filter(|t| t.alive && !t.ghost)
     }
 
     /// Whether `c` lies in the convex hull of the points (inside or on its boundary): on no
     /// ghost triangle's outer side. False where there is no triangle (collinear points).
     pub(crate) fn in_hull(&self, c: [f64; 2]) -> bool {
         !self.triangles.is_empty()
-            && self.triangles.iter().zip(&self.alive).all(|(t, alive)| {
-                !(*alive && t.is_ghost())
+            && self.triangles.iter().all(|t| {
+                !(t.alive && t.ghost)
                     || orient(
                         self.points[t.v[0] as usize],
                         self.points[t.v[1] as usize],
@@ -412,9 +493,8 @@ mod tests {
     fn ghost_edges(d: &SmallDelaunay) -> impl Iterator<Item = ([f64; 2], [f64; 2])> + '_ {
         d.triangles
             .iter()
-            .zip(&d.alive)
-            .filter(|(t, alive)| **alive && t.is_ghost())
-            .map(|(t, _)| (d.points[t.v[0] as usize], d.points[t.v[1] as usize]))
+            .filter(|t| t.alive && t.ghost)
+            .map(|t| (d.points[t.v[0] as usize], d.points[t.v[1] as usize]))
     }
 
     /// A deterministic generator of uniform values in [0, 1) (xorshift, seeded).
@@ -513,6 +593,91 @@ mod tests {
                 assert!(d.in_hull(*p));
             }
             assert!(!d.in_hull([0.99, 0.0]) || points.iter().any(|p| p[0] > 0.98));
+        }
+    }
+
+    /// Checks `d` against brute force over `points`: every triangle counter-clockwise and
+    /// empty (exactly), and the triangles tiling the hull that the ghost edges close.
+    fn check_empty_and_tiling(d: &SmallDelaunay, points: &[[f64; 2]], what: &str) {
+        let mut area = 0.0;
+        for t in d.triangles() {
+            assert!(orient(t[0], t[1], t[2]) > 0.0, "{what}: {t:?}");
+            area += orient(t[0], t[1], t[2]) / 2.0;
+            for p in points {
+                let inside = incircle(coord(t[0]), coord(t[1]), coord(t[2]), coord(*p));
+                assert!(inside <= 0.0, "{what}: {t:?} contains {p:?}");
+            }
+        }
+        let hull_area = -ghost_edges(d)
+            .map(|(a, b)| (a[0] * b[1] - a[1] * b[0]) / 2.0)
+            .sum::<f64>();
+        assert!(
+            (hull_area - area).abs() <= 1e-9 * area.abs(),
+            "{what}: {hull_area} vs {area}"
+        );
+        for p in points {
+            assert!(d.in_hull(*p), "{what}: {p:?}");
+        }
+    }
+
+    #[test]
+    fn nearest_first_with_points_on_the_hull_and_inside() {
+        // Nearest first from the origin, as up-sampling inserts (most points land outside
+        // the hull, found through the angular sectors), with points exactly on the hull's
+        // edges (a square's sides, inserted after its corners) and points inside it (the
+        // walk), and collinear runs through the pole's sectors.
+        for seed in 0..40u64 {
+            let mut next = uniform(seed);
+            let mut pts: Vec<[f64; 2]> = (0..20)
+                .map(|_| [next() * 2.0 - 1.0, next() * 2.0 - 1.0])
+                .collect();
+            // A square, then points on its sides and on a line through it.
+            pts.extend([[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]]);
+            for i in 0..5 {
+                let t = -2.0 + i as f64;
+                pts.extend([[t, -2.0], [2.0, t], [t, 0.0]]);
+            }
+            let by_distance = |a: &[f64; 2], b: &[f64; 2]| {
+                (a[0] * a[0] + a[1] * a[1]).total_cmp(&(b[0] * b[0] + b[1] * b[1]))
+            };
+            let mut sorted = pts.clone();
+            sorted.sort_by(by_distance);
+            // Nearest first, then (odd seeds) farthest first.
+            if seed % 2 == 1 {
+                sorted.reverse();
+            }
+            let mut d = SmallDelaunay::default();
+            assert!(d.build(sorted.iter().copied()));
+            check_empty_and_tiling(&d, &pts, &format!("seed {seed}"));
+            // Every hull point is a vertex: the square's sides are split at their points.
+            assert!(d.in_hull([2.0, 2.0]) && !d.in_hull([2.0 + 1e-15, 0.5]));
+        }
+    }
+
+    #[test]
+    fn huge_tiny_and_clustered_coordinates() {
+        for scale in [1e-150, 1e-30, 1.0, 1e30, 1e150] {
+            for seed in 0..10u64 {
+                let mut next = uniform(seed);
+                let mut pts: Vec<[f64; 2]> = (0..24)
+                    .map(|_| [(next() - 0.5) * scale, (next() - 0.5) * scale])
+                    .collect();
+                // A cluster of near-duplicates about one point, and an exact duplicate.
+                let c = pts[3];
+                for i in 0..4 {
+                    pts.push([c[0] * (1.0 + f64::EPSILON * i as f64), c[1]]);
+                }
+                pts.push(c);
+                pts.sort_by(|a, b| (a[0].abs() + a[1].abs()).total_cmp(&(b[0].abs() + b[1].abs())));
+                let mut d = SmallDelaunay::default();
+                assert!(d.build(pts.iter().copied()));
+                if scale < 1e100 {
+                    // Within range of the squares that the emptiness check computes.
+                    check_empty_and_tiling(&d, &pts, &format!("scale {scale}, seed {seed}"));
+                } else {
+                    assert!(d.triangles().count() > 0);
+                }
+            }
         }
     }
 
