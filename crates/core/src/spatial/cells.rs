@@ -304,6 +304,8 @@ pub(crate) fn knn_query<S: Real, C: CellStore<S>>(
             let kth = out[k - 1].dist2;
             let g = geo.covered(&q, &c0, m);
             if g > 0.0 && kth.as_f64() < dist2_lower::<S>(g * g) {
+                // The selection put the k nearest first.
+                out.truncate(k);
                 break;
             }
             // The k nearest all have dist2 <= kth: the k found are nearer than the rest

@@ -43,6 +43,11 @@ pub struct DynamicIndex<S: Real> {
     slots: Vec<Option<Point3<S>>>,
     /// Occupied cell → ids of its live points (never empty: an emptied cell is dropped).
     cells: CellMap<3, Vec<usize>>,
+    /// Column `(x, y)` → the range of `z` of the cells ever occupied in it: a row scan
+    /// looks up only the cells in that range (a surface occupies one or two cells of a
+    /// column), and none in a column never occupied. Grown on insertion, not shrunk on
+    /// removal.
+    columns: CellMap<2, (i64, i64)>,
     /// A box holding every occupied cell: grown on insertion, not shrunk on removal.
     bounds: Bounds,
     live: usize,
@@ -58,6 +63,7 @@ impl<S: Real> DynamicIndex<S> {
             geometry: CellGeometry::new(cell_size.as_f64())?,
             slots: Vec::new(),
             cells: CellMap::default(),
+            columns: CellMap::default(),
             bounds: Bounds::EMPTY,
             live: 0,
         })
@@ -90,6 +96,11 @@ impl<S: Real> DynamicIndex<S> {
             .cell_of(&point)
             .ok_or_else(|| self.geometry.too_far())?;
         self.cells.entry(CellKey(cell)).or_default().push(id);
+        let z = self
+            .columns
+            .entry(CellKey([cell[0], cell[1]]))
+            .or_insert((cell[2], cell[2]));
+        *z = (z.0.min(cell[2]), z.1.max(cell[2]));
         self.bounds.include(&cell);
         self.slots.push(Some(point));
         self.live += 1;
@@ -178,7 +189,10 @@ impl<S: Real> CellStore<S> for DynamicIndex<S> {
         r2: S,
         out: &mut Vec<Neighbour<S>>,
     ) {
-        for z in z.0..=z.1 {
+        let Some(&(lo, hi)) = self.columns.get(&CellKey([x, y])) else {
+            return;
+        };
+        for z in z.0.max(lo)..=z.1.min(hi) {
             if let Some(ids) = self.cells.get(&CellKey([x, y, z])) {
                 for &id in ids {
                     self.push_within(q, id, r2, out);

@@ -95,30 +95,9 @@ pub fn neighbour_order<S: Real>(a: &Neighbour<S>, b: &Neighbour<S>) -> std::cmp:
 /// a sum of squares), and on non-negative floats the order of the IEEE bit patterns is the
 /// numeric order, so (bits of the distance widened to `f64`, index) orders exactly as
 /// [`neighbour_order`], with cheaper comparisons.
-///
-/// Up to [`INSERTION_SORT_MAX`] neighbours (a k-nearest query's few dozen) are sorted by
-/// insertion, with the keys compared as they are computed: std's unstable sort sorts over
-/// 20 elements by quicksort into small sorting networks, which measured slower there.
-/// Keys are distinct (indices are), so every sort gives the one order.
 pub fn sort_neighbours<S: Real>(out: &mut [Neighbour<S>]) {
-    if out.len() > INSERTION_SORT_MAX {
-        out.sort_unstable_by_key(neighbour_key);
-        return;
-    }
-    for i in 1..out.len() {
-        let n = out[i];
-        let key = neighbour_key(&n);
-        let mut j = i;
-        while j > 0 && neighbour_key(&out[j - 1]) > key {
-            out[j] = out[j - 1];
-            j -= 1;
-        }
-        out[j] = n;
-    }
+    out.sort_unstable_by_key(neighbour_key);
 }
-
-/// The most neighbours that [`sort_neighbours`] sorts by insertion.
-const INSERTION_SORT_MAX: usize = 32;
 
 /// The integer key of [`sort_neighbours`]: (bits of the squared distance widened to `f64`,
 /// index), which orders as [`neighbour_order`] does.

@@ -146,6 +146,11 @@ impl Planar {
         }
         self.faces.clear();
         for (c, r2) in small.circles() {
+            // Where r² or |c|² exceeds 1 (with a margin for the rounding of the square
+            // roots), the circle does not lie within the disc.
+            if !(r2 <= 1.0 + 1e-9 && c[0] * c[0] + c[1] * c[1] <= 1.0 + 1e-9) {
+                continue;
+            }
             let r = r2.sqrt();
             if r.is_finite() && (c[0] * c[0] + c[1] * c[1]).sqrt() + r <= 1.0 {
                 self.faces.push((r2, Point2::new(c[0], c[1])));

@@ -111,9 +111,10 @@ pub(crate) struct SmallDelaunay {
     point_sectors: Vec<u8>,
 }
 
-/// The number of angular sectors of [`SmallDelaunay::sectors`]: about twice the hull
-/// edges of a few dozen points.
-const SECTORS: usize = 32;
+/// The number of angular sectors of [`SmallDelaunay::sectors`]: about the hull edges of a
+/// few dozen points (a sector then meets about three edges: the ghost filed there and its
+/// two neighbours, which [`SmallDelaunay::locate_outside`] tries).
+const SECTORS: usize = 16;
 
 fn coord(p: [f64; 2]) -> Coord<f64> {
     Coord { x: p[0], y: p[1] }
@@ -297,6 +298,7 @@ impl SmallDelaunay {
 
     /// Whether `p` conflicts with triangle `t`: lies strictly inside its circumcircle, or,
     /// for a ghost, strictly outside its edge or on the edge strictly between its ends.
+    #[inline]
     fn conflicts(&self, t: u32, p: [f64; 2]) -> bool {
         let tri = &self.triangles[t as usize];
         if tri.ghost {
