@@ -43,11 +43,6 @@ pub struct DynamicIndex<S: Real> {
     slots: Vec<Option<Point3<S>>>,
     /// Occupied cell → ids of its live points (never empty: an emptied cell is dropped).
     cells: CellMap<3, Vec<usize>>,
-    /// Column `(x, y)` → the range of `z` of the cells ever occupied in it: a row scan
-    /// looks up only the cells in that range (a surface occupies one or two cells of a
-    /// column), and none in a column never occupied. Grown on insertion, not shrunk on
-    /// removal.
-    columns: CellMap<2, (i64, i64)>,
     /// A box holding every occupied cell: grown on insertion, not shrunk on removal.
     bounds: Bounds,
     live: usize,
@@ -63,7 +58,6 @@ impl<S: Real> DynamicIndex<S> {
             geometry: CellGeometry::new(cell_size.as_f64())?,
             slots: Vec::new(),
             cells: CellMap::default(),
-            columns: CellMap::default(),
             bounds: Bounds::EMPTY,
             live: 0,
         })
@@ -96,11 +90,6 @@ impl<S: Real> DynamicIndex<S> {
             .cell_of(&point)
             .ok_or_else(|| self.geometry.too_far())?;
         self.cells.entry(CellKey(cell)).or_default().push(id);
-        let z = self
-            .columns
-            .entry(CellKey([cell[0], cell[1]]))
-            .or_insert((cell[2], cell[2]));
-        *z = (z.0.min(cell[2]), z.1.max(cell[2]));
         self.bounds.include(&cell);
         self.slots.push(Some(point));
         self.live += 1;
@@ -189,10 +178,7 @@ impl<S: Real> CellStore<S> for DynamicIndex<S> {
         r2: S,
         out: &mut Vec<Neighbour<S>>,
     ) {
-        let Some(&(lo, hi)) = self.columns.get(&CellKey([x, y])) else {
-            return;
-        };
-        for z in z.0.max(lo)..=z.1.min(hi) {
+        for z in z.0..=z.1 {
             if let Some(ids) = self.cells.get(&CellKey([x, y, z])) {
                 for &id in ids {
                     self.push_within(q, id, r2, out);
@@ -227,5 +213,54 @@ impl<S: Real> SpatialIndex<S> for DynamicIndex<S> {
 
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>) {
         knn_query(self, query, k, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spatial::BruteForce;
+
+    /// k-nearest queries on a jittered grid on a tilted plane (a surface through the cells,
+    /// with many ties at equal distances in the unjittered half), for cell sizes from much
+    /// smaller to much larger than the k-th distance: the query stops by the covered
+    /// distance, by the last pass over the k-th distance's box, or by scanning every point,
+    /// and always agrees with brute force to the bit.
+    #[test]
+    fn knn_agrees_with_brute_force_on_a_surface() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut points = Vec::new();
+        for i in 0..30 {
+            for j in 0..30 {
+                let (x, y) = (i as f64 * 0.1, j as f64 * 0.1);
+                let jitter = if i < 15 { 0.0 } else { 0.03 * (next() - 0.5) };
+                points.push(Point3::new(x + jitter, y, 0.3 * x + 0.2 * y));
+            }
+        }
+        // Duplicates.
+        points.extend_from_slice(&points[100..110].to_vec());
+        let brute = BruteForce::new(&points);
+        let (mut got, mut want) = (Vec::new(), Vec::new());
+        for cell in [0.02, 0.07, 0.15, 0.3, 0.6, 2.0] {
+            let index = DynamicIndex::from_points(&points, cell).unwrap();
+            for q in 0..60 {
+                let query = if q % 3 == 0 {
+                    points[(q * 37) % points.len()]
+                } else {
+                    Point3::new(next() * 3.4 - 0.2, next() * 3.4 - 0.2, next() * 1.6 - 0.1)
+                };
+                for k in [1, 4, 24, 25, 80] {
+                    index.knn(&query, k, &mut got);
+                    brute.knn(&query, k, &mut want);
+                    assert_eq!(got, want, "cell {cell}, query {query:?}, k {k}");
+                }
+            }
+        }
     }
 }
