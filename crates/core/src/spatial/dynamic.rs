@@ -244,7 +244,7 @@ mod tests {
             }
         }
         // Duplicates.
-        points.extend_from_slice(&points[100..110].to_vec());
+        points.extend_from_within(100..110);
         let brute = BruteForce::new(&points);
         let (mut got, mut want) = (Vec::new(), Vec::new());
         for cell in [0.02, 0.07, 0.15, 0.3, 0.6, 2.0] {
