@@ -429,16 +429,23 @@ impl SmallDelaunay {
             // triangle whose boundary edge starts at b, across (q, a) the one whose boundary
             // edge ends at a (the boundary is one cycle).
             let (after, before) = (self.starts[b as usize], self.ends[a as usize]);
-            let (v, n, circle) = if a == INFINITE {
-                ([b, q, a], [before, o, after], GHOST)
+            let (v, n, circle, ghost) = if a == INFINITE {
+                ([b, q, a], [before, o, after], GHOST, true)
             } else if b == INFINITE {
-                ([q, a, b], [o, after, before], GHOST)
+                ([q, a, b], [o, after, before], GHOST, true)
             } else {
                 real = Some(s);
                 let t = [self.points[a as usize], self.points[b as usize], p];
-                ([a, b, q], [after, before, o], circumcircle(t))
+                ([a, b, q], [after, before, o], circumcircle(t), false)
             };
-            self.triangles[s as usize] = Triangle::new(v, n, circle);
+            self.triangles[s as usize] = Triangle {
+                v,
+                n,
+                circle,
+                ghost,
+                alive: true,
+                in_cavity: false,
+            };
             self.triangles[o as usize].n[back as usize] = s;
         }
         real
