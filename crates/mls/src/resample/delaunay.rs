@@ -9,6 +9,12 @@
 //! spade uses too), so every decision is exact and each cavity is star-shaped about its
 //! point: the triangles are those of spade's triangulation of the same points, up to the
 //! choice of diagonals among co-circular points (which share one circle).
+//!
+//! Up-sampling inserts a point's neighbours nearest first, so nearly every point lands
+//! outside the hull of those before it: a table of the hull's ghosts by angle about a point
+//! inside the hull finds one that the point conflicts with in one to three tests, without
+//! a walk through the triangulation (the walk remains for the others). The cavity, and so
+//! the triangulation, is the same whichever conflicting triangle the search starts from.
 
 use robust::{Coord, incircle, orient2d};
 
@@ -333,8 +339,8 @@ impl SmallDelaunay {
         incircle(v[0], v[1], v[2], coord(p)) > 0.0
     }
 
-    /// Inserts `p`, walking from the real triangle `start`; returns a real triangle of the
-    /// new vertex, or `None` for a duplicate.
+    /// Inserts `p`, found through its sector or by a walk from the real triangle `start`;
+    /// returns a real triangle of the new vertex, or `None` for a duplicate.
     fn insert(&mut self, p: [f64; 2], start: u32) -> Option<u32> {
         // Where `p` conflicts with a ghost, its cavity is the same whichever of its
         // triangles the search starts from (the conflicting triangles are connected).
