@@ -5,8 +5,8 @@ use std::num::NonZeroUsize;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 
 use super::{
-    Neighbour, SpatialIndex, dist2_upper, keep_nearest, sort_neighbours, valid_point,
-    valid_radius_query,
+    Neighbour, SpatialIndex, dist2_upper, keep_nearest, neighbour_key, sort_neighbours,
+    valid_point, valid_radius_query,
 };
 use crate::{Point3, Real};
 
@@ -88,6 +88,21 @@ impl<S: Real> KdTreeIndex<S> {
     }
 }
 
+/// Sorts nearly sorted neighbours into the shared order (see [`sort_neighbours`]): by
+/// insertion, in time linear in the length plus the moves.
+fn insertion_sort<S: Real>(out: &mut [Neighbour<S>]) {
+    for i in 1..out.len() {
+        let n = out[i];
+        let key = neighbour_key(&n);
+        let mut j = i;
+        while j > 0 && neighbour_key(&out[j - 1]) > key {
+            out[j] = out[j - 1];
+            j -= 1;
+        }
+        out[j] = n;
+    }
+}
+
 impl<S: Real> SpatialIndex<S> for KdTreeIndex<S> {
     fn len(&self) -> usize {
         self.items.len()
@@ -130,19 +145,17 @@ impl<S: Real> SpatialIndex<S> for KdTreeIndex<S> {
         let Some(k1) = NonZeroUsize::new(k + 1) else {
             return;
         };
+        // Sorted by kiddo's distance, which orders nearly as the shared order does: the
+        // insertion sort below then makes few moves.
         let mut nearest = tree
             .query(&coords(query))
             .nearest_n::<SquaredEuclidean<f64>>(k1)
-            .unsorted()
             .execute();
         // Split off the (k + 1)-th: kiddo's k nearest are the rest.
-        let Some(last) =
-            (0..nearest.len()).max_by(|&a, &b| nearest[a].distance.total_cmp(&nearest[b].distance))
-        else {
+        let Some(next) = nearest.pop().map(|n| n.distance) else {
             return;
         };
-        let next = nearest.swap_remove(last).distance;
-        let kth = nearest.iter().map(|n| n.distance).fold(0.0f64, f64::max);
+        let kth = nearest.last().map_or(0.0, |n| n.distance);
         // In S, a point of kiddo's k is at most `upper(kth)` and any other point at least
         // `lower(next)`: when these are apart, kiddo's k are the k nearest in S too (unless
         // their distances overflow S, where they would tie at +inf).
@@ -158,7 +171,7 @@ impl<S: Real> SpatialIndex<S> for KdTreeIndex<S> {
                     .iter()
                     .map(|n| self.neighbour(n.item as usize, query)),
             );
-            sort_neighbours(out);
+            insertion_sort(out);
         } else {
             // Near-ties at the k-th distance: gather every point that could rank among the
             // k nearest in S, and let the shared order decide.
