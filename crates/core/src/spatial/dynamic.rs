@@ -215,3 +215,52 @@ impl<S: Real> SpatialIndex<S> for DynamicIndex<S> {
         knn_query(self, query, k, out);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spatial::BruteForce;
+
+    /// k-nearest queries on a jittered grid on a tilted plane (a surface through the cells,
+    /// with many ties at equal distances in the unjittered half), for cell sizes from much
+    /// smaller to much larger than the k-th distance: the query stops by the covered
+    /// distance, by the last pass over the k-th distance's box, or by scanning every point,
+    /// and always agrees with brute force to the bit.
+    #[test]
+    fn knn_agrees_with_brute_force_on_a_surface() {
+        let mut s = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut points = Vec::new();
+        for i in 0..30 {
+            for j in 0..30 {
+                let (x, y) = (i as f64 * 0.1, j as f64 * 0.1);
+                let jitter = if i < 15 { 0.0 } else { 0.03 * (next() - 0.5) };
+                points.push(Point3::new(x + jitter, y, 0.3 * x + 0.2 * y));
+            }
+        }
+        // Duplicates.
+        points.extend_from_within(100..110);
+        let brute = BruteForce::new(&points);
+        let (mut got, mut want) = (Vec::new(), Vec::new());
+        for cell in [0.02, 0.07, 0.15, 0.3, 0.6, 2.0] {
+            let index = DynamicIndex::from_points(&points, cell).unwrap();
+            for q in 0..60 {
+                let query = if q % 3 == 0 {
+                    points[(q * 37) % points.len()]
+                } else {
+                    Point3::new(next() * 3.4 - 0.2, next() * 3.4 - 0.2, next() * 1.6 - 0.1)
+                };
+                for k in [1, 4, 24, 25, 80] {
+                    index.knn(&query, k, &mut got);
+                    brute.knn(&query, k, &mut want);
+                    assert_eq!(got, want, "cell {cell}, query {query:?}, k {k}");
+                }
+            }
+        }
+    }
+}

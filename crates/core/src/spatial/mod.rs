@@ -123,7 +123,7 @@ pub(crate) fn keep_nearest<S: Real>(out: &mut Vec<Neighbour<S>>, k: usize) {
             out.clear();
             return;
         }
-        out.select_nth_unstable_by(k - 1, neighbour_order);
+        out.select_nth_unstable_by_key(k - 1, neighbour_key);
         out.truncate(k);
     }
     sort_neighbours(out);
