@@ -5,7 +5,11 @@
 //! O(1) whatever the units), solved by Cholesky, and judged by the exact 1-norm condition
 //! number ‖A‖₁‖A⁻¹‖₁ (A is at most 15 × 15, so the inverse costs less than the sums).
 
-use crate::basis::{Degree, EXPONENTS, MAX_COEFFICIENTS, Polynomial, scaled_monomials_n};
+mod columns;
+
+pub(crate) use columns::SampleColumns;
+
+use crate::basis::{Degree, EXPONENTS, MAX_COEFFICIENTS, Polynomial};
 use crate::error::{MlsError, QueryPoint};
 
 /// Default largest condition number accepted: 10¹⁰. The solve is in `f64`, so an accepted
@@ -65,22 +69,23 @@ pub fn fit_polynomial(
     options: &FitOptions,
     at: QueryPoint,
 ) -> Result<Fit, MlsError> {
-    let live = samples.iter().filter(|s| s.w > 0.0).count();
-    fit_counted(samples.iter().copied(), live, degree, h, options, at)
+    let inv_h = 1.0 / h;
+    let mut columns = SampleColumns::default();
+    for s in samples {
+        columns.push_scaled(s.x * inv_h, s.y * inv_h, s.f * inv_h, s.w);
+    }
+    fit_columns(&mut columns, degree, h, options, at)
 }
 
-/// [`fit_polynomial`] of the samples that `samples` yields (it is walked once a degree
-/// tried), for a caller that has counted those of non-zero weight, `live`: a caller that
-/// computes the samples as the fit reads them stores none.
-pub(crate) fn fit_counted<I: Iterator<Item = LocalSample> + Clone>(
-    samples: I,
-    live: usize,
+/// [`fit_polynomial`] of the samples in `columns`, which keep the buffers of the sums.
+pub(crate) fn fit_columns(
+    columns: &mut SampleColumns,
     degree: Degree,
     h: f64,
     options: &FitOptions,
     at: QueryPoint,
 ) -> Result<Fit, MlsError> {
-    debug_assert_eq!(live, samples.clone().filter(|s| s.w > 0.0).count());
+    let live = columns.live();
     let mut degree = degree;
     loop {
         let needed = degree.coefficients();
@@ -92,7 +97,7 @@ pub(crate) fn fit_counted<I: Iterator<Item = LocalSample> + Clone>(
                 step: format!("a degree-{} fit", degree.get()),
             })
         } else {
-            solve_degree(samples.clone(), degree, h, options.max_condition, at)
+            solve_degree(columns, degree, h, options.max_condition, at)
         };
         match (attempt, degree.lower()) {
             (Err(_), Some(lower)) if options.degree_fallback => degree = lower,
@@ -103,18 +108,18 @@ pub(crate) fn fit_counted<I: Iterator<Item = LocalSample> + Clone>(
 
 /// Dispatches to the fixed-size solver of the degree's coefficient count.
 fn solve_degree(
-    samples: impl Iterator<Item = LocalSample>,
+    columns: &mut SampleColumns,
     degree: Degree,
     h: f64,
     max_condition: f64,
     at: QueryPoint,
 ) -> Result<Fit, MlsError> {
     let solved = match degree.coefficients() {
-        1 => solve::<1, 1>(samples, degree, h),
-        3 => solve::<3, 6>(samples, degree, h),
-        6 => solve::<6, 15>(samples, degree, h),
-        10 => solve::<10, 28>(samples, degree, h),
-        _ => solve::<15, 45>(samples, degree, h),
+        1 => solve::<1, 1>(columns, degree),
+        3 => solve::<3, 6>(columns, degree),
+        6 => solve::<6, 15>(columns, degree),
+        10 => solve::<10, 28>(columns, degree),
+        _ => solve::<15, 45>(columns, degree),
     };
     let ill = |condition| MlsError::IllConditioned {
         at,
@@ -151,36 +156,21 @@ fn solve_degree(
 /// positive definite to working precision (a Cholesky pivot ≤ 0) or the solve overflows.
 ///
 /// A_ij = Σ θ φ_i φ_j is the weighted moment Σ θ xᵃyᵇ of the monomial φ_i φ_j, of total
-/// degree up to 2m: only the `M` = (2m + 1)(2m + 2)/2 distinct moments are accumulated (15
-/// a sample for degree 2, where the upper triangle of A has 21 entries), in one loop over a
-/// fixed array that vectorises, and A is read out of them. The factor L (A = L Lᵀ) gives c
-/// by two triangular solves, and A⁻¹ = L⁻ᵀ L⁻¹ from the triangular inverse L⁻¹, for ‖A⁻¹‖₁.
+/// degree up to 2m: only the `M` distinct moments are accumulated ([`SampleColumns::sums`]: 15 for
+/// degree 2, where the upper triangle of A has 21 entries), and A is read out of them. The
+/// factor L (A = L Lᵀ) gives c by two triangular solves, and A⁻¹ = L⁻ᵀ L⁻¹ from the
+/// triangular inverse L⁻¹, for ‖A⁻¹‖₁.
 ///
 /// Here and in the helpers below the loops index the matrices as the formulas do, over
 /// triangular ranges, rather than through iterators.
 #[allow(clippy::needless_range_loop)]
 fn solve<const N: usize, const M: usize>(
-    samples: impl Iterator<Item = LocalSample>,
+    columns: &mut SampleColumns,
     degree: Degree,
-    h: f64,
 ) -> Option<([f64; MAX_COEFFICIENTS], f64)> {
-    let inv_h = 1.0 / h;
-    let mut moments = [0.0f64; M];
-    let mut b = [0.0f64; N];
     debug_assert_eq!(degree.coefficients(), N);
     debug_assert_eq!(M, (2 * degree.get() + 1) * (2 * degree.get() + 2) / 2);
-    for s in samples.filter(|s| s.w > 0.0) {
-        // θ·xᵃyᵇ for every moment, built from θ by the monomials' recurrence; the first N
-        // (degree ≤ m) are θ times the basis, in the order of EXPONENTS.
-        let wm = scaled_monomials_n::<M>(s.w, s.x * inv_h, s.y * inv_h);
-        let f = s.f * inv_h;
-        for k in 0..M {
-            moments[k] += wm[k];
-        }
-        for i in 0..N {
-            b[i] += f * wm[i];
-        }
-    }
+    let (moments, b) = columns.sums::<N, M>(degree);
     let mut a = [[0.0f64; N]; N];
     for i in 0..N {
         for j in 0..N {

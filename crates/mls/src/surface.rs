@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use crate::basis::{Degree, Polynomial};
 use crate::domain::{Neighbourhood, ReferenceDomain, ReferencePlane};
 use crate::error::{MlsError, QueryPoint};
-use crate::fit::{Fit, FitOptions, LocalSample, fit_counted};
+use crate::fit::{Fit, FitOptions, SampleColumns, fit_columns};
 use crate::frame::Frame;
 use crate::hierarchy::{Exact, Gathered, NeighbourSource};
 use crate::weight::Weight;
@@ -148,7 +148,15 @@ pub struct Scratch<S: Real> {
     values: Vec<(S, S)>,
     /// θ at r of each gathered point (0 beyond the radius), for a direct domain.
     at_r: Vec<f64>,
-    samples: Vec<LocalSample>,
+    fit: FitBuffers,
+}
+
+/// The buffers of a fit: its samples' weights at q (where q ≠ r, or the weights at r are
+/// not at hand) and the samples in columns.
+#[derive(Clone, Debug, Default)]
+struct FitBuffers {
+    at_q: Vec<f64>,
+    columns: SampleColumns,
 }
 
 /// A weight times each gathered term's multiplicity: count·θ(d) for a cluster of `count`
@@ -591,7 +599,7 @@ where
             keys,
             values,
             at_r,
-            samples,
+            fit,
         } = scratch;
         let hood = |offsets, indices| Neighbourhood {
             at,
@@ -623,7 +631,7 @@ where
                 if self.domain.reach() > 0.0 {
                     // Single points only: the weight as it is, indexed by data point.
                     let hood = hood(gathered.offsets(), gathered.indices());
-                    return self.model_in(&hood, &self.weight, r64, None, samples);
+                    return self.model_in(&hood, &self.weight, r64, None, fit);
                 }
                 // A direct domain weighs from r: the weights there, computed once, serve
                 // every sum that asks for them (the plane's and, for q = r, the fit's).
@@ -655,15 +663,7 @@ where
                 let direct = hood(offsets, indices);
                 if let Some(plane) = self.domain.find_at_r(&direct, at_r) {
                     let batch = Some((indices, &mut *keys, &mut *values));
-                    return self.fit_model(
-                        &direct,
-                        plane?,
-                        &self.weight,
-                        r64,
-                        at_r,
-                        batch,
-                        samples,
-                    );
+                    return self.fit_model(&direct, plane?, &self.weight, r64, at_r, batch, fit);
                 }
                 // A domain that needs the weight itself: the values at r memoised for it.
                 // Points beyond the radius, never asked for at r, get a NaN key, which
@@ -684,13 +684,7 @@ where
                     memo,
                 };
                 let batch = Some((indices, keys, values));
-                self.model_in(
-                    &hood(offsets, &terms[..count]),
-                    &weight,
-                    r64,
-                    batch,
-                    samples,
-                )
+                self.model_in(&hood(offsets, &terms[..count]), &weight, r64, batch, fit)
             }
             Some(source) => {
                 source.gather(self.points, r, gather, gathered);
@@ -711,28 +705,10 @@ where
                     &weight,
                     r64,
                     None,
-                    samples,
+                    fit,
                 )
             }
         }
-    }
-
-    /// The fit of `samples`, and the number of them with non-zero weight.
-    fn fit_samples(
-        &self,
-        samples: &[LocalSample],
-        at: QueryPoint,
-    ) -> Result<(Fit, usize), MlsError> {
-        let neighbours = samples.iter().filter(|s| s.w > 0.0).count();
-        let fit = fit_counted(
-            samples.iter().copied(),
-            neighbours,
-            self.degree,
-            self.weight.h().as_f64(),
-            &self.fit,
-            at,
-        )?;
-        Ok((fit, neighbours))
     }
 
     /// Reorders the terms of a [`NeighbourSource`]'s gather into the [`CellOrder`] of the
@@ -782,10 +758,10 @@ where
         weight: &V,
         r64: V3<f64>,
         batch: Option<Batch<'_, S>>,
-        samples: &mut Vec<LocalSample>,
+        buffers: &mut FitBuffers,
     ) -> Result<LocalModel, MlsError> {
         let plane = self.domain.find(hood, weight)?;
-        self.fit_model(hood, plane, weight, r64, &[], batch, samples)
+        self.fit_model(hood, plane, weight, r64, &[], batch, buffers)
     }
 
     /// The frame and fit on `plane` for the neighbourhood `hood` of r (at `r64`) under
@@ -801,27 +777,16 @@ where
         r64: V3<f64>,
         at_r: &[f64],
         batch: Option<Batch<'_, S>>,
-        samples: &mut Vec<LocalSample>,
+        buffers: &mut FitBuffers,
     ) -> Result<LocalModel, MlsError> {
         let (at, h) = (hood.at, hood.h);
         let frame = Frame::new(nalgebra::Point3::from(r64 + plane.offset), plane.normal);
-        let sample = |d: V3<f64>, w: f64| LocalSample {
-            x: frame.u.dot(&d),
-            y: frame.v.dot(&d),
-            f: frame.normal.dot(&d),
-            w,
-        };
-        samples.clear();
-        let (fit, neighbours) = match batch {
-            _ if plane.offset == V3::zeros() && at_r.len() == hood.offsets.len() => {
-                // q = r: the weights are those at r, and the fit reads the samples as they
-                // are computed.
-                let neighbours = at_r.iter().filter(|&&w| w > 0.0).count();
-                let fused = hood.offsets.iter().zip(at_r).map(|(&d, &w)| sample(d, w));
-                (
-                    fit_counted(fused, neighbours, self.degree, h, &self.fit, at)?,
-                    neighbours,
-                )
+        let offsets = hood.offsets;
+        let FitBuffers { at_q, columns } = buffers;
+        let weights = match batch {
+            _ if plane.offset == V3::zeros() && at_r.len() == offsets.len() => {
+                // q = r: the weights are those at r.
+                at_r
             }
             Some((data, keys, values)) if plane.offset != V3::zeros() => {
                 // Neighbourhood::weight_at in bulk: θ at S::of_f64(d²) within the radius, 0
@@ -829,34 +794,32 @@ where
                 // domain).
                 let r2 = hood.radius * hood.radius;
                 let offset = plane.offset;
+                at_q.clear();
+                at_q.extend(offsets.iter().map(|o| (o - offset).norm_squared()));
                 keys.clear();
-                keys.extend(
-                    hood.offsets
-                        .iter()
-                        .map(|o| S::of_f64((o - offset).norm_squared().min(r2))),
-                );
+                keys.extend(at_q.iter().map(|&d2| S::of_f64(d2.min(r2))));
                 values.clear();
                 values.resize(keys.len(), (S::zero(), S::zero()));
                 self.weight.eval_many(keys, data, values);
-                samples.extend(hood.offsets.iter().zip(values.iter()).map(|(o, &(w, _))| {
-                    let d = o - offset;
-                    let w = if d.norm_squared() > r2 {
-                        0.0
-                    } else {
-                        w.as_f64()
-                    };
-                    sample(d, w)
-                }));
-                self.fit_samples(samples, at)?
+                for (w, &(v, _)) in at_q.iter_mut().zip(values.iter()) {
+                    *w = if *w > r2 { 0.0 } else { v.as_f64() };
+                }
+                at_q
             }
             _ => {
-                samples.extend(hood.offsets.iter().enumerate().map(|(k, o)| {
-                    let d = o - plane.offset;
-                    sample(d, hood.weight_at(weight, k, &d).1)
-                }));
-                self.fit_samples(samples, at)?
+                at_q.clear();
+                at_q.extend(
+                    offsets
+                        .iter()
+                        .enumerate()
+                        .map(|(k, o)| hood.weight_at(weight, k, &(o - plane.offset)).1),
+                );
+                at_q
             }
         };
+        columns.fill(&frame, h, offsets, &plane.offset, weights);
+        let neighbours = columns.live();
+        let fit = fit_columns(columns, self.degree, h, &self.fit, at)?;
         let m = LocalModel {
             plane,
             frame,

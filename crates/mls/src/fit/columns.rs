@@ -1,0 +1,319 @@
+//! The samples of a fit in columns, and the sums of its normal equations (Eq. 2.3) over them.
+//!
+//! The samples' scaled coordinates x/h, y/h, f/h and weights θ are stored two samples side
+//! by side ([`Pair`], structure of arrays two lanes wide: what one SSE2 register of the
+//! x86-64 baseline holds), so that every sum runs over two samples at once. The sums are
+//! organised by total degree, one pass over the samples each ([`SampleColumns::sums`]), so
+//! that a pass keeps only a few running sums in registers: summing all 21 of a degree-2 fit
+//! (15 moments, 6 right-hand sides) in one loop spills them to memory on SSE2's 16
+//! registers and keeps the loop scalar.
+
+use std::ops::{Add, Mul};
+
+use nalgebra::Vector3;
+
+use crate::basis::Degree;
+use crate::frame::Frame;
+
+/// Two f64 values, one a sample, with lane-wise arithmetic (each lane rounded as the scalar
+/// operation rounds it): the compiler keeps one in an SSE2 register.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Lanes([f64; 2]);
+
+impl Lanes {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Lanes([v, v])
+    }
+
+    /// The lanes where `keep` is true, zero elsewhere.
+    #[inline(always)]
+    fn keep(self, keep: [bool; 2]) -> Self {
+        Lanes([
+            if keep[0] { self.0[0] } else { 0.0 },
+            if keep[1] { self.0[1] } else { 0.0 },
+        ])
+    }
+
+    /// The sum of the two lanes: the even samples' sum plus the odd samples'.
+    #[inline(always)]
+    fn total(self) -> f64 {
+        self.0[0] + self.0[1]
+    }
+}
+
+impl Add for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn add(self, o: Lanes) -> Lanes {
+        Lanes([self.0[0] + o.0[0], self.0[1] + o.0[1]])
+    }
+}
+
+impl Mul for Lanes {
+    type Output = Lanes;
+    #[inline(always)]
+    fn mul(self, o: Lanes) -> Lanes {
+        Lanes([self.0[0] * o.0[0], self.0[1] * o.0[1]])
+    }
+}
+
+/// Two samples' scaled coordinates x/h, y/h, heights f/h and weights θ, lane by lane.
+#[derive(Clone, Copy, Debug, Default)]
+struct Pair {
+    x: Lanes,
+    y: Lanes,
+    f: Lanes,
+    w: Lanes,
+}
+
+/// The samples of a fit in columns (see the module's documentation), with the buffers that
+/// the sums pass from one total degree to the next. Kept in a projection's scratch and
+/// refilled for each query, so that the hot path allocates nothing once it has grown.
+///
+/// A sample of weight not above zero (zero, negative or NaN) is stored as zeros, and counts
+/// for nothing in any sum, as in Eq. 2.3 (θ = 0 beyond the neglect distance).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct SampleColumns {
+    pairs: Vec<Pair>,
+    /// Samples stored; the second lane of the last pair is a zero sample when odd.
+    len: usize,
+    /// Samples of non-zero weight.
+    live: usize,
+    /// Row t − 1 and row t of the weighted monomials θxᵃyᵇ (a + b = t) of every pair, in
+    /// the pass of total degree t ([`SampleColumns::sums`]).
+    rows: [Vec<Row>; 2],
+}
+
+/// One pair's row of weighted monomials of one total degree t < 2m, in its first t + 1
+/// entries (at most 8, for t = 7 of degree 4; row 2m is summed, not stored).
+type Row = [Lanes; 2 * Degree::MAX];
+
+impl SampleColumns {
+    /// The samples at the offsets d_k = `offsets[k]` − `shift` from the frame's origin q,
+    /// of weights `weights[k]`, replacing any held: coordinates (⟨u, d⟩, ⟨v, d⟩, ⟨n, d⟩)/h,
+    /// computed with the axes scaled by 1/h. `weights` has one entry per offset.
+    pub(crate) fn fill(
+        &mut self,
+        frame: &Frame<f64>,
+        h: f64,
+        offsets: &[Vector3<f64>],
+        shift: &Vector3<f64>,
+        weights: &[f64],
+    ) {
+        debug_assert_eq!(offsets.len(), weights.len());
+        let inv_h = 1.0 / h;
+        let axes = [frame.u * inv_h, frame.v * inv_h, frame.normal * inv_h];
+        let pair = |o: &[Vector3<f64>; 2], w: &[f64; 2]| {
+            let d = [o[0] - shift, o[1] - shift];
+            let keep = [w[0] > 0.0, w[1] > 0.0];
+            let c = |i: usize| Lanes([d[0][i], d[1][i]]);
+            let (dx, dy, dz) = (c(0), c(1), c(2));
+            let dot = |a: &Vector3<f64>| {
+                (Lanes::splat(a.x) * dx + Lanes::splat(a.y) * dy + Lanes::splat(a.z) * dz)
+                    .keep(keep)
+            };
+            Pair {
+                x: dot(&axes[0]),
+                y: dot(&axes[1]),
+                f: dot(&axes[2]),
+                w: Lanes(*w).keep(keep),
+            }
+        };
+        let (whole, whole_w) = (offsets.chunks_exact(2), weights.chunks_exact(2));
+        let (rest, rest_w) = (whole.remainder(), whole_w.remainder());
+        self.pairs.clear();
+        self.pairs.extend(
+            whole
+                .zip(whole_w)
+                .map(|(o, w)| pair(&[o[0], o[1]], &[w[0], w[1]])),
+        );
+        if let (&[o], &[w]) = (rest, rest_w) {
+            // The odd one out, beside a zero sample (at q, of weight zero).
+            self.pairs.push(pair(&[o, *shift], &[w, 0.0]));
+        }
+        self.len = offsets.len();
+        self.live = weights.iter().filter(|&&w| w > 0.0).count();
+    }
+
+    /// Adds a sample of scaled coordinates (x/h, y/h, f/h) and weight `w`; one of weight
+    /// not above zero counts for nothing, and is not stored.
+    pub(super) fn push_scaled(&mut self, x: f64, y: f64, f: f64, w: f64) {
+        if w.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return;
+        }
+        let lane = self.len % 2;
+        if lane == 0 {
+            self.pairs.push(Pair::default());
+        }
+        if let Some(pair) = self.pairs.last_mut() {
+            pair.x.0[lane] = x;
+            pair.y.0[lane] = y;
+            pair.f.0[lane] = f;
+            pair.w.0[lane] = w;
+        }
+        self.len += 1;
+        self.live += 1;
+    }
+
+    /// The number of samples of non-zero weight.
+    pub(crate) fn live(&self) -> usize {
+        self.live
+    }
+
+    /// The sums of the scaled normal equations of degree m (Eq. 2.3): the `M` =
+    /// (2m + 1)(2m + 2)/2 distinct moments Σ θ xᵃyᵇ (a + b ≤ 2m) and the `N` right-hand
+    /// sides Σ θ f xᵃyᵇ (a + b ≤ m), in the order of [`crate::basis::EXPONENTS`] (by total
+    /// degree, then by rising power of y), of the scaled coordinates.
+    ///
+    /// One pass over the samples per total degree t = 1 … 2m builds row t of the weighted
+    /// monomials θxᵃyᵇ (a + b = t) from row t − 1, which the pass before stored, by one
+    /// product each, θxᵃ⁻¹yᵇ·x and, for the last, θyᵗ⁻¹·y (the recurrence of
+    /// [`crate::basis::monomials`], so that each term is the product of the same numbers in
+    /// the same order as there), and sums the row (and, for t ≤ m, f times it) two samples
+    /// at once. Each sum adds the even samples and the odd samples in two lanes, added at
+    /// the end: a fixed order for a given sample order, so the same bits at any thread count.
+    pub(super) fn sums<const N: usize, const M: usize>(
+        &mut self,
+        degree: Degree,
+    ) -> ([f64; M], [f64; N]) {
+        let m = degree.get();
+        debug_assert_eq!(degree.coefficients(), N);
+        debug_assert_eq!(M, (2 * m + 1) * (2 * m + 2) / 2);
+        let mut moments = [0.0f64; M];
+        let mut b = [0.0f64; N];
+        let pairs = &self.pairs[..];
+        if m == 0 {
+            let (mut w, mut fw) = (Lanes::default(), Lanes::default());
+            for p in pairs {
+                w = w + p.w;
+                fw = fw + p.f * p.w;
+            }
+            moments[0] = w.total();
+            b[0] = fw.total();
+            return (moments, b);
+        }
+        for rows in &mut self.rows {
+            if rows.len() < pairs.len() {
+                rows.resize(pairs.len(), Row::default());
+            }
+        }
+        let [even, odd] = &mut self.rows;
+        first_row(pairs, odd, &mut moments, &mut b);
+        type Pass = fn(&[Pair], &[Row], Option<&mut [Row]>, bool, &mut [f64], &mut [f64]);
+        const PASSES: [Pass; 2 * Degree::MAX - 1] = [
+            row::<2, 3>,
+            row::<3, 4>,
+            row::<4, 5>,
+            row::<5, 6>,
+            row::<6, 7>,
+            row::<7, 8>,
+            row::<8, 9>,
+        ];
+        for (t, pass) in (2..=2 * m).zip(PASSES) {
+            // Row t − 1 is in `odd` for even t.
+            let (prev, next) = if t % 2 == 0 {
+                (&*odd, &mut *even)
+            } else {
+                (&*even, &mut *odd)
+            };
+            let next = (t < 2 * m).then_some(&mut next[..]);
+            let base = t * (t + 1) / 2;
+            let rhs = if t <= m { &mut b[base..] } else { &mut [][..] };
+            pass(pairs, prev, next, t <= m, &mut moments[base..], rhs);
+        }
+        (moments, b)
+    }
+}
+
+/// Rows 0 and 1 of the weighted monomials: θ and (θx, θy); their sums and right-hand sides
+/// go to `moments` and `b` (entries 0 to 2), row 1 to `next`.
+fn first_row(pairs: &[Pair], next: &mut [Row], moments: &mut [f64], b: &mut [f64]) {
+    let (sums, rhs) = first_row_loop(pairs, next);
+    for j in 0..3 {
+        moments[j] = sums[j].total();
+        b[j] = rhs[j].total();
+    }
+}
+
+/// The loop of [`first_row`], not inlined for the reason given at [`row_loop`].
+#[inline(never)]
+fn first_row_loop(pairs: &[Pair], next: &mut [Row]) -> ([Lanes; 3], [Lanes; 3]) {
+    let mut sums = [Lanes::default(); 3];
+    let mut rhs = [Lanes::default(); 3];
+    for (p, n) in pairs.iter().zip(next) {
+        let row = [p.w, p.w * p.x, p.w * p.y];
+        for j in 0..3 {
+            sums[j] = sums[j] + row[j];
+            rhs[j] = rhs[j] + p.f * row[j];
+        }
+        n[0] = row[1];
+        n[1] = row[2];
+    }
+    (sums, rhs)
+}
+
+/// The pass of total degree t = `P` (`Q` = t + 1 entries a row) of
+/// [`SampleColumns::sums`]: row t from row t − 1 (`prev`, `P` lanes a pair); its sums go to
+/// `moments[..Q]`, with `with_rhs` those of f times it to `b[..Q]`, and the row to `next`
+/// where given (`Q` lanes a pair).
+fn row<const P: usize, const Q: usize>(
+    pairs: &[Pair],
+    prev: &[Row],
+    next: Option<&mut [Row]>,
+    with_rhs: bool,
+    moments: &mut [f64],
+    b: &mut [f64],
+) {
+    let (sums, rhs) = if with_rhs {
+        row_loop::<P, Q, true>(pairs, prev, next)
+    } else {
+        row_loop::<P, Q, false>(pairs, prev, next)
+    };
+    for j in 0..Q {
+        moments[j] = sums[j].total();
+        if with_rhs {
+            b[j] = rhs[j].total();
+        }
+    }
+}
+
+/// The loop of [`row`]: its lane sums, with `RHS` those of f times the row. Not inlined:
+/// returned through memory, the sums stay in vector registers across the loop, where
+/// inlined into the lanes' final addition they were split into scalars every iteration.
+#[inline(never)]
+fn row_loop<const P: usize, const Q: usize, const RHS: bool>(
+    pairs: &[Pair],
+    prev: &[Row],
+    next: Option<&mut [Row]>,
+) -> ([Lanes; Q], [Lanes; Q]) {
+    let mut sums = [Lanes::default(); Q];
+    let mut rhs = [Lanes::default(); Q];
+    let mut step = |p: &Pair, before: &Row| {
+        let mut row = [Lanes::default(); Q];
+        for j in 0..P {
+            row[j] = before[j] * p.x;
+        }
+        row[P] = before[P - 1] * p.y;
+        for j in 0..Q {
+            sums[j] = sums[j] + row[j];
+            if RHS {
+                rhs[j] = rhs[j] + p.f * row[j];
+            }
+        }
+        row
+    };
+    match next {
+        Some(next) => {
+            for ((p, before), n) in pairs.iter().zip(prev).zip(next) {
+                n[..Q].copy_from_slice(&step(p, before));
+            }
+        }
+        None => {
+            for (p, before) in pairs.iter().zip(prev) {
+                step(p, before);
+            }
+        }
+    }
+    (sums, rhs)
+}
