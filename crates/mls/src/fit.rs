@@ -6,8 +6,10 @@
 //! number ‖A‖₁‖A⁻¹‖₁ (A is at most 15 × 15, so the inverse costs less than the sums).
 
 mod columns;
+mod lanes;
 
 pub(crate) use columns::SampleColumns;
+pub(crate) use lanes::Lanes;
 
 use crate::basis::{Degree, EXPONENTS, MAX_COEFFICIENTS, Polynomial};
 use crate::error::{MlsError, QueryPoint};

@@ -7,9 +7,11 @@ use pss_core::{Point3, Real, SpatialIndex, Vector3, mean_spacing_with};
 use rayon::prelude::*;
 
 use crate::basis::{Degree, Polynomial};
-use crate::domain::{Neighbourhood, ReferenceDomain, ReferencePlane};
+use crate::domain::{
+    Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, weight_lanes, weight_lanes_with,
+};
 use crate::error::{MlsError, QueryPoint};
-use crate::fit::{Fit, FitOptions, SampleColumns, fit_columns};
+use crate::fit::{Fit, FitOptions, Lanes, SampleColumns, fit_columns};
 use crate::frame::Frame;
 use crate::hierarchy::{Exact, Gathered, NeighbourSource};
 use crate::weight::Weight;
@@ -146,16 +148,21 @@ pub struct Scratch<S: Real> {
     /// its values there.
     keys: Vec<S>,
     values: Vec<(S, S)>,
-    /// θ at r of each gathered point (0 beyond the radius), for a direct domain.
-    at_r: Vec<f64>,
+    /// The offsets of the gathered points and their θ at r (0 beyond the radius), in
+    /// columns, and their data point indices, for a direct domain.
+    at_r: OffsetColumns,
+    ids: Vec<usize>,
     fit: FitBuffers,
 }
 
-/// The buffers of a fit: its samples' weights at q (where q ≠ r, or the weights at r are
-/// not at hand) and the samples in columns.
+/// The buffers of a fit: the offsets from q and weights at q of its samples where they are
+/// not those at r ([`MlsSurface::fit_model`]), the weights at q alone where the offsets
+/// are those at r, and the samples in columns.
 #[derive(Clone, Debug, Default)]
 struct FitBuffers {
-    at_q: Vec<f64>,
+    at_q: OffsetColumns,
+    dist2: Vec<f64>,
+    weights: Vec<Lanes>,
     columns: SampleColumns,
 }
 
@@ -599,6 +606,7 @@ where
             keys,
             values,
             at_r,
+            ids,
             fit,
         } = scratch;
         let hood = |offsets, indices| Neighbourhood {
@@ -612,66 +620,74 @@ where
         };
         match self.source {
             None => {
+                // A direct domain weighs from r (reach 0): its neighbours go into columns
+                // for its sums; any other takes them as terms.
+                let direct = self.domain.reach() <= 0.0;
                 match cursor {
                     // The terms of the exact gather, from the grid's equal neighbours.
                     Some(cursor) => {
-                        gathered.clear();
                         let found = if cell_order {
                             cursor.radius_view_in_cell_order(r, S::of_f64(gather))
                         } else {
                             cursor.radius_view(r, S::of_f64(gather))
                         };
-                        gathered.extend_singles(
-                            found.positions().map(|p| to_f64(&p.coords) - r64),
-                            found.indices(),
-                        );
+                        if direct {
+                            at_r.set_gathered(found.order(), found.held_coordinates(), &r64);
+                            let held = found.held_indices();
+                            ids.clear();
+                            ids.extend(found.order().iter().map(|&at| held[at]));
+                        } else {
+                            gathered.clear();
+                            gathered.extend_singles(
+                                found.positions().map(|p| to_f64(&p.coords) - r64),
+                                found.indices(),
+                            );
+                        }
                     }
-                    None => Exact(self.index).gather(self.points, r, gather, gathered),
+                    None => {
+                        Exact(self.index).gather(self.points, r, gather, gathered);
+                        if direct {
+                            at_r.set_offsets(gathered.offsets().iter().copied());
+                            ids.clear();
+                            ids.extend_from_slice(gathered.indices());
+                        }
+                    }
                 }
-                if self.domain.reach() > 0.0 {
+                if !direct {
                     // Single points only: the weight as it is, indexed by data point.
                     let hood = hood(gathered.offsets(), gathered.indices());
                     return self.model_in(&hood, &self.weight, r64, None, fit);
                 }
                 // A direct domain weighs from r: the weights there, computed once, serve
                 // every sum that asks for them (the plane's and, for q = r, the fit's).
-                let count = gathered.len();
-                if terms.len() < count {
-                    terms.extend(terms.len()..count);
-                }
-                let (offsets, indices) = (gathered.offsets(), gathered.indices());
+                let count = at_r.len();
                 let r2 = radius * radius;
                 // Evaluated in one call (a loop that vectorises for the Gaussian), each point
                 // beyond the radius at the radius (to stay in the weight's domain) and given
-                // weight 0: Neighbourhood::weight_at at r, in bulk.
-                dist2.clear();
-                dist2.extend(offsets.iter().map(|o| o.norm_squared()));
-                keys.clear();
-                keys.extend(dist2.iter().map(|&d2| S::of_f64(d2.min(r2))));
-                values.clear();
-                values.resize(count, (S::zero(), S::zero()));
-                self.weight.eval_many(keys, indices, values);
-                at_r.clear();
-                at_r.extend(
-                    dist2.iter().zip(values.iter()).map(
-                        |(&d2, &(w, _))| {
-                            if d2 > r2 { 0.0 } else { w.as_f64() }
-                        },
-                    ),
-                );
-                // Indexed by data point, for the weight as it is.
-                let direct = hood(offsets, indices);
-                if let Some(plane) = self.domain.find_at_r(&direct, at_r) {
-                    let batch = Some((indices, &mut *keys, &mut *values));
-                    return self.fit_model(&direct, plane?, &self.weight, r64, at_r, batch, fit);
+                // weight 0: Neighbourhood::weight_at in bulk.
+                let weigh = |d2: &[f64], out: &mut Vec<Lanes>| {
+                    keys.clear();
+                    keys.extend(d2.iter().map(|&d| S::of_f64(d.min(r2))));
+                    values.clear();
+                    values.resize(d2.len(), (S::zero(), S::zero()));
+                    self.weight.eval_many(keys, ids, values);
+                    weight_lanes(d2, values, r2, out);
+                };
+                if let Some(m) = self.direct_model(at_r, dist2, at, hint, r64, weigh, fit) {
+                    return m;
                 }
-                // A domain that needs the weight itself: the values at r memoised for it.
-                // Points beyond the radius, never asked for at r, get a NaN key, which
-                // matches nothing.
+                // A domain that needs the weight itself: its neighbours as terms, and the
+                // values at r memoised for it. Points beyond the radius, never asked for at
+                // r, get a NaN key, which matches nothing.
+                gathered.clear();
+                gathered.extend_singles((0..count).map(|k| at_r.offset(k)), ids.iter().copied());
+                if terms.len() < count {
+                    terms.extend(terms.len()..count);
+                }
                 memo.clear();
-                memo.extend(offsets.iter().zip(keys.iter()).zip(values.iter()).map(
-                    |((o, &key), &(w, dw))| {
-                        if o.norm_squared() > r2 {
+                memo.extend(dist2.iter().zip(keys.iter()).zip(values.iter()).map(
+                    |((&d2, &key), &(w, dw))| {
+                        if d2 > r2 {
                             (S::of_f64(f64::NAN), S::zero(), S::zero())
                         } else {
                             (key, w, dw)
@@ -680,11 +696,17 @@ where
                 ));
                 let weight = Memo {
                     weight: &self.weight,
-                    indices,
+                    indices: ids,
                     memo,
                 };
-                let batch = Some((indices, keys, values));
-                self.model_in(&hood(offsets, &terms[..count]), &weight, r64, batch, fit)
+                let batch = Some((&ids[..], keys, values));
+                self.model_in(
+                    &hood(gathered.offsets(), &terms[..count]),
+                    &weight,
+                    r64,
+                    batch,
+                    fit,
+                )
             }
             Some(source) => {
                 source.gather(self.points, r, gather, gathered);
@@ -700,6 +722,20 @@ where
                     indices: gathered.indices(),
                     counts: gathered.counts(),
                 };
+                if self.domain.reach() <= 0.0 {
+                    // A direct domain: the terms in columns, weighed one by one, the same
+                    // bits as the batch's bulk evaluation.
+                    let r2 = radius * radius;
+                    let weigh = |d2: &[f64], out: &mut Vec<Lanes>| {
+                        weight_lanes_with(d2, r2, out, |k, d| {
+                            weight.eval(S::of_f64(d), k).0.as_f64()
+                        });
+                    };
+                    at_r.set_offsets(gathered.offsets().iter().copied());
+                    if let Some(m) = self.direct_model(at_r, dist2, at, hint, r64, weigh, fit) {
+                        return m;
+                    }
+                }
                 self.model_in(
                     &hood(gathered.offsets(), &terms[..count]),
                     &weight,
@@ -761,63 +797,105 @@ where
         buffers: &mut FitBuffers,
     ) -> Result<LocalModel, MlsError> {
         let plane = self.domain.find(hood, weight)?;
-        self.fit_model(hood, plane, weight, r64, &[], batch, buffers)
+        self.fit_model(hood, plane, weight, r64, batch, buffers)
     }
 
     /// The frame and fit on `plane` for the neighbourhood `hood` of r (at `r64`) under
-    /// `weight`, with the domain's reach checked. `at_r` holds the weights at r of the
-    /// neighbours (as [`Neighbourhood::weight_at`] gives them) where the caller has them,
-    /// else it is empty; `batch` as for [`Self::model_in`].
-    #[allow(clippy::too_many_arguments)]
+    /// `weight`, with the domain's reach checked; `batch` as for [`Self::model_in`]. The
+    /// samples' offsets from q and weights at q go into columns first.
     fn fit_model<V: Weight<S>>(
         &self,
         hood: &Neighbourhood<'_>,
         plane: ReferencePlane,
         weight: &V,
         r64: V3<f64>,
-        at_r: &[f64],
         batch: Option<Batch<'_, S>>,
         buffers: &mut FitBuffers,
     ) -> Result<LocalModel, MlsError> {
-        let (at, h) = (hood.at, hood.h);
-        let frame = Frame::new(nalgebra::Point3::from(r64 + plane.offset), plane.normal);
-        let offsets = hood.offsets;
-        let FitBuffers { at_q, columns } = buffers;
-        let weights = match batch {
-            _ if plane.offset == V3::zeros() && at_r.len() == offsets.len() => {
-                // q = r: the weights are those at r.
-                at_r
-            }
-            Some((data, keys, values)) if plane.offset != V3::zeros() => {
+        let FitBuffers { at_q, columns, .. } = buffers;
+        let offset = plane.offset;
+        at_q.set_offsets(hood.offsets.iter().map(|o| o - offset));
+        match batch {
+            Some((data, keys, values)) if offset != V3::zeros() => {
                 // Neighbourhood::weight_at in bulk: θ at S::of_f64(d²) within the radius, 0
                 // beyond it (evaluated at the radius and dropped, to stay in the weight's
                 // domain).
                 let r2 = hood.radius * hood.radius;
-                let offset = plane.offset;
-                at_q.clear();
-                at_q.extend(offsets.iter().map(|o| (o - offset).norm_squared()));
                 keys.clear();
-                keys.extend(at_q.iter().map(|&d2| S::of_f64(d2.min(r2))));
+                keys.extend(
+                    hood.offsets
+                        .iter()
+                        .map(|o| S::of_f64((o - offset).norm_squared().min(r2))),
+                );
                 values.clear();
                 values.resize(keys.len(), (S::zero(), S::zero()));
                 self.weight.eval_many(keys, data, values);
-                for (w, &(v, _)) in at_q.iter_mut().zip(values.iter()) {
-                    *w = if *w > r2 { 0.0 } else { v.as_f64() };
-                }
-                at_q
+                at_q.set_weights(|k| {
+                    if (hood.offsets[k] - offset).norm_squared() > r2 {
+                        0.0
+                    } else {
+                        values[k].0.as_f64()
+                    }
+                });
             }
-            _ => {
-                at_q.clear();
-                at_q.extend(
-                    offsets
-                        .iter()
-                        .enumerate()
-                        .map(|(k, o)| hood.weight_at(weight, k, &(o - plane.offset)).1),
-                );
-                at_q
-            }
+            _ => at_q.set_weights(|k| hood.weight_at(weight, k, &(hood.offsets[k] - offset)).1),
+        }
+        let frame = Frame::new(nalgebra::Point3::from(r64 + offset), plane.normal);
+        columns.fill(&frame, hood.h, at_q, &V3::zeros(), None);
+        self.solve_model(plane, frame, columns, r64, hood.at, hood.radius)
+    }
+
+    /// The model of a direct domain for the neighbours `at_r` of r (at `r64`), or `None`
+    /// where the domain is not one ([`ReferenceDomain::find_at_r`]): `weigh(d², out)` writes
+    /// the weights at the squared distances d² (one per neighbour, zero beyond the radius)
+    /// two a pair into `out`, for those at r and, where q ≠ r, at q. `dist2` is a buffer.
+    #[allow(clippy::too_many_arguments)]
+    fn direct_model(
+        &self,
+        at_r: &mut OffsetColumns,
+        dist2: &mut Vec<f64>,
+        at: QueryPoint,
+        hint: Option<V3<f64>>,
+        r64: V3<f64>,
+        mut weigh: impl FnMut(&[f64], &mut Vec<Lanes>),
+        buffers: &mut FitBuffers,
+    ) -> Option<Result<LocalModel, MlsError>> {
+        at_r.norms_squared(&V3::zeros(), dist2);
+        weigh(dist2, at_r.weights_mut());
+        let plane = match self.domain.find_at_r(at, hint.as_ref(), at_r)? {
+            Ok(plane) => plane,
+            Err(e) => return Some(Err(e)),
         };
-        columns.fill(&frame, h, offsets, &plane.offset, weights);
+        let FitBuffers {
+            dist2: d2,
+            weights,
+            columns,
+            ..
+        } = buffers;
+        let (h, radius) = (self.weight.h().as_f64(), self.weight.radius().as_f64());
+        let offset = plane.offset;
+        let frame = Frame::new(nalgebra::Point3::from(r64 + offset), plane.normal);
+        if offset == V3::zeros() {
+            columns.fill(&frame, h, at_r, &offset, None);
+        } else {
+            at_r.norms_squared(&offset, d2);
+            weigh(d2, weights);
+            columns.fill(&frame, h, at_r, &offset, Some(weights));
+        }
+        Some(self.solve_model(plane, frame, columns, r64, at, radius))
+    }
+
+    /// The fit of `columns` on `plane` (frame `frame`), with the domain's reach checked.
+    fn solve_model(
+        &self,
+        plane: ReferencePlane,
+        frame: Frame<f64>,
+        columns: &mut SampleColumns,
+        r64: V3<f64>,
+        at: QueryPoint,
+        radius: f64,
+    ) -> Result<LocalModel, MlsError> {
+        let h = self.weight.h().as_f64();
         let neighbours = columns.live();
         let fit = fit_columns(columns, self.degree, h, &self.fit, at)?;
         let m = LocalModel {
@@ -833,7 +911,7 @@ where
         let limit = self
             .domain
             .max_displacement()
-            .map_or(hood.radius, |limit| limit * h);
+            .map_or(radius, |limit| limit * h);
         let distance = (point_and_normal(&m).0.coords - r64).norm();
         if distance > limit {
             return Err(MlsError::OutOfReach {

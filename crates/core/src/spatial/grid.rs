@@ -291,6 +291,23 @@ impl<S: Real> RadiusView<'_, '_, S> {
         self.order.iter().map(move |&at| ids[at])
     }
 
+    /// Where the neighbours are held, in order: positions in [`Self::held_coordinates`] and
+    /// [`Self::held_indices`], for a caller that copies them out with its own loop.
+    pub fn order(&self) -> &[usize] {
+        self.order
+    }
+
+    /// The coordinate arrays (x, y, z) of every point the cursor holds, neighbours or not.
+    pub fn held_coordinates(&self) -> [&[S]; 3] {
+        let c = self.cursor;
+        [&c.xs, &c.ys, &c.zs]
+    }
+
+    /// The callers' indices of every point the cursor holds, neighbours or not.
+    pub fn held_indices(&self) -> &[usize] {
+        &self.cursor.ids
+    }
+
     /// The neighbours' positions, in order.
     pub fn positions(&self) -> impl ExactSizeIterator<Item = Point3<S>> + '_ {
         let c = self.cursor;

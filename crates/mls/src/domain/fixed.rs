@@ -4,8 +4,11 @@ use nalgebra::Vector3;
 use pss_core::Real;
 
 use super::pca::smallest_eigenvector_3;
-use super::{Neighbourhood, ReferenceDomain, ReferencePlane, orient, plane_moments};
-use crate::error::MlsError;
+use super::{
+    Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, orient, plane_moments,
+    require_live, upper_matrix,
+};
+use crate::error::{MlsError, QueryPoint};
 use crate::weight::Weight;
 
 /// The plane through r itself (q = r, t = 0): the thesis's way to trade accuracy for speed
@@ -39,10 +42,21 @@ impl<S: Real> ReferenceDomain<S> for FixedPlane {
 
     fn find_at_r(
         &self,
-        hood: &Neighbourhood<'_>,
-        weights: &[f64],
+        at: QueryPoint,
+        hint: Option<&Vector3<f64>>,
+        columns: &OffsetColumns,
     ) -> Option<Result<ReferencePlane, MlsError>> {
-        Some(plane(hood, |k, _| weights[k]))
+        let normal = || {
+            require_live(columns.live(), at)?;
+            match hint {
+                Some(n) => Ok(*n),
+                None => {
+                    let b = upper_matrix(&columns.covariance_about(&Vector3::zeros()));
+                    Ok(orient(smallest_eigenvector_3(&b, at)?, None))
+                }
+            }
+        };
+        Some(normal().map(through_r))
     }
 }
 
@@ -58,10 +72,15 @@ fn plane(
         Some(n) => n,
         None => orient(smallest_eigenvector_3(&m.second(), hood.at)?, None),
     };
-    Ok(ReferencePlane {
+    Ok(through_r(normal))
+}
+
+/// The plane through r of normal `normal`.
+fn through_r(normal: Vector3<f64>) -> ReferencePlane {
+    ReferencePlane {
         offset: Vector3::zeros(),
         normal,
         iterations: 1,
         converged: true,
-    })
+    }
 }

@@ -9,10 +9,13 @@
 //! the cloud's scalar type; only the weights are evaluated in it.
 
 mod fixed;
+mod offsets;
 mod pca;
 mod thesis;
 
 pub use fixed::FixedPlane;
+pub use offsets::OffsetColumns;
+pub(crate) use offsets::{weight_lanes, weight_lanes_with};
 pub use pca::PcaPlane;
 pub use thesis::{NormalStep, ThesisSolver};
 
@@ -155,19 +158,21 @@ pub trait ReferenceDomain<S: Real>: Send + Sync {
         true
     }
 
-    /// The plane for the neighbourhood from the weights θ_i = θ(‖p_i − r‖) at r, given in
-    /// bulk (one per offset, 0 beyond the radius), for a domain that weighs from r alone:
-    /// the same bits as [`Self::find`] with a weight of those values at r. The direct
-    /// domains answer from the weights the surface has evaluated in one
-    /// [`Weight::eval_many`] call, where `find` would look each up through the weight.
-    /// `None` (the default) for a domain that needs the weight elsewhere; the surface then
-    /// calls `find`.
+    /// The plane for the neighbours in `columns` (their offsets p_i − r and weights
+    /// θ_i = θ(‖p_i − r‖) at r, 0 beyond the radius), for a domain that weighs from r alone,
+    /// with `hint` a unit normal known at r and `at` the query for errors: what
+    /// [`Self::find`] gives with a weight of those values at r, to rounding (the sums run
+    /// over the columns two neighbours at once, see [`OffsetColumns`]). The direct domains
+    /// answer from the weights the surface has evaluated in one [`Weight::eval_many`] call,
+    /// where `find` would look each up through the weight. `None` (the default) for a
+    /// domain that needs the weight elsewhere; the surface then calls `find`.
     fn find_at_r(
         &self,
-        hood: &Neighbourhood<'_>,
-        weights: &[f64],
+        at: QueryPoint,
+        hint: Option<&Vector3<f64>>,
+        columns: &OffsetColumns,
     ) -> Option<Result<ReferencePlane, MlsError>> {
-        let _ = (hood, weights);
+        let _ = (at, hint, columns);
         None
     }
 }

@@ -4,8 +4,8 @@ use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
 use super::{
-    DEGENERACY_GAP, Neighbourhood, ReferenceDomain, ReferencePlane, add_outer_upper, orient,
-    plane_moments, upper_matrix,
+    DEGENERACY_GAP, Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, add_outer_upper,
+    orient, plane_moments, require_live, upper_matrix,
 };
 use crate::error::{MlsError, QueryPoint};
 use crate::weight::Weight;
@@ -38,10 +38,19 @@ impl<S: Real> ReferenceDomain<S> for PcaPlane {
 
     fn find_at_r(
         &self,
-        hood: &Neighbourhood<'_>,
-        weights: &[f64],
+        at: QueryPoint,
+        hint: Option<&Vector3<f64>>,
+        columns: &OffsetColumns,
     ) -> Option<Result<ReferencePlane, MlsError>> {
-        Some(plane(hood, |k, _| weights[k]))
+        let plane = || {
+            require_live(columns.live(), at)?;
+            let (sum, first) = columns.first_moments();
+            let centroid = first / sum;
+            let b = upper_matrix(&columns.covariance_about(&centroid));
+            let normal = orient(smallest_eigenvector_3(&b, at)?, hint);
+            Ok(through_centroid(normal, &centroid))
+        };
+        Some(plane())
     }
 }
 
@@ -69,12 +78,18 @@ fn plane(
         smallest_eigenvector_3(&upper_matrix(&b), hood.at)?,
         hood.hint.as_ref(),
     );
-    Ok(ReferencePlane {
-        offset: normal * normal.dot(&centroid),
+    Ok(through_centroid(normal, &centroid))
+}
+
+/// The plane of normal `normal` through the centroid c (offset from r): q is the projection
+/// of r onto it, q − r = n⟨n, c⟩.
+fn through_centroid(normal: Vector3<f64>, centroid: &Vector3<f64>) -> ReferencePlane {
+    ReferencePlane {
+        offset: normal * normal.dot(centroid),
         normal,
         iterations: 1,
         converged: true,
-    })
+    }
 }
 
 /// Most cyclic Jacobi sweeps: convergence is quadratic, and a 3 × 3 matrix needs 3 to 5.

@@ -8,55 +8,12 @@
 //! (15 moments, 6 right-hand sides) in one loop spills them to memory on SSE2's 16
 //! registers and keeps the loop scalar.
 
-use std::ops::{Add, Mul};
-
 use nalgebra::Vector3;
 
+use super::lanes::Lanes;
 use crate::basis::Degree;
+use crate::domain::OffsetColumns;
 use crate::frame::Frame;
-
-/// Two f64 values, one a sample, with lane-wise arithmetic (each lane rounded as the scalar
-/// operation rounds it): the compiler keeps one in an SSE2 register.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct Lanes([f64; 2]);
-
-impl Lanes {
-    #[inline(always)]
-    fn splat(v: f64) -> Self {
-        Lanes([v, v])
-    }
-
-    /// The lanes where `keep` is true, zero elsewhere.
-    #[inline(always)]
-    fn keep(self, keep: [bool; 2]) -> Self {
-        Lanes([
-            if keep[0] { self.0[0] } else { 0.0 },
-            if keep[1] { self.0[1] } else { 0.0 },
-        ])
-    }
-
-    /// The sum of the two lanes: the even samples' sum plus the odd samples'.
-    #[inline(always)]
-    fn total(self) -> f64 {
-        self.0[0] + self.0[1]
-    }
-}
-
-impl Add for Lanes {
-    type Output = Lanes;
-    #[inline(always)]
-    fn add(self, o: Lanes) -> Lanes {
-        Lanes([self.0[0] + o.0[0], self.0[1] + o.0[1]])
-    }
-}
-
-impl Mul for Lanes {
-    type Output = Lanes;
-    #[inline(always)]
-    fn mul(self, o: Lanes) -> Lanes {
-        Lanes([self.0[0] * o.0[0], self.0[1] * o.0[1]])
-    }
-}
 
 /// Two samples' scaled coordinates x/h, y/h, heights f/h and weights θ, lane by lane.
 #[derive(Clone, Copy, Debug, Default)]
@@ -90,50 +47,51 @@ pub(crate) struct SampleColumns {
 type Row = [Lanes; 2 * Degree::MAX];
 
 impl SampleColumns {
-    /// The samples at the offsets d_k = `offsets[k]` − `shift` from the frame's origin q,
-    /// of weights `weights[k]`, replacing any held: coordinates (⟨u, d⟩, ⟨v, d⟩, ⟨n, d⟩)/h,
-    /// computed with the axes scaled by 1/h. `weights` has one entry per offset.
+    /// The samples at the offsets d_k = p_k − r − `shift` from the frame's origin q
+    /// (`offsets` holds p_k − r, and q = r + `shift`), of weights `weights` (two a pair of
+    /// `offsets`, or its own weights at r where `None`), replacing any held: coordinates
+    /// (⟨u, d⟩, ⟨v, d⟩, ⟨n, d⟩)/h, computed with the axes scaled by 1/h.
     pub(crate) fn fill(
         &mut self,
         frame: &Frame<f64>,
         h: f64,
-        offsets: &[Vector3<f64>],
+        offsets: &OffsetColumns,
         shift: &Vector3<f64>,
-        weights: &[f64],
+        weights: Option<&[Lanes]>,
     ) {
-        debug_assert_eq!(offsets.len(), weights.len());
         let inv_h = 1.0 / h;
-        let axes = [frame.u * inv_h, frame.v * inv_h, frame.normal * inv_h];
-        let pair = |o: &[Vector3<f64>; 2], w: &[f64; 2]| {
-            let d = [o[0] - shift, o[1] - shift];
-            let keep = [w[0] > 0.0, w[1] > 0.0];
-            let c = |i: usize| Lanes([d[0][i], d[1][i]]);
-            let (dx, dy, dz) = (c(0), c(1), c(2));
-            let dot = |a: &Vector3<f64>| {
-                (Lanes::splat(a.x) * dx + Lanes::splat(a.y) * dy + Lanes::splat(a.z) * dz)
-                    .keep(keep)
-            };
-            Pair {
+        let axes = [frame.u, frame.v, frame.normal].map(|a| (a * inv_h).map(Lanes::splat));
+        let s = shift.map(Lanes::splat);
+        let weights = weights.unwrap_or(offsets.weights());
+        debug_assert_eq!(weights.len(), offsets.pairs().len());
+        let n = weights.len();
+        if self.pairs.len() < n {
+            self.pairs.resize(n, Pair::default());
+        }
+        self.pairs.truncate(n);
+        // The count of non-zero weights in lanes too, in f64 (exact): a floating-point sum
+        // keeps the compiler from vectorising the loop across pairs (which transposes
+        // every pair), and its lanes then map onto the pairs' own.
+        let mut count = Lanes::default();
+        for (pair, (d, &w)) in self
+            .pairs
+            .iter_mut()
+            .zip(offsets.pairs().iter().zip(weights))
+        {
+            let keep = w.positive();
+            count = count + Lanes([1.0, 1.0]).keep(keep);
+            let d = [d[0] - s.x, d[1] - s.y, d[2] - s.z];
+            let dot = |a: &Vector3<Lanes>| (a.x * d[0] + a.y * d[1] + a.z * d[2]).keep(keep);
+            *pair = Pair {
                 x: dot(&axes[0]),
                 y: dot(&axes[1]),
                 f: dot(&axes[2]),
-                w: Lanes(*w).keep(keep),
-            }
-        };
-        let (whole, whole_w) = (offsets.chunks_exact(2), weights.chunks_exact(2));
-        let (rest, rest_w) = (whole.remainder(), whole_w.remainder());
-        self.pairs.clear();
-        self.pairs.extend(
-            whole
-                .zip(whole_w)
-                .map(|(o, w)| pair(&[o[0], o[1]], &[w[0], w[1]])),
-        );
-        if let (&[o], &[w]) = (rest, rest_w) {
-            // The odd one out, beside a zero sample (at q, of weight zero).
-            self.pairs.push(pair(&[o, *shift], &[w, 0.0]));
+                w: w.keep(keep),
+            };
         }
+        let live = count.total() as usize;
         self.len = offsets.len();
-        self.live = weights.iter().filter(|&&w| w > 0.0).count();
+        self.live = live;
     }
 
     /// Adds a sample of scaled coordinates (x/h, y/h, f/h) and weight `w`; one of weight

@@ -1,0 +1,236 @@
+//! A neighbourhood's offsets and weights at r in two-lane columns, for the direct domains.
+
+use nalgebra::Vector3;
+use pss_core::Real;
+
+use crate::fit::Lanes;
+
+/// The offsets d_i = p_i − r of a neighbourhood and their weights θ_i = θ(‖d_i‖) at r (0
+/// beyond the radius), in columns two neighbours wide (structure of arrays: dx, dy, dz and
+/// θ of two neighbours side by side), so that the sums over them run two neighbours at once
+/// in SSE2 registers without shuffles. A weight not above zero (or NaN) is stored as zero,
+/// so that the sums need no test; an odd count is padded with a neighbour at r of weight
+/// zero, which counts for nothing in any sum.
+#[derive(Clone, Debug, Default)]
+pub struct OffsetColumns {
+    d: Vec<[Lanes; 3]>,
+    w: Vec<Lanes>,
+    len: usize,
+}
+
+impl OffsetColumns {
+    /// The number of neighbours.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The offset of neighbour `k` < [`Self::len`].
+    pub fn offset(&self, k: usize) -> Vector3<f64> {
+        let (p, l) = (k / 2, k % 2);
+        Vector3::new(self.d[p][0].0[l], self.d[p][1].0[l], self.d[p][2].0[l])
+    }
+
+    /// The weight at r of neighbour `k` < [`Self::len`].
+    pub fn weight(&self, k: usize) -> f64 {
+        self.w[k / 2].0[k % 2]
+    }
+
+    /// Replaces the offsets by `offsets`, with zero weights.
+    pub(crate) fn set_offsets(&mut self, offsets: impl ExactSizeIterator<Item = Vector3<f64>>) {
+        self.len = offsets.len();
+        self.d.clear();
+        let mut offsets = offsets;
+        while let Some(a) = offsets.next() {
+            let b = offsets.next().unwrap_or_else(Vector3::zeros);
+            self.d
+                .push([Lanes([a.x, b.x]), Lanes([a.y, b.y]), Lanes([a.z, b.z])]);
+        }
+        self.w.clear();
+        self.w.resize(self.d.len(), Lanes::default());
+    }
+
+    /// Writes ‖d_i‖² of every neighbour into `out` (one per neighbour), as
+    /// `Vector3::norm_squared` rounds it.
+    pub(crate) fn norms_squared(&self, shift: &Vector3<f64>, out: &mut Vec<f64>) {
+        let (sx, sy, sz) = (
+            Lanes::splat(shift.x),
+            Lanes::splat(shift.y),
+            Lanes::splat(shift.z),
+        );
+        out.clear();
+        out.resize(2 * self.d.len(), 0.0);
+        for (o, d) in out.chunks_exact_mut(2).zip(&self.d) {
+            let (x, y, z) = (d[0] - sx, d[1] - sy, d[2] - sz);
+            o.copy_from_slice(&(x * x + y * y + z * z).0);
+        }
+        out.truncate(self.len);
+    }
+
+    /// Replaces the offsets by those of the points `order` of the coordinate arrays
+    /// `coordinates` (x, y, z), less `r`, with zero weights: a gather's neighbours copied
+    /// out of the arrays that hold them, two at a time.
+    pub(crate) fn set_gathered<S: Real>(
+        &mut self,
+        order: &[usize],
+        coordinates: [&[S]; 3],
+        r: &Vector3<f64>,
+    ) {
+        // One length for the three arrays, so that one bounds check serves them.
+        let n = coordinates[0].len();
+        let [xs, ys, zs] = coordinates.map(|c| &c[..n]);
+        let (rx, ry, rz) = (Lanes::splat(r.x), Lanes::splat(r.y), Lanes::splat(r.z));
+        // A closure by value: its captures stay in registers across the copy.
+        let at = move |a: usize, b: usize| {
+            [
+                Lanes([xs[a].as_f64(), xs[b].as_f64()]) - rx,
+                Lanes([ys[a].as_f64(), ys[b].as_f64()]) - ry,
+                Lanes([zs[a].as_f64(), zs[b].as_f64()]) - rz,
+            ]
+        };
+        let pairs = order.chunks_exact(2);
+        let rest = pairs.remainder();
+        self.d.clear();
+        self.d.extend(pairs.map(move |p| at(p[0], p[1])));
+        if let &[a] = rest {
+            // The odd one out, beside a neighbour at r.
+            let d = at(a, a);
+            self.d.push(d.map(|c| Lanes([c.0[0], 0.0])));
+        }
+        self.len = order.len();
+        self.w.clear();
+        self.w.resize(self.d.len(), Lanes::default());
+    }
+
+    /// Sets the weights from one value per neighbour, `weight(k)`; a value not above zero
+    /// (or NaN) is stored as zero.
+    pub(crate) fn set_weights(&mut self, weight: impl Fn(usize) -> f64) {
+        let len = self.len;
+        let w = |k: usize| {
+            let v = if k < len { weight(k) } else { 0.0 };
+            if v > 0.0 { v } else { 0.0 }
+        };
+        for (p, lanes) in self.w.iter_mut().enumerate() {
+            *lanes = Lanes([w(2 * p), w(2 * p + 1)]);
+        }
+    }
+
+    /// The weights' column, for a caller to write two a pair (one per pair of offsets),
+    /// none of them negative or NaN ([`weight_lanes`] writes them so).
+    pub(crate) fn weights_mut(&mut self) -> &mut Vec<Lanes> {
+        &mut self.w
+    }
+
+    /// The offsets' columns.
+    pub(crate) fn pairs(&self) -> &[[Lanes; 3]] {
+        &self.d
+    }
+
+    /// The weights' column.
+    pub(crate) fn weights(&self) -> &[Lanes] {
+        &self.w
+    }
+
+    /// Σ θ_i and Σ θ_i d_i, the weights at r, summed two neighbours at once (the even and
+    /// the odd ones in two lanes, added at the end).
+    pub(crate) fn first_moments(&self) -> (f64, Vector3<f64>) {
+        let (sum, first) = first_sums(&self.d, &self.w);
+        (sum.total(), first.map(Lanes::total).into())
+    }
+
+    /// The upper triangle of Σ θ_i (d_i − c)(d_i − c)ᵀ (Eq. 2.5; B about r for c = 0), the
+    /// weights at r, in the order of [`super::PlaneMoments::upper`], each term as
+    /// (θ (d − c)_j)·(d − c)_i, summed as in [`Self::first_moments`].
+    pub(crate) fn covariance_about(&self, c: &Vector3<f64>) -> [f64; 6] {
+        upper_sums(&self.d, &self.w, c).map(Lanes::total)
+    }
+
+    /// The number of neighbours of non-zero weight.
+    pub(crate) fn live(&self) -> usize {
+        self.w
+            .iter()
+            .map(|w| {
+                let p = w.positive();
+                usize::from(p[0]) + usize::from(p[1])
+            })
+            .sum()
+    }
+}
+
+/// Σ θ and Σ θ d in lanes (the weights are never negative or NaN). Not inlined: returned
+/// through memory, the sums stay in vector registers across the loop.
+#[inline(never)]
+fn first_sums(d: &[[Lanes; 3]], w: &[Lanes]) -> (Lanes, [Lanes; 3]) {
+    let mut sum = Lanes::default();
+    let mut first = [Lanes::default(); 3];
+    for (d, &w) in d.iter().zip(w) {
+        sum = sum + w;
+        for i in 0..3 {
+            first[i] = first[i] + w * d[i];
+        }
+    }
+    (sum, first)
+}
+
+/// The upper triangle of Σ θ (d − c)(d − c)ᵀ in lanes, in the order of
+/// [`super::PlaneMoments::upper`]. Not inlined, as [`first_sums`].
+#[inline(never)]
+fn upper_sums(d: &[[Lanes; 3]], w: &[Lanes], c: &Vector3<f64>) -> [Lanes; 6] {
+    let c = [c.x, c.y, c.z].map(Lanes::splat);
+    let mut upper = [Lanes::default(); 6];
+    for (d, &w) in d.iter().zip(w) {
+        // Products first, then the sums in a loop of their own: written as six running sums
+        // of products of d, the compiler pairs lanes of different entries and shuffles.
+        let (x, y, z) = (d[0] - c[0], d[1] - c[1], d[2] - c[2]);
+        let (wx, wy, wz) = (w * x, w * y, w * z);
+        let terms = [wx * x, wy * x, wz * x, wy * y, wz * y, wz * z];
+        for (u, t) in upper.iter_mut().zip(terms) {
+            *u = *u + t;
+        }
+    }
+    upper
+}
+
+/// Writes into `out`, two a pair, the weights `values[k].0` of the neighbours with
+/// `d2[k]` ≤ `r2` and zero for the others (and for values not above zero, or NaN): the
+/// weights of [`super::Neighbourhood::weight_at`] in bulk. An odd count gets a zero lane.
+pub(crate) fn weight_lanes<S: Real>(d2: &[f64], values: &[(S, S)], r2: f64, out: &mut Vec<Lanes>) {
+    debug_assert_eq!(d2.len(), values.len());
+    let w = move |d: f64, v: &(S, S)| {
+        let v = v.0.as_f64();
+        if d <= r2 && v > 0.0 { v } else { 0.0 }
+    };
+    let (d, v) = (d2.chunks_exact(2), values.chunks_exact(2));
+    let (d_rest, v_rest) = (d.remainder(), v.remainder());
+    out.clear();
+    out.extend(
+        d.zip(v)
+            .map(move |(d, v)| Lanes([w(d[0], &v[0]), w(d[1], &v[1])])),
+    );
+    if let (&[d], [v]) = (d_rest, v_rest) {
+        out.push(Lanes([w(d, v), 0.0]));
+    }
+}
+
+/// [`weight_lanes`] with the weight of neighbour k at squared distance d² (≤ `r2`) given by
+/// `weight(k, d²)`, one call each.
+pub(crate) fn weight_lanes_with(
+    d2: &[f64],
+    r2: f64,
+    out: &mut Vec<Lanes>,
+    weight: impl Fn(usize, f64) -> f64,
+) {
+    let w = |k: usize| match d2.get(k) {
+        Some(&d) if d <= r2 => {
+            let v = weight(k, d);
+            if v > 0.0 { v } else { 0.0 }
+        }
+        _ => 0.0,
+    };
+    out.clear();
+    out.extend((0..d2.len().div_ceil(2)).map(|p| Lanes([w(2 * p), w(2 * p + 1)])));
+}
