@@ -142,8 +142,6 @@ pub struct Scratch<S: Real> {
     terms: Vec<usize>,
     /// (squared distance in S, θ, dθ/d(d²)) of each gathered point at r, for [`Memo`].
     memo: Vec<(S, S, S)>,
-    /// The squared distance of each gathered point to r.
-    dist2: Vec<f64>,
     /// The squared distances in S at which [`Weight::eval_many`] evaluates the weight, and
     /// its values there.
     keys: Vec<S>,
@@ -602,7 +600,6 @@ where
             order,
             terms,
             memo,
-            dist2,
             keys,
             values,
             at_r,
@@ -673,7 +670,7 @@ where
                     self.weight.eval_many(keys, ids, values);
                     weight_lanes(d2, values, r2, out);
                 };
-                if let Some(m) = self.direct_model(at_r, dist2, at, hint, r64, weigh, fit) {
+                if let Some(m) = self.direct_model(at_r, at, hint, r64, weigh, fit) {
                     return m;
                 }
                 // A domain that needs the weight itself: its neighbours as terms, and the
@@ -685,15 +682,19 @@ where
                     terms.extend(terms.len()..count);
                 }
                 memo.clear();
-                memo.extend(dist2.iter().zip(keys.iter()).zip(values.iter()).map(
-                    |((&d2, &key), &(w, dw))| {
-                        if d2 > r2 {
-                            (S::of_f64(f64::NAN), S::zero(), S::zero())
-                        } else {
-                            (key, w, dw)
-                        }
-                    },
-                ));
+                memo.extend(
+                    at_r.squared_norms()
+                        .iter()
+                        .zip(keys.iter())
+                        .zip(values.iter())
+                        .map(|((&d2, &key), &(w, dw))| {
+                            if d2 > r2 {
+                                (S::of_f64(f64::NAN), S::zero(), S::zero())
+                            } else {
+                                (key, w, dw)
+                            }
+                        }),
+                );
                 let weight = Memo {
                     weight: &self.weight,
                     indices: ids,
@@ -732,7 +733,7 @@ where
                         });
                     };
                     at_r.set_offsets(gathered.offsets().iter().copied());
-                    if let Some(m) = self.direct_model(at_r, dist2, at, hint, r64, weigh, fit) {
+                    if let Some(m) = self.direct_model(at_r, at, hint, r64, weigh, fit) {
                         return m;
                     }
                 }
@@ -848,20 +849,18 @@ where
     /// The model of a direct domain for the neighbours `at_r` of r (at `r64`), or `None`
     /// where the domain is not one ([`ReferenceDomain::find_at_r`]): `weigh(d², out)` writes
     /// the weights at the squared distances d² (one per neighbour, zero beyond the radius)
-    /// two a pair into `out`, for those at r and, where q ≠ r, at q. `dist2` is a buffer.
+    /// two a pair into `out`, for those at r and, where q ≠ r, at q.
     #[allow(clippy::too_many_arguments)]
     fn direct_model(
         &self,
         at_r: &mut OffsetColumns,
-        dist2: &mut Vec<f64>,
         at: QueryPoint,
         hint: Option<V3<f64>>,
         r64: V3<f64>,
         mut weigh: impl FnMut(&[f64], &mut Vec<Lanes>),
         buffers: &mut FitBuffers,
     ) -> Option<Result<LocalModel, MlsError>> {
-        at_r.norms_squared(&V3::zeros(), dist2);
-        weigh(dist2, at_r.weights_mut());
+        at_r.weigh(&mut weigh);
         let plane = match self.domain.find_at_r(at, hint.as_ref(), at_r)? {
             Ok(plane) => plane,
             Err(e) => return Some(Err(e)),

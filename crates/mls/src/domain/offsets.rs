@@ -14,6 +14,8 @@ use crate::fit::Lanes;
 #[derive(Clone, Debug, Default)]
 pub struct OffsetColumns {
     d: Vec<[Lanes; 3]>,
+    /// ‖d_i‖², as `Vector3::norm_squared` rounds it, two a pair.
+    d2: Vec<[f64; 2]>,
     w: Vec<Lanes>,
     len: usize,
 }
@@ -50,6 +52,8 @@ impl OffsetColumns {
             self.d
                 .push([Lanes([a.x, b.x]), Lanes([a.y, b.y]), Lanes([a.z, b.z])]);
         }
+        self.d2.clear();
+        self.d2.extend(self.d.iter().map(|d| norm2(d).0));
         self.w.clear();
         self.w.resize(self.d.len(), Lanes::default());
     }
@@ -65,15 +69,14 @@ impl OffsetColumns {
         out.clear();
         out.resize(2 * self.d.len(), 0.0);
         for (o, d) in out.chunks_exact_mut(2).zip(&self.d) {
-            let (x, y, z) = (d[0] - sx, d[1] - sy, d[2] - sz);
-            o.copy_from_slice(&(x * x + y * y + z * z).0);
+            o.copy_from_slice(&norm2(&[d[0] - sx, d[1] - sy, d[2] - sz]).0);
         }
         out.truncate(self.len);
     }
 
     /// Replaces the offsets by those of the points `order` of the coordinate arrays
-    /// `coordinates` (x, y, z), less `r`, with zero weights: a gather's neighbours copied
-    /// out of the arrays that hold them, two at a time.
+    /// `coordinates` (x, y, z), less `r`: a gather's neighbours copied out of the arrays
+    /// that hold them, two at a time. The weights are then to be set by [`Self::weigh`].
     pub(crate) fn set_gathered<S: Real>(
         &mut self,
         order: &[usize],
@@ -101,9 +104,10 @@ impl OffsetColumns {
             let d = at(a, a);
             self.d.push(d.map(|c| Lanes([c.0[0], 0.0])));
         }
+        self.d2.clear();
+        self.d2.extend(self.d.iter().map(|d| norm2(d).0));
         self.len = order.len();
-        self.w.clear();
-        self.w.resize(self.d.len(), Lanes::default());
+        // The weights are left for Self::weigh to write.
     }
 
     /// Sets the weights from one value per neighbour, `weight(k)`; a value not above zero
@@ -119,10 +123,17 @@ impl OffsetColumns {
         }
     }
 
-    /// The weights' column, for a caller to write two a pair (one per pair of offsets),
-    /// none of them negative or NaN ([`weight_lanes`] writes them so).
-    pub(crate) fn weights_mut(&mut self) -> &mut Vec<Lanes> {
-        &mut self.w
+    /// Sets the weights by `weigh(d², out)`, which writes those at the squared distances d²
+    /// ([`Self::squared_norms`]) two a pair into `out` (one per pair of offsets), none of
+    /// them negative or NaN ([`weight_lanes`] writes them so).
+    pub(crate) fn weigh(&mut self, weigh: impl FnOnce(&[f64], &mut Vec<Lanes>)) {
+        let d2 = &self.d2.as_flattened()[..self.len];
+        weigh(d2, &mut self.w);
+    }
+
+    /// ‖d_i‖² of every neighbour, as `Vector3::norm_squared` rounds it.
+    pub(crate) fn squared_norms(&self) -> &[f64] {
+        &self.d2.as_flattened()[..self.len]
     }
 
     /// The offsets' columns.
@@ -161,10 +172,17 @@ impl OffsetColumns {
     }
 }
 
+/// ‖d‖² of a pair, (x² + y²) + z².
+#[inline(always)]
+fn norm2(d: &[Lanes; 3]) -> Lanes {
+    d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+}
+
 /// Σ θ and Σ θ d in lanes (the weights are never negative or NaN). Not inlined: returned
 /// through memory, the sums stay in vector registers across the loop.
 #[inline(never)]
 fn first_sums(d: &[[Lanes; 3]], w: &[Lanes]) -> (Lanes, [Lanes; 3]) {
+    debug_assert_eq!(d.len(), w.len());
     let mut sum = Lanes::default();
     let mut first = [Lanes::default(); 3];
     for (d, &w) in d.iter().zip(w) {
@@ -180,6 +198,7 @@ fn first_sums(d: &[[Lanes; 3]], w: &[Lanes]) -> (Lanes, [Lanes; 3]) {
 /// [`super::PlaneMoments::upper`]. Not inlined, as [`first_sums`].
 #[inline(never)]
 fn upper_sums(d: &[[Lanes; 3]], w: &[Lanes], c: &Vector3<f64>) -> [Lanes; 6] {
+    debug_assert_eq!(d.len(), w.len());
     let c = [c.x, c.y, c.z].map(Lanes::splat);
     let mut upper = [Lanes::default(); 6];
     for (d, &w) in d.iter().zip(w) {
