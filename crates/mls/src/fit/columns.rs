@@ -168,7 +168,10 @@ impl SampleColumns {
             row::<7, 8>,
             row::<8, 9>,
         ];
-        for (t, pass) in (2..=2 * m).zip(PASSES) {
+        // Degree 2 sums its last two rows (3 and 4, 9 sums) in one pass, from row 2: few
+        // enough to stay in registers, and row 3 is then neither stored nor read back.
+        let last = if m == 2 { 2 * m - 2 } else { 2 * m };
+        for (t, pass) in (2..=last).zip(PASSES) {
             // Row t − 1 is in `odd` for even t.
             let (prev, next) = if t % 2 == 0 {
                 (&*odd, &mut *even)
@@ -179,6 +182,13 @@ impl SampleColumns {
             let base = t * (t + 1) / 2;
             let rhs = if t <= m { &mut b[base..] } else { &mut [][..] };
             pass(pairs, prev, next, t <= m, &mut moments[base..], rhs);
+        }
+        if m == 2 {
+            // Row 2 is in `even`.
+            let sums = last_rows::<3, 4, 5>(pairs, even);
+            for (moment, sum) in moments[6..].iter_mut().zip(sums) {
+                *moment = sum.total();
+            }
         }
         (moments, b)
     }
@@ -274,4 +284,36 @@ fn row_loop<const P: usize, const Q: usize, const RHS: bool>(
         }
     }
     (sums, rhs)
+}
+
+/// The sums of rows t and t + 1 (`Q` = t + 1 and `R` = t + 2 entries) from row t − 1
+/// (`P` = t entries, in `prev`), in one pass and in the order of the moments (row t, then
+/// row t + 1), each entry of both rows the product of [`row_loop`]; neither row is stored.
+/// Not inlined, for the reason given at [`row_loop`].
+#[inline(never)]
+fn last_rows<const P: usize, const Q: usize, const R: usize>(
+    pairs: &[Pair],
+    prev: &[Row],
+) -> [Lanes; 9] {
+    debug_assert!(Q == P + 1 && R == Q + 1 && Q + R <= 9);
+    let mut sums = [Lanes::default(); 9];
+    for (p, before) in pairs.iter().zip(prev) {
+        let mut row = [Lanes::default(); Q];
+        for j in 0..P {
+            row[j] = before[j] * p.x;
+        }
+        row[P] = before[P - 1] * p.y;
+        let mut next = [Lanes::default(); R];
+        for j in 0..Q {
+            next[j] = row[j] * p.x;
+        }
+        next[Q] = row[Q - 1] * p.y;
+        for j in 0..Q {
+            sums[j] = sums[j] + row[j];
+        }
+        for j in 0..R {
+            sums[Q + j] = sums[Q + j] + next[j];
+        }
+    }
+    sums
 }
