@@ -644,16 +644,18 @@ where
                     None => {
                         Exact(self.index).gather(self.points, r, gather, gathered);
                         if direct {
-                            at_r.set_offsets(gathered.offsets().iter().copied());
+                            at_r.set_offsets(gathered.offsets(), &V3::zeros());
                             ids.clear();
                             ids.extend_from_slice(gathered.indices());
                         }
                     }
                 }
                 if !direct {
-                    // Single points only: the weight as it is, indexed by data point.
+                    // Single points only: the weight as it is, indexed by data point, and
+                    // the fit's weights at q in one call.
                     let hood = hood(gathered.offsets(), gathered.indices());
-                    return self.model_in(&hood, &self.weight, r64, None, fit);
+                    let batch = Some((gathered.indices(), &mut *keys, &mut *values));
+                    return self.model_in(&hood, &self.weight, r64, batch, fit);
                 }
                 // A direct domain weighs from r: the weights there, computed once, serve
                 // every sum that asks for them (the plane's and, for q = r, the fit's).
@@ -732,7 +734,7 @@ where
                             weight.eval(S::of_f64(d), k).0.as_f64()
                         });
                     };
-                    at_r.set_offsets(gathered.offsets().iter().copied());
+                    at_r.set_offsets(gathered.offsets(), &V3::zeros());
                     if let Some(m) = self.direct_model(at_r, at, hint, r64, weigh, fit) {
                         return m;
                     }
@@ -815,28 +817,20 @@ where
     ) -> Result<LocalModel, MlsError> {
         let FitBuffers { at_q, columns, .. } = buffers;
         let offset = plane.offset;
-        at_q.set_offsets(hood.offsets.iter().map(|o| o - offset));
+        at_q.set_offsets(hood.offsets, &offset);
         match batch {
             Some((data, keys, values)) if offset != V3::zeros() => {
                 // Neighbourhood::weight_at in bulk: θ at S::of_f64(d²) within the radius, 0
                 // beyond it (evaluated at the radius and dropped, to stay in the weight's
                 // domain).
                 let r2 = hood.radius * hood.radius;
-                keys.clear();
-                keys.extend(
-                    hood.offsets
-                        .iter()
-                        .map(|o| S::of_f64((o - offset).norm_squared().min(r2))),
-                );
-                values.clear();
-                values.resize(keys.len(), (S::zero(), S::zero()));
-                self.weight.eval_many(keys, data, values);
-                at_q.set_weights(|k| {
-                    if (hood.offsets[k] - offset).norm_squared() > r2 {
-                        0.0
-                    } else {
-                        values[k].0.as_f64()
-                    }
+                at_q.weigh(|d2, out| {
+                    keys.clear();
+                    keys.extend(d2.iter().map(|&d| S::of_f64(d.min(r2))));
+                    values.clear();
+                    values.resize(d2.len(), (S::zero(), S::zero()));
+                    self.weight.eval_many(keys, data, values);
+                    weight_lanes(d2, values, r2, out);
                 });
             }
             _ => at_q.set_weights(|k| hood.weight_at(weight, k, &(hood.offsets[k] - offset)).1),

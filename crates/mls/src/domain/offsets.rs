@@ -42,16 +42,22 @@ impl OffsetColumns {
         self.w[k / 2].0[k % 2]
     }
 
-    /// Replaces the offsets by `offsets`, with zero weights.
-    pub(crate) fn set_offsets(&mut self, offsets: impl ExactSizeIterator<Item = Vector3<f64>>) {
-        self.len = offsets.len();
+    /// Replaces the offsets by `offsets` less `shift`, with zero weights.
+    pub(crate) fn set_offsets(&mut self, offsets: &[Vector3<f64>], shift: &Vector3<f64>) {
+        let shift = *shift;
+        let pair = move |a: &Vector3<f64>, b: &Vector3<f64>| {
+            let (a, b) = (a - shift, b - shift);
+            [Lanes([a.x, b.x]), Lanes([a.y, b.y]), Lanes([a.z, b.z])]
+        };
+        let pairs = offsets.chunks_exact(2);
+        let rest = pairs.remainder();
         self.d.clear();
-        let mut offsets = offsets;
-        while let Some(a) = offsets.next() {
-            let b = offsets.next().unwrap_or_else(Vector3::zeros);
-            self.d
-                .push([Lanes([a.x, b.x]), Lanes([a.y, b.y]), Lanes([a.z, b.z])]);
+        self.d.extend(pairs.map(move |p| pair(&p[0], &p[1])));
+        if let [a] = rest {
+            // The odd one out, beside a neighbour at r.
+            self.d.push(pair(a, &shift));
         }
+        self.len = offsets.len();
         self.d2.clear();
         self.d2.extend(self.d.iter().map(|d| norm2(d).0));
         self.w.clear();
