@@ -4,6 +4,11 @@
 //! accumulated in `f64` with the coordinates scaled by 1/h (column scaling: every entry is
 //! O(1) whatever the units), solved by Cholesky, and judged by the exact 1-norm condition
 //! number ‖A‖₁‖A⁻¹‖₁ (A is at most 15 × 15, so the inverse costs less than the sums).
+//!
+//! The samples are held in columns, two samples side by side (`SampleColumns`), and the
+//! sums run one pass per total degree of the monomials, two samples at once, so that each
+//! pass keeps few running sums in registers (see `columns`); the sums' order is fixed by
+//! the samples' order, so the bits are the same at any thread count.
 
 mod columns;
 mod lanes;

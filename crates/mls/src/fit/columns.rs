@@ -6,7 +6,9 @@
 //! organised by total degree, one pass over the samples each ([`SampleColumns::sums`]), so
 //! that a pass keeps only a few running sums in registers: summing all 21 of a degree-2 fit
 //! (15 moments, 6 right-hand sides) in one loop spills them to memory on SSE2's 16
-//! registers and keeps the loop scalar.
+//! registers and keeps the loop scalar. Degree 2 sums its last two rows (3 and 4) in one
+//! pass. Each sum adds the even and the odd samples in two lanes, added at the end: the sum
+//! order differs from a sequential one, so the results differ from it in the last bits.
 
 use nalgebra::Vector3;
 
