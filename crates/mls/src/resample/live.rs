@@ -1,8 +1,8 @@
 //! A view of a fixed index that hides removed points: the changing point set of a
 //! down-sampling, seen through one [`SpatialIndex`] so that one [`crate::MlsSurface`] serves
 //! the whole process; the neighbour lists of fixed query positions, computed once; and a
-//! view that answers the nearly repeated radius queries of a settling up-sampled point from
-//! one wider query.
+//! view that answers the radius queries of one up-sampling refinement's settling points
+//! from one search about its pick.
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
