@@ -343,15 +343,20 @@ mod tests {
         assert_eq!(SpatialIndex::<f64>::len(&view), 10);
     }
 
-    #[test]
-    fn cached_queries_answer_as_the_index_does() {
-        // A jittered grid with a duplicate, so that distances tie and differ in the last bits.
-        let mut points: Vec<Point3<f64>> = (0..400)
+    /// A side × side grid of spacing 0.1 on a gentle saddle, jittered in x by up to 1e-3.
+    fn jittered_grid(side: usize) -> Vec<Point3<f64>> {
+        (0..side * side)
             .map(|i| {
-                let (x, y) = ((i % 20) as f64 * 0.1, (i / 20) as f64 * 0.1);
+                let (x, y) = ((i % side) as f64 * 0.1, (i / side) as f64 * 0.1);
                 Point3::new(x + 1e-3 * (i as f64 * 0.7).sin(), y, 0.05 * (x * y).sin())
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn cached_queries_answer_as_the_index_does() {
+        // With a duplicate, so that distances tie and differ in the last bits.
+        let mut points = jittered_grid(20);
         points.push(points[17]);
         let index = KdTreeIndex::new(&points);
         let cache = NeighbourCache::new(&index, &points, 0.35);
@@ -379,13 +384,8 @@ mod tests {
 
     #[test]
     fn focused_queries_answer_as_the_index_does() {
-        // A jittered grid with duplicates: distances tie and differ in the last bits.
-        let mut points: Vec<Point3<f64>> = (0..900)
-            .map(|i| {
-                let (x, y) = ((i % 30) as f64 * 0.1, (i / 30) as f64 * 0.1);
-                Point3::new(x + 1e-3 * (i as f64 * 0.7).sin(), y, 0.05 * (x * y).sin())
-            })
-            .collect();
+        // With duplicates: distances tie and differ in the last bits.
+        let mut points = jittered_grid(30);
         points.push(points[17]);
         points.push(points[400]);
         let index = KdTreeIndex::new(&points);
