@@ -350,14 +350,14 @@ const POWER_STEPS: usize = 24;
 /// above ~10⁻³ of the trace.
 const POWER_ANGLE: f64 = 1e-13;
 
-/// Most steps of the Rayleigh-shifted adjugate iteration of [`smallest_eigenvector_near`]
-/// from a guess: it converges cubically, so two steps suffice from a guess within ~10⁻²
-/// rad; a third is the margin before the unshifted iteration takes over.
+/// Most steps of the Rayleigh-shifted adjugate iteration ([`shifted_adjugate`]): it
+/// converges cubically, so two steps suffice from a guess within ~10⁻² rad; a third is the
+/// margin before a slower solver takes over.
 const SHIFTED_STEPS: usize = 3;
 
 /// The adjugate (transposed cofactor matrix) of a symmetric 3 × 3 matrix: adj(M)·M = det(M)·I,
 /// with the eigenvectors of M and the eigenvalues λ_j·λ_k (j, k the other two indices).
-fn adjugate(m: &Matrix3<f64>) -> Matrix3<f64> {
+pub(crate) fn adjugate(m: &Matrix3<f64>) -> Matrix3<f64> {
     let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
     let (d, e, f) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
     let (x01, x02, x12) = (c * e - b * f, b * e - c * d, b * c - a * e);
@@ -393,6 +393,56 @@ fn spectral_gap(m: &Matrix3<f64>, x: &Vector3<f64>, l0: f64, slow: bool) -> f64 
     }
 }
 
+/// The column of largest norm of `adj`, normalised: for the adjugate of a positive
+/// semi-definite B, the eigenvector of B's smallest eigenvalue λ₀ to within an angle of about
+/// λ₀/λ₁ (the adjugate's eigenvalues are λ₁λ₂, λ₀λ₂, λ₀λ₁), and NaN where adj(B) is zero.
+pub(crate) fn largest_column(adj: &Matrix3<f64>) -> Vector3<f64> {
+    let norms = [0, 1, 2].map(|j| adj.column(j).norm_squared());
+    let j = if norms[0] >= norms[1] && norms[0] >= norms[2] {
+        0
+    } else if norms[1] >= norms[2] {
+        1
+    } else {
+        2
+    };
+    adj.column(j).normalize()
+}
+
+/// The Rayleigh-shifted adjugate iteration on a symmetric positive semi-definite `m` (of
+/// trace about 1) from the unit vector `start`: x ← adj(m − σI)·x with σ = xᵀmx, whose
+/// dominant eigenvector is m's eigenvector of the smallest eigenvalue λ₀ with the ratio
+/// |λ₀ − σ|/(λ₁ − σ) per step, σ − λ₀ falling with the square of the angle: cubic
+/// convergence, as Rayleigh quotient iteration, without a linear solve (the adjugate of the
+/// nearly singular m − σI is well conditioned, its entries products of entries of m).
+/// `Some(x)` once the Davis–Kahan bound ‖m x − λ₀ x‖/(λ₁ − λ₀) on the angle to the exact
+/// eigenvector is below [`POWER_ANGLE`] (λ₁, λ₂ from the 2 × 2 block of m orthogonal to x),
+/// within [`SHIFTED_STEPS`]; `None` where it is not, or where λ₀ and λ₁ are not
+/// [`DEGENERACY_GAP`]·λ₂ apart, for a slower solver to decide.
+pub(crate) fn shifted_adjugate(m: &Matrix3<f64>, start: Vector3<f64>) -> Option<Vector3<f64>> {
+    let mut x = start;
+    for _ in 0..SHIFTED_STEPS {
+        let sigma = x.dot(&(m * x));
+        let y = adjugate(&(m - Matrix3::identity() * sigma)) * x;
+        let len = y.norm();
+        if !(len.is_finite() && len > 0.0) {
+            return None;
+        }
+        x = y / len;
+        let mx = m * x;
+        let l0 = x.dot(&mx);
+        // At every step: a shift past the midpoint of λ₀ and λ₁ would converge to the
+        // eigenvector of λ₁, which the gap (then negative) rejects.
+        let gap = spectral_gap(m, &x, l0, false);
+        if gap.is_nan() {
+            return None;
+        }
+        if (mx - x * l0).norm() <= POWER_ANGLE * gap {
+            return Some(x);
+        }
+    }
+    None
+}
+
 /// [`smallest_eigenvector`] of a symmetric positive semi-definite `b`, started from `guess`
 /// (a unit vector near the answer; the largest column of adj(B) where `None`).
 ///
@@ -422,38 +472,10 @@ fn smallest_eigenvector_near(
     let adj = adjugate(&m);
     let start = match guess {
         Some(g) => *g,
-        None => {
-            let norms = [0, 1, 2].map(|j| adj.column(j).norm_squared());
-            let j = if norms[0] >= norms[1] && norms[0] >= norms[2] {
-                0
-            } else if norms[1] >= norms[2] {
-                1
-            } else {
-                2
-            };
-            adj.column(j).normalize()
-        }
+        None => largest_column(&adj),
     };
-    let mut x = start;
-    for _ in 0..SHIFTED_STEPS {
-        let sigma = x.dot(&(m * x));
-        let y = adjugate(&(m - Matrix3::identity() * sigma)) * x;
-        let len = y.norm();
-        if !(len.is_finite() && len > 0.0) {
-            break;
-        }
-        x = y / len;
-        let mx = m * x;
-        let l0 = x.dot(&mx);
-        // At every step: a shift past the midpoint of λ₀ and λ₁ would converge to the
-        // eigenvector of λ₁, which the gap (then negative) rejects.
-        let gap = spectral_gap(&m, &x, l0, false);
-        if gap.is_nan() {
-            break;
-        }
-        if (mx - x * l0).norm() <= POWER_ANGLE * gap {
-            return Ok(x);
-        }
+    if let Some(x) = shifted_adjugate(&m, start) {
+        return Ok(x);
     }
     let mut x = start;
     // λ₁ − λ₀, from the 2 × 2 block of B orthogonal to x after the first step.

@@ -5,7 +5,7 @@ use pss_core::Real;
 
 use super::{
     DEGENERACY_GAP, Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, add_outer_upper,
-    orient, plane_moments, require_live, upper_matrix,
+    adjugate, largest_column, orient, plane_moments, require_live, shifted_adjugate, upper_matrix,
 };
 use crate::error::{MlsError, QueryPoint};
 use crate::weight::Weight;
@@ -97,8 +97,31 @@ const MAX_SWEEPS: usize = 16;
 
 /// The eigenvector of the smallest eigenvalue of a symmetric positive semi-definite 3 × 3
 /// `b` (Eq. 2.6), or [`MlsError::DegenerateCovariance`] when the two smallest eigenvalues are
-/// not [`DEGENERACY_GAP`] apart relative to the largest: the test of the domains' shared
-/// solver, by cyclic Jacobi rotations (Golub & Van Loan §8.5; the rotation of Numerical
+/// not [`DEGENERACY_GAP`] apart relative to the largest: first by the Rayleigh-shifted
+/// adjugate iteration ([`shifted_adjugate`]) from the largest column of adj(B), accepted
+/// only once its Davis–Kahan bound puts it within 10⁻¹³ rad of the exact eigenvector (two or
+/// three steps on a sampled surface, a few square roots where Jacobi takes dozens of
+/// dependent ones), otherwise by [`jacobi_smallest_eigenvector`], which also decides every
+/// degenerate case.
+pub(super) fn smallest_eigenvector_3(
+    b: &Matrix3<f64>,
+    at: QueryPoint,
+) -> Result<Vector3<f64>, MlsError> {
+    let scale = b.trace();
+    if scale.is_finite() && scale > 0.0 {
+        // B/trace, so that the adjugate (products of two entries) neither overflows nor
+        // underflows.
+        let m = b / scale;
+        if let Some(x) = shifted_adjugate(&m, largest_column(&adjugate(&m))) {
+            return Ok(x);
+        }
+    }
+    jacobi_smallest_eigenvector(b, at)
+}
+
+/// The eigenvector of the smallest eigenvalue of a symmetric positive semi-definite 3 × 3
+/// `b`, or [`MlsError::DegenerateCovariance`] as for [`smallest_eigenvector_3`], by cyclic
+/// Jacobi rotations (Golub & Van Loan §8.5; the rotation of Numerical
 /// Recipes §11.1) instead of a general QR eigen-solver. Jacobi is backward stable with small
 /// relative errors in the eigenvalues, so the eigenvector is as accurate as the gap allows.
 /// It stops once the smallest diagonal entry is decoupled, its two off-diagonal entries
@@ -108,10 +131,7 @@ const MAX_SWEEPS: usize = 16;
 /// coupling (slow to vanish when the two larger eigenvalues are close, as on an evenly
 /// sampled surface) does not matter. Otherwise it stops when all the off-diagonal mass is
 /// below 10⁻³⁶ of the diagonal's (to rounding, a diagonal matrix), or after [`MAX_SWEEPS`].
-pub(super) fn smallest_eigenvector_3(
-    b: &Matrix3<f64>,
-    at: QueryPoint,
-) -> Result<Vector3<f64>, MlsError> {
+fn jacobi_smallest_eigenvector(b: &Matrix3<f64>, at: QueryPoint) -> Result<Vector3<f64>, MlsError> {
     let mut a = [[0.0f64; 3]; 3];
     for (i, row) in a.iter_mut().enumerate() {
         for (j, v) in row.iter_mut().enumerate() {
@@ -204,6 +224,65 @@ fn split(a: &[[f64; 3]; 3]) -> (usize, f64, f64, f64) {
 mod tests {
     use super::*;
     use nalgebra::{Rotation3, SymmetricEigen};
+
+    /// The fast path agrees with Jacobi wherever it answers, on spectra from an evenly
+    /// sampled plane (λ₀ ≪ λ₁ ≈ λ₂) to a nearly isotropic blob, in many orientations, and
+    /// hands the near-degenerate and poorly separated ones to Jacobi, which reports the
+    /// degenerate.
+    #[test]
+    fn shifted_adjugate_agrees_with_jacobi() {
+        let at = QueryPoint::new([0.0; 3]);
+        let mut fast = 0;
+        for (i, spectrum) in [
+            [1e-4, 0.5, 0.5],
+            [1e-2, 0.3, 0.6],
+            [0.1, 0.4, 0.5],
+            [0.3, 0.35, 0.35],
+            [1e-12, 1.0, 2.0],
+            [0.0, 1e-3, 1.0],
+            [0.2, 0.2 + 1e-9, 1.0],
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            for k in 0..20 {
+                let separated = [0, 1, 2, 4].contains(&i);
+                let t = (i * 20 + k) as f64;
+                let rot = Rotation3::from_euler_angles(0.7 * t, 1.3 * t + 0.2, -0.4 * t);
+                let d = Matrix3::from_diagonal(&Vector3::from(spectrum));
+                let b = rot.matrix() * d * rot.matrix().transpose();
+                let b = upper_matrix(&[
+                    b[(0, 0)],
+                    b[(0, 1)],
+                    b[(0, 2)],
+                    b[(1, 1)],
+                    b[(1, 2)],
+                    b[(2, 2)],
+                ]);
+                let scale = b.trace();
+                let m = b / scale;
+                let quick = shifted_adjugate(&m, largest_column(&adjugate(&m)));
+                let slow = jacobi_smallest_eigenvector(&b, at);
+                let n = smallest_eigenvector_3(&b, at);
+                match quick {
+                    Some(x) => {
+                        fast += 1;
+                        let slow = slow.expect("Jacobi finds what the fast path found");
+                        // Both within ~1e-13 rad of the exact eigenvector.
+                        assert!(x.cross(&slow).norm() < 3e-13, "{spectrum:?}: {x} {slow}");
+                        assert_eq!(n.unwrap(), x);
+                    }
+                    None => {
+                        assert!(!separated, "{spectrum:?} left to Jacobi");
+                        assert_eq!(n.ok(), slow.ok(), "{spectrum:?}");
+                    }
+                }
+            }
+        }
+        // The well-separated spectra always take the fast path; a gap of 10⁻³ of the trace
+        // (a nearly collinear neighbourhood) or a nearly isotropic one mostly does not.
+        assert!(fast >= 80, "{fast}");
+    }
 
     #[test]
     fn jacobi_matches_the_general_solver() {
