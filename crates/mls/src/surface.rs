@@ -142,10 +142,10 @@ pub struct Scratch<S: Real> {
     terms: Vec<usize>,
     /// (squared distance in S, θ, dθ/d(d²)) of each gathered point at r, for [`Memo`].
     memo: Vec<(S, S, S)>,
-    /// The squared distances in S at which [`Weight::eval_many`] evaluates the weight, and
+    /// The squared distances in S at which [`Weight::theta_many`] evaluates the weight, and
     /// its values there.
     keys: Vec<S>,
-    values: Vec<(S, S)>,
+    thetas: Vec<S>,
     /// The offsets of the gathered points and their θ at r (0 beyond the radius), in
     /// columns, and their data point indices, for a direct domain.
     at_r: OffsetColumns,
@@ -224,7 +224,7 @@ impl<S: Real, W: Weight<S>> Weight<S> for Memo<'_, S, W> {
 
 /// What [`MlsSurface::model_in`] needs to evaluate the fit's weights in bulk: the data
 /// point index of each neighbour, and buffers for the squared distances and the values.
-type Batch<'b, S> = (&'b [usize], &'b mut Vec<S>, &'b mut Vec<(S, S)>);
+type Batch<'b, S> = (&'b [usize], &'b mut Vec<S>, &'b mut Vec<S>);
 
 /// The local model found for one query: the domain's plane, the frame on it and the fit.
 struct LocalModel {
@@ -602,7 +602,7 @@ where
             terms,
             memo,
             keys,
-            values,
+            thetas,
             at_r,
             ids,
             fit,
@@ -659,30 +659,23 @@ where
                     // Single points only: the weight as it is, indexed by data point, and
                     // the fit's weights at q in one call.
                     let hood = hood(gathered.offsets(), gathered.indices());
-                    let batch = Some((gathered.indices(), &mut *keys, &mut *values));
+                    let batch = Some((gathered.indices(), &mut *keys, &mut *thetas));
                     return self.model_in(&hood, &self.weight, r64, batch, fit);
                 }
                 // A direct domain weighs from r: the weights there, computed once, serve
                 // every sum that asks for them (the plane's and, for q = r, the fit's).
                 let count = at_r.len();
                 let r2 = radius * radius;
-                // Evaluated in one call (a loop that vectorises for the Gaussian), each point
-                // beyond the radius at the radius (to stay in the weight's domain) and given
-                // weight 0: Neighbourhood::weight_at in bulk.
                 let weigh = |d2: &[f64], out: &mut Vec<Lanes>| {
-                    keys.clear();
-                    keys.extend(d2.iter().map(|&d| S::of_f64(d.min(r2))));
-                    values.clear();
-                    values.resize(d2.len(), (S::zero(), S::zero()));
-                    self.weight.eval_many(keys, ids, values);
-                    weight_lanes(d2, values, r2, out);
+                    weigh_in_bulk(&self.weight, d2, ids, r2, keys, thetas, out);
                 };
                 if let Some(m) = self.direct_model(at_r, at, hint, r64, weigh, fit) {
                     return m;
                 }
                 // A domain that needs the weight itself: its neighbours as terms, and the
-                // values at r memoised for it. Points beyond the radius, never asked for at
-                // r, get a NaN key, which matches nothing.
+                // values at r memoised for it (Weight::eval's, the bits of theta_many's θ).
+                // Points beyond the radius, never asked for at r, get a NaN key, which
+                // matches nothing.
                 gathered.clear();
                 gathered.extend_singles((0..count).map(|k| at_r.offset(k)), ids.iter().copied());
                 if terms.len() < count {
@@ -693,11 +686,12 @@ where
                     at_r.squared_norms()
                         .iter()
                         .zip(keys.iter())
-                        .zip(values.iter())
-                        .map(|((&d2, &key), &(w, dw))| {
+                        .zip(ids.iter())
+                        .map(|((&d2, &key), &id)| {
                             if d2 > r2 {
                                 (S::of_f64(f64::NAN), S::zero(), S::zero())
                             } else {
+                                let (w, dw) = self.weight.eval(key, id);
                                 (key, w, dw)
                             }
                         }),
@@ -707,7 +701,7 @@ where
                     indices: ids,
                     memo,
                 };
-                let batch = Some((&ids[..], keys, values));
+                let batch = Some((&ids[..], keys, thetas));
                 self.model_in(
                     &hood(gathered.offsets(), &terms[..count]),
                     &weight,
@@ -824,19 +818,9 @@ where
         let offset = plane.offset;
         at_q.set_offsets(hood.offsets, &offset);
         match batch {
-            Some((data, keys, values)) if offset != V3::zeros() => {
-                // Neighbourhood::weight_at in bulk: θ at S::of_f64(d²) within the radius, 0
-                // beyond it (evaluated at the radius and dropped, to stay in the weight's
-                // domain).
+            Some((data, keys, thetas)) if offset != V3::zeros() => {
                 let r2 = hood.radius * hood.radius;
-                at_q.weigh(|d2, out| {
-                    keys.clear();
-                    keys.extend(d2.iter().map(|&d| S::of_f64(d.min(r2))));
-                    values.clear();
-                    values.resize(d2.len(), (S::zero(), S::zero()));
-                    self.weight.eval_many(keys, data, values);
-                    weight_lanes(d2, values, r2, out);
-                });
+                at_q.weigh(|d2, out| weigh_in_bulk(&self.weight, d2, data, r2, keys, thetas, out));
             }
             _ => at_q.set_weights(|k| hood.weight_at(weight, k, &(hood.offsets[k] - offset)).1),
         }
@@ -920,6 +904,28 @@ where
         }
         Ok(m)
     }
+}
+
+/// [`super::domain::Neighbourhood::weight_at`] in bulk: the weights θ of the data points
+/// `ids` at the squared distances `d2`, two a pair into `out`, each within `r2` evaluated at
+/// S::of_f64(d²) in one [`Weight::theta_many`] call (a loop that vectorises for the
+/// Gaussian), each beyond it at the radius (to stay in the weight's domain) and given weight
+/// 0; `keys` and `thetas` are buffers.
+fn weigh_in_bulk<S: Real, W: Weight<S>>(
+    weight: &W,
+    d2: &[f64],
+    ids: &[usize],
+    r2: f64,
+    keys: &mut Vec<S>,
+    thetas: &mut Vec<S>,
+    out: &mut Vec<Lanes>,
+) {
+    keys.clear();
+    keys.extend(d2.iter().map(|&d| S::of_f64(d.min(r2))));
+    thetas.clear();
+    thetas.resize(d2.len(), S::zero());
+    weight.theta_many(keys, ids, thetas);
+    weight_lanes(d2, thetas, r2, out);
 }
 
 /// `results[k]` belongs at `order[k]`: moves each there, in place (a permutation's cycles).

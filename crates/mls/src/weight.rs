@@ -45,6 +45,16 @@ pub trait Weight<S: Real>: Send + Sync {
         }
     }
 
+    /// θ alone of many points at once: `out[k] = self.eval(d2[k], indices[k]).0`, the same
+    /// bits, for `k` below the shortest of the three lengths: the direct domains' sums need
+    /// no derivative. The default calls `eval` for each; a weight may override it with a
+    /// loop that vectorises.
+    fn theta_many(&self, d2: &[S], indices: &[usize], out: &mut [S]) {
+        for ((o, &d), &i) in out.iter_mut().zip(d2).zip(indices) {
+            *o = self.eval(d, i).0;
+        }
+    }
+
     /// Checks that the weight can be evaluated for every index below `points` (a per-point
     /// weight has one parameter per point). The default accepts any count.
     fn check(&self, points: usize) -> Result<(), MlsError> {
@@ -76,6 +86,9 @@ impl<S: Real, W: Weight<S> + ?Sized> Weight<S> for &W {
     fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
         (**self).eval_many(d2, indices, out)
     }
+    fn theta_many(&self, d2: &[S], indices: &[usize], out: &mut [S]) {
+        (**self).theta_many(d2, indices, out)
+    }
     fn check(&self, points: usize) -> Result<(), MlsError> {
         (**self).check(points)
     }
@@ -93,6 +106,9 @@ impl<S: Real, W: Weight<S> + ?Sized> Weight<S> for Box<W> {
     }
     fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
         (**self).eval_many(d2, indices, out)
+    }
+    fn theta_many(&self, d2: &[S], indices: &[usize], out: &mut [S]) {
+        (**self).theta_many(d2, indices, out)
     }
     fn check(&self, points: usize) -> Result<(), MlsError> {
         (**self).check(points)
@@ -178,6 +194,15 @@ impl<S: Real> Weight<S> for Gaussian<S> {
         let n = d2.len().min(indices.len()).min(out.len());
         for (o, &d) in out[..n].iter_mut().zip(&d2[..n]) {
             *o = self.at(d);
+        }
+    }
+
+    /// The same bits as [`Weight::eval`]'s θ, into a contiguous slice: a loop that
+    /// vectorises without the interleaving of (θ, dθ) pairs.
+    fn theta_many(&self, d2: &[S], indices: &[usize], out: &mut [S]) {
+        let n = d2.len().min(indices.len()).min(out.len());
+        for (o, &d) in out[..n].iter_mut().zip(&d2[..n]) {
+            *o = self.at(d).0;
         }
     }
 }
@@ -353,6 +378,31 @@ mod tests {
                 "d2 {d2}: {num} vs {ana}"
             );
         }
+    }
+
+    /// The bulk evaluations give `eval`'s bits, for an overriding weight (the Gaussian, in
+    /// both precisions) and one with the defaults (the cubic), through a reference too.
+    #[test]
+    fn bulk_evaluations_match_eval_bit_for_bit() {
+        fn check<S: Real, W: Weight<S>>(w: &W) {
+            let r = w.radius();
+            let d2: Vec<S> = (0..37)
+                .map(|k| S::of_f64((r.as_f64() * k as f64 / 36.0).powi(2)))
+                .collect();
+            let ids: Vec<usize> = (0..d2.len()).collect();
+            let mut pairs = vec![(S::zero(), S::zero()); d2.len()];
+            let mut thetas = vec![S::zero(); d2.len()];
+            w.eval_many(&d2, &ids, &mut pairs);
+            (&w).theta_many(&d2, &ids, &mut thetas);
+            for k in 0..d2.len() {
+                let want = w.eval(d2[k], k);
+                assert_eq!(pairs[k], want);
+                assert_eq!(thetas[k].as_f64().to_bits(), want.0.as_f64().to_bits());
+            }
+        }
+        check(&Gaussian::new(0.7f64).unwrap());
+        check(&Gaussian::new(0.7f32).unwrap());
+        check(&CompactCubic::new(1.3f64).unwrap());
     }
 
     #[test]

@@ -220,23 +220,23 @@ fn upper_sums(d: &[[Lanes; 3]], w: &[Lanes], c: &Vector3<f64>) -> [Lanes; 6] {
     upper
 }
 
-/// Writes into `out`, two a pair, the weights `values[k].0` of the neighbours with
+/// Writes into `out`, two a pair, the weights `thetas[k]` of the neighbours with
 /// `d2[k]` ≤ `r2` and zero for the others (and for values not above zero, or NaN): the
 /// weights of [`super::Neighbourhood::weight_at`] in bulk. An odd count gets a zero lane.
-pub(crate) fn weight_lanes<S: Real>(d2: &[f64], values: &[(S, S)], r2: f64, out: &mut Vec<Lanes>) {
-    debug_assert_eq!(d2.len(), values.len());
-    let w = move |d: f64, v: &(S, S)| {
-        let v = v.0.as_f64();
+pub(crate) fn weight_lanes<S: Real>(d2: &[f64], thetas: &[S], r2: f64, out: &mut Vec<Lanes>) {
+    debug_assert_eq!(d2.len(), thetas.len());
+    let w = move |d: f64, v: S| {
+        let v = v.as_f64();
         if d <= r2 && v > 0.0 { v } else { 0.0 }
     };
-    let (d, v) = (d2.chunks_exact(2), values.chunks_exact(2));
+    let (d, v) = (d2.chunks_exact(2), thetas.chunks_exact(2));
     let (d_rest, v_rest) = (d.remainder(), v.remainder());
     out.clear();
     out.extend(
         d.zip(v)
-            .map(move |(d, v)| Lanes([w(d[0], &v[0]), w(d[1], &v[1])])),
+            .map(move |(d, v)| Lanes([w(d[0], v[0]), w(d[1], v[1])])),
     );
-    if let (&[d], [v]) = (d_rest, v_rest) {
+    if let (&[d], &[v]) = (d_rest, v_rest) {
         out.push(Lanes([w(d, v), 0.0]));
     }
 }
