@@ -19,6 +19,8 @@ pub(crate) use offsets::{weight_lanes, weight_lanes_with};
 pub use pca::PcaPlane;
 pub use thesis::{NormalStep, ThesisSolver};
 
+use std::cmp::Ordering;
+
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use pss_core::Real;
 
@@ -374,22 +376,42 @@ pub(crate) fn adjugate(m: &Matrix3<f64>) -> Matrix3<f64> {
     )
 }
 
-/// λ₁ − λ₀ for a unit vector `x` near the eigenvector of the smallest eigenvalue of the
-/// symmetric `m`, with λ₀ ≈ xᵀ m x = `l0` and λ₁ ≤ λ₂ those of the 2 × 2 block of `m`
-/// orthogonal to x; NaN where the two smallest are not separated by
-/// [`DEGENERACY_GAP`]·λ₂, or, for the unshifted power iteration (`slow` set), where its
-/// convergence would be slow (λ₀/λ₁ > 1/2), for the QR algorithm to decide.
-fn spectral_gap(m: &Matrix3<f64>, x: &Vector3<f64>, l0: f64, slow: bool) -> f64 {
-    let (u, v) = crate::frame::tangents(x);
-    let (muu, muv, mvv) = (u.dot(&(m * u)), u.dot(&(m * v)), v.dot(&(m * v)));
-    let mean = 0.5 * (muu + mvv);
-    let half_diff = 0.5 * (muu - mvv);
-    let rad = (half_diff * half_diff + muv * muv).sqrt();
-    let (l1, l2) = (mean - rad, mean + rad);
-    if l1 - l0 <= DEGENERACY_GAP * l2 || (slow && l0 > 0.5 * l1) {
-        f64::NAN
-    } else {
-        l1 - l0
+/// The invariants of a symmetric 3 × 3 matrix m that give the two eigenvalues other than
+/// one known λ₀: λ₁ + λ₂ = tr m − λ₀ and λ₁λ₂ = tr adj(m) − λ₀(λ₁ + λ₂).
+struct Invariants {
+    trace: f64,
+    minors: f64,
+}
+
+impl Invariants {
+    fn of(m: &Matrix3<f64>) -> Self {
+        let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
+        let (d, e, f) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
+        Invariants {
+            trace: a + d + f,
+            minors: (d * f - e * e) + (a * f - c * c) + (a * d - b * b),
+        }
+    }
+
+    /// λ₁ − λ₀ for λ₀ ≈ `l0` = xᵀmx (x near the eigenvector of the smallest eigenvalue, so
+    /// that l0 exceeds λ₀ by the square of the angle), with λ₁ ≤ λ₂ the roots of
+    /// λ² − sλ + p for the invariants' s and p (λ₂ = s/2 + √(s²/4 − p), λ₁ = p/λ₂, without
+    /// cancellation); NaN where the two smallest are not separated by
+    /// [`DEGENERACY_GAP`]·λ₂ (a negative gap, for an x that went to the eigenvector of λ₁,
+    /// included), or, for the unshifted power iteration (`slow` set), where its convergence
+    /// would be slow (λ₀/λ₁ > 1/2), for the QR algorithm to decide.
+    fn gap(&self, l0: f64, slow: bool) -> f64 {
+        let s = self.trace - l0;
+        let p = self.minors - l0 * s;
+        let l2 = 0.5 * s + (0.25 * s * s - p).max(0.0).sqrt();
+        let l1 = p / l2;
+        // Written so that a NaN is not separated either.
+        let separated = (l1 - l0).partial_cmp(&(DEGENERACY_GAP * l2)) == Some(Ordering::Greater);
+        if !separated || (slow && l0 > 0.5 * l1) {
+            f64::NAN
+        } else {
+            l1 - l0
+        }
     }
 }
 
@@ -415,13 +437,14 @@ pub(crate) fn largest_column(adj: &Matrix3<f64>) -> Vector3<f64> {
 /// convergence, as Rayleigh quotient iteration, without a linear solve (the adjugate of the
 /// nearly singular m − σI is well conditioned, its entries products of entries of m).
 /// `Some(x)` once the Davis–Kahan bound ‖m x − λ₀ x‖/(λ₁ − λ₀) on the angle to the exact
-/// eigenvector is below [`POWER_ANGLE`] (λ₁, λ₂ from the 2 × 2 block of m orthogonal to x),
+/// eigenvector is below [`POWER_ANGLE`] (λ₁, λ₂ from m's invariants, [`Invariants::gap`]),
 /// within [`SHIFTED_STEPS`]; `None` where it is not, or where λ₀ and λ₁ are not
 /// [`DEGENERACY_GAP`]·λ₂ apart, for a slower solver to decide.
 pub(crate) fn shifted_adjugate(m: &Matrix3<f64>, start: Vector3<f64>) -> Option<Vector3<f64>> {
+    let spectrum = Invariants::of(m);
     let mut x = start;
+    let mut sigma = x.dot(&(m * x));
     for _ in 0..SHIFTED_STEPS {
-        let sigma = x.dot(&(m * x));
         let y = adjugate(&(m - Matrix3::identity() * sigma)) * x;
         let len = y.norm();
         if !(len.is_finite() && len > 0.0) {
@@ -432,13 +455,14 @@ pub(crate) fn shifted_adjugate(m: &Matrix3<f64>, start: Vector3<f64>) -> Option<
         let l0 = x.dot(&mx);
         // At every step: a shift past the midpoint of λ₀ and λ₁ would converge to the
         // eigenvector of λ₁, which the gap (then negative) rejects.
-        let gap = spectral_gap(m, &x, l0, false);
+        let gap = spectrum.gap(l0, false);
         if gap.is_nan() {
             return None;
         }
-        if (mx - x * l0).norm() <= POWER_ANGLE * gap {
+        if (mx - x * l0).norm_squared() <= (POWER_ANGLE * gap).powi(2) {
             return Some(x);
         }
+        sigma = l0;
     }
     None
 }
@@ -454,7 +478,7 @@ pub(crate) fn shifted_adjugate(m: &Matrix3<f64>, start: Vector3<f64>) -> Option<
 /// entries of B). Then, or without a guess, power iteration on adj(B), with the ratio
 /// λ₀/λ₁ per step (10⁻³ to 10⁻¹ on a sampled surface, so a few steps). Either stops once
 /// the Davis–Kahan bound ‖B x − λ₀ x‖/(λ₁ − λ₀) on the angle to the exact eigenvector is
-/// below [`POWER_ANGLE`] (λ₁, λ₂ from the 2 × 2 block of B orthogonal to x), and the QR
+/// below [`POWER_ANGLE`] (λ₁, λ₂ from [`Invariants::gap`]), and the QR
 /// algorithm of [`smallest_eigenvector`] decides after [`POWER_STEPS`] steps or when B is
 /// near degenerate. The same degeneracy test: the result is
 /// [`MlsError::DegenerateCovariance`] where that of [`smallest_eigenvector`] is.
@@ -478,7 +502,8 @@ fn smallest_eigenvector_near(
         return Ok(x);
     }
     let mut x = start;
-    // λ₁ − λ₀, from the 2 × 2 block of B orthogonal to x after the first step.
+    let spectrum = Invariants::of(&m);
+    // λ₁ − λ₀, from the invariants of B and λ₀ after the first step.
     let mut gap = None;
     for _ in 0..POWER_STEPS {
         let y = adj * x;
@@ -489,7 +514,7 @@ fn smallest_eigenvector_near(
         x = y / len;
         let mx = m * x;
         let l0 = x.dot(&mx);
-        let gap = *gap.get_or_insert_with(|| spectral_gap(&m, &x, l0, true));
+        let gap = *gap.get_or_insert_with(|| spectrum.gap(l0, true));
         if gap.is_nan() {
             break;
         }
