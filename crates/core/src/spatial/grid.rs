@@ -49,7 +49,7 @@ impl<S: Real> UniformGrid<S> {
                 keyed.push((geometry.cell_of(p).ok_or_else(|| geometry.too_far())?, i));
             }
         }
-        keyed.sort_unstable();
+        sort_by_cell(&mut keyed);
         let mut grid = UniformGrid {
             cell_size,
             geometry,
@@ -600,5 +600,87 @@ impl<'g, S: Real> GridCursor<'g, S> {
         self.ys.extend(points.iter().map(|p| p.y));
         self.zs.extend(points.iter().map(|p| p.z));
         self.ids.extend_from_slice(&grid.ids[start..end]);
+    }
+}
+
+/// Most cells of the cells' bounding box per point for which [`sort_by_cell`] counts into
+/// the box's cells: its counts then take at most 8 bytes a point.
+const DENSE_CELLS_PER_POINT: usize = 1;
+
+/// Sorts `keyed` (built in index order) by (cell, index), the lexicographic order of the
+/// pairs: where the bounding box of the cells has at most [`DENSE_CELLS_PER_POINT`] cells a
+/// point, by a stable counting sort over the box's cells numbered in that order (x, then y,
+/// then z), which keeps equal cells in index order, in linear time; otherwise by a
+/// comparison sort.
+fn sort_by_cell(keyed: &mut Vec<(Cell, usize)>) {
+    let mut bounds = Bounds::EMPTY;
+    for (c, _) in keyed.iter() {
+        bounds.include(c);
+    }
+    let span = |a: usize| (bounds.hi[a] as i128 - bounds.lo[a] as i128 + 1).max(0) as u128;
+    let cells = span(0) * span(1) * span(2);
+    let dense_limit = (keyed.len() * DENSE_CELLS_PER_POINT) as u128;
+    if keyed.len() < 2 || cells > dense_limit {
+        keyed.sort_unstable();
+        return;
+    }
+    let (ny, nz) = (span(1) as usize, span(2) as usize);
+    let lo = bounds.lo;
+    let number = |c: &Cell| {
+        let offset = |a: usize| (c[a] - lo[a]) as usize;
+        (offset(0) * ny + offset(1)) * nz + offset(2)
+    };
+    // starts[k + 1] counts cell k; the prefix sums then give each cell's first slot.
+    let mut starts = vec![0usize; cells as usize + 1];
+    for (c, _) in keyed.iter() {
+        starts[number(c) + 1] += 1;
+    }
+    for k in 1..starts.len() {
+        starts[k] += starts[k - 1];
+    }
+    let mut sorted = vec![([0i64; 3], 0usize); keyed.len()];
+    for &(c, i) in keyed.iter() {
+        let slot = &mut starts[number(&c)];
+        sorted[*slot] = (c, i);
+        *slot += 1;
+    }
+    *keyed = sorted;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The counting sort gives the comparison sort's order, on dense boxes (with many points
+    /// a cell, negative cells and one axis flat) and on sparse ones, where it hands over.
+    #[test]
+    fn sort_by_cell_matches_the_comparison_sort() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |m: i64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % m as u64) as i64
+        };
+        for (n, extent) in [
+            (0, 1),
+            (1, 1),
+            (2, 1),
+            (500, 3),
+            (5000, 8),
+            (300, 1000),
+            (40, 2),
+        ] {
+            let mut keyed: Vec<(Cell, usize)> = (0..n)
+                .map(|i| {
+                    let c = [next(extent) - extent / 2, next(extent) - 7, 0];
+                    (c, i)
+                })
+                .collect();
+            let mut want = keyed.clone();
+            want.sort_unstable();
+            sort_by_cell(&mut keyed);
+            assert_eq!(keyed, want, "{n} points over {extent}");
+        }
     }
 }
