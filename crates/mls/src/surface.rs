@@ -430,7 +430,7 @@ where
     ) -> Vec<T> {
         let grid = match self.source {
             None if self.index.is_complete() => {
-                UniformGrid::new(self.points, S::of_f64(self.gather_radius())).ok()
+                UniformGrid::new(self.points, S::of_f64(self.batch_cell_size())).ok()
             }
             _ => None,
         };
@@ -504,13 +504,23 @@ where
         }
     }
 
-    /// The radius within which neighbours are gathered around r: the weight's radius plus
-    /// the domain's reach, enlarged by a relative 1e-5 so that rounding of distances in S
-    /// cannot drop a point that is within the radius of q in f64.
-    fn gather_radius(&self) -> f64 {
+    /// The radius within which neighbours are gathered around r for a domain reach of
+    /// `reach`·h: the weight's radius plus that reach, enlarged by a relative 1e-5 so that
+    /// rounding of distances in S cannot drop a point that is within the radius of q in f64.
+    fn gather_radius(&self, reach: f64) -> f64 {
         let h = self.weight.h().as_f64();
         let radius = self.weight.radius().as_f64();
-        (radius + self.domain.reach() * h) * (1.0 + 1e-5)
+        (radius + reach * h) * (1.0 + 1e-5)
+    }
+
+    /// The cell side of the batch's grid ([`Self::batch`]) and of its [`CellOrder`]: the
+    /// radius of the first gather ([`ReferenceDomain::first_reach`]), the one nearly every
+    /// query takes, so that its block of 3 × 3 × 3 cells holds as few candidates as it can
+    /// (the full reach of the thesis solver would make the cells 1.6 times as wide, and the
+    /// candidates 2.5 times as many); a query gathered again at the full reach takes a
+    /// larger block.
+    fn batch_cell_size(&self) -> f64 {
+        self.gather_radius(self.domain.first_reach().min(self.domain.reach()))
     }
 
     /// Steps 1 and 2 of section 2.2.1 for `r`: gathers its neighbourhood, finds the
@@ -585,9 +595,7 @@ where
     ) -> Result<LocalModel, MlsError> {
         let h = self.weight.h().as_f64();
         let radius = self.weight.radius().as_f64();
-        // Enlarged by a relative 1e-5 so that rounding of distances in S cannot drop a point
-        // that is within the radius of q in f64 (at the full reach, Self::gather_radius).
-        let gather = (radius + reach * h) * (1.0 + 1e-5);
+        let gather = self.gather_radius(reach);
         let covered = if partial { reach * h } else { f64::INFINITY };
         // A domain that sums over every neighbour takes them in the grid's cell order where
         // the cursor gives it without a sort, and from the octree sorted into it
@@ -762,7 +770,7 @@ where
         spare: &mut Gathered<S>,
         order: &mut Vec<(([i64; 3], usize), usize)>,
     ) {
-        let Ok(cells) = CellOrder::new(S::of_f64(self.gather_radius())) else {
+        let Ok(cells) = CellOrder::new(S::of_f64(self.batch_cell_size())) else {
             return;
         };
         order.clear();
