@@ -902,7 +902,7 @@ where
             .domain
             .max_displacement()
             .map_or(radius, |limit| limit * h);
-        let distance = (point_and_normal(&m).0.coords - r64).norm();
+        let distance = (projected_point(&m).coords - r64).norm();
         if distance > limit {
             return Err(MlsError::OutOfReach {
                 at,
@@ -948,12 +948,16 @@ fn unpermute<T>(mut results: Vec<T>, mut order: Vec<usize>) -> Vec<T> {
     results
 }
 
-/// P(r) = q + g(0, 0)·n and the surface normal there, (n − g_x u − g_y v)/‖·‖.
+/// P(r) = q + g(0, 0)·n.
+fn projected_point(m: &LocalModel) -> nalgebra::Point3<f64> {
+    m.frame.origin + m.frame.normal * m.fit.polynomial.coefficients[0]
+}
+
+/// P(r) and the surface normal there, (n − g_x u − g_y v)/‖·‖.
 fn point_and_normal(m: &LocalModel) -> (nalgebra::Point3<f64>, V3<f64>) {
     let (f, c) = (&m.frame, &m.fit.polynomial.coefficients);
-    let point = f.origin + f.normal * c[0];
     let normal = (f.normal - f.u * c[1] - f.v * c[2]).normalize();
-    (point, normal)
+    (projected_point(m), normal)
 }
 
 /// Fails unless there is one normal per query.

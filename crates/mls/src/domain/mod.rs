@@ -415,9 +415,10 @@ impl Invariants {
     }
 }
 
-/// The column of largest norm of `adj`, normalised: for the adjugate of a positive
-/// semi-definite B, the eigenvector of B's smallest eigenvalue λ₀ to within an angle of about
-/// λ₀/λ₁ (the adjugate's eigenvalues are λ₁λ₂, λ₀λ₂, λ₀λ₁), and NaN where adj(B) is zero.
+/// The column of largest norm of `adj`, not normalised: for the adjugate of a positive
+/// semi-definite B, a multiple of the eigenvector of B's smallest eigenvalue λ₀ to within an
+/// angle of about λ₀/λ₁ (the adjugate's eigenvalues are λ₁λ₂, λ₀λ₂, λ₀λ₁); zero where
+/// adj(B) is.
 pub(crate) fn largest_column(adj: &Matrix3<f64>) -> Vector3<f64> {
     let norms = [0, 1, 2].map(|j| adj.column(j).norm_squared());
     let j = if norms[0] >= norms[1] && norms[0] >= norms[2] {
@@ -427,40 +428,44 @@ pub(crate) fn largest_column(adj: &Matrix3<f64>) -> Vector3<f64> {
     } else {
         2
     };
-    adj.column(j).normalize()
+    adj.column(j).into_owned()
 }
 
 /// The Rayleigh-shifted adjugate iteration on a symmetric positive semi-definite `m` (of
-/// trace about 1) from the unit vector `start`: x ← adj(m − σI)·x with σ = xᵀmx, whose
-/// dominant eigenvector is m's eigenvector of the smallest eigenvalue λ₀ with the ratio
-/// |λ₀ − σ|/(λ₁ − σ) per step, σ − λ₀ falling with the square of the angle: cubic
-/// convergence, as Rayleigh quotient iteration, without a linear solve (the adjugate of the
-/// nearly singular m − σI is well conditioned, its entries products of entries of m).
-/// `Some(x)` once the Davis–Kahan bound ‖m x − λ₀ x‖/(λ₁ − λ₀) on the angle to the exact
-/// eigenvector is below [`POWER_ANGLE`] (λ₁, λ₂ from m's invariants, [`Invariants::gap`]),
-/// within [`SHIFTED_STEPS`]; `None` where it is not, or where λ₀ and λ₁ are not
+/// trace about 1) from `start` (any non-zero multiple of a guess): y ← adj(m − σI)·y with
+/// σ = yᵀmy/yᵀy, whose dominant eigenvector is m's eigenvector of the smallest eigenvalue
+/// λ₀ with the ratio |λ₀ − σ|/(λ₁ − σ) per step, σ − λ₀ falling with the square of the
+/// angle: cubic convergence, as Rayleigh quotient iteration, without a linear solve (the
+/// adjugate of the nearly singular m − σI is well conditioned, its entries products of
+/// entries of m). y is normalised only on return: the adjugate's entries are products of
+/// two of m's, so a few steps neither overflow nor underflow. `Some(x)`, a unit vector, once
+/// the Davis–Kahan bound ‖m x − λ₀ x‖/(λ₁ − λ₀) on the angle to the exact eigenvector is
+/// below [`POWER_ANGLE`] (λ₁, λ₂ from m's invariants, [`Invariants::gap`]), within
+/// [`SHIFTED_STEPS`]; `None` where it is not, or where λ₀ and λ₁ are not
 /// [`DEGENERACY_GAP`]·λ₂ apart, for a slower solver to decide.
 pub(crate) fn shifted_adjugate(m: &Matrix3<f64>, start: Vector3<f64>) -> Option<Vector3<f64>> {
     let spectrum = Invariants::of(m);
-    let mut x = start;
-    let mut sigma = x.dot(&(m * x));
+    let rayleigh = |y: &Vector3<f64>| {
+        let (my, yy) = (m * y, y.norm_squared());
+        (my, yy, y.dot(&my) / yy)
+    };
+    let (_, _, mut sigma) = rayleigh(&start);
+    let mut y = start;
     for _ in 0..SHIFTED_STEPS {
-        let y = adjugate(&(m - Matrix3::identity() * sigma)) * x;
-        let len = y.norm();
-        if !(len.is_finite() && len > 0.0) {
+        y = adjugate(&(m - Matrix3::identity() * sigma)) * y;
+        let (my, yy, l0) = rayleigh(&y);
+        if !(yy.is_finite() && yy > 0.0) {
             return None;
         }
-        x = y / len;
-        let mx = m * x;
-        let l0 = x.dot(&mx);
         // At every step: a shift past the midpoint of λ₀ and λ₁ would converge to the
         // eigenvector of λ₁, which the gap (then negative) rejects.
         let gap = spectrum.gap(l0, false);
         if gap.is_nan() {
             return None;
         }
-        if (mx - x * l0).norm_squared() <= (POWER_ANGLE * gap).powi(2) {
-            return Some(x);
+        // ‖m x − λ₀ x‖ ≤ POWER_ANGLE·gap for x = y/‖y‖, squared.
+        if (my - y * l0).norm_squared() <= (POWER_ANGLE * gap).powi(2) * yy {
+            return Some(y * (1.0 / yy.sqrt()));
         }
         sigma = l0;
     }
@@ -492,7 +497,7 @@ fn smallest_eigenvector_near(
         return smallest_eigenvector(b, at);
     }
     // B/trace, so that the adjugate (products of two entries) neither overflows nor underflows.
-    let m = b / scale;
+    let m = b * (1.0 / scale);
     let adj = adjugate(&m);
     let start = match guess {
         Some(g) => *g,

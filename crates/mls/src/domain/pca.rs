@@ -111,7 +111,7 @@ pub(super) fn smallest_eigenvector_3(
     if scale.is_finite() && scale > 0.0 {
         // B/trace, so that the adjugate (products of two entries) neither overflows nor
         // underflows.
-        let m = b / scale;
+        let m = b * (1.0 / scale);
         if let Some(x) = shifted_adjugate(&m, largest_column(&adjugate(&m))) {
             return Ok(x);
         }
@@ -260,7 +260,7 @@ mod tests {
                     b[(2, 2)],
                 ]);
                 let scale = b.trace();
-                let m = b / scale;
+                let m = b * (1.0 / scale);
                 let quick = shifted_adjugate(&m, largest_column(&adjugate(&m)));
                 let slow = jacobi_smallest_eigenvector(&b, at);
                 let n = smallest_eigenvector_3(&b, at);
