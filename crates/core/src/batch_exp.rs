@@ -144,6 +144,40 @@ pub fn exp_neg_estrin(x: f64) -> f64 {
     scale_back(x, 1.0 + (r + r2 * q), t)
 }
 
+/// `out[k] = exp_neg_estrin(d[k] · scale)` for `k` below the shorter length: a
+/// neighbourhood's Gaussian weights e^{−d²/h²} in one call. On x86-64 with AVX2 (detected
+/// at run time, once) the same loop runs compiled for AVX2, four lanes at a time where the
+/// baseline target (SSE2) takes two: the same operations in the same order on each value,
+/// and no fused multiply–add (Rust never contracts on its own, and FMA is not enabled), so
+/// the same bits on every x86-64 machine.
+pub fn exp_neg_estrin_scaled(d: &[f64], scale: f64, out: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the one requirement of the function, AVX2, was just detected.
+        unsafe { exp_neg_estrin_scaled_avx2(d, scale, out) };
+        return;
+    }
+    exp_neg_estrin_scaled_loop(d, scale, out);
+}
+
+/// [`exp_neg_estrin_scaled_loop`] compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn exp_neg_estrin_scaled_avx2(d: &[f64], scale: f64, out: &mut [f64]) {
+    exp_neg_estrin_scaled_loop(d, scale, out);
+}
+
+/// The loop of [`exp_neg_estrin_scaled`], inlined into each of its builds.
+#[inline(always)]
+fn exp_neg_estrin_scaled_loop(d: &[f64], scale: f64, out: &mut [f64]) {
+    for (o, &x) in out.iter_mut().zip(d) {
+        *o = exp_neg_estrin(x * scale);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -166,6 +200,27 @@ mod tests {
             worst = worst.max(relative(f(x), (-x).exp()));
         }
         worst
+    }
+
+    /// The dispatched bulk call (AVX2 where the CPU has it) gives the one-value function's
+    /// bits, on a sweep with NaN, infinity, the cut-off and odd lengths.
+    #[test]
+    fn bulk_call_gives_the_scalar_bits() {
+        let mut d: Vec<f64> = (0..4001).map(|i| i as f64 * 0.37e-3).collect();
+        d.extend([f64::NAN, f64::INFINITY, EXP_NEG_CUTOFF, 1e300, 0.0]);
+        for len in [0, 1, 3, 4, 7, d.len()] {
+            for scale in [1.0, 2.5, 1e-3] {
+                let mut out = vec![0.0; len];
+                exp_neg_estrin_scaled(&d[..len], scale, &mut out);
+                for (o, &x) in out.iter().zip(&d) {
+                    assert_eq!(
+                        o.to_bits(),
+                        exp_neg_estrin(x * scale).to_bits(),
+                        "{x} · {scale}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -33,10 +33,16 @@ pub trait Real:
     fn is_finite_value(self) -> bool {
         self.as_f64().is_finite()
     }
+    /// `out[k] = e^{−d[k]·scale}` for `k` below the shorter length, the kernel of a
+    /// Gaussian weight over a neighbourhood: in `f64` by
+    /// [`crate::batch_exp::exp_neg_estrin_scaled`] (the bits of
+    /// [`crate::batch_exp::exp_neg_estrin`] of each product), in `f32` by libm's `expf` of
+    /// each negated product.
+    fn exp_neg_scaled_many(d: &[Self], scale: Self, out: &mut [Self]);
 }
 
 macro_rules! impl_real {
-    ($t:ty, $name:literal) => {
+    ($t:ty, $name:literal, $exp_neg_scaled_many:expr) => {
         impl Real for $t {
             const NAME: &'static str = $name;
             const EPSILON: Self = <$t>::EPSILON;
@@ -61,12 +67,20 @@ macro_rules! impl_real {
             fn is_finite_value(self) -> bool {
                 self.is_finite()
             }
+            #[inline]
+            fn exp_neg_scaled_many(d: &[Self], scale: Self, out: &mut [Self]) {
+                $exp_neg_scaled_many(d, scale, out)
+            }
         }
     };
 }
 
-impl_real!(f32, "f32");
-impl_real!(f64, "f64");
+impl_real!(f32, "f32", |d: &[f32], scale: f32, out: &mut [f32]| {
+    for (o, &x) in out.iter_mut().zip(d) {
+        *o = (-(x * scale)).exp();
+    }
+});
+impl_real!(f64, "f64", crate::batch_exp::exp_neg_estrin_scaled);
 
 #[cfg(test)]
 mod tests {

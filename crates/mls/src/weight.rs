@@ -187,23 +187,32 @@ impl<S: Real> Weight<S> for Gaussian<S> {
         self.at(d2)
     }
 
-    /// The same bits as [`Weight::eval`], in a loop that vectorises in `f64`: the
-    /// exponential is then [`exp_neg_estrin`]'s branch-free polynomial, which runs two lanes
-    /// at a time (SSE2).
+    /// The same bits as [`Weight::eval`], in loops that vectorise in `f64`: the exponential
+    /// is then [`exp_neg_estrin`]'s branch-free polynomial, which runs two lanes at a time
+    /// (SSE2), four on a CPU with AVX2 ([`Real::exp_neg_scaled_many`]).
     fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
         let n = d2.len().min(indices.len()).min(out.len());
-        for (o, &d) in out[..n].iter_mut().zip(&d2[..n]) {
-            *o = self.at(d);
+        // θ in chunks through Real::exp_neg_scaled_many (AVX2 where the CPU has it), then
+        // the pairs.
+        let mut theta = [S::zero(); 64];
+        for (d, o) in d2[..n]
+            .chunks(theta.len())
+            .zip(out[..n].chunks_mut(theta.len()))
+        {
+            let theta = &mut theta[..d.len()];
+            S::exp_neg_scaled_many(d, self.inv_h2, theta);
+            for (o, &t) in o.iter_mut().zip(theta.iter()) {
+                *o = (t, -t * self.inv_h2);
+            }
         }
     }
 
-    /// The same bits as [`Weight::eval`]'s θ, into a contiguous slice: a loop that
-    /// vectorises without the interleaving of (θ, dθ) pairs.
+    /// The same bits as [`Weight::eval`]'s θ, into a contiguous slice, in one
+    /// [`Real::exp_neg_scaled_many`] call: a loop that vectorises without the interleaving
+    /// of (θ, dθ) pairs, four lanes wide on a CPU with AVX2.
     fn theta_many(&self, d2: &[S], indices: &[usize], out: &mut [S]) {
         let n = d2.len().min(indices.len()).min(out.len());
-        for (o, &d) in out[..n].iter_mut().zip(&d2[..n]) {
-            *o = self.at(d).0;
-        }
+        S::exp_neg_scaled_many(&d2[..n], self.inv_h2, &mut out[..n]);
     }
 }
 
