@@ -457,15 +457,20 @@ pub(crate) fn shifted_adjugate(m: &Matrix3<f64>, start: Vector3<f64>) -> Option<
         if !(yy.is_finite() && yy > 0.0) {
             return None;
         }
-        // At every step: a shift past the midpoint of λ₀ and λ₁ would converge to the
-        // eigenvector of λ₁, which the gap (then negative) rejects.
-        let gap = spectrum.gap(l0, false);
-        if gap.is_nan() {
-            return None;
-        }
-        // ‖m x − λ₀ x‖ ≤ POWER_ANGLE·gap for x = y/‖y‖, squared.
-        if (my - y * l0).norm_squared() <= (POWER_ANGLE * gap).powi(2) * yy {
-            return Some(y * (1.0 / yy.sqrt()));
+        // ‖m x − λ₀ x‖ ≤ POWER_ANGLE·gap for x = y/‖y‖, squared. The gap is at most the
+        // trace, so a residual above POWER_ANGLE·trace needs another step without it (the
+        // first step from adj(m)'s column nearly always does).
+        let residual = (my - y * l0).norm_squared();
+        if residual <= (POWER_ANGLE * spectrum.trace).powi(2) * yy {
+            // A shift past the midpoint of λ₀ and λ₁ would have converged to the
+            // eigenvector of λ₁, which the gap (then negative) rejects.
+            let gap = spectrum.gap(l0, false);
+            if gap.is_nan() {
+                return None;
+            }
+            if residual <= (POWER_ANGLE * gap).powi(2) * yy {
+                return Some(y * (1.0 / yy.sqrt()));
+            }
         }
         sigma = l0;
     }
