@@ -2,8 +2,9 @@
 //!
 //! The normal equations A c = b, A = Σ θ_i φ(x_i/h, y_i/h) φᵀ, b = Σ θ_i (f_i/h) φ, are
 //! accumulated in `f64` with the coordinates scaled by 1/h (column scaling: every entry is
-//! O(1) whatever the units), solved by Cholesky, and judged by the exact 1-norm condition
-//! number ‖A‖₁‖A⁻¹‖₁ (A is at most 15 × 15, so the inverse costs less than the sums).
+//! O(1) whatever the units), solved by square-root-free Cholesky (A = L D Lᵀ), and judged by
+//! the exact 1-norm condition number ‖A‖₁‖A⁻¹‖₁ (A is at most 15 × 15, so the inverse costs
+//! less than the sums).
 //!
 //! The samples are held in columns, two samples side by side (`SampleColumns`), and the
 //! sums run one pass per total degree of the monomials, two samples at once, so that each
@@ -160,13 +161,14 @@ fn solve_degree(
 
 /// Accumulates and solves the scaled normal equations of `N` coefficients, returning them
 /// padded with zeros and the exact 1-norm condition number. `None` when the system is not
-/// positive definite to working precision (a Cholesky pivot ≤ 0) or the solve overflows.
+/// positive definite to working precision (a pivot of A = L D Lᵀ ≤ 0) or the solve
+/// overflows.
 ///
 /// A_ij = Σ θ φ_i φ_j is the weighted moment Σ θ xᵃyᵇ of the monomial φ_i φ_j, of total
 /// degree up to 2m: only the `M` distinct moments are accumulated ([`SampleColumns::sums`]: 15 for
 /// degree 2, where the upper triangle of A has 21 entries), and A is read out of them. The
-/// factor L (A = L Lᵀ) gives c by two triangular solves, and A⁻¹ = L⁻ᵀ L⁻¹ from the
-/// triangular inverse L⁻¹, for ‖A⁻¹‖₁.
+/// factors of A = L D Lᵀ give c by two unit-triangular solves and a scaling, and
+/// A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹ from the triangular inverse L⁻¹, for ‖A⁻¹‖₁.
 ///
 /// Here and in the helpers below the loops index the matrices as the formulas do, over
 /// triangular ranges, rather than through iterators.
@@ -186,24 +188,24 @@ fn solve<const N: usize, const M: usize>(
             a[i][j] = moments[moment_index(ai + aj, bi + bj)];
         }
     }
-    let (l, inv_diag) = cholesky(&a)?;
-    // Forward and back substitution: L y = b, Lᵀ c = y.
+    let (l, inv_d) = ldl(&a)?;
+    // Forward substitution, scaling and back substitution: L z = b, D y = z, Lᵀ c = y.
     let mut c = [0.0f64; N];
     for i in 0..N {
         let mut v = b[i];
         for k in 0..i {
             v -= l[i][k] * c[k];
         }
-        c[i] = v * inv_diag[i];
+        c[i] = v;
     }
     for i in (0..N).rev() {
-        let mut v = c[i];
+        let mut v = c[i] * inv_d[i];
         for k in i + 1..N {
             v -= l[k][i] * c[k];
         }
-        c[i] = v * inv_diag[i];
+        c[i] = v;
     }
-    let condition = norm1(&a) * norm1(&inverse_from_cholesky(&l, &inv_diag));
+    let condition = norm1(&a) * norm1(&inverse_from_ldl(&l, &inv_d));
     if !c.iter().all(|v| v.is_finite()) || !condition.is_finite() {
         return None;
     }
@@ -219,59 +221,61 @@ fn moment_index(a: u8, b: u8) -> usize {
     (a + b) * (a + b + 1) / 2 + b
 }
 
-/// The lower-triangular L with A = L Lᵀ and the reciprocals of its diagonal, or `None` when
-/// a pivot is not positive (A is not positive definite to working precision). Each column
-/// is scaled by the reciprocal of its pivot (one division a column, not one an entry: the
-/// divisions are what the small solves wait on), at most one more rounding an entry.
+/// The unit lower-triangular L (its diagonal left out) and the reciprocals of the pivots D
+/// with A = L D Lᵀ, the square-root-free Cholesky factorisation (Golub & Van Loan §4.1.2),
+/// or `None` when a pivot is not positive (A is not positive definite to working
+/// precision). One division a column and no square root: those are what the small solves
+/// wait on.
 #[allow(clippy::needless_range_loop)]
-fn cholesky<const N: usize>(a: &[[f64; N]; N]) -> Option<([[f64; N]; N], [f64; N])> {
+fn ldl<const N: usize>(a: &[[f64; N]; N]) -> Option<([[f64; N]; N], [f64; N])> {
     let mut l = [[0.0f64; N]; N];
+    // ld[i][k] = l_ik·d_k, kept so that each product l_ik·d_k·l_jk takes one multiplication.
+    let mut ld = [[0.0f64; N]; N];
     let mut inv = [0.0f64; N];
     for j in 0..N {
         let mut d = a[j][j];
         for k in 0..j {
-            d -= l[j][k] * l[j][k];
+            d -= ld[j][k] * l[j][k];
         }
         // Not positive, or NaN.
         if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
-        let ljj = d.sqrt();
-        l[j][j] = ljj;
-        inv[j] = 1.0 / ljj;
+        inv[j] = 1.0 / d;
         for i in j + 1..N {
             let mut v = a[i][j];
             for k in 0..j {
-                v -= l[i][k] * l[j][k];
+                v -= ld[i][k] * l[j][k];
             }
+            ld[i][j] = v;
             l[i][j] = v * inv[j];
         }
     }
     Some((l, inv))
 }
 
-/// A⁻¹ = L⁻ᵀ L⁻¹ from the Cholesky factor L and the reciprocals of its diagonal, through
-/// the lower-triangular X = L⁻¹.
+/// A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹ from the factors of [`ldl`], through the unit lower-triangular
+/// X = L⁻¹.
 #[allow(clippy::needless_range_loop)]
-fn inverse_from_cholesky<const N: usize>(l: &[[f64; N]; N], inv_diag: &[f64; N]) -> [[f64; N]; N] {
+fn inverse_from_ldl<const N: usize>(l: &[[f64; N]; N], inv_d: &[f64; N]) -> [[f64; N]; N] {
     let mut x = [[0.0f64; N]; N];
     for j in 0..N {
-        x[j][j] = inv_diag[j];
+        x[j][j] = 1.0;
         for i in j + 1..N {
-            let mut v = 0.0;
-            for k in j..i {
+            let mut v = -l[i][j];
+            for k in j + 1..i {
                 v -= l[i][k] * x[k][j];
             }
-            x[i][j] = v * inv_diag[i];
+            x[i][j] = v;
         }
     }
     let mut inv = [[0.0f64; N]; N];
     for i in 0..N {
         for j in i..N {
-            // (XᵀX)_ij = Σ_k x_ki x_kj, over k ≥ max(i, j) = j.
+            // (Xᵀ D⁻¹ X)_ij = Σ_k x_ki x_kj / d_k, over k ≥ max(i, j) = j.
             let mut v = 0.0;
-            for row in x.iter().skip(j) {
-                v += row[i] * row[j];
+            for k in j..N {
+                v += x[k][i] * x[k][j] * inv_d[k];
             }
             inv[i][j] = v;
             inv[j][i] = v;
@@ -332,7 +336,7 @@ mod tests {
     }
 
     #[test]
-    fn cholesky_inverse_and_condition_match_nalgebra() {
+    fn ldl_inverse_and_condition_match_nalgebra() {
         // A symmetric positive definite 6 × 6 from the degree-2 sums of the grid samples.
         let mut a = nalgebra::SMatrix::<f64, 6, 6>::zeros();
         for s in grid_samples(|x, _| x) {
@@ -341,8 +345,8 @@ mod tests {
             a.ger(s.w, &phi, &phi, 1.0);
         }
         let arr: [[f64; 6]; 6] = std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)]));
-        let (l, inv_diag) = cholesky(&arr).unwrap();
-        let inv = inverse_from_cholesky(&l, &inv_diag);
+        let (l, inv_d) = ldl(&arr).unwrap();
+        let inv = inverse_from_ldl(&l, &inv_d);
         let want = a.cholesky().unwrap().inverse();
         // Both are backward-stable inverses: they agree to condition × ε relative.
         let cond = norm1(&arr) * norm1(&inv);
@@ -365,7 +369,7 @@ mod tests {
         for row in &mut singular {
             row[5] = row[4];
         }
-        assert!(cholesky(&singular).is_none());
+        assert!(ldl(&singular).is_none());
     }
 
     #[test]
