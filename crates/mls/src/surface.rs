@@ -930,8 +930,11 @@ fn weigh_in_bulk<S: Real, W: Weight<S>>(
 ) {
     keys.clear();
     keys.extend(d2.iter().map(|&d| S::of_f64(d.min(r2))));
-    thetas.clear();
-    thetas.resize(d2.len(), S::zero());
+    // Grown, never cleared: theta_many overwrites what it is given.
+    if thetas.len() < d2.len() {
+        thetas.resize(d2.len(), S::zero());
+    }
+    let thetas = &mut thetas[..d2.len()];
     weight.theta_many(keys, ids, thetas);
     weight_lanes(d2, thetas, r2, out);
 }

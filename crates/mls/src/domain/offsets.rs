@@ -73,10 +73,11 @@ impl OffsetColumns {
             Lanes::splat(shift.z),
         );
         out.clear();
-        out.resize(2 * self.d.len(), 0.0);
-        for (o, d) in out.chunks_exact_mut(2).zip(&self.d) {
-            o.copy_from_slice(&norm2(&[d[0] - sx, d[1] - sy, d[2] - sz]).0);
-        }
+        out.extend(
+            self.d
+                .iter()
+                .flat_map(|d| norm2(&[d[0] - sx, d[1] - sy, d[2] - sz]).0),
+        );
         out.truncate(self.len);
     }
 
