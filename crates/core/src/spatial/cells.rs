@@ -133,12 +133,19 @@ impl CellGeometry {
     pub(crate) fn cell_of<S: Real>(&self, p: &Point3<S>) -> Option<Cell> {
         let mut c = [0i64; 3];
         for a in 0..3 {
-            let v = (p[a].as_f64() * self.inv_cell).floor();
-            // NaN fails this test too.
-            if v.abs().partial_cmp(&MAX_CELL) != Some(std::cmp::Ordering::Less) {
+            let x = p[a].as_f64() * self.inv_cell;
+            // NaN fails this test too; within it the truncation is exact, and one step
+            // down where it rounded up is the floor (a compare, where `f64::floor` is a
+            // library call on the x86-64 baseline), as in `axis`.
+            if x.abs().partial_cmp(&MAX_CELL) != Some(std::cmp::Ordering::Less) {
                 return None;
             }
-            c[a] = v as i64;
+            let t = x as i64;
+            let v = if t as f64 > x { t - 1 } else { t };
+            if v.unsigned_abs() >= MAX_CELL as u64 {
+                return None;
+            }
+            c[a] = v;
         }
         Some(c)
     }
