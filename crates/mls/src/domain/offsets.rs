@@ -72,12 +72,12 @@ impl OffsetColumns {
             Lanes::splat(shift.y),
             Lanes::splat(shift.z),
         );
-        out.clear();
-        out.extend(
-            self.d
-                .iter()
-                .flat_map(|d| norm2(&[d[0] - sx, d[1] - sy, d[2] - sz]).0),
-        );
+        // Resized, not cleared: every value is overwritten, and only a longer list than the
+        // last one writes zeros first.
+        out.resize(2 * self.d.len(), 0.0);
+        for (o, d) in out.chunks_exact_mut(2).zip(&self.d) {
+            o.copy_from_slice(&norm2(&[d[0] - sx, d[1] - sy, d[2] - sz]).0);
+        }
         out.truncate(self.len);
     }
 
