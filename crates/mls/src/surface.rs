@@ -939,13 +939,33 @@ fn weigh_in_bulk<S: Real, W: Weight<S>>(
     weight_lanes(d2, thetas, r2, out);
 }
 
-/// `results[k]` belongs at `order[k]`: moves each there, in place (a permutation's cycles).
+/// `results[k]` belongs at `order[k]` (a permutation): moves each there, in place, one
+/// cycle of the permutation at a time. Each cycle's positions are listed first, walking
+/// `order` alone (8 bytes a step, where the results are ~90), and the results then move
+/// along it by swaps with its first position, whose addresses are all known before any
+/// moves, so the random accesses overlap instead of waiting on each other in turn.
 fn unpermute<T>(mut results: Vec<T>, mut order: Vec<usize>) -> Vec<T> {
-    for k in 0..results.len() {
-        while order[k] != k {
-            let j = order[k];
-            results.swap(k, j);
-            order.swap(k, j);
+    let mut cycle = Vec::new();
+    for start in 0..results.len() {
+        if order[start] == start {
+            continue;
+        }
+        cycle.clear();
+        let mut k = start;
+        loop {
+            cycle.push(k);
+            let next = order[k];
+            // Marks k as placed.
+            order[k] = k;
+            if next == start {
+                break;
+            }
+            k = next;
+        }
+        // The result at cycle[i] belongs at cycle[i + 1] (cycle[0] after the last): swapping
+        // each of them in turn with the first position leaves every one where it belongs.
+        for &at in &cycle[1..] {
+            results.swap(start, at);
         }
     }
     results
@@ -1042,6 +1062,35 @@ mod tests {
         Polynomial {
             degree: Degree::new(2).unwrap(),
             coefficients,
+        }
+    }
+
+    /// Every result lands at its query's position, for permutations with fixed points, many
+    /// cycles, one long cycle, and none at all.
+    #[test]
+    fn unpermute_places_each_result_at_its_query() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for n in [0usize, 1, 2, 7, 100, 1000] {
+            // A shuffle (Fisher–Yates), the identity, and one n-cycle.
+            let mut shuffled: Vec<usize> = (0..n).collect();
+            for i in (1..n).rev() {
+                shuffled.swap(i, (next() % (i as u64 + 1)) as usize);
+            }
+            let identity: Vec<usize> = (0..n).collect();
+            let rotated: Vec<usize> = (0..n).map(|k| (k + 1) % n.max(1)).collect();
+            for order in [shuffled, identity, rotated] {
+                // results[k] is the query order[k]'s own result.
+                let results: Vec<String> = order.iter().map(|i| format!("query {i}")).collect();
+                let placed = unpermute(results, order);
+                let want: Vec<String> = (0..n).map(|i| format!("query {i}")).collect();
+                assert_eq!(placed, want);
+            }
         }
     }
 
