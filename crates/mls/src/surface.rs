@@ -1069,19 +1069,13 @@ mod tests {
     /// cycles, one long cycle, and none at all.
     #[test]
     fn unpermute_places_each_result_at_its_query() {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        use rand::SeedableRng;
+        use rand::seq::SliceRandom;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         for n in [0usize, 1, 2, 7, 100, 1000] {
-            // A shuffle (Fisher–Yates), the identity, and one n-cycle.
+            // A shuffle, the identity, and one n-cycle.
             let mut shuffled: Vec<usize> = (0..n).collect();
-            for i in (1..n).rev() {
-                shuffled.swap(i, (next() % (i as u64 + 1)) as usize);
-            }
+            shuffled.shuffle(&mut rng);
             let identity: Vec<usize> = (0..n).collect();
             let rotated: Vec<usize> = (0..n).map(|k| (k + 1) % n.max(1)).collect();
             for order in [shuffled, identity, rotated] {

@@ -655,13 +655,9 @@ mod tests {
     /// a cell, negative cells and one axis flat) and on sparse ones, where it hands over.
     #[test]
     fn sort_by_cell_matches_the_comparison_sort() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut next = |m: i64| {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state % m as u64) as i64
-        };
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut next = |m: i64| rng.random_range(0..m);
         for (n, extent) in [
             (0, 1),
             (1, 1),
