@@ -248,6 +248,19 @@ fn row<const P: usize, const Q: usize>(
     }
 }
 
+/// The monomials of total degree t = `P` (`Q` = t + 1 of them) of a pair of samples from
+/// those of degree t − 1 (`before`, `P` of them, rising in y): each times x, and the last
+/// also times y.
+#[inline(always)]
+fn next_row<const P: usize, const Q: usize>(before: &[Lanes], p: &Pair) -> [Lanes; Q] {
+    let mut row = [Lanes::default(); Q];
+    for j in 0..P {
+        row[j] = before[j] * p.x;
+    }
+    row[P] = before[P - 1] * p.y;
+    row
+}
+
 /// The loop of [`row`]: its lane sums, with `RHS` those of f times the row. Not inlined:
 /// returned through memory, the sums stay in vector registers across the loop, where
 /// inlined into the lanes' final addition they were split into scalars every iteration.
@@ -260,11 +273,7 @@ fn row_loop<const P: usize, const Q: usize, const RHS: bool>(
     let mut sums = [Lanes::default(); Q];
     let mut rhs = [Lanes::default(); Q];
     let mut step = |p: &Pair, before: &Row| {
-        let mut row = [Lanes::default(); Q];
-        for j in 0..P {
-            row[j] = before[j] * p.x;
-        }
-        row[P] = before[P - 1] * p.y;
+        let row = next_row::<P, Q>(before, p);
         for j in 0..Q {
             sums[j] = sums[j] + row[j];
             if RHS {
@@ -300,16 +309,8 @@ fn last_rows<const P: usize, const Q: usize, const R: usize>(
     debug_assert!(Q == P + 1 && R == Q + 1 && Q + R <= 9);
     let mut sums = [Lanes::default(); 9];
     for (p, before) in pairs.iter().zip(prev) {
-        let mut row = [Lanes::default(); Q];
-        for j in 0..P {
-            row[j] = before[j] * p.x;
-        }
-        row[P] = before[P - 1] * p.y;
-        let mut next = [Lanes::default(); R];
-        for j in 0..Q {
-            next[j] = row[j] * p.x;
-        }
-        next[Q] = row[Q - 1] * p.y;
+        let row = next_row::<P, Q>(before, p);
+        let next = next_row::<Q, R>(&row, p);
         for j in 0..Q {
             sums[j] = sums[j] + row[j];
         }
