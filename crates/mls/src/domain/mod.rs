@@ -415,6 +415,13 @@ impl Invariants {
     }
 }
 
+/// B/trace(B), so that the adjugate (products of two entries) neither overflows nor
+/// underflows; `None` where the trace is not positive and finite.
+pub(crate) fn trace_normalised(b: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let scale = b.trace();
+    (scale.is_finite() && scale > 0.0).then(|| b * (1.0 / scale))
+}
+
 /// The column of largest norm of `adj`, not normalised: for the adjugate of a positive
 /// semi-definite B, a multiple of the eigenvector of B's smallest eigenvalue λ₀ to within an
 /// angle of about λ₀/λ₁ (the adjugate's eigenvalues are λ₁λ₂, λ₀λ₂, λ₀λ₁); zero where
@@ -497,12 +504,9 @@ fn smallest_eigenvector_near(
     guess: Option<&Vector3<f64>>,
     at: QueryPoint,
 ) -> Result<Vector3<f64>, MlsError> {
-    let scale = b.trace();
-    if !(scale.is_finite() && scale > 0.0) {
+    let Some(m) = trace_normalised(b) else {
         return smallest_eigenvector(b, at);
-    }
-    // B/trace, so that the adjugate (products of two entries) neither overflows nor underflows.
-    let m = b * (1.0 / scale);
+    };
     let adj = adjugate(&m);
     let start = match guess {
         Some(g) => *g,

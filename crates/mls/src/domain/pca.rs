@@ -5,7 +5,8 @@ use pss_core::Real;
 
 use super::{
     DEGENERACY_GAP, Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, add_outer_upper,
-    adjugate, largest_column, orient, plane_moments, require_live, shifted_adjugate, upper_matrix,
+    adjugate, largest_column, orient, plane_moments, require_live, shifted_adjugate,
+    trace_normalised, upper_matrix,
 };
 use crate::error::{MlsError, QueryPoint};
 use crate::weight::Weight;
@@ -107,11 +108,7 @@ pub(super) fn smallest_eigenvector_3(
     b: &Matrix3<f64>,
     at: QueryPoint,
 ) -> Result<Vector3<f64>, MlsError> {
-    let scale = b.trace();
-    if scale.is_finite() && scale > 0.0 {
-        // B/trace, so that the adjugate (products of two entries) neither overflows nor
-        // underflows.
-        let m = b * (1.0 / scale);
+    if let Some(m) = trace_normalised(b) {
         if let Some(x) = shifted_adjugate(&m, largest_column(&adjugate(&m))) {
             return Ok(x);
         }
@@ -259,8 +256,7 @@ mod tests {
                     b[(1, 2)],
                     b[(2, 2)],
                 ]);
-                let scale = b.trace();
-                let m = b * (1.0 / scale);
+                let m = trace_normalised(&b).unwrap();
                 let quick = shifted_adjugate(&m, largest_column(&adjugate(&m)));
                 let slow = jacobi_smallest_eigenvector(&b, at);
                 let n = smallest_eigenvector_3(&b, at);
