@@ -49,7 +49,7 @@ impl<S: Real> UniformGrid<S> {
                 keyed.push((geometry.cell_of(p).ok_or_else(|| geometry.too_far())?, i));
             }
         }
-        sort_by_cell(&mut keyed);
+        let bounds = sort_by_cell(&mut keyed);
         let mut grid = UniformGrid {
             cell_size,
             geometry,
@@ -58,7 +58,7 @@ impl<S: Real> UniformGrid<S> {
             cell_z: Vec::new(),
             cell_start: Vec::new(),
             rows: CellMap::default(),
-            bounds: Bounds::EMPTY,
+            bounds,
         };
         let mut previous: Option<Cell> = None;
         let mut row_start = 0;
@@ -73,7 +73,6 @@ impl<S: Real> UniformGrid<S> {
             }
             grid.cell_z.push(c[2]);
             grid.cell_start.push(i);
-            grid.bounds.include(&c);
             previous = Some(c);
         }
         if let Some(p) = previous {
@@ -611,8 +610,8 @@ const DENSE_CELLS_PER_POINT: usize = 1;
 /// pairs: where the bounding box of the cells has at most [`DENSE_CELLS_PER_POINT`] cells a
 /// point, by a stable counting sort over the box's cells numbered in that order (x, then y,
 /// then z), which keeps equal cells in index order, in linear time; otherwise by a
-/// comparison sort.
-fn sort_by_cell(keyed: &mut Vec<(Cell, usize)>) {
+/// comparison sort. Returns that bounding box.
+fn sort_by_cell(keyed: &mut Vec<(Cell, usize)>) -> Bounds {
     let mut bounds = Bounds::EMPTY;
     for (c, _) in keyed.iter() {
         bounds.include(c);
@@ -622,7 +621,7 @@ fn sort_by_cell(keyed: &mut Vec<(Cell, usize)>) {
     let dense_limit = (keyed.len() * DENSE_CELLS_PER_POINT) as u128;
     if keyed.len() < 2 || cells > dense_limit {
         keyed.sort_unstable();
-        return;
+        return bounds;
     }
     let (ny, nz) = (span(1) as usize, span(2) as usize);
     let lo = bounds.lo;
@@ -645,6 +644,7 @@ fn sort_by_cell(keyed: &mut Vec<(Cell, usize)>) {
         *slot += 1;
     }
     *keyed = sorted;
+    bounds
 }
 
 #[cfg(test)]
