@@ -151,30 +151,53 @@ pub fn exp_neg_estrin(x: f64) -> f64 {
 /// and no fused multiply–add (Rust never contracts on its own, and FMA is not enabled), so
 /// the same bits on every x86-64 machine.
 pub fn exp_neg_estrin_scaled(d: &[f64], scale: f64, out: &mut [f64]) {
+    dispatch::<false>(d, scale, f64::INFINITY, out);
+}
+
+/// [`exp_neg_estrin_scaled`] cut at `limit`: `out[k] = exp_neg_estrin(d[k] · scale)` where
+/// `d[k] ≤ limit` and that value is above zero, and 0 elsewhere (beyond the limit, NaN, or
+/// underflowed), for `k` below the shorter length. The weights of a neighbourhood at its
+/// squared distances, cut at the squared radius, in one pass (dispatched as
+/// [`exp_neg_estrin_scaled`] is): an exponent beyond the limit is evaluated at the limit
+/// and discarded, so that every lane runs the same branch-free operations.
+pub fn exp_neg_estrin_scaled_within(d: &[f64], scale: f64, limit: f64, out: &mut [f64]) {
+    dispatch::<true>(d, scale, limit, out);
+}
+
+/// Runs [`scaled_loop`] compiled for AVX2 where the CPU has it, for the baseline otherwise.
+fn dispatch<const WITHIN: bool>(d: &[f64], scale: f64, limit: f64, out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the one requirement of the function, AVX2, was just detected.
-        unsafe { exp_neg_estrin_scaled_avx2(d, scale, out) };
+        unsafe { scaled_loop_avx2::<WITHIN>(d, scale, limit, out) };
         return;
     }
-    exp_neg_estrin_scaled_loop(d, scale, out);
+    scaled_loop::<WITHIN>(d, scale, limit, out);
 }
 
-/// [`exp_neg_estrin_scaled_loop`] compiled for AVX2.
+/// [`scaled_loop`] compiled for AVX2.
 ///
 /// # Safety
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn exp_neg_estrin_scaled_avx2(d: &[f64], scale: f64, out: &mut [f64]) {
-    exp_neg_estrin_scaled_loop(d, scale, out);
+unsafe fn scaled_loop_avx2<const WITHIN: bool>(d: &[f64], scale: f64, limit: f64, out: &mut [f64]) {
+    scaled_loop::<WITHIN>(d, scale, limit, out);
 }
 
-/// The loop of [`exp_neg_estrin_scaled`], inlined into each of its builds.
+/// The loop of [`exp_neg_estrin_scaled`] (`WITHIN` false, `limit` unused) and of
+/// [`exp_neg_estrin_scaled_within`], inlined into each of their builds.
 #[inline(always)]
-fn exp_neg_estrin_scaled_loop(d: &[f64], scale: f64, out: &mut [f64]) {
+fn scaled_loop<const WITHIN: bool>(d: &[f64], scale: f64, limit: f64, out: &mut [f64]) {
     for (o, &x) in out.iter_mut().zip(d) {
-        *o = exp_neg_estrin(x * scale);
+        *o = if WITHIN {
+            let inside = if x < limit { x } else { limit };
+            let v = exp_neg_estrin(inside * scale);
+            // `&` rather than `&&`: both comparisons in every lane, no branch.
+            if (x <= limit) & (v > 0.0) { v } else { 0.0 }
+        } else {
+            exp_neg_estrin(x * scale)
+        };
     }
 }
 
@@ -218,6 +241,25 @@ mod tests {
                         exp_neg_estrin(x * scale).to_bits(),
                         "{x} · {scale}"
                     );
+                }
+            }
+        }
+    }
+
+    /// The cut call gives the one-value function's bits within the limit and zero beyond
+    /// it, for NaN, underflow and odd lengths too.
+    #[test]
+    fn cut_bulk_call_gives_the_scalar_bits_within_the_limit() {
+        let mut d: Vec<f64> = (0..4001).map(|i| i as f64 * 0.37e-3).collect();
+        d.extend([f64::NAN, f64::INFINITY, EXP_NEG_CUTOFF, 1e300, 0.0]);
+        for len in [0, 1, 3, 4, 7, d.len()] {
+            for (scale, limit) in [(1.0, 0.8), (2.5, 1e301), (1e-3, 0.0), (1.0, f64::INFINITY)] {
+                let mut out = vec![f64::NAN; len];
+                exp_neg_estrin_scaled_within(&d[..len], scale, limit, &mut out);
+                for (o, &x) in out.iter().zip(&d) {
+                    let v = exp_neg_estrin(x * scale);
+                    let want = if x <= limit && v > 0.0 { v } else { 0.0 };
+                    assert_eq!(o.to_bits(), want.to_bits(), "{x} · {scale} within {limit}");
                 }
             }
         }

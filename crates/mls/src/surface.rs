@@ -8,10 +8,10 @@ use rayon::prelude::*;
 
 use crate::basis::{Degree, Polynomial};
 use crate::domain::{
-    Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, weight_lanes, weight_lanes_with,
+    Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, weight_lanes_with,
 };
 use crate::error::{MlsError, QueryPoint};
-use crate::fit::{Fit, FitOptions, Lanes, SampleColumns, fit_columns};
+use crate::fit::{Fit, FitOptions, SampleColumns, fit_columns};
 use crate::frame::Frame;
 use crate::hierarchy::{Exact, Gathered, NeighbourSource};
 use crate::weight::Weight;
@@ -142,10 +142,6 @@ pub struct Scratch<S: Real> {
     terms: Vec<usize>,
     /// (squared distance in S, θ, dθ/d(d²)) of each gathered point at r, for [`Memo`].
     memo: Vec<(S, S, S)>,
-    /// The squared distances in S at which [`Weight::theta_many`] evaluates the weight, and
-    /// its values there.
-    keys: Vec<S>,
-    thetas: Vec<S>,
     /// The offsets of the gathered points and their θ at r (0 beyond the radius), in
     /// columns, and their data point indices, for a direct domain.
     at_r: OffsetColumns,
@@ -160,7 +156,7 @@ pub struct Scratch<S: Real> {
 struct FitBuffers {
     at_q: OffsetColumns,
     dist2: Vec<f64>,
-    weights: Vec<Lanes>,
+    weights: Vec<[f64; 2]>,
     columns: SampleColumns,
 }
 
@@ -223,8 +219,8 @@ impl<S: Real, W: Weight<S>> Weight<S> for Memo<'_, S, W> {
 }
 
 /// What [`MlsSurface::model_in`] needs to evaluate the fit's weights in bulk: the data
-/// point index of each neighbour, and buffers for the squared distances and the values.
-type Batch<'b, S> = (&'b [usize], &'b mut Vec<S>, &'b mut Vec<S>);
+/// point index of each neighbour.
+type Batch<'b> = &'b [usize];
 
 /// The local model found for one query: the domain's plane, the frame on it and the fit.
 struct LocalModel {
@@ -609,8 +605,6 @@ where
             order,
             terms,
             memo,
-            keys,
-            thetas,
             at_r,
             ids,
             fit,
@@ -667,22 +661,22 @@ where
                     // Single points only: the weight as it is, indexed by data point, and
                     // the fit's weights at q in one call.
                     let hood = hood(gathered.offsets(), gathered.indices());
-                    let batch = Some((gathered.indices(), &mut *keys, &mut *thetas));
+                    let batch = Some(gathered.indices());
                     return self.model_in(&hood, &self.weight, r64, batch, fit);
                 }
                 // A direct domain weighs from r: the weights there, computed once, serve
                 // every sum that asks for them (the plane's and, for q = r, the fit's).
                 let count = at_r.len();
                 let r2 = radius * radius;
-                let weigh = |d2: &[f64], out: &mut Vec<Lanes>| {
-                    weigh_in_bulk(&self.weight, d2, ids, r2, keys, thetas, out);
+                let weigh = |d2: &[f64], out: &mut Vec<[f64; 2]>| {
+                    weigh_in_bulk(&self.weight, d2, ids, r2, out);
                 };
                 if let Some(m) = self.direct_model(at_r, at, hint, r64, weigh, fit) {
                     return m;
                 }
                 // A domain that needs the weight itself: its neighbours as terms, and the
-                // values at r memoised for it (Weight::eval's, the bits of theta_many's θ).
-                // Points beyond the radius, never asked for at r, get a NaN key, which
+                // values at r memoised for it (Weight::eval's, the bits of weights_within's
+                // θ). Points beyond the radius, never asked for at r, get a NaN key, which
                 // matches nothing.
                 gathered.clear();
                 gathered.extend_singles((0..count).map(|k| at_r.offset(k)), ids.iter().copied());
@@ -693,14 +687,14 @@ where
                 memo.extend(
                     at_r.squared_norms()
                         .iter()
-                        .zip(keys.iter())
                         .zip(ids.iter())
-                        .map(|((&d2, &key), &id)| {
-                            if d2 > r2 {
-                                (S::of_f64(f64::NAN), S::zero(), S::zero())
-                            } else {
+                        .map(|(&d2, &id)| {
+                            if d2 <= r2 {
+                                let key = S::of_f64(d2);
                                 let (w, dw) = self.weight.eval(key, id);
                                 (key, w, dw)
+                            } else {
+                                (S::of_f64(f64::NAN), S::zero(), S::zero())
                             }
                         }),
                 );
@@ -709,7 +703,7 @@ where
                     indices: ids,
                     memo,
                 };
-                let batch = Some((&ids[..], keys, thetas));
+                let batch = Some(&ids[..]);
                 self.model_in(
                     &hood(gathered.offsets(), &terms[..count]),
                     &weight,
@@ -736,7 +730,7 @@ where
                     // A direct domain: the terms in columns, weighed one by one, the same
                     // bits as the batch's bulk evaluation.
                     let r2 = radius * radius;
-                    let weigh = |d2: &[f64], out: &mut Vec<Lanes>| {
+                    let weigh = |d2: &[f64], out: &mut Vec<[f64; 2]>| {
                         weight_lanes_with(d2, r2, out, |k, d| {
                             weight.eval(S::of_f64(d), k).0.as_f64()
                         });
@@ -803,7 +797,7 @@ where
         hood: &Neighbourhood<'_>,
         weight: &V,
         r64: V3<f64>,
-        batch: Option<Batch<'_, S>>,
+        batch: Option<Batch<'_>>,
         buffers: &mut FitBuffers,
     ) -> Result<LocalModel, MlsError> {
         let plane = self.domain.find(hood, weight)?;
@@ -819,16 +813,16 @@ where
         plane: ReferencePlane,
         weight: &V,
         r64: V3<f64>,
-        batch: Option<Batch<'_, S>>,
+        batch: Option<Batch<'_>>,
         buffers: &mut FitBuffers,
     ) -> Result<LocalModel, MlsError> {
         let FitBuffers { at_q, columns, .. } = buffers;
         let offset = plane.offset;
         at_q.set_offsets(hood.offsets, &offset);
         match batch {
-            Some((data, keys, thetas)) if offset != V3::zeros() => {
+            Some(data) if offset != V3::zeros() => {
                 let r2 = hood.radius * hood.radius;
-                at_q.weigh(|d2, out| weigh_in_bulk(&self.weight, d2, data, r2, keys, thetas, out));
+                at_q.weigh(|d2, out| weigh_in_bulk(&self.weight, d2, data, r2, out));
             }
             _ => at_q.set_weights(|k| hood.weight_at(weight, k, &(hood.offsets[k] - offset)).1),
         }
@@ -848,7 +842,7 @@ where
         at: QueryPoint,
         hint: Option<V3<f64>>,
         r64: V3<f64>,
-        mut weigh: impl FnMut(&[f64], &mut Vec<Lanes>),
+        mut weigh: impl FnMut(&[f64], &mut Vec<[f64; 2]>),
         buffers: &mut FitBuffers,
     ) -> Option<Result<LocalModel, MlsError>> {
         at_r.weigh(&mut weigh);
@@ -915,28 +909,25 @@ where
 }
 
 /// [`super::domain::Neighbourhood::weight_at`] in bulk: the weights θ of the data points
-/// `ids` at the squared distances `d2`, two a pair into `out`, each within `r2` evaluated at
-/// S::of_f64(d²) in one [`Weight::theta_many`] call (a loop that vectorises for the
-/// Gaussian), each beyond it at the radius (to stay in the weight's domain) and given weight
-/// 0; `keys` and `thetas` are buffers.
+/// `ids` at the squared distances `d2`, two a pair into `out`, in one
+/// [`Weight::weights_within`] call (a loop that vectorises for the Gaussian), zero beyond
+/// `r2`; an odd count gets a zero lane.
 fn weigh_in_bulk<S: Real, W: Weight<S>>(
     weight: &W,
     d2: &[f64],
     ids: &[usize],
     r2: f64,
-    keys: &mut Vec<S>,
-    thetas: &mut Vec<S>,
-    out: &mut Vec<Lanes>,
+    out: &mut Vec<[f64; 2]>,
 ) {
-    keys.clear();
-    keys.extend(d2.iter().map(|&d| S::of_f64(d.min(r2))));
-    // Grown, never cleared: theta_many overwrites what it is given.
-    if thetas.len() < d2.len() {
-        thetas.resize(d2.len(), S::zero());
+    let n = d2.len().min(ids.len());
+    // Resized, not cleared: weights_within overwrites every value it is given, and the
+    // odd count's last lane is set here.
+    out.resize(n.div_ceil(2), [0.0; 2]);
+    let flat = out.as_flattened_mut();
+    weight.weights_within(&d2[..n], &ids[..n], r2, &mut flat[..n]);
+    if let Some(pad) = flat.get_mut(n) {
+        *pad = 0.0;
     }
-    let thetas = &mut thetas[..d2.len()];
-    weight.theta_many(keys, ids, thetas);
-    weight_lanes(d2, thetas, r2, out);
 }
 
 /// `results[k]` belongs at `order[k]` (a permutation): moves each there, in place, one

@@ -45,13 +45,20 @@ pub trait Weight<S: Real>: Send + Sync {
         }
     }
 
-    /// θ alone of many points at once: `out[k] = self.eval(d2[k], indices[k]).0`, the same
-    /// bits, for `k` below the shortest of the three lengths: the direct domains' sums need
-    /// no derivative. The default calls `eval` for each; a weight may override it with a
-    /// loop that vectorises.
-    fn theta_many(&self, d2: &[S], indices: &[usize], out: &mut [S]) {
+    /// The weights that a direct domain sums, many at once: `out[k]` is θ of the data point
+    /// `indices[k]` at the squared distance `d2[k]` (given in `f64`),
+    /// `self.eval(S::of_f64(d2[k]), indices[k]).0` widened to `f64`, where `d2[k] ≤ r2` and
+    /// that value is above zero, and 0 elsewhere (beyond `r2`, NaN, or not above zero), for
+    /// `k` below the shortest of the three lengths; no derivative. The default calls `eval`
+    /// for each one within `r2`; a weight may override it with a loop that vectorises.
+    fn weights_within(&self, d2: &[f64], indices: &[usize], r2: f64, out: &mut [f64]) {
         for ((o, &d), &i) in out.iter_mut().zip(d2).zip(indices) {
-            *o = self.eval(d, i).0;
+            *o = if d <= r2 {
+                let v = self.eval(S::of_f64(d), i).0.as_f64();
+                if v > 0.0 { v } else { 0.0 }
+            } else {
+                0.0
+            };
         }
     }
 
@@ -86,8 +93,8 @@ impl<S: Real, W: Weight<S> + ?Sized> Weight<S> for &W {
     fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
         (**self).eval_many(d2, indices, out)
     }
-    fn theta_many(&self, d2: &[S], indices: &[usize], out: &mut [S]) {
-        (**self).theta_many(d2, indices, out)
+    fn weights_within(&self, d2: &[f64], indices: &[usize], r2: f64, out: &mut [f64]) {
+        (**self).weights_within(d2, indices, r2, out)
     }
     fn check(&self, points: usize) -> Result<(), MlsError> {
         (**self).check(points)
@@ -107,8 +114,8 @@ impl<S: Real, W: Weight<S> + ?Sized> Weight<S> for Box<W> {
     fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
         (**self).eval_many(d2, indices, out)
     }
-    fn theta_many(&self, d2: &[S], indices: &[usize], out: &mut [S]) {
-        (**self).theta_many(d2, indices, out)
+    fn weights_within(&self, d2: &[f64], indices: &[usize], r2: f64, out: &mut [f64]) {
+        (**self).weights_within(d2, indices, r2, out)
     }
     fn check(&self, points: usize) -> Result<(), MlsError> {
         (**self).check(points)
@@ -207,12 +214,12 @@ impl<S: Real> Weight<S> for Gaussian<S> {
         }
     }
 
-    /// The same bits as [`Weight::eval`]'s θ, into a contiguous slice, in one
-    /// [`Real::exp_neg_scaled_many`] call: a loop that vectorises without the interleaving
-    /// of (θ, dθ) pairs, four lanes wide on a CPU with AVX2.
-    fn theta_many(&self, d2: &[S], indices: &[usize], out: &mut [S]) {
+    /// The same bits as [`Weight::eval`]'s θ within `r2`, cut there, in one
+    /// [`Real::exp_neg_scaled_within`] pass: a loop that vectorises without the
+    /// interleaving of (θ, dθ) pairs, four lanes wide on a CPU with AVX2.
+    fn weights_within(&self, d2: &[f64], indices: &[usize], r2: f64, out: &mut [f64]) {
         let n = d2.len().min(indices.len()).min(out.len());
-        S::exp_neg_scaled_many(&d2[..n], self.inv_h2, &mut out[..n]);
+        S::exp_neg_scaled_within(&d2[..n], self.inv_h2, r2, &mut out[..n]);
     }
 }
 
@@ -390,23 +397,33 @@ mod tests {
     }
 
     /// The bulk evaluations give `eval`'s bits, for an overriding weight (the Gaussian, in
-    /// both precisions) and one with the defaults (the cubic), through a reference too.
+    /// both precisions) and one with the defaults (the cubic), through a reference too; the
+    /// cut one zero beyond its limit and for NaN.
     #[test]
     fn bulk_evaluations_match_eval_bit_for_bit() {
         fn check<S: Real, W: Weight<S>>(w: &W) {
-            let r = w.radius();
-            let d2: Vec<S> = (0..37)
-                .map(|k| S::of_f64((r.as_f64() * k as f64 / 36.0).powi(2)))
+            let r = w.radius().as_f64();
+            let mut d2: Vec<f64> = (0..37)
+                .map(|k| S::of_f64((r * k as f64 / 36.0).powi(2)).as_f64())
                 .collect();
+            d2.extend([f64::NAN, 1.5 * r * r, f64::INFINITY]);
+            let keys: Vec<S> = d2.iter().map(|&d| S::of_f64(d)).collect();
             let ids: Vec<usize> = (0..d2.len()).collect();
-            let mut pairs = vec![(S::zero(), S::zero()); d2.len()];
-            let mut thetas = vec![S::zero(); d2.len()];
-            w.eval_many(&d2, &ids, &mut pairs);
-            (&w).theta_many(&d2, &ids, &mut thetas);
+            let mut pairs = vec![(S::zero(), S::zero()); 37];
+            w.eval_many(&keys[..37], &ids, &mut pairs);
+            let cut = 0.8 * r * r;
+            let mut within = vec![f64::NAN; d2.len()];
+            (&w).weights_within(&d2, &ids, cut, &mut within);
             for k in 0..d2.len() {
-                let want = w.eval(d2[k], k);
-                assert_eq!(pairs[k], want);
-                assert_eq!(thetas[k].as_f64().to_bits(), want.0.as_f64().to_bits());
+                if k < 37 {
+                    assert_eq!(pairs[k], w.eval(keys[k], k));
+                }
+                let want = if d2[k] <= cut {
+                    w.eval(keys[k], k).0.as_f64()
+                } else {
+                    0.0
+                };
+                assert_eq!(within[k].to_bits(), want.to_bits(), "d² {}", d2[k]);
             }
         }
         check(&Gaussian::new(0.7f64).unwrap());

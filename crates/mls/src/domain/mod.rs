@@ -15,7 +15,7 @@ mod thesis;
 
 pub use fixed::FixedPlane;
 pub use offsets::OffsetColumns;
-pub(crate) use offsets::{weight_lanes, weight_lanes_with};
+pub(crate) use offsets::weight_lanes_with;
 pub use pca::PcaPlane;
 pub use thesis::{NormalStep, ThesisSolver};
 

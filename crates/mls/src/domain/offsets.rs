@@ -16,7 +16,7 @@ pub struct OffsetColumns {
     d: Vec<[Lanes; 3]>,
     /// ‖d_i‖², as `Vector3::norm_squared` rounds it, two a pair.
     d2: Vec<[f64; 2]>,
-    w: Vec<Lanes>,
+    w: Vec<[f64; 2]>,
     len: usize,
 }
 
@@ -39,7 +39,7 @@ impl OffsetColumns {
 
     /// The weight at r of neighbour `k` < [`Self::len`].
     pub fn weight(&self, k: usize) -> f64 {
-        self.w[k / 2].0[k % 2]
+        self.w[k / 2][k % 2]
     }
 
     /// Replaces the offsets by `offsets` less `shift`, with zero weights.
@@ -61,7 +61,7 @@ impl OffsetColumns {
         self.d2.clear();
         self.d2.extend(self.d.iter().map(|d| norm2(d).0));
         self.w.clear();
-        self.w.resize(self.d.len(), Lanes::default());
+        self.w.resize(self.d.len(), [0.0; 2]);
     }
 
     /// Writes ‖d_i‖² of every neighbour into `out` (one per neighbour), as
@@ -126,14 +126,14 @@ impl OffsetColumns {
             if v > 0.0 { v } else { 0.0 }
         };
         for (p, lanes) in self.w.iter_mut().enumerate() {
-            *lanes = Lanes([w(2 * p), w(2 * p + 1)]);
+            *lanes = [w(2 * p), w(2 * p + 1)];
         }
     }
 
     /// Sets the weights by `weigh(d², out)`, which writes those at the squared distances d²
     /// ([`Self::squared_norms`]) two a pair into `out` (one per pair of offsets), none of
-    /// them negative or NaN ([`weight_lanes`] writes them so).
-    pub(crate) fn weigh(&mut self, weigh: impl FnOnce(&[f64], &mut Vec<Lanes>)) {
+    /// them negative or NaN ([`crate::Weight::weights_within`] writes them so).
+    pub(crate) fn weigh(&mut self, weigh: impl FnOnce(&[f64], &mut Vec<[f64; 2]>)) {
         let d2 = &self.d2.as_flattened()[..self.len];
         weigh(d2, &mut self.w);
     }
@@ -149,7 +149,7 @@ impl OffsetColumns {
     }
 
     /// The weights' column.
-    pub(crate) fn weights(&self) -> &[Lanes] {
+    pub(crate) fn weights(&self) -> &[[f64; 2]] {
         &self.w
     }
 
@@ -171,8 +171,8 @@ impl OffsetColumns {
     pub(crate) fn live(&self) -> usize {
         self.w
             .iter()
-            .map(|w| {
-                let p = w.positive();
+            .map(|&w| {
+                let p = Lanes(w).positive();
                 usize::from(p[0]) + usize::from(p[1])
             })
             .sum()
@@ -188,11 +188,12 @@ fn norm2(d: &[Lanes; 3]) -> Lanes {
 /// Σ θ and Σ θ d in lanes (the weights are never negative or NaN). Not inlined: returned
 /// through memory, the sums stay in vector registers across the loop.
 #[inline(never)]
-fn first_sums(d: &[[Lanes; 3]], w: &[Lanes]) -> (Lanes, [Lanes; 3]) {
+fn first_sums(d: &[[Lanes; 3]], w: &[[f64; 2]]) -> (Lanes, [Lanes; 3]) {
     debug_assert_eq!(d.len(), w.len());
     let mut sum = Lanes::default();
     let mut first = [Lanes::default(); 3];
     for (d, &w) in d.iter().zip(w) {
+        let w = Lanes(w);
         sum = sum + w;
         for i in 0..3 {
             first[i] = first[i] + w * d[i];
@@ -204,11 +205,12 @@ fn first_sums(d: &[[Lanes; 3]], w: &[Lanes]) -> (Lanes, [Lanes; 3]) {
 /// The upper triangle of Σ θ (d − c)(d − c)ᵀ in lanes, in the order of
 /// [`super::PlaneMoments::upper`]. Not inlined, as [`first_sums`].
 #[inline(never)]
-fn upper_sums(d: &[[Lanes; 3]], w: &[Lanes], c: &Vector3<f64>) -> [Lanes; 6] {
+fn upper_sums(d: &[[Lanes; 3]], w: &[[f64; 2]], c: &Vector3<f64>) -> [Lanes; 6] {
     debug_assert_eq!(d.len(), w.len());
     let c = [c.x, c.y, c.z].map(Lanes::splat);
     let mut upper = [Lanes::default(); 6];
     for (d, &w) in d.iter().zip(w) {
+        let w = Lanes(w);
         // Products first, then the sums in a loop of their own: written as six running sums
         // of products of d, the compiler pairs lanes of different entries and shuffles.
         let (x, y, z) = (d[0] - c[0], d[1] - c[1], d[2] - c[2]);
@@ -221,33 +223,14 @@ fn upper_sums(d: &[[Lanes; 3]], w: &[Lanes], c: &Vector3<f64>) -> [Lanes; 6] {
     upper
 }
 
-/// Writes into `out`, two a pair, the weights `thetas[k]` of the neighbours with
-/// `d2[k]` ≤ `r2` and zero for the others (and for values not above zero, or NaN): the
-/// weights of [`super::Neighbourhood::weight_at`] in bulk. An odd count gets a zero lane.
-pub(crate) fn weight_lanes<S: Real>(d2: &[f64], thetas: &[S], r2: f64, out: &mut Vec<Lanes>) {
-    debug_assert_eq!(d2.len(), thetas.len());
-    let w = move |d: f64, v: S| {
-        let v = v.as_f64();
-        if d <= r2 && v > 0.0 { v } else { 0.0 }
-    };
-    let (d, v) = (d2.chunks_exact(2), thetas.chunks_exact(2));
-    let (d_rest, v_rest) = (d.remainder(), v.remainder());
-    out.clear();
-    out.extend(
-        d.zip(v)
-            .map(move |(d, v)| Lanes([w(d[0], v[0]), w(d[1], v[1])])),
-    );
-    if let (&[d], &[v]) = (d_rest, v_rest) {
-        out.push(Lanes([w(d, v), 0.0]));
-    }
-}
-
-/// [`weight_lanes`] with the weight of neighbour k at squared distance d² (≤ `r2`) given by
-/// `weight(k, d²)`, one call each.
+/// The weights of the neighbours at squared distances `d2`, two a pair into `out`: that of
+/// neighbour k within `r2` given by `weight(k, d²)`, one call each, and zero beyond `r2`
+/// and for values not above zero (or NaN), as [`crate::Weight::weights_within`] writes
+/// them. An odd count gets a zero lane.
 pub(crate) fn weight_lanes_with(
     d2: &[f64],
     r2: f64,
-    out: &mut Vec<Lanes>,
+    out: &mut Vec<[f64; 2]>,
     weight: impl Fn(usize, f64) -> f64,
 ) {
     let w = |k: usize| match d2.get(k) {
@@ -258,5 +241,5 @@ pub(crate) fn weight_lanes_with(
         _ => 0.0,
     };
     out.clear();
-    out.extend((0..d2.len().div_ceil(2)).map(|p| Lanes([w(2 * p), w(2 * p + 1)])));
+    out.extend((0..d2.len().div_ceil(2)).map(|p| [w(2 * p), w(2 * p + 1)]));
 }

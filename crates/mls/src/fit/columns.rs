@@ -59,7 +59,7 @@ impl SampleColumns {
         h: f64,
         offsets: &OffsetColumns,
         shift: &Vector3<f64>,
-        weights: Option<&[Lanes]>,
+        weights: Option<&[[f64; 2]]>,
     ) {
         let inv_h = 1.0 / h;
         let axes = [frame.u, frame.v, frame.normal].map(|a| (a * inv_h).map(Lanes::splat));
@@ -80,6 +80,7 @@ impl SampleColumns {
             .iter_mut()
             .zip(offsets.pairs().iter().zip(weights))
         {
+            let w = Lanes(w);
             let keep = w.positive();
             count = count + Lanes([1.0, 1.0]).keep(keep);
             let d = [d[0] - s.x, d[1] - s.y, d[2] - s.z];
