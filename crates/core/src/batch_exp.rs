@@ -26,6 +26,7 @@
 //! count, since it uses no fused operations and no lookup of the CPU.
 
 use crate::Real;
+use crate::simd::with_avx2;
 
 /// Above this, `exp(−x)` is taken as zero. libm would still return subnormals up to 745;
 /// a weight below 10⁻³⁰⁷ next to any other weight changes no sum.
@@ -146,10 +147,10 @@ pub fn exp_neg_estrin(x: f64) -> f64 {
 
 /// `out[k] = exp_neg_estrin(d[k] · scale)` for `k` below the shorter length: a
 /// neighbourhood's Gaussian weights e^{−d²/h²} in one call. On x86-64 with AVX2 (detected
-/// at run time, once) the same loop runs compiled for AVX2, four lanes at a time where the
-/// baseline target (SSE2) takes two: the same operations in the same order on each value,
-/// and no fused multiply–add (Rust never contracts on its own, and FMA is not enabled), so
-/// the same bits on every x86-64 machine.
+/// at run time, [`with_avx2`]) the same loop runs compiled for AVX2, four lanes at a time
+/// where the baseline target (SSE2) takes two: the same operations in the same order on
+/// each value, and no fused multiply–add (Rust never contracts on its own, and FMA is not
+/// enabled), so the same bits on every x86-64 machine.
 pub fn exp_neg_estrin_scaled(d: &[f64], scale: f64, out: &mut [f64]) {
     dispatch::<false>(d, scale, f64::INFINITY, out);
 }
@@ -164,25 +165,10 @@ pub fn exp_neg_estrin_scaled_within(d: &[f64], scale: f64, limit: f64, out: &mut
     dispatch::<true>(d, scale, limit, out);
 }
 
-/// Runs [`scaled_loop`] compiled for AVX2 where the CPU has it, for the baseline otherwise.
+/// Runs [`scaled_loop`] compiled for AVX2 where the CPU has it, for the baseline otherwise
+/// ([`with_avx2`]).
 fn dispatch<const WITHIN: bool>(d: &[f64], scale: f64, limit: f64, out: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the one requirement of the function, AVX2, was just detected.
-        unsafe { scaled_loop_avx2::<WITHIN>(d, scale, limit, out) };
-        return;
-    }
-    scaled_loop::<WITHIN>(d, scale, limit, out);
-}
-
-/// [`scaled_loop`] compiled for AVX2.
-///
-/// # Safety
-/// The CPU must support AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn scaled_loop_avx2<const WITHIN: bool>(d: &[f64], scale: f64, limit: f64, out: &mut [f64]) {
-    scaled_loop::<WITHIN>(d, scale, limit, out);
+    with_avx2(|| scaled_loop::<WITHIN>(d, scale, limit, out));
 }
 
 /// The loop of [`exp_neg_estrin_scaled`] (`WITHIN` false, `limit` unused) and of

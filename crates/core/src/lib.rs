@@ -5,7 +5,8 @@
 //! - [`BoundingBox`] and [`Polygons`];
 //! - [`spatial`]: radius and k-nearest queries behind one trait, [`SpatialIndex`];
 //! - [`mesh`]: the half-edge mesh;
-//! - [`batch_exp`]: `exp(−x)` over a slice of weight exponents, vectorised.
+//! - [`batch_exp`]: `exp(−x)` over a slice of weight exponents, vectorised;
+//! - [`simd`]: hot loops run compiled for AVX2 where the CPU has it.
 
 pub mod batch_exp;
 pub mod bbox;
@@ -14,6 +15,7 @@ pub mod error;
 pub mod mesh;
 pub mod polygons;
 pub mod real;
+pub mod simd;
 pub mod spatial;
 
 pub use bbox::BoundingBox;

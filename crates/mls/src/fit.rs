@@ -17,6 +17,8 @@ mod lanes;
 pub(crate) use columns::SampleColumns;
 pub(crate) use lanes::Lanes;
 
+use pss_core::simd::with_avx2;
+
 use crate::basis::{Degree, EXPONENTS, MAX_COEFFICIENTS, Polynomial};
 use crate::error::{MlsError, QueryPoint};
 
@@ -180,6 +182,17 @@ fn solve<const N: usize, const M: usize>(
     debug_assert_eq!(degree.coefficients(), N);
     debug_assert_eq!(M, (2 * degree.get() + 1) * (2 * degree.get() + 2) / 2);
     let (moments, b) = columns.sums::<N, M>(degree);
+    with_avx2(|| solve_normal_equations::<N, M>(&moments, &b))
+}
+
+/// The normal equations of [`solve`] read out of their moments and solved, with the
+/// condition number; inlined into each of its builds ([`with_avx2`]).
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn solve_normal_equations<const N: usize, const M: usize>(
+    moments: &[f64; M],
+    b: &[f64; N],
+) -> Option<([f64; MAX_COEFFICIENTS], f64)> {
     let mut a = [[0.0f64; N]; N];
     for i in 0..N {
         for j in 0..N {
@@ -227,6 +240,7 @@ fn moment_index(a: u8, b: u8) -> usize {
 /// precision). One division a column and no square root: those are what the small solves
 /// wait on.
 #[allow(clippy::needless_range_loop)]
+#[inline(always)]
 fn ldl<const N: usize>(a: &[[f64; N]; N]) -> Option<([[f64; N]; N], [f64; N])> {
     let mut l = [[0.0f64; N]; N];
     // ld[i][k] = l_ik·d_k, kept so that each product l_ik·d_k·l_jk takes one multiplication.
@@ -257,6 +271,7 @@ fn ldl<const N: usize>(a: &[[f64; N]; N]) -> Option<([[f64; N]; N], [f64; N])> {
 /// A⁻¹ = L⁻ᵀ D⁻¹ L⁻¹ from the factors of [`ldl`], through the unit lower-triangular
 /// X = L⁻¹.
 #[allow(clippy::needless_range_loop)]
+#[inline(always)]
 fn inverse_from_ldl<const N: usize>(l: &[[f64; N]; N], inv_d: &[f64; N]) -> [[f64; N]; N] {
     let mut x = [[0.0f64; N]; N];
     for j in 0..N {
@@ -285,6 +300,7 @@ fn inverse_from_ldl<const N: usize>(l: &[[f64; N]; N], inv_d: &[f64; N]) -> [[f6
 }
 
 /// The matrix 1-norm: the largest column sum of absolute values.
+#[inline(always)]
 fn norm1<const N: usize>(a: &[[f64; N]; N]) -> f64 {
     (0..N)
         .map(|j| a.iter().map(|row| row[j].abs()).sum::<f64>())

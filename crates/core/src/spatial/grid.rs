@@ -5,6 +5,7 @@ use super::cells::{
     Bounds, Cell, CellGeometry, CellKey, CellMap, CellStore, knn_query, radius_query,
 };
 use super::{Neighbour, SpatialIndex, search_reach, valid_point, valid_radius_query};
+use crate::simd::with_avx2;
 use crate::{CoreError, Point3, Real};
 
 /// A regular grid over the points, in compressed rows: the points are stored sorted by cell
@@ -445,14 +446,9 @@ impl<'g, S: Real> GridCursor<'g, S> {
     fn scan(&mut self, q: &Point3<S>, r2: S) {
         let n = self.ids.len();
         self.dist2.resize(n, S::zero());
-        // An indexed loop over slices of one known length: no capacity checks, so the
-        // distances vectorise.
-        let (xs, ys, zs) = (&self.xs[..n], &self.ys[..n], &self.zs[..n]);
+        let held = [&self.xs[..], &self.ys[..], &self.zs[..]];
         let dist2 = &mut self.dist2[..n];
-        for i in 0..n {
-            let (dx, dy, dz) = (xs[i] - q.x, ys[i] - q.y, zs[i] - q.z);
-            dist2[i] = dx * dx + dy * dy + dz * dz;
-        }
+        with_avx2(|| squared_distances(held, q, dist2));
         // Branch-free compaction: every position is written, and the count moves on past
         // those within r².
         if self.hits.len() < n {
@@ -599,6 +595,21 @@ impl<'g, S: Real> GridCursor<'g, S> {
         self.ys.extend(points.iter().map(|p| p.y));
         self.zs.extend(points.iter().map(|p| p.z));
         self.ids.extend_from_slice(&grid.ids[start..end]);
+    }
+}
+
+/// The squared distances of [`GridCursor::scan`]: those of the held coordinates `held`
+/// (x, y, z) to `q` into `dist2` (of their length), inlined into each of its builds
+/// ([`with_avx2`]).
+#[inline(always)]
+fn squared_distances<S: Real>(held: [&[S]; 3], q: &Point3<S>, dist2: &mut [S]) {
+    let n = dist2.len();
+    // An indexed loop over slices of one known length: no capacity checks, so the
+    // distances vectorise.
+    let [xs, ys, zs] = held.map(|c| &c[..n]);
+    for i in 0..n {
+        let (dx, dy, dz) = (xs[i] - q.x, ys[i] - q.y, zs[i] - q.z);
+        dist2[i] = dx * dx + dy * dy + dz * dz;
     }
 }
 

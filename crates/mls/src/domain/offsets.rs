@@ -2,6 +2,7 @@
 
 use nalgebra::Vector3;
 use pss_core::Real;
+use pss_core::simd::with_avx2;
 
 use crate::fit::Lanes;
 
@@ -75,9 +76,12 @@ impl OffsetColumns {
         // Resized, not cleared: every value is overwritten, and only a longer list than the
         // last one writes zeros first.
         out.resize(2 * self.d.len(), 0.0);
-        for (o, d) in out.chunks_exact_mut(2).zip(&self.d) {
-            o.copy_from_slice(&norm2(&[d[0] - sx, d[1] - sy, d[2] - sz]).0);
-        }
+        let (out2, d) = (&mut out[..], &self.d[..]);
+        with_avx2(|| {
+            for (o, d) in out2.chunks_exact_mut(2).zip(d) {
+                o.copy_from_slice(&norm2(&[d[0] - sx, d[1] - sy, d[2] - sz]).0);
+            }
+        });
         out.truncate(self.len);
     }
 
@@ -189,6 +193,12 @@ fn norm2(d: &[Lanes; 3]) -> Lanes {
 /// through memory, the sums stay in vector registers across the loop.
 #[inline(never)]
 fn first_sums(d: &[[Lanes; 3]], w: &[[f64; 2]]) -> (Lanes, [Lanes; 3]) {
+    with_avx2(|| first_sums_loop(d, w))
+}
+
+/// The body of [`first_sums`], inlined into each of its builds ([`with_avx2`]).
+#[inline(always)]
+fn first_sums_loop(d: &[[Lanes; 3]], w: &[[f64; 2]]) -> (Lanes, [Lanes; 3]) {
     debug_assert_eq!(d.len(), w.len());
     let mut sum = Lanes::default();
     let mut first = [Lanes::default(); 3];
@@ -206,6 +216,12 @@ fn first_sums(d: &[[Lanes; 3]], w: &[[f64; 2]]) -> (Lanes, [Lanes; 3]) {
 /// [`super::PlaneMoments::upper`]. Not inlined, as [`first_sums`].
 #[inline(never)]
 fn upper_sums(d: &[[Lanes; 3]], w: &[[f64; 2]], c: &Vector3<f64>) -> [Lanes; 6] {
+    with_avx2(|| upper_sums_loop(d, w, c))
+}
+
+/// The body of [`upper_sums`], inlined into each of its builds ([`with_avx2`]).
+#[inline(always)]
+fn upper_sums_loop(d: &[[Lanes; 3]], w: &[[f64; 2]], c: &Vector3<f64>) -> [Lanes; 6] {
     debug_assert_eq!(d.len(), w.len());
     let c = [c.x, c.y, c.z].map(Lanes::splat);
     let mut upper = [Lanes::default(); 6];

@@ -11,6 +11,7 @@
 //! order differs from a sequential one, so the results differ from it in the last bits.
 
 use nalgebra::Vector3;
+use pss_core::simd::with_avx2;
 
 use super::lanes::Lanes;
 use crate::basis::Degree;
@@ -71,28 +72,8 @@ impl SampleColumns {
             self.pairs.resize(n, Pair::default());
         }
         self.pairs.truncate(n);
-        // The count of non-zero weights in lanes too, in f64 (exact): a floating-point sum
-        // keeps the compiler from vectorising the loop across pairs (which transposes
-        // every pair), and its lanes then map onto the pairs' own.
-        let mut count = Lanes::default();
-        for (pair, (d, &w)) in self
-            .pairs
-            .iter_mut()
-            .zip(offsets.pairs().iter().zip(weights))
-        {
-            let w = Lanes(w);
-            let keep = w.positive();
-            count = count + Lanes([1.0, 1.0]).keep(keep);
-            let d = [d[0] - s.x, d[1] - s.y, d[2] - s.z];
-            let dot = |a: &Vector3<Lanes>| (a.x * d[0] + a.y * d[1] + a.z * d[2]).keep(keep);
-            *pair = Pair {
-                x: dot(&axes[0]),
-                y: dot(&axes[1]),
-                f: dot(&axes[2]),
-                w: w.keep(keep),
-            };
-        }
-        let live = count.total() as usize;
+        let out = &mut self.pairs[..];
+        let live = with_avx2(|| fill_pairs(out, offsets.pairs(), weights, &axes, &s));
         self.len = offsets.len();
         self.live = live;
     }
@@ -197,6 +178,38 @@ impl SampleColumns {
     }
 }
 
+/// The loop of [`SampleColumns::fill`], inlined into each of its builds ([`with_avx2`]):
+/// each pair of samples' coordinates on `axes` (pre-scaled) of their offsets `d` less
+/// `s`, and their weights, zero where the weight is not above zero. Returns the number of
+/// samples of non-zero weight.
+#[inline(always)]
+fn fill_pairs(
+    out: &mut [Pair],
+    offsets: &[[Lanes; 3]],
+    weights: &[[f64; 2]],
+    axes: &[Vector3<Lanes>; 3],
+    s: &Vector3<Lanes>,
+) -> usize {
+    // The count of non-zero weights in lanes too, in f64 (exact): a floating-point sum
+    // keeps the compiler from vectorising the loop across pairs (which transposes every
+    // pair), and its lanes then map onto the pairs' own.
+    let mut count = Lanes::default();
+    for (pair, (d, &w)) in out.iter_mut().zip(offsets.iter().zip(weights)) {
+        let w = Lanes(w);
+        let keep = w.positive();
+        count = count + Lanes([1.0, 1.0]).keep(keep);
+        let d = [d[0] - s.x, d[1] - s.y, d[2] - s.z];
+        let dot = |a: &Vector3<Lanes>| (a.x * d[0] + a.y * d[1] + a.z * d[2]).keep(keep);
+        *pair = Pair {
+            x: dot(&axes[0]),
+            y: dot(&axes[1]),
+            f: dot(&axes[2]),
+            w: w.keep(keep),
+        };
+    }
+    count.total() as usize
+}
+
 /// Rows 0 and 1 of the weighted monomials: θ and (θx, θy); their sums and right-hand sides
 /// go to `moments` and `b` (entries 0 to 2), row 1 to `next`.
 fn first_row(pairs: &[Pair], next: &mut [Row], moments: &mut [f64], b: &mut [f64]) {
@@ -271,6 +284,16 @@ fn row_loop<const P: usize, const Q: usize, const RHS: bool>(
     prev: &[Row],
     next: Option<&mut [Row]>,
 ) -> ([Lanes; Q], [Lanes; Q]) {
+    with_avx2(|| row_sums::<P, Q, RHS>(pairs, prev, next))
+}
+
+/// The body of [`row_loop`], inlined into each of its builds.
+#[inline(always)]
+fn row_sums<const P: usize, const Q: usize, const RHS: bool>(
+    pairs: &[Pair],
+    prev: &[Row],
+    next: Option<&mut [Row]>,
+) -> ([Lanes; Q], [Lanes; Q]) {
     let mut sums = [Lanes::default(); Q];
     let mut rhs = [Lanes::default(); Q];
     let mut step = |p: &Pair, before: &Row| {
@@ -304,6 +327,15 @@ fn row_loop<const P: usize, const Q: usize, const RHS: bool>(
 /// Not inlined, for the reason given at [`row_loop`].
 #[inline(never)]
 fn last_rows<const P: usize, const Q: usize, const R: usize>(
+    pairs: &[Pair],
+    prev: &[Row],
+) -> [Lanes; 9] {
+    with_avx2(|| last_row_sums::<P, Q, R>(pairs, prev))
+}
+
+/// The body of [`last_rows`], inlined into each of its builds.
+#[inline(always)]
+fn last_row_sums<const P: usize, const Q: usize, const R: usize>(
     pairs: &[Pair],
     prev: &[Row],
 ) -> [Lanes; 9] {
