@@ -440,27 +440,21 @@ impl<'g, S: Real> GridCursor<'g, S> {
 
     /// Finds the held points with `dist2 <= r2` and writes their positions in the block,
     /// in block order, into `hits[..kept]`; `dist2` holds every held point's squared distance to `q`,
-    /// `(p − q).norm_squared()` to the bit: (dx² + dy²) + dz². Two branch-free passes: the
-    /// distances over the coordinate arrays (which vectorise), then a compaction of the
-    /// positions within r².
+    /// `(p − q).norm_squared()` to the bit: (dx² + dy²) + dz². Two branch-free passes, each
+    /// compiled for AVX2 where the CPU has it ([`with_avx2`]): the distances over the
+    /// coordinate arrays (which vectorise), then a compaction of the positions within r²,
+    /// four at a time ([`within`]).
     fn scan(&mut self, q: &Point3<S>, r2: S) {
         let n = self.ids.len();
         self.dist2.resize(n, S::zero());
         let held = [&self.xs[..], &self.ys[..], &self.zs[..]];
         let dist2 = &mut self.dist2[..n];
-        with_avx2(|| squared_distances(held, q, dist2));
-        // Branch-free compaction: every position is written, and the count moves on past
-        // those within r².
         if self.hits.len() < n {
             self.hits.resize(n, 0);
         }
         let hits = &mut self.hits[..n];
-        let mut kept = 0;
-        for (i, &d) in dist2.iter().enumerate() {
-            hits[kept] = i;
-            kept += usize::from(d <= r2);
-        }
-        self.kept = kept;
+        with_avx2(|| squared_distances(held, q, dist2));
+        self.kept = with_avx2(|| within(dist2, r2, hits));
     }
 
     /// Sorts the hits into `sorted` by (squared distance, index): a counting sort into
@@ -613,6 +607,63 @@ fn squared_distances<S: Real>(held: [&[S]; 3], q: &Point3<S>, dist2: &mut [S]) {
     }
 }
 
+/// For each set of four candidates (bit k of the index set when candidate k is kept):
+/// the positions among the four of those kept, first ([`PACKED_COUNTS`] of them).
+static PACKED: [[usize; 4]; 16] = packed_positions().0;
+/// The number of candidates kept of each set of four ([`PACKED`]).
+static PACKED_COUNTS: [usize; 16] = packed_positions().1;
+
+const fn packed_positions() -> ([[usize; 4]; 16], [usize; 16]) {
+    let (mut positions, mut counts) = ([[0; 4]; 16], [0; 16]);
+    let mut mask = 0;
+    while mask < 16 {
+        let mut k = 0;
+        while k < 4 {
+            if mask & (1 << k) != 0 {
+                positions[mask][counts[mask]] = k;
+                counts[mask] += 1;
+            }
+            k += 1;
+        }
+        mask += 1;
+    }
+    (positions, counts)
+}
+
+/// The positions `i` with `dist2[i] <= r2`, in order, into the front of `hits` (of the
+/// length of `dist2`); returns their count. Branch-free, four candidates at a time: their
+/// four comparisons make an index into [`PACKED`], whose four positions are all written
+/// (those past the kept ones are overwritten by the next four, or lie past the count), so
+/// that the count, the one value carried from one step to the next, moves once per four.
+/// Inlined into each of [`GridCursor::scan`]'s builds ([`with_avx2`]).
+#[inline(always)]
+fn within<S: Real>(dist2: &[S], r2: S, hits: &mut [usize]) -> usize {
+    let quads = dist2.chunks_exact(4);
+    let rest = quads.remainder();
+    let mut kept = 0;
+    let mut start = 0;
+    for d in quads {
+        let mask = usize::from(d[0] <= r2)
+            | usize::from(d[1] <= r2) << 1
+            | usize::from(d[2] <= r2) << 2
+            | usize::from(d[3] <= r2) << 3;
+        // kept ≤ start, and start + 4 ≤ the length: the four slots are within `hits`.
+        if let Some(slots) = hits.get_mut(kept..kept + 4) {
+            for (slot, p) in slots.iter_mut().zip(PACKED[mask]) {
+                *slot = start + p;
+            }
+        }
+        kept += PACKED_COUNTS[mask];
+        start += 4;
+    }
+    for &d in rest {
+        hits[kept] = start;
+        kept += usize::from(d <= r2);
+        start += 1;
+    }
+    kept
+}
+
 /// Most cells of the cells' bounding box per point for which [`sort_by_cell`] counts into
 /// the box's cells: its counts then take at most 8 bytes a point.
 const DENSE_CELLS_PER_POINT: usize = 1;
@@ -661,6 +712,34 @@ fn sort_by_cell(keyed: &mut Vec<(Cell, usize)>) -> Bounds {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The four-at-a-time compaction keeps the positions a plain filter keeps, in order, for
+    /// every length from empty to a few quads past the tail, on both sides of r² (ties, NaN
+    /// and infinity included), in both precisions.
+    #[test]
+    fn within_keeps_what_a_filter_keeps() {
+        use rand::{RngExt, SeedableRng};
+        fn check<S: Real>(rng: &mut rand_chacha::ChaCha8Rng) {
+            let r2 = S::of_f64(0.5);
+            for n in 0..40 {
+                let dist2: Vec<S> = (0..n)
+                    .map(|_| match rng.random_range(0..10) {
+                        0 => r2,
+                        1 => S::of_f64(f64::NAN),
+                        2 => S::of_f64(f64::INFINITY),
+                        _ => S::of_f64(rng.random_range(0.0..1.0)),
+                    })
+                    .collect();
+                let mut hits = vec![usize::MAX; n];
+                let kept = within(&dist2, r2, &mut hits);
+                let want: Vec<usize> = (0..n).filter(|&i| dist2[i] <= r2).collect();
+                assert_eq!(&hits[..kept], &want[..], "{n} candidates");
+            }
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        check::<f64>(&mut rng);
+        check::<f32>(&mut rng);
+    }
 
     /// The counting sort gives the comparison sort's order, on dense boxes (with many points
     /// a cell, negative cells and one axis flat) and on sparse ones, where it hands over.
