@@ -380,6 +380,12 @@ where
     /// projection (48 bytes a point in `f64` where [`Projection`] takes over 400). The outer
     /// error is a length mismatch; each inner result names its query's index. The bits are
     /// those of [`MlsSurface::project_all`], at any thread count.
+    ///
+    /// The results are computed in the batch's cell order with their errors boxed (56 bytes
+    /// a result in `f64` where the returned ones, with the error inline, take 80), and
+    /// gathered into query order in parallel, rather than moved back in place one cycle of
+    /// the permutation at a time: the serial pass that had cost a tenth of the time at two
+    /// threads.
     #[allow(clippy::type_complexity)]
     pub fn project_points(
         &self,
@@ -387,24 +393,57 @@ where
         normals: Option<&[Vector3<S>]>,
     ) -> Result<Vec<Result<(Point3<S>, Vector3<S>), MlsError>>, MlsError> {
         check_normals(queries, normals)?;
-        Ok(self.batch(queries, |scratch, cursor, i| {
-            let m = self.local_model(
-                &queries[i],
-                normals.map(|n| &n[i]),
-                Some(i),
-                scratch,
-                cursor,
-            )?;
+        let (results, order) = self.batch_in_cell_order(queries, |scratch, cursor, i| {
+            let m = self
+                .local_model(
+                    &queries[i],
+                    normals.map(|n| &n[i]),
+                    Some(i),
+                    scratch,
+                    cursor,
+                )
+                .map_err(Box::new)?;
             let (point, normal) = point_and_normal(&m);
             Ok((
                 nalgebra::Point3::from(of_f64(&point.coords)),
                 of_f64(&normal),
             ))
-        }))
+        });
+        let unbox = |r: &Result<(Point3<S>, Vector3<S>), Box<MlsError>>| match r {
+            Ok(found) => Ok(*found),
+            Err(e) => Err(MlsError::clone(e)),
+        };
+        Ok(match order {
+            None => results.par_iter().map(unbox).collect(),
+            Some(order) => {
+                // Where each query's result is: the inverse of the order.
+                let mut at = vec![0; order.len()];
+                for (k, &i) in order.iter().enumerate() {
+                    at[i] = k;
+                }
+                drop(order);
+                at.par_iter().map(|&k| unbox(&results[k])).collect()
+            }
+        })
     }
 
     /// `f(scratch, cursor, i)` for every query `i`, in parallel (rayon), in the order of the
-    /// queries.
+    /// queries: [`Self::batch_in_cell_order`]'s results moved back into query order in
+    /// place ([`unpermute`]).
+    fn batch<T: Send>(
+        &self,
+        queries: &[Point3<S>],
+        f: impl Fn(&mut Scratch<S>, Option<&mut GridCursor<'_, S>>, usize) -> T + Sync,
+    ) -> Vec<T> {
+        match self.batch_in_cell_order(queries, f) {
+            (results, Some(order)) => unpermute(results, order),
+            (results, None) => results,
+        }
+    }
+
+    /// `f(scratch, cursor, i)` for every query `i`, in parallel (rayon), in the order the
+    /// batch takes them, and that order (`results[k]` is query `order[k]`'s), or `None`
+    /// where it is the queries' own.
     ///
     /// With the exact gather from a complete index ([`SpatialIndex::is_complete`]: not a
     /// view that hides points), the queries are taken cell by cell of a [`UniformGrid`] over
@@ -415,15 +454,15 @@ where
     /// or, for a domain that does not need that order, in the grid's [`CellOrder`] (the
     /// order it holds them in, with no sort); so the results are those of the per-query
     /// path (to the bit, or for the direct domains to rounding), whatever the order or
-    /// thread count;
-    /// the results are computed in cell order and moved back into query order in place.
-    /// Another source, or a grid that cannot be built (a radius far too small for the
-    /// points' extent), takes the queries one by one through the source.
-    fn batch<T: Send>(
+    /// thread count. Another source, or a grid that cannot be built (a radius far too
+    /// small for the points' extent), takes the queries one by one through the source, in
+    /// their order. The grid is dropped on return.
+    #[allow(clippy::type_complexity)]
+    fn batch_in_cell_order<T: Send>(
         &self,
         queries: &[Point3<S>],
         f: impl Fn(&mut Scratch<S>, Option<&mut GridCursor<'_, S>>, usize) -> T + Sync,
-    ) -> Vec<T> {
+    ) -> (Vec<T>, Option<Vec<usize>>) {
         let grid = match self.source {
             None if self.index.is_complete() => {
                 UniformGrid::new(self.points, S::of_f64(self.batch_cell_size())).ok()
@@ -431,10 +470,11 @@ where
             _ => None,
         };
         let Some(grid) = grid else {
-            return (0..queries.len())
+            let results = (0..queries.len())
                 .into_par_iter()
                 .map_init(Scratch::default, |scratch, i| f(scratch, None, i))
                 .collect();
+            return (results, None);
         };
         // The queries sorted by (cell, index): where they are the surface's own points (the
         // same slice), the grid's order of its points is that order already.
@@ -456,7 +496,7 @@ where
                 |(scratch, cursor), &i| f(scratch, Some(cursor), i),
             )
             .collect();
-        unpermute(results, order)
+        (results, Some(order))
     }
 
     /// Projects `r` with an optional normal, reusing `scratch`; `index` is the query's
@@ -932,7 +972,7 @@ fn weigh_in_bulk<S: Real, W: Weight<S>>(
 
 /// `results[k]` belongs at `order[k]` (a permutation): moves each there, in place, one
 /// cycle of the permutation at a time. Each cycle's positions are listed first, walking
-/// `order` alone (8 bytes a step, where the results are ~90), and the results then move
+/// `order` alone (8 bytes a step, where the results are 80 or more), and the results then move
 /// along it by swaps with its first position, whose addresses are all known before any
 /// moves, so the random accesses overlap instead of waiting on each other in turn.
 fn unpermute<T>(mut results: Vec<T>, mut order: Vec<usize>) -> Vec<T> {

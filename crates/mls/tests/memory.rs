@@ -1,5 +1,5 @@
 //! Heap used by the lean batch projection beyond its input, counted by a global allocator:
-//! under 200 bytes a point (the result vector's element is 88 bytes in `f64`, plus a few
+//! under 200 bytes a point (the result vector's element is 80 bytes in `f64`, plus a few
 //! per-thread buffers).
 
 mod common;
