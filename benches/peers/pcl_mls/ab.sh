@@ -8,6 +8,8 @@
 #   ROUNDS=7 REPEAT=10 THREADS=2 DOMAINS="fixed pca" PRECISIONS="f64 f32" benches/peers/pcl_mls/ab.sh A B
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../../.." && pwd)"
+# shellcheck source=lib.sh
+. "$(dirname "$0")/lib.sh"
 work="${WORK:-${CARGO_TARGET_DIR:-$root/target}/peers/pcl_mls}"
 bunny="${BUNNY:-$root/data/bunny.ply}"
 rounds="${ROUNDS:-5}"
@@ -18,8 +20,6 @@ bins=("$@")
 radius="${RADIUS:-4.9943658227274475e-3}"
 repeat="${REPEAT:-3}"
 threads="${THREADS:-1}"
-rate() { sed -n 's/.*= \([0-9]*\) points\/s.*/\1/p'; }
-median() { sort -n | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
 out=$(mktemp -d)
 echo "threads $threads; load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for r in $(seq "$rounds"); do

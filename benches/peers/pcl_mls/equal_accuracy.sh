@@ -11,6 +11,8 @@
 #   SCALES="1.00 1.02" THREADS="1 2" ROUNDS=5 REPEAT=5 benches/peers/pcl_mls/equal_accuracy.sh
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../../.." && pwd)"
+# shellcheck source=lib.sh
+. "$(dirname "$0")/lib.sh"
 work="${WORK:-${CARGO_TARGET_DIR:-$root/target}/peers/pcl_mls}"
 bin="${CARGO_TARGET_DIR:-$root/target}/release/examples"
 scales="${SCALES:-1.00 1.01 1.02 1.03}"
@@ -20,8 +22,6 @@ repeat="${REPEAT:-5}"
 for f in "$work/pcl_mls" "$work/sphere.ply" "$work/sphere.pcd" "$bin/mls_project" "$bin/peer_data"; do
     [ -e "$f" ] || { echo "missing $f: run benches/peers/pcl_mls/run.sh first" >&2; exit 1; }
 done
-rate() { sed -n 's/.*= \([0-9]*\) points\/s.*/\1/p'; }
-median() { sort -n | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
 error() { "$bin/peer_data" error "$1" | sed 's/.*= \([^,]*\),.*/\1/'; }
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT

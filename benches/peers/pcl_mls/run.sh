@@ -17,6 +17,8 @@
 # build; pss-mls times are of project_points only (its kd-tree takes ~1% more).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../../.." && pwd)"
+# shellcheck source=lib.sh
+. "$(dirname "$0")/lib.sh"
 cd "$root"
 threads="${THREADS:-1 2}"
 sigma="${SIGMA:-0.01}"
@@ -43,8 +45,6 @@ bin="${CARGO_TARGET_DIR:-$root/target}/release/examples"
 "$bin/peer_data" sphere "$work/sphere.ply" 20000 "$sigma" 1
 "$bin/peer_data" points "$work/sphere.ply" "$work/sphere.pcd"
 
-rate() { sed -n 's/.*= \([0-9]*\) points\/s.*/\1/p'; }
-median() { sort -n | awk '{a[NR]=$1} END {print (NR%2) ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2}'; }
 spread() { sort -n | awk 'NR==1{lo=$1} {hi=$1} END {printf "%d–%d", lo, hi}'; }
 rounds="${ROUNDS:-3}"
 samples="$work/samples"

@@ -152,7 +152,7 @@ pub fn exp_neg_estrin(x: f64) -> f64 {
 /// each value, and no fused multiply–add (Rust never contracts on its own, and FMA is not
 /// enabled), so the same bits on every x86-64 machine.
 pub fn exp_neg_estrin_scaled(d: &[f64], scale: f64, out: &mut [f64]) {
-    dispatch::<false>(d, scale, f64::INFINITY, out);
+    with_avx2(|| scaled_loop::<false>(d, scale, f64::INFINITY, out));
 }
 
 /// [`exp_neg_estrin_scaled`] cut at `limit`: `out[k] = exp_neg_estrin(d[k] · scale)` where
@@ -162,13 +162,7 @@ pub fn exp_neg_estrin_scaled(d: &[f64], scale: f64, out: &mut [f64]) {
 /// [`exp_neg_estrin_scaled`] is): an exponent beyond the limit is evaluated at the limit
 /// and discarded, so that every lane runs the same branch-free operations.
 pub fn exp_neg_estrin_scaled_within(d: &[f64], scale: f64, limit: f64, out: &mut [f64]) {
-    dispatch::<true>(d, scale, limit, out);
-}
-
-/// Runs [`scaled_loop`] compiled for AVX2 where the CPU has it, for the baseline otherwise
-/// ([`with_avx2`]).
-fn dispatch<const WITHIN: bool>(d: &[f64], scale: f64, limit: f64, out: &mut [f64]) {
-    with_avx2(|| scaled_loop::<WITHIN>(d, scale, limit, out));
+    with_avx2(|| scaled_loop::<true>(d, scale, limit, out));
 }
 
 /// The loop of [`exp_neg_estrin_scaled`] (`WITHIN` false, `limit` unused) and of
