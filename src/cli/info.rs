@@ -194,6 +194,12 @@ pub fn print_text(s: &Summary) {
 
 /// `pss info`.
 pub fn run(path: &Path, json: bool, quiet: bool) -> Result<(), String> {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ppss"))
+    {
+        return super::ppss::info(path, json);
+    }
     let summary = summarise(path, quiet)?;
     if json {
         let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;

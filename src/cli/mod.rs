@@ -12,6 +12,7 @@ mod mls_params;
 mod noise;
 mod normals;
 mod output;
+mod ppss;
 mod progress;
 mod project;
 mod upsample;
@@ -72,6 +73,9 @@ pub enum Command {
     Upsample(upsample::UpsampleArgs),
     /// The sampled distance between two MLS surfaces: mean, RMS, max of the diagonal.
     Distance(distance::DistanceArgs),
+    /// Progressive point set surfaces (thesis chapter 3): encode to and decode from .ppss.
+    #[command(subcommand)]
+    Ppss(ppss::PpssCommand),
     /// Run the project's main job on the bundled data and report on each stage.
     Demo {
         /// Where to write the demo's outputs.
@@ -115,6 +119,7 @@ pub fn run(args: Args) -> Result<(), String> {
         Command::Downsample(a) => downsample::run(&a, quiet),
         Command::Upsample(a) => upsample::run(&a, quiet),
         Command::Distance(a) => distance::run(&a, quiet),
+        Command::Ppss(c) => ppss::run(&c, quiet),
         Command::Demo { output, data } => demo::run(&output, data.as_deref(), quiet),
     }
 }

@@ -10,14 +10,28 @@
 /// never contracts a product and a sum on its own), and neither build reorders
 /// floating-point operations, so wider registers only run the same operations on more
 /// lanes at once.
+///
+/// Setting the environment variable `PSS_NO_AVX2` (to anything) before the first call
+/// takes the baseline path on every CPU: the progressive decoder's tests use it to show
+/// that both paths regenerate the same points.
 #[inline(always)]
 pub fn with_avx2<T>(f: impl FnOnce() -> T) -> T {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
+    if avx2_enabled() {
         // SAFETY: the one requirement of the function, AVX2, was just detected.
         return unsafe { on_avx2(f) };
     }
     f()
+}
+
+/// Whether the CPU has AVX2 and `PSS_NO_AVX2` is unset: decided once, then one load.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn avx2_enabled() -> bool {
+    static ENABLED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ENABLED.get_or_init(|| {
+        std::arch::is_x86_feature_detected!("avx2") && std::env::var_os("PSS_NO_AVX2").is_none()
+    })
 }
 
 /// `f()`, compiled for AVX2.

@@ -1,0 +1,228 @@
+//! The refinement operator (section 3.3.1): the points A that a level P gains.
+//!
+//! For each p_i of P, in order, the plane H_P(p_i) is sampled on a regular grid of spacing
+//! ρ around its origin and the samples are lifted onto g_P(p_i). A sample a is kept when
+//!
+//! 1. no point of P, nor a sample kept before it, is closer than ρ, and
+//! 2. it lies in the convex hull of the points of P within h of it, seen in the plane of
+//!    H_P(p_i): no line through a has all of them on one side, i.e. the largest angular gap
+//!    between them around a is below π.
+//!
+//! The grid's samples are visited nearest first. The visit is sequential (each kept sample
+//! changes what follows); the local models come from the batch projection, in blocks. The
+//! encoder and the decoder run exactly this code on exactly the same P, so they keep the
+//! same samples.
+
+use std::collections::HashMap;
+
+use pss_core::prelude::KdTreeIndex;
+use pss_core::{Neighbour, Point3, SpatialIndex};
+
+use crate::error::PpssError;
+use crate::surface::{BATCH, LocalModel, Recipe, local_models};
+
+/// Grid steps on each side of p_i: the samples cover ±2ρ, about one spacing of P when ρ is
+/// half of it.
+const GRID_HALF_WIDTH: i32 = 2;
+
+/// The parameters of one refinement: the sampling interval ρ and the neglect radius of the
+/// surface S_P (whose h also bounds the hull test's neighbourhood).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LevelParams {
+    /// ρ: the grid interval and the smallest distance between points.
+    pub rho: f64,
+    /// The neglect radius of the Gaussian weight of S_P.
+    pub radius: f64,
+}
+
+impl LevelParams {
+    /// h of the weight of S_P: radius/2.63 (the Gaussian's neglect threshold of 10⁻³).
+    pub fn h(&self) -> f64 {
+        self.radius / (1e3f64).ln().sqrt()
+    }
+}
+
+/// A kept sample: its position on g_P(p_i) and the index in P of the point p_i it came from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// a = q + x·u + y·v + g(x, y)·n over H_P(p_i).
+    pub position: Point3<f64>,
+    /// i, where the sample came from p_i.
+    pub parent: usize,
+}
+
+/// The grid offsets (in units of ρ) around a point, nearest first, the centre left out.
+fn grid_offsets() -> Vec<(i32, i32)> {
+    let w = GRID_HALF_WIDTH;
+    let mut offsets: Vec<(i32, i32)> = (-w..=w)
+        .flat_map(|a| (-w..=w).map(move |b| (a, b)))
+        .filter(|&o| o != (0, 0))
+        .collect();
+    offsets.sort_by_key(|&(a, b)| (a * a + b * b, a, b));
+    offsets
+}
+
+/// Points hashed into cubes of side ρ, for the spacing test: any point within ρ of x lies
+/// in the 27 cubes around x's.
+struct SpacingGrid {
+    cell: f64,
+    cells: HashMap<[i64; 3], Vec<Point3<f64>>>,
+}
+
+impl SpacingGrid {
+    fn new(cell: f64) -> Self {
+        SpacingGrid {
+            cell,
+            cells: HashMap::new(),
+        }
+    }
+
+    fn key(&self, p: &Point3<f64>) -> [i64; 3] {
+        let k = |c: f64| (c / self.cell).floor() as i64;
+        [k(p.x), k(p.y), k(p.z)]
+    }
+
+    fn insert(&mut self, p: Point3<f64>) {
+        self.cells.entry(self.key(&p)).or_default().push(p);
+    }
+
+    /// Whether a point is closer than the cell side to `p`.
+    fn has_within(&self, p: &Point3<f64>) -> bool {
+        let [x, y, z] = self.key(p);
+        let r2 = self.cell * self.cell;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(held) = self.cells.get(&[x + dx, y + dy, z + dz])
+                        && held.iter().any(|q| (q - p).norm_squared() < r2)
+                    {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+}
+
+/// Whether the origin lies strictly inside the convex hull of the 2-D offsets `dirs`: no
+/// line through the origin has every offset on one side (or on it). Outside exactly when
+/// some offset d_j has cross(d_j, d_k) ≥ 0 for every k: the half-plane to the left of d_j
+/// holds them all. Products and differences only, so the answer is the same on every
+/// IEEE-754 machine (no libm). Fewer than three offsets, or one at the origin, answer false.
+fn inside_hull(dirs: &[[f64; 2]]) -> bool {
+    if dirs.len() < 3 || dirs.iter().any(|d| d[0] == 0.0 && d[1] == 0.0) {
+        return false;
+    }
+    let cross = |a: &[f64; 2], b: &[f64; 2]| a[0] * b[1] - a[1] * b[0];
+    !dirs
+        .iter()
+        .any(|dj| dirs.iter().all(|dk| cross(dj, dk) >= 0.0))
+}
+
+/// The samples that refine `level` (with `index` over it) under `params` (section 3.3.1).
+/// The kept samples, in order; the visit stops once more than `limit` are kept (the
+/// decoder's bound from the file's count).
+pub fn refine(
+    level: &[Point3<f64>],
+    index: &KdTreeIndex<f64>,
+    recipe: Recipe,
+    params: &LevelParams,
+    limit: usize,
+) -> Result<Vec<Sample>, PpssError> {
+    let rho = params.rho;
+    let hull_radius = params.h();
+    let offsets = grid_offsets();
+    let mut spacing = SpacingGrid::new(rho);
+    for p in level {
+        spacing.insert(*p);
+    }
+    let mut kept = Vec::new();
+    let mut found: Vec<Neighbour<f64>> = Vec::new();
+    let mut dirs: Vec<[f64; 2]> = Vec::new();
+    for (block, chunk) in level.chunks(BATCH).enumerate() {
+        let models = local_models(level, index, params.radius, recipe, chunk)?;
+        for (k, model) in models.iter().enumerate() {
+            let Some(model) = model else { continue };
+            let parent = block * BATCH + k;
+            for &(a, b) in &offsets {
+                let (x, y) = (f64::from(a) * rho, f64::from(b) * rho);
+                let sample = model.lift(x, y, 0.0);
+                if !sample.iter().all(|c| c.is_finite()) || spacing.has_within(&sample) {
+                    continue;
+                }
+                if !in_local_hull(
+                    level,
+                    index,
+                    model,
+                    &sample,
+                    hull_radius,
+                    &mut found,
+                    &mut dirs,
+                ) {
+                    continue;
+                }
+                spacing.insert(sample);
+                kept.push(Sample {
+                    position: sample,
+                    parent,
+                });
+                if kept.len() > limit {
+                    return Ok(kept);
+                }
+            }
+        }
+    }
+    Ok(kept)
+}
+
+/// Test 2 of [`refine`]: `sample` in the convex hull of the points of `level` within
+/// `radius` of it, projected onto the tangent plane of `model`.
+fn in_local_hull(
+    level: &[Point3<f64>],
+    index: &KdTreeIndex<f64>,
+    model: &LocalModel,
+    sample: &Point3<f64>,
+    radius: f64,
+    found: &mut Vec<Neighbour<f64>>,
+    dirs: &mut Vec<[f64; 2]>,
+) -> bool {
+    index.radius(sample, radius, found);
+    dirs.clear();
+    dirs.extend(found.iter().map(|nb| {
+        let d = level[nb.index] - sample;
+        [model.frame.u.dot(&d), model.frame.v.dot(&d)]
+    }));
+    inside_hull(dirs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hull_test_by_angular_gap() {
+        assert!(inside_hull(&[[1.0, 0.0], [-1.0, 1.0], [-1.0, -1.0]]));
+        // All on one side of the line x = 0.5·y, and on the boundary.
+        assert!(!inside_hull(&[[1.0, 0.0], [1.0, 1.0], [0.5, -1.0]]));
+        assert!(!inside_hull(&[[1.0, 0.0], [-1.0, 0.0], [2.0, 0.0]]));
+        assert!(!inside_hull(&[[1.0, 0.0], [-1.0, 0.0]]));
+        assert!(inside_hull(&[
+            [1.0, 0.0],
+            [-1.0, 0.0],
+            [0.0, 1.0],
+            [0.0, -1.0]
+        ]));
+    }
+
+    #[test]
+    fn grid_offsets_are_nearest_first_without_the_centre() {
+        let o = grid_offsets();
+        assert_eq!(o.len(), 24);
+        assert!(!o.contains(&(0, 0)));
+        assert!(
+            o.windows(2)
+                .all(|w| w[0].0.pow(2) + w[0].1.pow(2) <= w[1].0.pow(2) + w[1].1.pow(2))
+        );
+    }
+}
