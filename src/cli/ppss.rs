@@ -60,6 +60,10 @@ pub struct EncodeArgs {
     /// Also print the level table as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Also write the points a decoder regenerates (all levels, with a `level` scalar),
+    /// as the encoder computed them: `pss ppss decode` writes the same bytes.
+    #[arg(long, value_name = "FILE")]
+    pub decoded: Option<PathBuf>,
 }
 
 /// Arguments of `pss ppss decode`.
@@ -152,8 +156,6 @@ fn print_row(r: &LevelRow, quiet: bool) {
 
 /// Encodes `args.input`; returns the rows of the level table.
 pub fn run_encode(args: &EncodeArgs, quiet: bool) -> Result<Vec<LevelRow>, String> {
-    let cloud = read_points(&args.input, quiet)?;
-    let points = cloud.positions();
     let options = EncodeOptions {
         levels: args.levels,
         seed: args.seed,
@@ -164,6 +166,9 @@ pub fn run_encode(args: &EncodeArgs, quiet: bool) -> Result<Vec<LevelRow>, Strin
         max_deviation_deg: args.deviation,
         ..EncodeOptions::new(args.error)
     };
+    options.validate().map_err(|e| e.to_string())?;
+    let cloud = read_points(&args.input, quiet)?;
+    let points = cloud.positions();
     if !quiet {
         eprintln!(
             "encoding {} points: error bound {:e} of the diagonal, domain {}, degree {}, base scale {}, deviation {}°, seed {}",
@@ -188,6 +193,13 @@ pub fn run_encode(args: &EncodeArgs, quiet: bool) -> Result<Vec<LevelRow>, Strin
     })
     .map_err(|e| format!("{}: {e}", args.input.display()))?;
     pss_io::write_file_atomically(&args.output, &encoded.bytes).map_err(|e| e.to_string())?;
+    if let Some(path) = &args.decoded {
+        let mut level_of = Vec::with_capacity(encoded.points.len());
+        for l in &encoded.levels {
+            level_of.resize(l.total, l.level as u8);
+        }
+        write_points(path, encoded.points.clone(), &level_of)?;
+    }
     let clamped: usize = encoded.levels.iter().map(|l| l.clamped).sum();
     if clamped > 0 {
         eprintln!(
@@ -254,6 +266,20 @@ fn run_decode(args: &DecodeArgs, quiet: bool) -> Result<(), String> {
         );
     }
     Ok(())
+}
+
+/// Writes points with their level as a scalar (in `f64`: the decoder's bits).
+fn write_points(
+    path: &Path,
+    points: Vec<pss_core::Point3<f64>>,
+    level_of: &[u8],
+) -> Result<(), String> {
+    let mut cloud = PointCloud::new(points).map_err(|e| e.to_string())?;
+    cloud
+        .set_scalar("level", level_of.iter().map(|&l| f64::from(l)).collect())
+        .map_err(|e| e.to_string())?;
+    pss_io::write(path, &Model::from_points(cloud), &WriteOptions::default())
+        .map_err(|e| e.to_string())
 }
 
 /// `pss info FILE.ppss`: the header and the levels, without decoding.

@@ -509,6 +509,13 @@ pub fn encode(
     })
 }
 
+impl EncodeOptions {
+    /// Checks every option's range; [`encode`] does too.
+    pub fn validate(&self) -> Result<(), PpssError> {
+        check_options(self)
+    }
+}
+
 fn check_options(o: &EncodeOptions) -> Result<(), PpssError> {
     let bad = |name, value: f64, reason| {
         Err(PpssError::InvalidParameter {
