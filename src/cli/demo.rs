@@ -5,7 +5,9 @@
 //! 2. project the bunny onto its MLS surface, with normals and curvature (chapter 2.2);
 //! 3. down-sample the bunny to 10,000 points, up-sample a sparse subset, and measure both
 //!    against the input's surface (chapter 2.3–2.4);
-//! 4. add noise to fandisk and remove it with the bilateral filter (chapter 4).
+//! 4. add noise to fandisk and remove it with the bilateral filter (chapter 4);
+//! 5. encode the bunny as a progressive point set surface at three error bounds, decode
+//!    it, and measure the decoded surface (chapter 3).
 //!
 //! Every stage prints what it did and adds its figures to `report.json` in the output
 //! folder, beside the files it writes.
@@ -15,7 +17,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::info::{self, Summary};
-use super::{denoise, downsample, project};
+use super::{denoise, downsample, ppss, project};
 
 /// The bundled point model, in `data/`.
 const BUNNY: &str = "bunny.ply";
@@ -29,6 +31,7 @@ struct Report {
     mls_projection: serde_json::Value,
     resampling: serde_json::Value,
     denoising: denoise::DemoStage,
+    progressive: serde_json::Value,
 }
 
 /// Finds the bundled data: `--data`, else `./data`, else the source tree's `data/`.
@@ -96,11 +99,18 @@ pub fn run(output: &Path, data: Option<&Path>, quiet: bool) -> Result<(), String
         denoising.seconds
     );
 
+    stage(
+        quiet,
+        "stage 5: progressive point set surface of the bunny (chapter 3)",
+    );
+    let progressive = ppss::demo_stage(&bunny, output, quiet)?;
+
     let report = Report {
         models,
         mls_projection,
         resampling,
         denoising,
+        progressive,
     };
     let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
     let path = output.join("report.json");

@@ -346,3 +346,80 @@ pub fn info(path: &Path, json: bool) -> Result<(), String> {
     }
     Ok(())
 }
+
+/// The error bounds of the demo's PPSS stage, relative to the diagonal.
+const DEMO_BOUNDS: [f64; 3] = [1e-4, 1e-5, 1e-6];
+
+/// The demo's PPSS stage: encodes `input` (the bundled bunny) at three error bounds into
+/// `output`, decodes each file (checking that the decoder regenerates the encoder's points)
+/// and measures the decoded surface against the input's (section 3.5).
+pub fn demo_stage(input: &Path, output: &Path, quiet: bool) -> Result<serde_json::Value, String> {
+    let cloud = read_points(input, quiet)?;
+    let points = cloud.positions();
+    let mut runs = Vec::new();
+    for bound in DEMO_BOUNDS {
+        let start = Instant::now();
+        let encoded = encode(points, &EncodeOptions::new(bound), &mut |_| {})
+            .map_err(|e| format!("{}: {e}", input.display()))?;
+        let encode_s = start.elapsed().as_secs_f64();
+        let file = output.join(format!("bunny-{bound:e}.ppss"));
+        pss_io::write_file_atomically(&file, &encoded.bytes).map_err(|e| e.to_string())?;
+        let start = Instant::now();
+        let decoded = decode(&encoded.bytes, None, &mut |_, _| {}).map_err(|e| e.to_string())?;
+        let decode_s = start.elapsed().as_secs_f64();
+        if decoded.points != encoded.points {
+            return Err(format!(
+                "{}: the decoder did not regenerate the encoder's points",
+                file.display()
+            ));
+        }
+        let distance = super::distance::surface_distance(
+            &decoded.points,
+            points,
+            &[],
+            super::distance::SurfaceArgs {
+                radius: None,
+                degree: 2,
+            },
+            DomainChoice::Thesis,
+            &pss_mls::resample::DistanceOptions::default(),
+            true,
+        )?;
+        let [mean, _, max] = distance.relative();
+        write_points(
+            &file.with_extension("ply"),
+            decoded.points,
+            &decoded.level_of,
+        )?;
+        let bits = encoded.bytes.len() as f64 * 8.0;
+        let base = &encoded.levels[0];
+        println!(
+            "ppss: bound {bound:.0e}: {} levels, {} points from {}, {} bytes: {:.2} b/p out, {:.2} b/p in (base {} points, {:.1} b/p); MLS error mean {mean:.2e} max {max:.2e} of the diagonal; encode {encode_s:.2} s, decode {decode_s:.2} s",
+            encoded.levels.len() - 1,
+            encoded.points.len(),
+            points.len(),
+            encoded.bytes.len(),
+            bits / encoded.points.len() as f64,
+            bits / points.len() as f64,
+            base.total,
+            base.bits_per_point,
+        );
+        runs.push(serde_json::json!({
+            "error_bound": bound,
+            "file": file.file_name().map(|f| f.to_string_lossy().to_string()),
+            "bytes": encoded.bytes.len(),
+            "levels": encoded.levels.len() - 1,
+            "level_points": encoded.levels.iter().map(|l| l.total).collect::<Vec<_>>(),
+            "base_points": base.total,
+            "base_bits_per_point": base.bits_per_point,
+            "output_points": encoded.points.len(),
+            "bits_per_output_point": bits / encoded.points.len() as f64,
+            "bits_per_input_point": bits / points.len() as f64,
+            "mls_error_mean": mean,
+            "mls_error_max": max,
+            "encode_seconds": encode_s,
+            "decode_seconds": decode_s,
+        }));
+    }
+    Ok(serde_json::Value::Array(runs))
+}

@@ -26,7 +26,7 @@ use crate::format::{Blocks, Fields, MAGIC, MAX_LEVELS, Payload, VERSION, write_b
 use crate::octree::{self, Grid, MAX_DEPTH};
 use crate::refine::{LevelParams, refine};
 use crate::surface::{
-    DomainKind, LocalModel, Recipe, local_models, mean_spacing, reference_heights,
+    BATCH, DomainKind, LocalModel, Recipe, local_models, mean_spacing, reference_heights,
 };
 
 /// The largest quantised displacement, in steps: larger ones are clamped (and the bound
@@ -436,33 +436,37 @@ pub fn encode(
             radius: level_radius(&level_points, &p_index)?,
         };
         let samples = refine(&level_points, &p_index, recipe, &params, usize::MAX)?;
-        let positions: Vec<Point3<f64>> = samples.iter().map(|s| s.position).collect();
-        let models = local_models(&level_points, &p_index, params.radius, recipe, &positions)?;
         let mut clamped = 0;
         let veto_beyond = VETO_RHOS * rho;
-        let deltas = displacements(
-            points,
-            &r_index,
-            r_radius,
-            degree,
-            &models,
-            step,
-            veto_beyond,
-            &mut clamped,
-        )?;
         let mut writer = BitWriter::default();
         let mut inserted = Vec::new();
         let mut new_steps = Vec::new();
-        let found = models.iter().flatten().count();
-        for ((sample, model), k) in samples.iter().zip(&models).zip(&deltas) {
-            let (Some(model), Some(k)) = (model, k) else {
-                continue;
-            };
-            writer.bit(contexts.veto(level), k.is_none());
-            let Some(k) = *k else { continue };
-            writer.integer(contexts.at(level, steps[sample.parent]), k);
-            inserted.push(model.lift(0.0, 0.0, f64::from(k) * step));
-            new_steps.push(k);
+        let mut found = 0;
+        // In blocks, so that only one block's local models are held at a time.
+        for chunk in samples.chunks(BATCH) {
+            let positions: Vec<Point3<f64>> = chunk.iter().map(|s| s.position).collect();
+            let models = local_models(&level_points, &p_index, params.radius, recipe, &positions)?;
+            found += models.iter().flatten().count();
+            let deltas = displacements(
+                points,
+                &r_index,
+                r_radius,
+                degree,
+                &models,
+                step,
+                veto_beyond,
+                &mut clamped,
+            )?;
+            for ((sample, model), k) in chunk.iter().zip(&models).zip(&deltas) {
+                let (Some(model), Some(k)) = (model, k) else {
+                    continue;
+                };
+                writer.bit(contexts.veto(level), k.is_none());
+                let Some(k) = *k else { continue };
+                writer.integer(contexts.at(level, steps[sample.parent]), k);
+                inserted.push(model.lift(0.0, 0.0, f64::from(k) * step));
+                new_steps.push(k);
+            }
         }
         if inserted.is_empty() {
             break;
@@ -809,31 +813,41 @@ pub fn decode(
         let p_index = KdTreeIndex::new(&points);
         let limit = 2 * block.count + 1024;
         let samples = refine(&points, &p_index, recipe, &block.params, limit)?;
-        let positions: Vec<Point3<f64>> = samples.iter().map(|s| s.position).collect();
-        let models = local_models(&points, &p_index, block.params.radius, recipe, &positions)?;
-        let found = models.iter().flatten().count();
-        if found != block.count || samples.len() > limit {
+        if samples.len() > limit {
+            return Err(PpssError::OutOfStep {
+                level: block.level,
+                expected: block.count,
+                found: samples.len(),
+            });
+        }
+        let mut reader = BitReader::new(block.coded, "level displacements")?;
+        let mut inserted = Vec::with_capacity(block.count);
+        let mut new_steps = Vec::with_capacity(block.count);
+        let mut found = 0;
+        for chunk in samples.chunks(BATCH) {
+            let positions: Vec<Point3<f64>> = chunk.iter().map(|s| s.position).collect();
+            let models = local_models(&points, &p_index, block.params.radius, recipe, &positions)?;
+            for (sample, model) in chunk.iter().zip(&models) {
+                let Some(model) = model else { continue };
+                found += 1;
+                if found > block.count || reader.bit(contexts.veto(block.level)) {
+                    continue;
+                }
+                let k = read_step(
+                    &mut reader,
+                    contexts.at(block.level, steps[sample.parent]),
+                    block.level,
+                )?;
+                inserted.push(model.lift(0.0, 0.0, f64::from(k) * step));
+                new_steps.push(k);
+            }
+        }
+        if found != block.count {
             return Err(PpssError::OutOfStep {
                 level: block.level,
                 expected: block.count,
                 found,
             });
-        }
-        let mut reader = BitReader::new(block.coded, "level displacements")?;
-        let mut inserted = Vec::with_capacity(found);
-        let mut new_steps = Vec::with_capacity(found);
-        for (sample, model) in samples.iter().zip(&models) {
-            let Some(model) = model else { continue };
-            if reader.bit(contexts.veto(block.level)) {
-                continue;
-            }
-            let k = read_step(
-                &mut reader,
-                contexts.at(block.level, steps[sample.parent]),
-                block.level,
-            )?;
-            inserted.push(model.lift(0.0, 0.0, f64::from(k) * step));
-            new_steps.push(k);
         }
         points.extend_from_slice(&inserted);
         steps.extend_from_slice(&new_steps);

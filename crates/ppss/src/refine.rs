@@ -13,10 +13,10 @@
 //! encoder and the decoder run exactly this code on exactly the same P, so they keep the
 //! same samples.
 
-use std::collections::HashMap;
-
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Neighbour, Point3, SpatialIndex};
+use rayon::prelude::*;
+use rustc_hash::FxHashMap;
 
 use crate::error::PpssError;
 use crate::surface::{BATCH, LocalModel, Recipe, local_models};
@@ -62,18 +62,24 @@ fn grid_offsets() -> Vec<(i32, i32)> {
     offsets
 }
 
-/// Points hashed into cubes of side ρ, for the spacing test: any point within ρ of x lies
-/// in the 27 cubes around x's.
+/// Points hashed into cubes of side ρ, for the spacing test: any point closer than ρ to x
+/// lies in the 27 cubes around x's. Each cube holds the head of a list threaded through
+/// the points (32 bytes a point and one map entry a cube, where a vector a cube took
+/// about 150 bytes a point). Keys are hashed with rustc's Fx hash: the test runs for every
+/// grid sample, and SipHash's cost showed in the profile.
 struct SpacingGrid {
     cell: f64,
-    cells: HashMap<[i64; 3], Vec<Point3<f64>>>,
+    heads: FxHashMap<[i64; 3], u32>,
+    /// Each point and the next in its cube's list (`u32::MAX` ends it).
+    points: Vec<(Point3<f64>, u32)>,
 }
 
 impl SpacingGrid {
     fn new(cell: f64) -> Self {
         SpacingGrid {
             cell,
-            cells: HashMap::new(),
+            heads: FxHashMap::default(),
+            points: Vec::new(),
         }
     }
 
@@ -83,18 +89,38 @@ impl SpacingGrid {
     }
 
     fn insert(&mut self, p: Point3<f64>) {
-        self.cells.entry(self.key(&p)).or_default().push(p);
+        let at = self.points.len() as u32;
+        let head = self.heads.entry(self.key(&p)).or_insert(u32::MAX);
+        self.points.push((p, *head));
+        *head = at;
     }
 
-    /// Whether a point is closer than the cell side to `p`.
+    /// Whether a point of the cube `key` is closer than the cell side to `p`.
+    fn cube_has_within(&self, key: &[i64; 3], p: &Point3<f64>) -> bool {
+        let r2 = self.cell * self.cell;
+        let mut at = self.heads.get(key).copied().unwrap_or(u32::MAX);
+        while at != u32::MAX {
+            let (q, next) = &self.points[at as usize];
+            if (q - p).norm_squared() < r2 {
+                return true;
+            }
+            at = *next;
+        }
+        false
+    }
+
+    /// Whether a point is closer than the cell side to `p`: its own cube first, where a
+    /// near point most often is.
     fn has_within(&self, p: &Point3<f64>) -> bool {
         let [x, y, z] = self.key(p);
-        let r2 = self.cell * self.cell;
+        if self.cube_has_within(&[x, y, z], p) {
+            return true;
+        }
         for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
-                    if let Some(held) = self.cells.get(&[x + dx, y + dy, z + dz])
-                        && held.iter().any(|q| (q - p).norm_squared() < r2)
+                    if (dx, dy, dz) != (0, 0, 0)
+                        && self.cube_has_within(&[x + dx, y + dy, z + dz], p)
                     {
                         return true;
                     }
@@ -123,6 +149,11 @@ fn inside_hull(dirs: &[[f64; 2]]) -> bool {
 /// The samples that refine `level` (with `index` over it) under `params` (section 3.3.1).
 /// The kept samples, in order; the visit stops once more than `limit` are kept (the
 /// decoder's bound from the file's count).
+///
+/// The tests against P alone (spacing from P's points, the hull) do not depend on the
+/// samples kept before, so they run in parallel for a block of points; the sequential
+/// visit then tests each survivor against the samples kept so far only. The result is
+/// that of the plain sequential visit.
 pub fn refine(
     level: &[Point3<f64>],
     index: &KdTreeIndex<f64>,
@@ -133,36 +164,50 @@ pub fn refine(
     let rho = params.rho;
     let hull_radius = params.h();
     let offsets = grid_offsets();
-    let mut spacing = SpacingGrid::new(rho);
+    let mut from_level = SpacingGrid::new(rho);
     for p in level {
-        spacing.insert(*p);
+        from_level.insert(*p);
     }
+    let mut kept_grid = SpacingGrid::new(rho);
     let mut kept = Vec::new();
-    let mut found: Vec<Neighbour<f64>> = Vec::new();
-    let mut dirs: Vec<[f64; 2]> = Vec::new();
     for (block, chunk) in level.chunks(BATCH).enumerate() {
         let models = local_models(level, index, params.radius, recipe, chunk)?;
-        for (k, model) in models.iter().enumerate() {
-            let Some(model) = model else { continue };
+        // The samples of each point that pass the tests against P, in grid order.
+        let survivors: Vec<Vec<Point3<f64>>> = models
+            .par_iter()
+            .map_init(
+                || (Vec::new(), Vec::new()),
+                |(found, dirs), model| {
+                    let Some(model) = model else {
+                        return Vec::new();
+                    };
+                    offsets
+                        .iter()
+                        .map(|&(a, b)| model.lift(f64::from(a) * rho, f64::from(b) * rho, 0.0))
+                        .filter(|sample| {
+                            sample.iter().all(|c| c.is_finite())
+                                && !from_level.has_within(sample)
+                                && in_local_hull(
+                                    level,
+                                    index,
+                                    model,
+                                    sample,
+                                    hull_radius,
+                                    found,
+                                    dirs,
+                                )
+                        })
+                        .collect()
+                },
+            )
+            .collect();
+        for (k, samples) in survivors.into_iter().enumerate() {
             let parent = block * BATCH + k;
-            for &(a, b) in &offsets {
-                let (x, y) = (f64::from(a) * rho, f64::from(b) * rho);
-                let sample = model.lift(x, y, 0.0);
-                if !sample.iter().all(|c| c.is_finite()) || spacing.has_within(&sample) {
+            for sample in samples {
+                if kept_grid.has_within(&sample) {
                     continue;
                 }
-                if !in_local_hull(
-                    level,
-                    index,
-                    model,
-                    &sample,
-                    hull_radius,
-                    &mut found,
-                    &mut dirs,
-                ) {
-                    continue;
-                }
-                spacing.insert(sample);
+                kept_grid.insert(sample);
                 kept.push(Sample {
                     position: sample,
                     parent,

@@ -18,7 +18,7 @@ use crate::error::PpssError;
 
 /// Queries projected per batch call: bounds the memory of the full projections held at
 /// once (about 400 bytes each) without changing any result.
-pub const BATCH: usize = 1 << 15;
+pub const BATCH: usize = 1 << 14;
 
 /// How the local reference plane H is found (Eq. 3.1), as the file records it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
