@@ -28,11 +28,16 @@ fn surface_errors(a: &[Point3<f64>], b: &[Point3<f64>]) -> Vec<f64> {
             .filter_map(|(i, x)| x.map(|x| (x, i)))
             .collect();
         idx.sort_by(|x, y| y.0.total_cmp(&x.0));
-        for (x, i) in idx.iter().take(8) {
+        let mut near = Vec::new();
+        for (x, i) in idx.iter().take(12) {
+            use pss_core::SpatialIndex;
+            ib.knn(&a[*i], 1, &mut near);
+            let d = near[0].dist2.sqrt();
             eprintln!(
-                "worst {:.2e} at {:?} (level-point index {i})",
+                "worst {:.2e} at {:?} (point {i}); nearest input point {:.2e} away",
                 x / e.diagonal,
-                a[*i]
+                a[*i],
+                d
             );
         }
     }

@@ -26,7 +26,8 @@ use crate::format::{Blocks, Fields, MAGIC, MAX_LEVELS, Payload, VERSION, write_b
 use crate::octree::{self, Grid, MAX_DEPTH};
 use crate::refine::{LevelParams, refine};
 use crate::surface::{
-    BATCH, DomainKind, LocalModel, Recipe, local_models, mean_spacing, reference_heights,
+    BATCH, DomainKind, LocalModel, Recipe, local_models, mean_spacing, project_onto,
+    reference_heights,
 };
 
 /// The largest quantised displacement, in steps: larger ones are clamped (and the bound
@@ -38,6 +39,8 @@ const MAX_STEPS: i64 = 1 << 30;
 /// two sides. Chosen on the tuning set (kitten: mean error 5.4e-5 against 7.8e-5 at 3.6, at
 /// fewer bits), see BENCHMARKS.md.
 pub const LEVEL_RADIUS_FACTOR: f64 = 2.5;
+/// Newton steps of the encoder's displacement toward S_R (see [`displacements`]).
+const SNAP_STEPS: usize = 2;
 /// The encoder vetoes a sample whose displacement exceeds this many ρ of its level: S_P is
 /// wrong there (two sheets blended, a thin part), and a point so far from its sample would
 /// carry the error into every finer level.
@@ -374,7 +377,7 @@ pub fn encode(
         points,
         &r_index,
         r_radius,
-        degree,
+        recipe,
         &models,
         step,
         f64::INFINITY,
@@ -451,7 +454,7 @@ pub fn encode(
                 points,
                 &r_index,
                 r_radius,
-                degree,
+                recipe,
                 &models,
                 step,
                 veto_beyond,
@@ -564,39 +567,76 @@ fn check_options(o: &EncodeOptions) -> Result<(), PpssError> {
     Ok(())
 }
 
-/// The quantised displacements Δ = g_R(0, 0) − g_P(0, 0) (Eq. 3.4) of the points whose
-/// model exists (`None` where there is none): `Some(None)`, a veto, where R cannot be
-/// fitted there or |Δ| exceeds `veto_beyond` (S_P is wrong there: the sample is dropped).
+/// The quantised displacements of the points whose model exists (`None` where there is
+/// none), or `Some(None)`, a veto, where R cannot be fitted there or |Δ| exceeds
+/// `veto_beyond` (S_P is wrong there: the sample is dropped).
+///
+/// Δ starts as Eq. 3.4's g_R(0, 0) − g_P(0, 0), the reference polynomial over H_P(a).
+/// Where H_P(a) is tilted against the reference surface and R is thin (a bunny's ears),
+/// that polynomial averages the two sides and its height lies off S_R; and no later level
+/// moves a point once inserted. So the encoder then refines Δ by [`SNAP_STEPS`] Newton
+/// steps toward the intersection of the line q + t·n with S_R: from x = q + (g_P + Δ)·n,
+/// with P_R(x) and the normal n_R there, Δ += ⟨n_R, P_R(x) − x⟩ / ⟨n_R, n⟩ (skipped where
+/// the line meets S_R at a grazing angle, |⟨n_R, n⟩| < 1/2). The decoder is unchanged: it
+/// reads a scalar along n either way.
 #[allow(clippy::too_many_arguments)]
 fn displacements(
     reference: &[Point3<f64>],
     index: &KdTreeIndex<f64>,
     radius: f64,
-    degree: Degree,
+    recipe: Recipe,
     models: &[Option<LocalModel>],
     step: f64,
     veto_beyond: f64,
     clamped: &mut usize,
 ) -> Result<Vec<Option<Option<i32>>>, PpssError> {
     let frames: Vec<_> = models.iter().flatten().map(|m| m.frame).collect();
-    let heights = reference_heights(reference, index, radius, degree, &frames)?;
+    let heights = reference_heights(reference, index, radius, recipe.degree, &frames)?;
     let mut heights = heights.into_iter();
-    Ok(models
+    // Δ of each model, `None` where g_R does not exist.
+    let mut deltas: Vec<Option<Option<f64>>> = models
         .iter()
         .map(|m| {
             let m = m.as_ref()?;
-            let g_r = heights.next().flatten();
-            Some(match g_r {
-                Some(g_r) => {
-                    let delta = g_r - m.polynomial.value(0.0, 0.0);
-                    if delta.abs() > veto_beyond {
-                        return Some(None);
-                    }
+            Some(
+                heights
+                    .next()
+                    .flatten()
+                    .map(|g_r| g_r - m.polynomial.value(0.0, 0.0)),
+            )
+        })
+        .collect();
+    for _ in 0..SNAP_STEPS {
+        let landing: Vec<Point3<f64>> = models
+            .iter()
+            .zip(&deltas)
+            .filter_map(|(m, d)| Some(m.as_ref()?.lift(0.0, 0.0, (*d)??)))
+            .collect();
+        let projected = project_onto(reference, index, radius, recipe, &landing)?;
+        let mut projected = projected.into_iter().zip(landing);
+        for (m, d) in models.iter().zip(deltas.iter_mut()) {
+            let (Some(m), Some(Some(d))) = (m, d) else {
+                continue;
+            };
+            let Some((Some((p, n_r)), x)) = projected.next() else {
+                continue;
+            };
+            let cos = n_r.dot(&m.frame.normal);
+            if cos.abs() >= 0.5 {
+                *d += n_r.dot(&(p - x)) / cos;
+            }
+        }
+    }
+    Ok(deltas
+        .into_iter()
+        .map(|d| {
+            Some(match d? {
+                Some(delta) if delta.abs() <= veto_beyond => {
                     let (k, clamp) = quantise(delta, step);
                     *clamped += usize::from(clamp);
                     Some(k)
                 }
-                None => None,
+                _ => None,
             })
         })
         .collect())

@@ -75,11 +75,14 @@ struct SpacingGrid {
 }
 
 impl SpacingGrid {
-    fn new(cell: f64) -> Self {
+    /// An empty grid of cubes of side `cell`, with room for `capacity` points.
+    fn new(cell: f64, capacity: usize) -> Self {
+        let mut heads = FxHashMap::default();
+        heads.reserve(capacity);
         SpacingGrid {
             cell,
-            heads: FxHashMap::default(),
-            points: Vec::new(),
+            heads,
+            points: Vec::with_capacity(capacity),
         }
     }
 
@@ -164,11 +167,11 @@ pub fn refine(
     let rho = params.rho;
     let hull_radius = params.h();
     let offsets = grid_offsets();
-    let mut from_level = SpacingGrid::new(rho);
+    let mut from_level = SpacingGrid::new(rho, level.len());
     for p in level {
         from_level.insert(*p);
     }
-    let mut kept_grid = SpacingGrid::new(rho);
+    let mut kept_grid = SpacingGrid::new(rho, 0);
     let mut kept = Vec::new();
     for (block, chunk) in level.chunks(BATCH).enumerate() {
         let models = local_models(level, index, params.radius, recipe, chunk)?;

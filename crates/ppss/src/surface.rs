@@ -138,6 +138,34 @@ fn models_with<D: pss_mls::ReferenceDomain<f64>>(
     Ok(out)
 }
 
+/// The MLS projection of each of `queries` onto the surface of `points` (the reference
+/// S_R, in the encoder) and the surface normal there, or `None` where it does not
+/// project. In parallel, through the lean batch projection.
+pub fn project_onto(
+    points: &[Point3<f64>],
+    index: &KdTreeIndex<f64>,
+    radius: f64,
+    recipe: Recipe,
+    queries: &[Point3<f64>],
+) -> Result<Vec<Option<(Point3<f64>, Vector3<f64>)>>, PpssError> {
+    let weight = Gaussian::from_radius(radius)?;
+    macro_rules! with {
+        ($domain:expr) => {{
+            let surface = MlsSurface::new(points, index, weight, $domain, recipe.degree)?;
+            surface
+                .project_points(queries, None)?
+                .into_iter()
+                .map(Result::ok)
+                .collect()
+        }};
+    }
+    Ok(match recipe.domain {
+        DomainKind::Thesis => with!(ThesisSolver::exact_projection()),
+        DomainKind::Pca => with!(PcaPlane),
+        DomainKind::Fixed => with!(FixedPlane),
+    })
+}
+
 /// The encoder's side of Eq. 3.4: g_R(0, 0), the height over each frame of the polynomial
 /// fitted to the reference points R (weighted by a Gaussian of neglect radius `radius`
 /// about the frame's origin, Eq. 3.2), or `None` where R cannot support the fit there.
