@@ -10,6 +10,17 @@
 //! error is at most E·diagonal. The level's new point is q + (g_P(0, 0) + Δ̂)·n (Eq. 3.6)
 //! with the *dequantised* Δ̂, exactly what the decoder computes.
 //!
+//! Two encoder-side refinements of Δ, which the decoder never sees (it reads a scalar along
+//! n either way), and one veto:
+//!
+//! - Δ is moved by Newton steps to where the line q + t·n meets S_R ([`displacements`]):
+//!   over a tilted plane, g_R averages the two sides of a thin part.
+//! - On the last level, Δ is moved so that the MLS surface of the whole decoded set, at
+//!   pss's default radius for it, passes through S_R ([`compensate_last_level`]): points
+//!   lying on S_R give back S_R smoothed once more, not S_R.
+//! - A sample whose displacement exceeds ρ, or where R cannot be fitted, is vetoed (one
+//!   adaptive bit a sample): S_P is wrong there, and no later level would move the point.
+//!
 //! Decoding runs the same code on the same points and reads Δ̂ where the encoder computed
 //! Δ, so it regenerates the encoder's points bit for bit (see the crate docs).
 
@@ -39,6 +50,8 @@ const MAX_STEPS: i64 = 1 << 30;
 /// two sides. Chosen on the tuning set (kitten: mean error 5.4e-5 against 7.8e-5 at 3.6, at
 /// fewer bits), see BENCHMARKS.md.
 pub const LEVEL_RADIUS_FACTOR: f64 = 2.5;
+/// Fixed-point steps of the last level's compensation ([`compensate_last_level`]).
+const COMPENSATION_STEPS: usize = 4;
 /// Newton steps of the encoder's displacement toward S_R (see [`displacements`]).
 const SNAP_STEPS: usize = 2;
 /// The encoder vetoes a sample whose displacement exceeds this many ρ of its level: S_P is
@@ -373,22 +386,17 @@ pub fn encode(
     let mut contexts = Contexts::new();
     let mut clamped = 0;
     let models = local_models(&base, &b_index, base_radius, recipe, &base)?;
-    let deltas = displacements(
-        points,
-        &r_index,
-        r_radius,
-        recipe,
-        &models,
-        step,
-        f64::INFINITY,
-        &mut clamped,
-    )?;
+    let deltas = displacements(points, &r_index, r_radius, recipe, &models, f64::INFINITY)?;
     let mut writer = BitWriter::default();
     let mut level_points = base.clone();
     let mut steps = vec![0i32; base.len()];
     for (i, (model, k)) in models.iter().zip(&deltas).enumerate() {
-        if let (Some(model), Some(k)) = (model, k) {
-            let k = &k.unwrap_or(0);
+        if let (Some(model), Some(delta)) = (model, k) {
+            let k = &delta.map_or(0, |d| {
+                let (k, clamp) = quantise(d, step);
+                clamped += usize::from(clamp);
+                k
+            });
             writer.integer(contexts.at(0, 0), *k);
             level_points[i] = model.lift(0.0, 0.0, f64::from(*k) * step);
             steps[i] = *k;
@@ -424,6 +432,14 @@ pub fn encode(
     // The levels.
     let mut level = 1;
     let mut rho = 0.5 * mean_spacing(&level_points, &KdTreeIndex::new(&level_points))?;
+    // The last level: the one whose points the final surface is compensated with.
+    let last_level = match options.levels {
+        Some(l) => l.min(MAX_LEVELS),
+        None => (1..=MAX_LEVELS)
+            .take_while(|&k| rho / f64::from(1u32 << (k - 1)) >= options.stop_ratio * r_spacing)
+            .last()
+            .unwrap_or(0),
+    };
     loop {
         let wanted = match options.levels {
             Some(l) => level <= l,
@@ -441,35 +457,48 @@ pub fn encode(
         let samples = refine(&level_points, &p_index, recipe, &params, usize::MAX)?;
         let mut clamped = 0;
         let veto_beyond = VETO_RHOS * rho;
-        let mut writer = BitWriter::default();
-        let mut inserted = Vec::new();
-        let mut new_steps = Vec::new();
-        let mut found = 0;
-        // In blocks, so that only one block's local models are held at a time.
+        // Every sample's plane, g_P(0, 0) and displacement (`None`: vetoed), in blocks,
+        // so that only one block's full local models are held at a time.
+        let mut planned: Vec<Planned> = Vec::with_capacity(samples.len());
         for chunk in samples.chunks(BATCH) {
             let positions: Vec<Point3<f64>> = chunk.iter().map(|s| s.position).collect();
             let models = local_models(&level_points, &p_index, params.radius, recipe, &positions)?;
-            found += models.iter().flatten().count();
-            let deltas = displacements(
+            let deltas = displacements(points, &r_index, r_radius, recipe, &models, veto_beyond)?;
+            for ((sample, model), delta) in chunk.iter().zip(&models).zip(deltas) {
+                let (Some(model), Some(delta)) = (model, delta) else {
+                    continue;
+                };
+                planned.push(Planned {
+                    parent: sample.parent,
+                    origin: model.frame.origin,
+                    normal: model.frame.normal,
+                    g_p: model.polynomial.value(0.0, 0.0),
+                    delta,
+                });
+            }
+        }
+        let found = planned.len();
+        if level == last_level {
+            compensate_last_level(
                 points,
                 &r_index,
                 r_radius,
                 recipe,
-                &models,
-                step,
-                veto_beyond,
-                &mut clamped,
+                &level_points,
+                &mut planned,
             )?;
-            for ((sample, model), k) in chunk.iter().zip(&models).zip(&deltas) {
-                let (Some(model), Some(k)) = (model, k) else {
-                    continue;
-                };
-                writer.bit(contexts.veto(level), k.is_none());
-                let Some(k) = *k else { continue };
-                writer.integer(contexts.at(level, steps[sample.parent]), k);
-                inserted.push(model.lift(0.0, 0.0, f64::from(k) * step));
-                new_steps.push(k);
-            }
+        }
+        let mut writer = BitWriter::default();
+        let mut inserted = Vec::new();
+        let mut new_steps = Vec::new();
+        for plan in &planned {
+            writer.bit(contexts.veto(level), plan.delta.is_none());
+            let Some(delta) = plan.delta else { continue };
+            let (k, clamp) = quantise(delta, step);
+            clamped += usize::from(clamp);
+            writer.integer(contexts.at(level, steps[plan.parent]), k);
+            inserted.push(plan.landing(f64::from(k) * step));
+            new_steps.push(k);
         }
         if inserted.is_empty() {
             break;
@@ -567,7 +596,7 @@ fn check_options(o: &EncodeOptions) -> Result<(), PpssError> {
     Ok(())
 }
 
-/// The quantised displacements of the points whose model exists (`None` where there is
+/// The displacements of the points whose model exists (`None` where there is
 /// none), or `Some(None)`, a veto, where R cannot be fitted there or |Δ| exceeds
 /// `veto_beyond` (S_P is wrong there: the sample is dropped).
 ///
@@ -586,10 +615,8 @@ fn displacements(
     radius: f64,
     recipe: Recipe,
     models: &[Option<LocalModel>],
-    step: f64,
     veto_beyond: f64,
-    clamped: &mut usize,
-) -> Result<Vec<Option<Option<i32>>>, PpssError> {
+) -> Result<Vec<Option<Option<f64>>>, PpssError> {
     let frames: Vec<_> = models.iter().flatten().map(|m| m.frame).collect();
     let heights = reference_heights(reference, index, radius, recipe.degree, &frames)?;
     let mut heights = heights.into_iter();
@@ -629,17 +656,65 @@ fn displacements(
     }
     Ok(deltas
         .into_iter()
-        .map(|d| {
-            Some(match d? {
-                Some(delta) if delta.abs() <= veto_beyond => {
-                    let (k, clamp) = quantise(delta, step);
-                    *clamped += usize::from(clamp);
-                    Some(k)
-                }
-                _ => None,
-            })
-        })
+        .map(|d| Some(d?.filter(|delta| delta.abs() <= veto_beyond)))
         .collect())
+}
+
+/// A kept sample's plane H_P(a) (origin q, normal n), g_P(0, 0) and displacement
+/// (`None`: vetoed), before quantisation.
+struct Planned {
+    parent: usize,
+    origin: Point3<f64>,
+    normal: pss_core::Vector3<f64>,
+    g_p: f64,
+    delta: Option<f64>,
+}
+
+impl Planned {
+    /// q + (g_P(0, 0) + Δ)·n (Eq. 3.6): the operations of [`LocalModel::lift`] at the
+    /// origin on the same frame (its tangents follow from n by the one rule), so the
+    /// decoder's bits.
+    fn landing(&self, delta: f64) -> Point3<f64> {
+        pss_mls::Frame::new(self.origin, self.normal).to_world(0.0, 0.0, self.g_p + delta)
+    }
+}
+
+/// The encoder's compensation of the last level (encoder only; the decoder reads Δ as
+/// ever): the points of the last level are moved along their normals so that the MLS
+/// surface of the whole decoded set, at pss's default radius for it (3.6 mean spacings,
+/// what `pss distance` and every command take), passes through S_R at them. Points on S_R
+/// alone do not give S_R back: their surface is S_R smoothed once more. Each of
+/// [`COMPENSATION_STEPS`] fixed-point steps adds ⟨n, P_R(x) − P_F(x)⟩ to Δ, where F is the
+/// decoded set with the current landings x.
+fn compensate_last_level(
+    reference: &[Point3<f64>],
+    r_index: &KdTreeIndex<f64>,
+    r_radius: f64,
+    recipe: Recipe,
+    level_points: &[Point3<f64>],
+    planned: &mut [Planned],
+) -> Result<(), PpssError> {
+    for _ in 0..COMPENSATION_STEPS {
+        let live: Vec<usize> = (0..planned.len())
+            .filter(|&j| planned[j].delta.is_some())
+            .collect();
+        let landing: Vec<Point3<f64>> = live
+            .iter()
+            .map(|&j| planned[j].landing(planned[j].delta.unwrap_or(0.0)))
+            .collect();
+        let mut decoded = level_points.to_vec();
+        decoded.extend_from_slice(&landing);
+        let d_index = KdTreeIndex::new(&decoded);
+        let d_radius = DEFAULT_RADIUS_FACTOR * mean_spacing(&decoded, &d_index)?;
+        let on_decoded = project_onto(&decoded, &d_index, d_radius, recipe, &landing)?;
+        let on_reference = project_onto(reference, r_index, r_radius, recipe, &landing)?;
+        for ((&j, f), r) in live.iter().zip(on_decoded).zip(on_reference) {
+            if let (Some((pf, _)), Some((pr, _)), Some(d)) = (f, r, planned[j].delta.as_mut()) {
+                *d += planned[j].normal.dot(&(pr - pf));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// One level of a file as [`read_info`] sees it, without decoding.

@@ -92,17 +92,26 @@ fn a_plane_is_refined_exactly() {
     };
     let encoded = encode(&points, &options, &mut |_| {}).unwrap();
     assert!(encoded.points.len() > points.len(), "{:?}", encoded.levels);
-    // On a plane every reference fit g_R is the plane, so every point (the base's octree
-    // centres after their correction, and every refined point) is within the quantisation
-    // bound of z = 0: E × the diagonal, plus rounding.
+    // On a plane every reference fit g_R is the plane, so every point of the base and of
+    // the refined levels before the last is within the quantisation bound of z = 0: E × the
+    // diagonal, plus rounding. The last level's points are then moved so that the decoded
+    // set's surface passes through the plane, undoing its parents' quantisation: they stay
+    // within a few bounds.
     let bound = 1e-6
         * pss_core::BoundingBox::of_points(points.iter())
             .unwrap()
             .diagonal();
-    let worst = encoded.points.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
+    let before_last = encoded.levels[encoded.levels.len() - 2].total;
+    let worst = |pts: &[Point3<f64>]| pts.iter().map(|p| p.z.abs()).fold(0.0, f64::max);
     assert!(
-        worst <= bound * (1.0 + 1e-6),
-        "{worst} against the bound {bound}"
+        worst(&encoded.points[..before_last]) <= bound * (1.0 + 1e-6),
+        "{} against the bound {bound}",
+        worst(&encoded.points[..before_last])
+    );
+    assert!(
+        worst(&encoded.points[before_last..]) <= 3.0 * bound,
+        "{} against the bound {bound}",
+        worst(&encoded.points[before_last..])
     );
     // The refined levels' displacements only undo the quantisation of their parents: a
     // few steps, coded in a few bits.
