@@ -1,0 +1,28 @@
+//! The [`Backend`] trait: one draw of a frame's primitives into an image.
+
+use image::RgbImage;
+
+use crate::RenderError;
+use crate::camera::View;
+use crate::draw::Primitive;
+use crate::shading::Lighting;
+
+/// One frame to draw: the view, the lighting and the primitives, in drawing order.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame<'f, 'a> {
+    /// The camera and image size.
+    pub view: &'f View,
+    /// The light, material and background.
+    pub lighting: &'f Lighting,
+    /// What to draw. Where two primitives cover a pixel at the same depth, the earlier one
+    /// wins, so the image is a function of this order alone.
+    pub primitives: &'f [Primitive<'a>],
+}
+
+/// A renderer back-end: draws one [`Frame`], z-buffered, into an RGB image (8-bit sRGB).
+/// [`crate::SoftwareRasteriser`] is the one implementation here; a GPU back-end would take
+/// the same frames.
+pub trait Backend {
+    /// Draws `frame`.
+    fn draw(&mut self, frame: &Frame<'_, '_>) -> Result<RgbImage, RenderError>;
+}
