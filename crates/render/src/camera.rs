@@ -189,6 +189,31 @@ impl View {
         self.rotation * (p - self.camera.eye)
     }
 
+    /// The world point at camera depth `depth` on the ray through pixel position (x, y).
+    #[inline]
+    pub fn unproject(&self, x: f32, y: f32, depth: f32) -> Vec3 {
+        let c = Vec3::new(
+            (x - 0.5 * self.width as f32) / self.focal * depth,
+            -(y - 0.5 * self.height as f32) / self.focal * depth,
+            depth,
+        );
+        self.camera.eye + self.rotation.transpose() * c
+    }
+
+    /// The screen box of a world sphere, as (x0, y0, x1, y1) in pixel positions, or `None`
+    /// where the sphere reaches the near plane.
+    #[inline]
+    pub fn sphere_box(&self, center: Vec3, radius: f32) -> Option<(f32, f32, f32, f32)> {
+        let c = self.to_camera(center);
+        if c.z - radius <= self.near {
+            return None;
+        }
+        let (x, y, _) = self.project_camera(c);
+        // The projected sphere lies within f·r/(w − r) of the projected centre.
+        let r = self.focal * radius / (c.z - radius) * (1.0 + 1e-4) + 1e-3;
+        Some((x - r, y - r, x + r, y + r))
+    }
+
     /// A world direction in camera coordinates.
     #[inline]
     pub fn direction_to_camera(&self, d: Vec3) -> Vec3 {
@@ -281,6 +306,12 @@ mod tests {
             let (x, y, w) = view.project(c);
             assert!(w > 0.0 && (0.0..=256.0).contains(&x) && (0.0..=256.0).contains(&y));
         }
+        // Unprojecting a projected point gives it back.
+        let p = Vec3::new(0.3, -0.2, 0.5);
+        let (x, y, w) = view.project(p);
+        assert!((view.unproject(x, y, w) - p).length() < 1e-5);
+        let (x0, y0, x1, y1) = view.sphere_box(p, 0.1).unwrap();
+        assert!(x0 < x && x < x1 && y0 < y && y < y1);
         // A sphere's projected radius is its radius times f over depth.
         assert!((view.pixel_radius(1.0, 2.0) - view.focal / 2.0).abs() < 1e-4);
     }

@@ -68,6 +68,10 @@ pub struct GridLevel {
     pub normals: Vec<Vec3>,
     /// The lower-left vertex of each drawn cell.
     pub cells: Vec<u32>,
+    /// The centre of a sphere holding every vertex: the middle vertex.
+    pub center: Vec3,
+    /// That sphere's radius.
+    pub radius: f32,
 }
 
 impl GridLevel {
@@ -99,11 +103,18 @@ impl GridLevel {
                 }
             }
         }
+        let center = positions[side * side / 2];
+        let radius = positions
+            .iter()
+            .map(|p| (*p - center).length())
+            .fold(0.0, f32::max);
         GridLevel {
             cells_per_side: n,
             positions,
             normals,
             cells,
+            center,
+            radius,
         }
     }
 

@@ -1,17 +1,23 @@
 //! The software rasteriser: the default [`Backend`], multi-threaded with rayon over bands
 //! of rows, z-buffered, deterministic and headless.
 //!
-//! A frame is drawn in three steps. (1) Each primitive is transformed and shaded at its
-//! vertices (Blinn–Phong, [`Shader`]) in parallel, in order. (2) Each is binned into the
-//! bands of rows its screen box meets. (3) The bands are rasterised in parallel, each by one
-//! thread going through its primitives in frame order: a pixel keeps the nearest sample,
-//! and of equal depths the first, so each pixel's value depends on the frame alone, not on
-//! the thread count or schedule.
+//! A frame is drawn in three steps. (1) Each primitive's screen box is found (from a
+//! bounding sphere, or its vertices for a mesh) and it is binned into the bands of rows the
+//! box meets. (2) The bands are drawn in parallel, each by one thread going through its
+//! primitives in frame order: it projects their vertices and rasterises them, keeping at
+//! each pixel the nearest sample, and of equal depths the first, so each pixel's value
+//! depends on the frame alone, not on the thread count or schedule. (3) Each band's pixels
+//! are shaded (Blinn–Phong, [`Shader`]) from the normal and albedo the nearest sample left
+//! there: deferred shading, so the cost of lighting is paid once a pixel, not once a patch
+//! vertex, and patches are shaded per pixel with their interpolated normals. Gouraud-shaded
+//! meshes are the exception: their colours are shaded at the vertices and interpolated.
 //!
 //! Depth is stored as 1/w (w the camera depth), which is affine in screen space, so it is
-//! interpolated linearly; colours are interpolated perspective-correctly. Triangles are
-//! drawn from both sides (the lighting is two-sided) and dropped when a vertex is behind the
-//! near plane, as are discs that cross it.
+//! interpolated linearly. Normals and colours are interpolated linearly in screen space
+//! too, as in classic Gouraud shading: exact enough for patch cells, which are smaller than
+//! a pixel, and a slight (and classic) distortion across large mesh triangles.
+//! Triangles are drawn from both sides (the lighting is two-sided) and dropped when a
+//! vertex is behind the near plane, as are discs and patches that reach it.
 
 use glam::Vec3;
 use image::RgbImage;
@@ -32,49 +38,41 @@ pub struct SoftwareRasteriser {
 
 impl Default for SoftwareRasteriser {
     fn default() -> Self {
-        SoftwareRasteriser { band_rows: 8 }
+        SoftwareRasteriser { band_rows: 32 }
     }
 }
 
-/// A vertex on screen: pixel position, 1/w (not positive: behind the near plane), and the
-/// shaded colour times 1/w.
-#[derive(Clone, Copy, Debug)]
+/// A vertex on screen: pixel position, 1/w (not positive: behind the near plane), and an
+/// attribute (the normal, or the shaded colour of a Gouraud mesh).
+#[derive(Clone, Copy, Debug, Default)]
 struct ScreenVertex {
     x: f32,
     y: f32,
     iw: f32,
-    c: [f32; 3],
+    a: Vec3,
+    /// The last pixel column and row whose centres are at or before (x, y), as floats
+    /// ([`floor_fast`]). A quad whose corners all share one of these holds no pixel centre.
+    ix: f32,
+    iy: f32,
 }
 
-/// A primitive's shape on screen.
-enum Shape<'a> {
-    /// Quads of an (n + 1)² vertex grid, by lower-left vertex.
-    Grid { n: u32, cells: &'a [u32] },
-    /// Independent triangles, three vertices each.
-    Triangles,
-    /// A disc in camera coordinates, flat shaded.
-    Disc {
-        center: Vec3,
-        normal: Vec3,
-        radius2: f32,
-        color: [f32; 3],
-    },
-    /// A square of `half` × 2 pixels about the single vertex.
-    Point { half: f32 },
-}
-
-/// A primitive ready to rasterise, with its screen box (pixel rows and columns, inclusive).
-struct Prepared<'a> {
-    vertices: Vec<ScreenVertex>,
-    shape: Shape<'a>,
-    rows: (i32, i32),
-    columns: (i32, i32),
+/// What a pixel holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    /// Nothing was drawn: the background.
+    Empty,
+    /// A normal and an albedo, shaded at the end.
+    Deferred,
+    /// A colour shaded already (Gouraud meshes).
+    Shaded,
 }
 
 /// One band of the frame buffer.
 struct Band<'b> {
-    color: &'b mut [[f32; 3]],
     depth: &'b mut [f32],
+    value: &'b mut [Vec3],
+    albedo: &'b mut [[f32; 3]],
+    kind: &'b mut [Kind],
     width: i32,
     first_row: i32,
     rows: i32,
@@ -82,14 +80,19 @@ struct Band<'b> {
 
 impl Band<'_> {
     #[inline]
-    fn write(&mut self, x: i32, y: i32, iw: f32, c: [f32; 3]) {
+    fn write(&mut self, x: i32, y: i32, iw: f32, value: Vec3, albedo: [f32; 3], kind: Kind) {
         let at = ((y - self.first_row) * self.width + x) as usize;
         if iw > self.depth[at] {
             self.depth[at] = iw;
-            self.color[at] = c;
+            self.value[at] = value;
+            self.albedo[at] = albedo;
+            self.kind[at] = kind;
         }
     }
 }
+
+/// A screen box in pixel positions (x0, y0, x1, y1).
+type ScreenBox = (f32, f32, f32, f32);
 
 impl Backend for SoftwareRasteriser {
     fn draw(&mut self, frame: &Frame<'_, '_>) -> Result<RgbImage, RenderError> {
@@ -102,55 +105,56 @@ impl Backend for SoftwareRasteriser {
         }
         let view = frame.view;
         let shader = Shader::new(frame.lighting, view);
-        let prepared: Vec<Option<Prepared<'_>>> = frame
-            .primitives
-            .par_iter()
-            .map(|p| prepare(p, view, &shader))
-            .collect();
         let (w, h) = (view.width as i32, view.height as i32);
         let rows = self.band_rows as i32;
         let band_count = (h + rows - 1) / rows;
+        let boxes: Vec<Option<ScreenBox>> = frame
+            .primitives
+            .par_iter()
+            .map(|p| screen_box(p, view))
+            .collect();
         let mut bins: Vec<Vec<u32>> = vec![Vec::new(); band_count as usize];
-        for (k, p) in prepared.iter().enumerate() {
-            let Some(p) = p else { continue };
-            let (r0, r1) = (p.rows.0.max(0), p.rows.1.min(h - 1));
-            if r0 > r1 || p.columns.0 > w - 1 || p.columns.1 < 0 {
+        for (k, b) in boxes.iter().enumerate() {
+            let Some((x0, y0, x1, y1)) = *b else { continue };
+            if x1 < 0.0 || y1 < 0.0 || x0 > w as f32 || y0 > h as f32 {
                 continue;
             }
-            for b in r0 / rows..=r1 / rows {
-                bins[b as usize].push(k as u32);
+            let r0 = (y0.max(0.0) as i32 / rows).min(band_count - 1);
+            let r1 = (y1.min(h as f32 - 1.0).max(0.0) as i32 / rows).min(band_count - 1);
+            for bin in &mut bins[r0 as usize..=r1 as usize] {
+                bin.push(k as u32);
             }
         }
         let pixels = (w * h) as usize;
         let band_pixels = (w * rows) as usize;
-        let mut color = vec![frame.lighting.background; pixels];
-        let mut depth = vec![0f32; pixels];
         let mut out = vec![0u8; pixels * 3];
-        color
-            .par_chunks_mut(band_pixels)
-            .zip(depth.par_chunks_mut(band_pixels))
-            .zip(out.par_chunks_mut(band_pixels * 3))
+        out.par_chunks_mut(band_pixels * 3)
             .zip(bins.par_iter())
             .enumerate()
-            .for_each(|(b, (((color, depth), out), bin))| {
-                let first_row = b as i32 * rows;
+            .for_each(|(b, (out, bin))| {
+                let len = out.len() / 3;
+                let (mut depth, mut value) = (vec![0f32; len], vec![Vec3::ZERO; len]);
+                let (mut albedo, mut kind) = (vec![[0f32; 3]; len], vec![Kind::Empty; len]);
                 let mut band = Band {
-                    rows: (color.len() / w as usize) as i32,
-                    color,
-                    depth,
+                    depth: &mut depth,
+                    value: &mut value,
+                    albedo: &mut albedo,
+                    kind: &mut kind,
                     width: w,
-                    first_row,
+                    first_row: b as i32 * rows,
+                    rows: len as i32 / w,
                 };
+                let mut scratch = Vec::new();
                 for &k in bin {
-                    if let Some(p) = &prepared[k as usize] {
-                        rasterise(p, view, &mut band);
-                    }
+                    draw_primitive(
+                        &frame.primitives[k as usize],
+                        view,
+                        &shader,
+                        &mut band,
+                        &mut scratch,
+                    );
                 }
-                for (o, c) in out.chunks_exact_mut(3).zip(band.color.iter()) {
-                    for i in 0..3 {
-                        o[i] = to_srgb8(c[i]);
-                    }
-                }
+                resolve(&band, view, &shader, out);
             });
         RgbImage::from_raw(view.width, view.height, out).ok_or(RenderError::InvalidParameter {
             name: "image size",
@@ -160,218 +164,261 @@ impl Backend for SoftwareRasteriser {
     }
 }
 
-/// An 8-bit sRGB value of a linear component (clamped to [0, 1]).
-fn to_srgb8(c: f32) -> u8 {
-    let c = c.clamp(0.0, 1.0);
-    let s = if c <= 0.003_130_8 {
-        12.92 * c
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
-    };
-    (s * 255.0 + 0.5) as u8
+/// Step 3: the band's pixels in 8-bit sRGB.
+fn resolve(band: &Band<'_>, view: &View, shader: &Shader, out: &mut [u8]) {
+    let background = shader.lighting().background;
+    let table = srgb_table();
+    for (i, o) in out.chunks_exact_mut(3).enumerate() {
+        let c = match band.kind[i] {
+            Kind::Empty => background,
+            Kind::Shaded => band.value[i].to_array(),
+            Kind::Deferred => {
+                let (x, y) = (
+                    i as i32 % band.width,
+                    band.first_row + i as i32 / band.width,
+                );
+                let p = view.unproject(x as f32 + 0.5, y as f32 + 0.5, 1.0 / band.depth[i]);
+                shader.shade(p, band.value[i], band.albedo[i])
+            }
+        };
+        for k in 0..3 {
+            o[k] = to_srgb8(table, c[k]);
+        }
+    }
 }
 
-/// A world point with its normal and albedo, projected and shaded.
+/// Entries of the linear-to-sRGB table: linear values are quantised to 1/4095, finer than
+/// the 8-bit output's steps everywhere (its smallest step, near black, is 1/3295).
+const SRGB_STEPS: usize = 4096;
+
+/// The 8-bit sRGB values of linear 0, 1/4095, …, 1: a table built once, since the
+/// conversion's `powf` had been a tenth of a frame.
+fn srgb_table() -> &'static [u8; SRGB_STEPS] {
+    static TABLE: std::sync::OnceLock<[u8; SRGB_STEPS]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        std::array::from_fn(|i| {
+            let c = i as f32 / (SRGB_STEPS - 1) as f32;
+            let s = if c <= 0.003_130_8 {
+                12.92 * c
+            } else {
+                1.055 * c.powf(1.0 / 2.4) - 0.055
+            };
+            (s * 255.0 + 0.5) as u8
+        })
+    })
+}
+
+/// The 8-bit sRGB value of a linear component (clamped to [0, 1]; NaN as 0).
 #[inline]
-fn vertex(view: &View, shader: &Shader, p: Vec3, n: Vec3, albedo: [f32; 3]) -> ScreenVertex {
+fn to_srgb8(table: &[u8; SRGB_STEPS], c: f32) -> u8 {
+    let i = (c.clamp(0.0, 1.0) * (SRGB_STEPS - 1) as f32 + 0.5) as usize;
+    table[i.min(SRGB_STEPS - 1)]
+}
+
+/// Step 1: the screen box of a primitive; `None` where nothing of it can show.
+fn screen_box(p: &Primitive<'_>, view: &View) -> Option<ScreenBox> {
+    match p {
+        Primitive::Grid { grid, .. } => view.sphere_box(grid.center, grid.radius),
+        Primitive::Disc { center, radius, .. } => view.sphere_box(*center, *radius),
+        Primitive::Point { position, size, .. } => {
+            let (x, y, w) = view.project(*position);
+            let half = 0.5 * size.max(1.0);
+            (w > view.near).then_some((x - half, y - half, x + half, y + half))
+        }
+        Primitive::Triangles { mesh, range, .. } => {
+            let (mut x0, mut y0, mut x1, mut y1) = (
+                f32::INFINITY,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::NEG_INFINITY,
+            );
+            for t in range.clone() {
+                for i in mesh.triangles[t as usize] {
+                    let (x, y, w) = view.project(mesh.positions[i as usize]);
+                    if w > view.near {
+                        (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+                    }
+                }
+            }
+            (x0 <= x1 && y0 <= y1 && x0.is_finite() && y1.is_finite()).then_some((x0, y0, x1, y1))
+        }
+    }
+}
+
+/// A world point projected, with its attribute.
+#[inline(always)]
+fn vertex(view: &View, p: Vec3, a: Vec3) -> ScreenVertex {
     let c = view.to_camera(p);
     if c.z <= view.near {
         return ScreenVertex {
             x: 0.0,
             y: 0.0,
             iw: -1.0,
-            c: [0.0; 3],
+            a: Vec3::ZERO,
+            ix: 0.0,
+            iy: 0.0,
         };
     }
     let (x, y, w) = view.project_camera(c);
     let iw = 1.0 / w;
-    let s = shader.shade(p, n, albedo);
     ScreenVertex {
         x,
         y,
         iw,
-        c: [s[0] * iw, s[1] * iw, s[2] * iw],
+        a,
+        ix: floor_fast(x - 0.5),
+        iy: floor_fast(y - 0.5),
     }
 }
 
-/// The screen box of the vertices in front of the eye, as inclusive pixel ranges (pixel i
-/// has its centre at i + 0.5).
-fn screen_box(vertices: &[ScreenVertex]) -> Option<((i32, i32), (i32, i32))> {
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-        f32::INFINITY,
-        f32::NEG_INFINITY,
-    );
-    for v in vertices.iter().filter(|v| v.iw > 0.0) {
-        x0 = x0.min(v.x);
-        x1 = x1.max(v.x);
-        y0 = y0.min(v.y);
-        y1 = y1.max(v.y);
-    }
-    if !(x0 <= x1 && y0 <= y1)
-        || !(x0.is_finite() && x1.is_finite() && y0.is_finite() && y1.is_finite())
-    {
-        return None;
-    }
-    let lo = |a: f32| (a - 0.5).ceil().clamp(-1.0, 16385.0) as i32;
-    let hi = |a: f32| (a - 0.5).floor().clamp(-1.0, 16385.0) as i32;
-    Some(((lo(y0), hi(y1)), (lo(x0), hi(x1))))
-}
-
-/// Step 1: transforms and shades one primitive; `None` where nothing of it can show.
-fn prepare<'a>(p: &Primitive<'a>, view: &View, shader: &Shader) -> Option<Prepared<'a>> {
-    let (vertices, shape) = match p {
+/// Step 2: projects one primitive and draws it into the rows of `band`, using `scratch`
+/// for its vertices.
+fn draw_primitive(
+    p: &Primitive<'_>,
+    view: &View,
+    shader: &Shader,
+    band: &mut Band<'_>,
+    scratch: &mut Vec<ScreenVertex>,
+) {
+    let rows = (band.first_row, band.first_row + band.rows - 1);
+    let columns = (0, band.width - 1);
+    match p {
         Primitive::Grid { grid, color } => {
-            let vertices: Vec<ScreenVertex> = grid
-                .positions
-                .iter()
-                .zip(&grid.normals)
-                .map(|(&p, &n)| vertex(view, shader, p, n, *color))
-                .collect();
-            (
-                vertices,
-                Shape::Grid {
-                    n: grid.cells_per_side,
-                    cells: &grid.cells,
-                },
-            )
+            scratch.resize(grid.positions.len(), ScreenVertex::default());
+            for ((s, &p), &n) in scratch.iter_mut().zip(&grid.positions).zip(&grid.normals) {
+                *s = vertex(view, p, n);
+            }
+            let stride = grid.cells_per_side as usize + 1;
+            for &c in &grid.cells {
+                let c = c as usize;
+                let (a, b, d, e) = (
+                    scratch[c],
+                    scratch[c + 1],
+                    scratch[c + stride],
+                    scratch[c + stride + 1],
+                );
+                // Most cells are smaller than a pixel and hold no pixel centre: those whose
+                // corners all lie after the same last centre, in x or in y, are skipped
+                // before either triangle is set up. (A centre exactly on the cell's edge is
+                // on the neighbouring cell's too.)
+                let (x_lo, x_hi) = (
+                    a.ix.min(b.ix).min(d.ix.min(e.ix)),
+                    a.ix.max(b.ix).max(d.ix.max(e.ix)),
+                );
+                let (y_lo, y_hi) = (
+                    a.iy.min(b.iy).min(d.iy.min(e.iy)),
+                    a.iy.max(b.iy).max(d.iy.max(e.iy)),
+                );
+                if x_lo == x_hi || y_lo == y_hi || y_hi < rows.0 as f32 || y_lo >= rows.1 as f32 {
+                    continue;
+                }
+                triangle(a, b, e, rows, columns, band, *color, Kind::Deferred);
+                triangle(a, e, d, rows, columns, band, *color, Kind::Deferred);
+            }
         }
         Primitive::Triangles { mesh, range, flat } => {
-            let mut vertices = Vec::with_capacity(3 * range.len());
             let albedo = shader.lighting().base_color;
             for t in range.clone() {
                 let tri = mesh.triangles[t as usize];
-                for i in tri {
-                    let n = if *flat {
-                        mesh.face_normals[t as usize]
+                let [a, b, c] = tri.map(|i| {
+                    let p = mesh.positions[i as usize];
+                    if *flat {
+                        vertex(view, p, mesh.face_normals[t as usize])
                     } else {
-                        mesh.normals[i as usize]
-                    };
-                    vertices.push(vertex(view, shader, mesh.positions[i as usize], n, albedo));
-                }
+                        let n = mesh.normals[i as usize];
+                        vertex(view, p, Vec3::from_array(shader.shade(p, n, albedo)))
+                    }
+                });
+                let kind = if *flat { Kind::Deferred } else { Kind::Shaded };
+                triangle(a, b, c, rows, columns, band, albedo, kind);
             }
-            (vertices, Shape::Triangles)
         }
         Primitive::Point {
             position,
             normal,
             color,
             size,
-        } => (
-            vec![vertex(view, shader, *position, *normal, *color)],
-            Shape::Point {
-                half: 0.5 * size.max(1.0),
-            },
-        ),
+        } => {
+            let s = vertex(view, *position, *normal);
+            if s.iw <= 0.0 {
+                return;
+            }
+            let half = 0.5 * size.max(1.0);
+            let (y0, y1) = ((s.y - half).round() as i32, (s.y + half).round() as i32 - 1);
+            let (x0, x1) = ((s.x - half).round() as i32, (s.x + half).round() as i32 - 1);
+            for y in y0.max(rows.0)..=y1.min(rows.1) {
+                for x in x0.max(columns.0)..=x1.min(columns.1) {
+                    band.write(x, y, s.iw, *normal, *color, Kind::Deferred);
+                }
+            }
+        }
         Primitive::Disc {
             center,
             normal,
             radius,
             color,
         } => {
-            let c = view.to_camera(*center);
-            if c.z - radius <= view.near {
-                return None;
-            }
-            let (x, y, _) = view.project_camera(c);
-            let r = view.focal * radius / (c.z - radius);
-            let shaded = shader.shade(*center, *normal, *color);
-            return Some(Prepared {
-                vertices: Vec::new(),
-                shape: Shape::Disc {
-                    center: c,
-                    normal: view.direction_to_camera(*normal),
-                    radius2: radius * radius,
-                    color: shaded,
-                },
-                rows: ((y - r - 0.5).ceil() as i32, (y + r - 0.5).floor() as i32),
-                columns: ((x - r - 0.5).ceil() as i32, (x + r - 0.5).floor() as i32),
-            });
-        }
-    };
-    let (mut rows, mut columns) = screen_box(&vertices)?;
-    if let Shape::Point { half } = shape {
-        let v = vertices[0];
-        rows = ((v.y - half).round() as i32, (v.y + half).round() as i32 - 1);
-        columns = ((v.x - half).round() as i32, (v.x + half).round() as i32 - 1);
-    }
-    Some(Prepared {
-        vertices,
-        shape,
-        rows,
-        columns,
-    })
-}
-
-/// Step 3: draws one prepared primitive into the rows of `band`.
-fn rasterise(p: &Prepared<'_>, view: &View, band: &mut Band<'_>) {
-    let rows = (
-        p.rows.0.max(band.first_row),
-        p.rows.1.min(band.first_row + band.rows - 1),
-    );
-    let columns = (p.columns.0.max(0), p.columns.1.min(band.width - 1));
-    if rows.0 > rows.1 || columns.0 > columns.1 {
-        return;
-    }
-    let v = &p.vertices;
-    match p.shape {
-        Shape::Grid { n, cells } => {
-            let stride = n as usize + 1;
-            for &c in cells {
-                let c = c as usize;
-                let (a, b, d, e) = (v[c], v[c + 1], v[c + stride], v[c + stride + 1]);
-                triangle(a, b, e, rows, columns, band);
-                triangle(a, e, d, rows, columns, band);
-            }
-        }
-        Shape::Triangles => {
-            for t in v.chunks_exact(3) {
-                triangle(t[0], t[1], t[2], rows, columns, band);
-            }
-        }
-        Shape::Point { .. } => {
-            let s = v[0];
-            if s.iw <= 0.0 {
+            let Some((bx0, by0, bx1, by1)) = view.sphere_box(*center, *radius) else {
                 return;
-            }
-            let c = [s.c[0] / s.iw, s.c[1] / s.iw, s.c[2] / s.iw];
-            for y in rows.0..=rows.1 {
-                for x in columns.0..=columns.1 {
-                    band.write(x, y, s.iw, c);
-                }
-            }
-        }
-        Shape::Disc {
-            center,
-            normal,
-            radius2,
-            color,
-        } => {
+            };
+            let c = view.to_camera(*center);
+            let n = view.direction_to_camera(*normal);
             let (cx, cy) = (0.5 * view.width as f32, 0.5 * view.height as f32);
-            let nc = normal.dot(center);
-            for y in rows.0..=rows.1 {
+            let nc = n.dot(c);
+            let r2 = radius * radius;
+            let (y0, y1) = (first_centre(by0).max(rows.0), last_centre(by1).min(rows.1));
+            let (x0, x1) = (
+                first_centre(bx0).max(columns.0),
+                last_centre(bx1).min(columns.1),
+            );
+            for y in y0..=y1 {
                 let dy = -(y as f32 + 0.5 - cy) / view.focal;
-                for x in columns.0..=columns.1 {
+                for x in x0..=x1 {
                     let d = Vec3::new((x as f32 + 0.5 - cx) / view.focal, dy, 1.0);
-                    let nd = normal.dot(d);
+                    let nd = n.dot(d);
                     if nd.abs() < 1e-6 {
                         continue;
                     }
                     let t = nc / nd;
-                    if t <= view.near || (d * t - center).length_squared() > radius2 {
+                    if t <= view.near || (d * t - c).length_squared() > r2 {
                         continue;
                     }
-                    band.write(x, y, 1.0 / t, color);
+                    band.write(x, y, 1.0 / t, *normal, *color, Kind::Deferred);
                 }
             }
         }
     }
 }
 
+/// ⌊t⌋ for |t| < 2²², by rounding with the 1.5·2²³ trick and stepping down where that
+/// rounded up, without a branch: no library call (`f32::floor` is one on baseline x86-64)
+/// and no misprediction (the vertex and cell loops meet every outcome equally often).
+/// Values beyond ±2²² are clamped; they are far off screen.
+#[inline(always)]
+fn floor_fast(t: f32) -> f32 {
+    const MAGIC: f32 = 12_582_912.0;
+    let t = t.clamp(-4_194_304.0, 4_194_304.0);
+    let r = (t + MAGIC) - MAGIC;
+    r - f32::from(u8::from(r > t))
+}
+
+/// The first pixel whose centre (i + 0.5) is at or after position `t`: ⌈t − 0.5⌉.
+#[inline(always)]
+fn first_centre(t: f32) -> i32 {
+    -floor_fast(0.5 - t) as i32
+}
+
+/// The last pixel whose centre is at or before position `t`: ⌊t − 0.5⌋.
+#[inline(always)]
+fn last_centre(t: f32) -> i32 {
+    floor_fast(t - 0.5) as i32
+}
+
 /// Draws a triangle clipped to `rows` × `columns`: pixels whose centres lie inside it (or
-/// on an edge), from either side; dropped when a vertex is behind the near plane.
+/// on an edge), from either side; dropped when a vertex is behind the near plane. The
+/// attribute is interpolated linearly on screen and stored with `albedo` as `kind`.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn triangle(
     a: ScreenVertex,
     b: ScreenVertex,
@@ -379,8 +426,20 @@ fn triangle(
     rows: (i32, i32),
     columns: (i32, i32),
     band: &mut Band<'_>,
+    albedo: [f32; 3],
+    kind: Kind,
 ) {
     if a.iw <= 0.0 || b.iw <= 0.0 || c.iw <= 0.0 {
+        return;
+    }
+    let y0 = first_centre(a.y.min(b.y).min(c.y)).max(rows.0);
+    let y1 = last_centre(a.y.max(b.y).max(c.y)).min(rows.1);
+    if y0 > y1 {
+        return;
+    }
+    let x0 = first_centre(a.x.min(b.x).min(c.x)).max(columns.0);
+    let x1 = last_centre(a.x.max(b.x).max(c.x)).min(columns.1);
+    if x0 > x1 {
         return;
     }
     let area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
@@ -392,16 +451,9 @@ fn triangle(
     if !(area > 1e-12) {
         return;
     }
-    let y0 = ((a.y.min(b.y).min(c.y) - 0.5).ceil() as i32).max(rows.0);
-    let y1 = ((a.y.max(b.y).max(c.y) - 0.5).floor() as i32).min(rows.1);
-    let x0 = ((a.x.min(b.x).min(c.x) - 0.5).ceil() as i32).max(columns.0);
-    let x1 = ((a.x.max(b.x).max(c.x) - 0.5).floor() as i32).min(columns.1);
-    if y0 > y1 || x0 > x1 {
-        return;
-    }
     let inv = 1.0 / area;
     let tolerance = -1e-5 * area;
-    // Edge functions: e0 is the weight of a (edge b–c), e1 of b (edge c–a), e2 of c.
+    // Edge functions: w0 is the weight of a (edge b–c), w1 of b (edge c–a), w2 of c.
     let edge = |p: &ScreenVertex, q: &ScreenVertex, x: f32, y: f32| {
         (q.x - p.x) * (y - p.y) - (q.y - p.y) * (x - p.x)
     };
@@ -420,13 +472,47 @@ fn triangle(
             if iw <= 0.0 {
                 continue;
             }
-            let k = 1.0 / iw;
-            let col = [
-                (l0 * a.c[0] + l1 * b.c[0] + l2 * c.c[0]) * k,
-                (l0 * a.c[1] + l1 * b.c[1] + l2 * c.c[1]) * k,
-                (l0 * a.c[2] + l1 * b.c[2] + l2 * c.c[2]) * k,
-            ];
-            band.write(x, y, iw, col);
+            let value = a.a * l0 + b.a * l1 + c.a * l2;
+            band.write(x, y, iw, value, albedo, kind);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_srgb_table_matches_the_formula() {
+        let table = srgb_table();
+        assert_eq!(to_srgb8(table, 0.0), 0);
+        assert_eq!(to_srgb8(table, 1.0), 255);
+        assert_eq!(to_srgb8(table, 7.0), 255);
+        assert_eq!(to_srgb8(table, f32::NAN), 0);
+        // Linear 0.5 is sRGB 0.7354: 187.5, so 188 or, quantised, 187.
+        assert!((187..=188).contains(&to_srgb8(table, 0.5)));
+        assert!((i32::from(to_srgb8(table, 0.214)) - 128).abs() <= 1);
+    }
+
+    #[test]
+    fn the_fast_floor_is_the_floor() {
+        for t in [
+            -3.7f32, -3.0, -0.5, -0.0, 0.0, 0.49, 0.5, 1.0, 1.999, 7.25, 511.5, 4e6,
+        ] {
+            assert_eq!(floor_fast(t), t.floor(), "{t}");
+        }
+        assert_eq!(floor_fast(1e9), 4_194_304.0);
+    }
+
+    #[test]
+    fn pixel_centre_rounding_matches_ceil_and_floor() {
+        for t in [
+            -3.7f32, -0.5, 0.0, 0.49, 0.5, 0.51, 1.0, 7.25, 511.5, 1e6, -1e6,
+        ] {
+            let c = (t - 0.5).ceil() as i32;
+            let f = (t - 0.5).floor() as i32;
+            assert_eq!(first_centre(t), c, "{t}");
+            assert_eq!(last_centre(t), f, "{t}");
         }
     }
 }

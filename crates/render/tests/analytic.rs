@@ -131,13 +131,11 @@ fn the_nearer_surface_wins_in_either_order() {
             primitives: &both,
         })
         .unwrap();
-    let alone = render_mesh(
-        &near,
-        &view,
-        &RenderSettings::default(),
-        &mut SoftwareRasteriser::default(),
-    )
-    .unwrap();
+    let flat = RenderSettings {
+        flat_mesh: true,
+        ..RenderSettings::default()
+    };
+    let alone = render_mesh(&near, &view, &flat, &mut SoftwareRasteriser::default()).unwrap();
     let differing: Vec<_> = image
         .enumerate_pixels()
         .filter(|(x, y, p)| *p != alone.get_pixel(*x, *y))
