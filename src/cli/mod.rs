@@ -14,6 +14,7 @@ mod normals;
 mod output;
 mod progress;
 mod project;
+mod render;
 mod upsample;
 
 use std::path::PathBuf;
@@ -72,6 +73,8 @@ pub enum Command {
     Upsample(upsample::UpsampleArgs),
     /// The sampled distance between two MLS surfaces: mean, RMS, max of the diagonal.
     Distance(distance::DistanceArgs),
+    /// Draw points or a mesh with the thesis's renderer (2.5): patches, splats, points, mesh.
+    Render(render::RenderArgs),
     /// Run the project's main job on the bundled data and report on each stage.
     Demo {
         /// Where to write the demo's outputs.
@@ -115,6 +118,7 @@ pub fn run(args: Args) -> Result<(), String> {
         Command::Downsample(a) => downsample::run(&a, quiet),
         Command::Upsample(a) => upsample::run(&a, quiet),
         Command::Distance(a) => distance::run(&a, quiet),
+        Command::Render(a) => render::run(&a, quiet),
         Command::Demo { output, data } => demo::run(&output, data.as_deref(), quiet),
     }
 }

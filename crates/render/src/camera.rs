@@ -86,7 +86,10 @@ impl Camera {
                 reason: "must be positive and finite",
             });
         }
-        if !(elevation_degrees.abs() < 90.0) || !azimuth_degrees.is_finite() {
+        if elevation_degrees.is_nan()
+            || elevation_degrees.abs() >= 90.0
+            || !azimuth_degrees.is_finite()
+        {
             return Err(RenderError::InvalidParameter {
                 name: "camera angles",
                 value: format!("{azimuth_degrees},{elevation_degrees}"),

@@ -53,6 +53,8 @@ pub use backend::{Backend, Frame};
 pub use camera::{Camera, View};
 pub use draw::{Mode, Primitive, Stats, TraversalOptions, mesh_primitives, traverse};
 pub use error::RenderError;
+/// The graphics maths crate of the public API (vectors of cameras and primitives).
+pub use glam;
 pub use hierarchy::{BuildOptions, Leaf, Node, NodeKind, Solver, SurfaceTree};
 pub use image::RgbImage;
 pub use mesh::TriangleMesh;

@@ -448,7 +448,7 @@ fn triangle(
     } else {
         (b, c, area)
     };
-    if !(area > 1e-12) {
+    if area.is_nan() || area <= 1e-12 {
         return;
     }
     let inv = 1.0 / area;

@@ -1,0 +1,387 @@
+//! `pss render IN -o OUT.png`: draws a point set (or a mesh) with the thesis's renderer
+//! (section 2.5, crate pss-render) on the software back-end, from the default camera of
+//! the input's bounding box or from `--camera`, optionally as a turntable. Also
+//! [`render_to_png`], for the demo.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use pss_core::PointCloud;
+use pss_io::Model;
+use pss_render::glam::Vec3;
+use pss_render::{
+    BuildOptions, Camera, Light, Lighting, Mode, RenderSettings, RgbImage, SoftwareRasteriser,
+    SurfaceTree, TriangleMesh, View, render_mesh, render_tree, write_gif, write_png,
+};
+
+use super::mls_params::with_threads;
+use super::progress;
+
+/// The modes of `pss render` (pss-render's [`Mode`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModeArg {
+    /// Polynomial patches, the thesis's renderer (2.5.2, Figure 2.11 d).
+    Patches,
+    /// Normal-oriented discs of each patch's extent (Figure 2.11 b).
+    Splats,
+    /// The points themselves (Figure 2.11 a).
+    Points,
+    /// The input's faces, Gouraud (or with --flat, flat) shaded (Figure 2.11 c).
+    Mesh,
+    /// Patches, each in its own colour (Figure 2.11 e, f).
+    PatchIds,
+    /// Patches coloured by MLS mean curvature: red convex, blue concave.
+    Curvature,
+    /// Patches coloured by the per-point scalar named by --scalar.
+    Error,
+}
+
+impl ModeArg {
+    fn mode(self) -> Mode {
+        match self {
+            ModeArg::Patches => Mode::Patches,
+            ModeArg::Splats => Mode::Splats,
+            ModeArg::Points => Mode::Points,
+            ModeArg::Mesh => Mode::Mesh,
+            ModeArg::PatchIds => Mode::PatchIds,
+            ModeArg::Curvature => Mode::Curvature,
+            ModeArg::Error => Mode::Error,
+        }
+    }
+}
+
+/// Arguments of `pss render`.
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// The points or mesh to draw (any format `pss info` reads).
+    pub input: PathBuf,
+    /// The image to write: a PNG; with --turntable, a .gif animation or numbered PNGs
+    /// (NAME_000.png, NAME_001.png, ...).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// What to draw.
+    #[arg(long, value_enum, default_value_t = ModeArg::Patches)]
+    pub mode: ModeArg,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// AZIMUTH,ELEVATION[,DISTANCE]: degrees about the y axis (0 looks from +z) and above
+    /// the x-z plane, and the distance as a multiple of the default, at which the bounding
+    /// sphere of the input's bounding box just fills the 30° field. Default: 0,15,1.
+    #[arg(long, value_parser = parse_camera, allow_hyphen_values = true)]
+    pub camera: Option<(f32, f32, f32)>,
+    /// Write N frames turning once about the y axis, starting at the camera's azimuth.
+    #[arg(long, value_name = "N")]
+    pub turntable: Option<u32>,
+    /// The MLS weight's h (default: from the data, as in `pss project`).
+    #[arg(long)]
+    pub h: Option<f64>,
+    /// The local polynomial's total degree, 0 to 4.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(0..=4))]
+    pub degree: u8,
+    /// For --mode error: the per-point scalar to colour by (a vertex property of the input).
+    #[arg(long, value_name = "NAME")]
+    pub scalar: Option<String>,
+    /// Reflect a procedural environment (thesis Figure 2.12) to show normal continuity.
+    #[arg(long)]
+    pub environment: bool,
+    /// A directional light from X,Y,Z (world coordinates) instead of the headlight.
+    #[arg(long, value_parser = parse_vector, allow_hyphen_values = true)]
+    pub light: Option<(f32, f32, f32)>,
+    /// Flat shading for --mode mesh.
+    #[arg(long)]
+    pub flat: bool,
+    /// Side of a point in --mode points, in pixels.
+    #[arg(long, default_value_t = 2.0)]
+    pub point_size: f32,
+    /// Worker threads (default: one per core). The image is the same at any count.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("size {s:?} is not WIDTHxHEIGHT"))?;
+    let side = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|n| (1..=16384).contains(n))
+            .ok_or_else(|| format!("size {s:?}: each side must be 1 to 16384 pixels"))
+    };
+    Ok((side(w)?, side(h)?))
+}
+
+fn numbers(s: &str, what: &str) -> Result<Vec<f32>, String> {
+    s.split(',')
+        .map(|v| {
+            v.trim()
+                .parse::<f32>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("{what} {s:?}: {v:?} is not a finite number"))
+        })
+        .collect()
+}
+
+fn parse_camera(s: &str) -> Result<(f32, f32, f32), String> {
+    match numbers(s, "camera")?[..] {
+        [a, e] => Ok((a, e, 1.0)),
+        [a, e, d] => Ok((a, e, d)),
+        _ => Err(format!("camera {s:?} is not AZIMUTH,ELEVATION[,DISTANCE]")),
+    }
+}
+
+fn parse_vector(s: &str) -> Result<(f32, f32, f32), String> {
+    match numbers(s, "light")?[..] {
+        [x, y, z] if x != 0.0 || y != 0.0 || z != 0.0 => Ok((x, y, z)),
+        _ => Err(format!("light {s:?} is not a non-zero X,Y,Z")),
+    }
+}
+
+/// What is drawn: the tree of the points, or the mesh.
+enum Drawable {
+    Tree(Box<SurfaceTree>),
+    Mesh(TriangleMesh),
+}
+
+/// The model's drawable for `mode`: the mesh of its faces, or the sphere tree of its points.
+fn drawable(
+    model: &Model<f64>,
+    mode: Mode,
+    args: &RenderArgs,
+    quiet: bool,
+) -> Result<Drawable, String> {
+    if mode == Mode::Mesh {
+        if model.faces.is_empty() {
+            return Err("--mode mesh needs faces, and the input has none".into());
+        }
+        return TriangleMesh::new(model.points.positions(), &model.faces)
+            .map(Drawable::Mesh)
+            .map_err(|e| e.to_string());
+    }
+    let scalar = match (mode, &args.scalar) {
+        (Mode::Error, None) => {
+            return Err(format!(
+                "--mode error needs --scalar NAME; the input has: {}",
+                scalar_names(&model.points)
+            ));
+        }
+        (_, Some(name)) => Some(
+            model
+                .points
+                .scalar(name)
+                .ok_or_else(|| {
+                    format!(
+                        "the input has no scalar {name:?}; it has: {}",
+                        scalar_names(&model.points)
+                    )
+                })?
+                .to_vec(),
+        ),
+        (_, None) => None,
+    };
+    let options = BuildOptions {
+        h: args.h,
+        degree: args.degree.into(),
+        scalar,
+        ..BuildOptions::default()
+    };
+    let start = Instant::now();
+    let tree = SurfaceTree::build(&model.points, &options).map_err(|e| e.to_string())?;
+    if !quiet {
+        eprintln!(
+            "built the sphere tree of {} patches in {:.2} s (h = {:.6}{}; {} projections failed)",
+            tree.leaves.len(),
+            start.elapsed().as_secs_f64(),
+            tree.h,
+            if args.h.is_none() {
+                ", the default from the data"
+            } else {
+                ""
+            },
+            tree.failed
+        );
+    }
+    Ok(Drawable::Tree(Box::new(tree)))
+}
+
+fn scalar_names(points: &PointCloud<f64>) -> String {
+    let names: Vec<&str> = points.scalars().iter().map(|s| s.name.as_str()).collect();
+    if names.is_empty() {
+        "no scalars".into()
+    } else {
+        names.join(", ")
+    }
+}
+
+/// Renders one frame of the drawable.
+fn frame(
+    drawable: &Drawable,
+    view: &View,
+    mode: Mode,
+    settings: &RenderSettings,
+) -> Result<RgbImage, String> {
+    let backend = &mut SoftwareRasteriser::default();
+    match drawable {
+        Drawable::Tree(tree) => render_tree(tree, view, mode, settings, backend).map(|(i, _)| i),
+        Drawable::Mesh(mesh) => render_mesh(mesh, view, settings, backend),
+    }
+    .map_err(|e| e.to_string())
+}
+
+/// The path of turntable frame `k` of `n` for `output`: NAME_007.png.
+fn frame_path(output: &Path, k: u32, n: u32) -> PathBuf {
+    let stem = output
+        .file_stem()
+        .map_or_else(|| "frame".into(), |s| s.to_string_lossy().into_owned());
+    let digits = (n.max(2) - 1).to_string().len().max(3);
+    output.with_file_name(format!("{stem}_{k:0digits$}.png"))
+}
+
+/// `pss render`.
+pub fn run(args: &RenderArgs, quiet: bool) -> Result<(), String> {
+    if !(args.point_size >= 1.0 && args.point_size <= 64.0) {
+        return Err(format!(
+            "--point-size must be 1 to 64 pixels, not {}",
+            args.point_size
+        ));
+    }
+    if args.turntable == Some(0) {
+        return Err("--turntable needs at least 1 frame".into());
+    }
+    if let Some(parent) = args.output.parent()
+        && !parent.as_os_str().is_empty()
+        && !parent.is_dir()
+    {
+        return Err(format!(
+            "{}: the folder {} does not exist",
+            args.output.display(),
+            parent.display()
+        ));
+    }
+    let loaded = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
+    let model = loaded.model;
+    let bounds = model
+        .points
+        .bounding_box()
+        .ok_or_else(|| format!("{}: no points to render", args.input.display()))?;
+    let f = |p: &pss_core::Point3<f64>| Vec3::new(p.x as f32, p.y as f32, p.z as f32);
+    let (min, max) = (f(&bounds.min), f(&bounds.max));
+    let mode = args.mode.mode();
+    let (azimuth, elevation, distance) = args.camera.unwrap_or((0.0, 15.0, 1.0));
+    let settings = RenderSettings {
+        lighting: Lighting {
+            light: args.light.map_or(Light::Headlight, |(x, y, z)| {
+                Light::Directional(Vec3::new(x, y, z))
+            }),
+            environment: args.environment,
+            ..Lighting::default()
+        },
+        point_size: args.point_size,
+        flat_mesh: args.flat,
+        ..RenderSettings::default()
+    };
+    let (width, height) = args.size;
+    let view_at = |azimuth: f32| -> Result<View, String> {
+        let camera = Camera::fit_box(min, max, azimuth, elevation, distance)
+            .map_err(|e| format!("--camera: {e}"))?;
+        View::new(camera, width, height).map_err(|e| e.to_string())
+    };
+    // A bad camera is said before the tree is built.
+    view_at(azimuth)?;
+    with_threads(args.threads, || {
+        let drawable = drawable(&model, mode, args, quiet)?;
+        let start = Instant::now();
+        let Some(n) = args.turntable else {
+            let image = frame(&drawable, &view_at(azimuth)?, mode, &settings)?;
+            write_png(&image, &args.output).map_err(|e| e.to_string())?;
+            if !quiet {
+                eprintln!(
+                    "rendered {} ({width}x{height}, {}) in {:.2} s; wrote {}",
+                    args.input.display(),
+                    mode.name(),
+                    start.elapsed().as_secs_f64(),
+                    args.output.display()
+                );
+            }
+            return Ok(());
+        };
+        let gif = args
+            .output
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("gif"));
+        let mut frames = Vec::new();
+        for k in 0..n {
+            let image = frame(
+                &drawable,
+                &view_at(azimuth + 360.0 * k as f32 / n as f32)?,
+                mode,
+                &settings,
+            )?;
+            if gif {
+                frames.push(image);
+            } else {
+                write_png(&image, &frame_path(&args.output, k, n)).map_err(|e| e.to_string())?;
+            }
+        }
+        if gif {
+            write_gif(&frames, &args.output, 80).map_err(|e| e.to_string())?;
+        }
+        if !quiet {
+            let what = if gif {
+                args.output.display().to_string()
+            } else {
+                format!(
+                    "{} to {}",
+                    frame_path(&args.output, 0, n).display(),
+                    frame_path(&args.output, n - 1, n).display()
+                )
+            };
+            eprintln!(
+                "rendered {n} turntable frames ({width}x{height}, {}) in {:.2} s; wrote {what}",
+                mode.name(),
+                start.elapsed().as_secs_f64()
+            );
+        }
+        Ok(())
+    })
+}
+
+/// Renders `input` in `mode` (a `--mode` name: patches, splats, points, mesh, patch-ids,
+/// curvature) at 512 × 512 from the default camera into `output` (a PNG), for the demo's
+/// pages; returns what it drew: the mode, the size, the seconds taken and the output path.
+#[allow(
+    dead_code,
+    reason = "the entry point of the demo's rendering stage (issue 16), which calls it once it lands"
+)]
+pub fn render_to_png(input: &Path, output: &Path, mode: &str) -> Result<serde_json::Value, String> {
+    let mode_arg = <ModeArg as clap::ValueEnum>::from_str(mode, false)
+        .map_err(|_| format!("unknown render mode {mode:?}"))?;
+    let args = RenderArgs {
+        input: input.to_path_buf(),
+        output: output.to_path_buf(),
+        mode: mode_arg,
+        size: (512, 512),
+        camera: None,
+        turntable: None,
+        h: None,
+        degree: 2,
+        scalar: None,
+        environment: false,
+        light: None,
+        flat: false,
+        point_size: 2.0,
+        threads: None,
+    };
+    let start = Instant::now();
+    run(&args, true)?;
+    Ok(serde_json::json!({
+        "input": input.display().to_string(),
+        "output": output.display().to_string(),
+        "mode": mode_arg.mode().name(),
+        "size": [512, 512],
+        "seconds": start.elapsed().as_secs_f64(),
+    }))
+}
