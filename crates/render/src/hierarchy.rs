@@ -71,6 +71,14 @@ pub struct Leaf {
     pub curvature: f32,
     /// The per-point scalar of [`BuildOptions::scalar`], 0 without one.
     pub scalar: f32,
+    /// Whether the leaf sits on a feature thinner than h, such as the bunny's ear in a
+    /// sparse sampling: the input points within the extent's ball lie on both sides of the
+    /// patch by more than h/20 (the MLS surface has merged the feature's two sides
+    /// into one sheet, which is then seen from both sides), or one of their normals is
+    /// opposite to this one's (more than 107° away: orientation by propagation was
+    /// ambiguous there). Such a leaf is never back-face culled, so that it cannot leave a
+    /// hole.
+    pub two_sided: bool,
     /// The cached grids of the patch.
     pub pyramid: Pyramid,
 }
@@ -155,6 +163,31 @@ pub struct SurfaceTree {
     pub bounds: (Vec3, Vec3),
 }
 
+/// Neighbours whose normals' cosine with a leaf's is below this (107°) make the leaf
+/// [`Leaf::two_sided`].
+const THIN_FEATURE_COSINE: f32 = -0.3;
+
+/// Input points this far (in units of h) on both sides of a patch make its leaf
+/// [`Leaf::two_sided`].
+const THIN_FEATURE_HEIGHT: f64 = 0.05;
+
+/// Whether the points `found` lie farther than `height` on both sides of the patch of `p`.
+fn straddles(
+    p: &Projection<f64>,
+    points: &[Point3<f64>],
+    found: &[pss_core::Neighbour<f64>],
+    height: f64,
+) -> bool {
+    let (mut above, mut below) = (false, false);
+    for n in found {
+        let l = p.frame.to_local(&points[n.index]);
+        let offset = l.z - p.polynomial.value(l.x, l.y);
+        above |= offset > height;
+        below |= offset < -height;
+    }
+    above && below
+}
+
 /// Converts an `f64` point to `f32`.
 fn v3(p: &Vector3<f64>) -> Vec3 {
     Vec3::new(p.x as f32, p.y as f32, p.z as f32)
@@ -218,23 +251,33 @@ impl SurfaceTree {
         let failed = projections.iter().filter(|p| p.is_err()).count();
         let extent_radius = h * options.extent_factor;
         let colors = cloud.colors();
+        let normals_of: Vec<Option<Vec3>> = projections
+            .iter()
+            .map(|p| p.as_ref().ok().map(|p| v3(&p.normal)))
+            .collect();
         let leaves: Vec<Leaf> = projections
             .par_iter()
             .enumerate()
             .filter_map(|(i, p)| p.as_ref().ok().map(|p| (i, p)))
             .map_init(Vec::new, |found, (i, p)| {
                 let patch = patch_of(p, points, &index, extent_radius, found);
+                let normal = v3(&p.normal);
+                let two_sided = straddles(p, points, found, THIN_FEATURE_HEIGHT * h)
+                    || found.iter().any(|n| {
+                        normals_of[n.index].is_some_and(|m| m.dot(normal) < THIN_FEATURE_COSINE)
+                    });
                 let color = colors.map_or([0.0; 3], |c| {
                     c[i].map(|x| srgb_to_linear(f32::from(x) / 255.0))
                 });
                 Leaf {
                     source: i as u32,
                     point: v3(&p.point.coords),
-                    normal: v3(&p.normal),
+                    normal,
                     patch,
                     color,
                     curvature: p.curvature.mean as f32,
                     scalar: options.scalar.as_ref().map_or(0.0, |s| s[i] as f32),
+                    two_sided,
                     pyramid: Pyramid::default(),
                 }
             })
@@ -398,11 +441,16 @@ fn leaf_bound(leaf: &Leaf) -> LeafBound {
             cos_min = cos_min.min(n.dot(leaf.normal));
         }
     }
+    let angle = if leaf.two_sided {
+        std::f32::consts::PI
+    } else {
+        cos_min.clamp(-1.0, 1.0).acos() + 2f32.to_radians()
+    };
     LeafBound {
         center: leaf.point,
         radius: radius * 1.05,
         axis: leaf.normal,
-        angle: cos_min.clamp(-1.0, 1.0).acos() + 2f32.to_radians(),
+        angle,
     }
 }
 
@@ -548,6 +596,7 @@ mod tests {
             // Mean curvature of the unit sphere with outward normals: 1.
             assert!((leaf.curvature - 1.0).abs() < 0.05, "{}", leaf.curvature);
             assert!(leaf.patch.extent > 0.0);
+            assert!(!leaf.two_sided);
         }
         // Every node's sphere holds its children's.
         for node in &tree.nodes {
@@ -560,6 +609,34 @@ mod tests {
         }
         // The root's cone holds every direction: no back-face culling of the whole sphere.
         assert!(!tree.nodes[0].faces_away(Vec3::new(0.0, 0.0, 5.0)));
+    }
+
+    #[test]
+    fn leaves_of_a_sheet_thinner_than_h_are_two_sided() {
+        // Two parallel planes 0.02 apart with spacing 0.05 (h about 0.07): each point's
+        // ball holds points of the other sheet, whose normals point the other way.
+        let mut points = Vec::new();
+        for i in 0..30 {
+            for j in 0..30 {
+                let (x, y) = (i as f64 * 0.05, j as f64 * 0.05);
+                points.push(Point3::new(x, y, 0.0));
+                points.push(Point3::new(x + 0.025, y + 0.025, 0.02));
+            }
+        }
+        let mut normals = Vec::new();
+        for _ in 0..900 {
+            normals.push(Vector3::new(0.0, 0.0, -1.0));
+            normals.push(Vector3::new(0.0, 0.0, 1.0));
+        }
+        let mut cloud = PointCloud::new(points).unwrap();
+        cloud.set_normals(Some(normals)).unwrap();
+        let tree = SurfaceTree::build(&cloud, &BuildOptions::default()).unwrap();
+        let two_sided = tree.leaves.iter().filter(|l| l.two_sided).count();
+        assert!(
+            two_sided > tree.leaves.len() / 2,
+            "{two_sided} of {}",
+            tree.leaves.len()
+        );
     }
 
     #[test]
