@@ -18,6 +18,19 @@ use pss_render::{
     BuildOptions, Camera, Mode, RenderSettings, SoftwareRasteriser, SurfaceTree, View, render_tree,
 };
 
+/// The CPU time this process has used, user and system, in seconds, from Linux's
+/// `/proc/self/stat` (at 100 ticks a second); `None` elsewhere. The machine is shared, so
+/// the CPU time a frame takes is the steadier figure, and wall time the one a user sees.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name, which is in parentheses: utime and stime are the 12th
+    // and 13th of them.
+    let rest = stat.rsplit_once(')')?.1;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let mut args = std::env::args().skip(1);
@@ -60,6 +73,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for k in 0..frames {
         render_tree(&tree, &view(k)?, mode, &settings, &mut backend)?;
     }
+    let cpu = cpu_seconds();
     let t = Instant::now();
     let mut triangles = 0;
     let mut leaves = 0;
@@ -69,8 +83,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         leaves += stats.leaves_drawn;
     }
     let seconds = t.elapsed().as_secs_f64();
+    let cpu_ms = cpu.zip(cpu_seconds()).map_or("n/a".to_string(), |(a, b)| {
+        format!("{:.0}", 1e3 * (b - a) / frames as f64)
+    });
     println!(
-        "{mode_name} at {size}x{size}, {} threads: first frame {:.3} s ({} leaves drawn, {} culled back-facing); {frames} frames {:.3} s = {:.2} fps, {:.0} ms/frame, {} leaves and {} patch triangles a frame; tree with pyramids {:.1} MB",
+        "{mode_name} at {size}x{size}, {} threads: first frame {:.3} s ({} leaves drawn, {} culled back-facing); {frames} frames {:.3} s = {:.2} fps, {:.0} ms/frame ({cpu_ms} CPU ms/frame), {} leaves and {} patch triangles a frame; tree with pyramids {:.1} MB",
         rayon::current_num_threads(),
         first_s,
         first.leaves_drawn,

@@ -312,6 +312,19 @@ fn draw_primitive(
                 if x_lo == x_hi || y_lo == y_hi || y_hi < rows.0 as f32 || y_lo >= rows.1 as f32 {
                     continue;
                 }
+                if x_hi - x_lo == 1.0 && y_hi - y_lo == 1.0 {
+                    // The usual case: one candidate pixel centre, tested directly.
+                    let (x, y) = (x_hi as i32, y_hi as i32);
+                    if x >= columns.0 && x <= columns.1 && y >= rows.0 && y <= rows.1 {
+                        let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
+                        for (p, q, r) in [(a, b, e), (a, e, d)] {
+                            if let Some((iw, value)) = sample(p, q, r, px, py) {
+                                band.write(x, y, iw, value, *color, Kind::Deferred);
+                            }
+                        }
+                    }
+                    continue;
+                }
                 triangle(a, b, e, rows, columns, band, *color, Kind::Deferred);
                 triangle(a, e, d, rows, columns, band, *color, Kind::Deferred);
             }
@@ -412,6 +425,41 @@ fn first_centre(t: f32) -> i32 {
 #[inline(always)]
 fn last_centre(t: f32) -> i32 {
     floor_fast(t - 0.5) as i32
+}
+
+/// The depth (1/w) and attribute of triangle (a, b, c) at the point (px, py) where it
+/// covers it (edges included), from either side: [`triangle`]'s test for one pixel.
+#[inline(always)]
+fn sample(
+    a: ScreenVertex,
+    b: ScreenVertex,
+    c: ScreenVertex,
+    px: f32,
+    py: f32,
+) -> Option<(f32, Vec3)> {
+    if a.iw <= 0.0 || b.iw <= 0.0 || c.iw <= 0.0 {
+        return None;
+    }
+    let area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
+    let (b, c, area) = if area < 0.0 {
+        (c, b, -area)
+    } else {
+        (b, c, area)
+    };
+    if area.is_nan() || area <= 1e-12 {
+        return None;
+    }
+    let tolerance = -1e-5 * area;
+    let w0 = (c.x - b.x) * (py - b.y) - (c.y - b.y) * (px - b.x);
+    let w1 = (a.x - c.x) * (py - c.y) - (a.y - c.y) * (px - c.x);
+    let w2 = (b.x - a.x) * (py - a.y) - (b.y - a.y) * (px - a.x);
+    if w0 < tolerance || w1 < tolerance || w2 < tolerance {
+        return None;
+    }
+    let inv = 1.0 / area;
+    let (l0, l1, l2) = (w0 * inv, w1 * inv, w2 * inv);
+    let iw = l0 * a.iw + l1 * b.iw + l2 * c.iw;
+    (iw > 0.0).then(|| (iw, a.a * l0 + b.a * l1 + c.a * l2))
 }
 
 /// Draws a triangle clipped to `rows` × `columns`: pixels whose centres lie inside it (or
