@@ -2,11 +2,11 @@
 //! patches side by side, and its patches colour-coded, from the default camera.
 //!
 //! ```text
-//! cargo run --release -p pss-render --example pictures -- [INPUT] [OUT_DIR] [SIZE]
+//! cargo run --release -p pss-render --example pictures -- [INPUT] [OUT_DIR] [SIZE] [NAME]
 //! ```
 //!
 //! INPUT defaults to the workspace's `data/bunny.ply`, OUT_DIR to `docs/images`, SIZE to
-//! 384 pixels a side per picture.
+//! 384 pixels a side per picture, NAME (the files' prefix) to `bunny`.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -27,6 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .next()
         .map_or_else(|| root.join("docs/images"), PathBuf::from);
     let size: u32 = args.next().map_or(Ok(384), |s| s.parse())?;
+    let name = args.next().unwrap_or_else(|| "bunny".into());
     std::fs::create_dir_all(&out)?;
     let cloud = pss_io::read::<f64>(&input)?.model.points;
     let start = Instant::now();
@@ -51,7 +52,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         eprintln!("{}: {stats:?}", mode.name());
         strip.copy_from(&image, k as u32 * size, 0)?;
     }
-    write_png(&strip, &out.join("bunny_points_splats_patches.png"))?;
+    write_png(&strip, &out.join(format!("{name}_points_splats_patches.png")))?;
     let mut strip = RgbImage::new(2 * size, size);
     let (ids, _) = render_tree(&tree, &view, Mode::PatchIds, &settings, &mut backend)?;
     strip.copy_from(&ids, 0, 0)?;
@@ -64,9 +65,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let (env, _) = render_tree(&tree, &view, Mode::Patches, &environment, &mut backend)?;
     strip.copy_from(&env, size, 0)?;
-    write_png(&strip, &out.join("bunny_patch_ids_environment.png"))?;
+    write_png(&strip, &out.join(format!("{name}_patch_ids_environment.png")))?;
     let (curv, _) = render_tree(&tree, &view, Mode::Curvature, &settings, &mut backend)?;
-    write_png(&curv, &out.join("bunny_curvature.png"))?;
+    write_png(&curv, &out.join(format!("{name}_curvature.png")))?;
     eprintln!("wrote {}", out.display());
     Ok(())
 }
