@@ -52,7 +52,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         eprintln!("{}: {stats:?}", mode.name());
         strip.copy_from(&image, k as u32 * size, 0)?;
     }
-    write_png(&strip, &out.join(format!("{name}_points_splats_patches.png")))?;
+    write_png(
+        &strip,
+        &out.join(format!("{name}_points_splats_patches.png")),
+    )?;
     let mut strip = RgbImage::new(2 * size, size);
     let (ids, _) = render_tree(&tree, &view, Mode::PatchIds, &settings, &mut backend)?;
     strip.copy_from(&ids, 0, 0)?;
@@ -65,7 +68,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let (env, _) = render_tree(&tree, &view, Mode::Patches, &environment, &mut backend)?;
     strip.copy_from(&env, size, 0)?;
-    write_png(&strip, &out.join(format!("{name}_patch_ids_environment.png")))?;
+    write_png(
+        &strip,
+        &out.join(format!("{name}_patch_ids_environment.png")),
+    )?;
     let (curv, _) = render_tree(&tree, &view, Mode::Curvature, &settings, &mut backend)?;
     write_png(&curv, &out.join(format!("{name}_curvature.png")))?;
     eprintln!("wrote {}", out.display());

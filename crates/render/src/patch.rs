@@ -68,6 +68,10 @@ pub struct GridLevel {
     pub normals: Vec<Vec3>,
     /// The lower-left vertex of each drawn cell.
     pub cells: Vec<u32>,
+    /// For each row of vertices, the first and last column that a drawn cell uses (first >
+    /// last where none does): the vertices a renderer needs to project, a fifth fewer than
+    /// the whole grid's, since the corners outside the extent's circle are left out.
+    pub spans: Vec<(u32, u32)>,
     /// The centre of a sphere holding every vertex: the middle vertex.
     pub center: Vec3,
     /// That sphere's radius.
@@ -103,6 +107,14 @@ impl GridLevel {
                 }
             }
         }
+        let mut spans = vec![(u32::MAX, 0); side];
+        for &c in &cells {
+            let (i, j) = (c % (n + 1), c / (n + 1));
+            for row in [j, j + 1] {
+                let span = &mut spans[row as usize];
+                *span = (span.0.min(i), span.1.max(i + 1));
+            }
+        }
         let center = positions[side * side / 2];
         let radius = positions
             .iter()
@@ -113,6 +125,7 @@ impl GridLevel {
             positions,
             normals,
             cells,
+            spans,
             center,
             radius,
         }
@@ -122,6 +135,7 @@ impl GridLevel {
     pub fn heap_bytes(&self) -> usize {
         (self.positions.capacity() + self.normals.capacity()) * std::mem::size_of::<Vec3>()
             + self.cells.capacity() * 4
+            + self.spans.capacity() * 8
     }
 }
 
@@ -205,8 +219,23 @@ mod tests {
         // All 16 cells of a 4 × 4 grid meet the inscribed circle except none: each cell's
         // nearest point to the centre is within e. At 16 × 16 the corners drop out.
         assert_eq!(level.cells.len(), 16);
+        assert!(level.spans.iter().all(|&s| s == (0, 4)));
         let fine = GridLevel::evaluate(&patch, 4);
         assert!(fine.cells.len() < 256 && fine.cells.len() as f32 > 256.0 * 0.78);
+        // Every vertex of a drawn cell lies in its row's span.
+        for &c in &fine.cells {
+            let (i, j) = (c % 17, c / 17);
+            for (row, col) in [(j, i), (j, i + 1), (j + 1, i), (j + 1, i + 1)] {
+                let (a, b) = fine.spans[row as usize];
+                assert!(a <= col && col <= b);
+            }
+        }
+        let used: u32 = fine
+            .spans
+            .iter()
+            .map(|&(a, b)| if a <= b { b - a + 1 } else { 0 })
+            .sum();
+        assert!(used < 289);
     }
 
     #[test]

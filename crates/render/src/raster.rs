@@ -285,10 +285,21 @@ fn draw_primitive(
     match p {
         Primitive::Grid { grid, color } => {
             scratch.resize(grid.positions.len(), ScreenVertex::default());
-            for ((s, &p), &n) in scratch.iter_mut().zip(&grid.positions).zip(&grid.normals) {
-                *s = vertex(view, p, n);
-            }
             let stride = grid.cells_per_side as usize + 1;
+            // Only the vertices that drawn cells use; the others are never read.
+            for (row, &(first, last)) in grid.spans.iter().enumerate() {
+                if first > last {
+                    continue;
+                }
+                let range = row * stride + first as usize..=row * stride + last as usize;
+                for ((s, &p), &n) in scratch[range.clone()]
+                    .iter_mut()
+                    .zip(&grid.positions[range.clone()])
+                    .zip(&grid.normals[range])
+                {
+                    *s = vertex(view, p, n);
+                }
+            }
             for &c in &grid.cells {
                 let c = c as usize;
                 let (a, b, d, e) = (
