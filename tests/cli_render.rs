@@ -71,6 +71,48 @@ fn every_mode_draws_the_bunny() {
 }
 
 #[test]
+fn error_mode_colours_by_a_named_scalar() {
+    let dir = tempfile::tempdir().unwrap();
+    let mesh = bundled("bunny.ply");
+    let out = dir.path().join("error.png");
+    succeed(&[
+        "render",
+        s(&mesh),
+        "-o",
+        s(&out),
+        "--mode",
+        "error",
+        "--scalar",
+        "intensity",
+        "--size",
+        "96x96",
+        "-q",
+    ]);
+    let image = image::open(&out).unwrap().into_rgb8();
+    // The sequential map's colours are far from grey: some pixels are clearly coloured.
+    let coloured = image
+        .pixels()
+        .filter(|p| {
+            let [r, g, b] = p.0.map(i32::from);
+            (r - g).abs().max((g - b).abs()).max((r - b).abs()) > 40
+        })
+        .count();
+    assert!(coloured > 500, "{coloured} coloured pixels");
+    let e = fails_with_one_line(&[
+        "render",
+        s(&mesh),
+        "-o",
+        s(&out),
+        "--mode",
+        "error",
+        "--scalar",
+        "nope",
+        "-q",
+    ]);
+    assert!(e.contains("intensity"), "{e}");
+}
+
+#[test]
 fn the_image_is_the_same_at_one_and_two_threads_and_views_differ() {
     let dir = tempfile::tempdir().unwrap();
     let points = sparse_bunny(dir.path());
