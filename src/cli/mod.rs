@@ -15,6 +15,7 @@ mod output;
 mod ppss;
 mod progress;
 mod project;
+mod render;
 mod upsample;
 
 use std::path::PathBuf;
@@ -76,6 +77,8 @@ pub enum Command {
     /// Progressive point set surfaces (thesis chapter 3): encode to and decode from .ppss.
     #[command(subcommand)]
     Ppss(ppss::PpssCommand),
+    /// Draw points or a mesh with the thesis's renderer (2.5): patches, splats, points, mesh.
+    Render(render::RenderArgs),
     /// Run the project's main job on the bundled data and report on each stage.
     Demo {
         /// Where to write the demo's outputs.
@@ -120,6 +123,7 @@ pub fn run(args: Args) -> Result<(), String> {
         Command::Upsample(a) => upsample::run(&a, quiet),
         Command::Distance(a) => distance::run(&a, quiet),
         Command::Ppss(c) => ppss::run(&c, quiet),
+        Command::Render(a) => render::run(&a, quiet),
         Command::Demo { output, data } => demo::run(&output, data.as_deref(), quiet),
     }
 }
