@@ -329,7 +329,7 @@ pub fn encode(
     let bbox = BoundingBox::of_points(points.iter())
         .ok_or_else(|| PpssError::Input("no points".into()))?;
     let diagonal = bbox.diagonal();
-    if !(diagonal > 0.0) {
+    if diagonal.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(PpssError::Input("every point is the same".into()));
     }
     let degree = Degree::new(options.degree).map_err(|_| PpssError::InvalidParameter {
@@ -983,7 +983,7 @@ fn read_step(
     models: &mut IntegerModels,
     level: usize,
 ) -> Result<i32, PpssError> {
-    reader.integer(models).map_err(|()| PpssError::Corrupt {
+    reader.integer(models).map_err(|_| PpssError::Corrupt {
         what: "displacements",
         reason: format!("level {level} codes a displacement beyond 2^31 steps"),
     })

@@ -185,6 +185,10 @@ impl BitWriter {
     }
 }
 
+/// A decoded integer does not fit an `i32`: the stream is not one the encoder wrote.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Overflow;
+
 /// Reads adaptive binary decisions from a range-coded stream; the mirror of [`BitWriter`].
 pub struct BitReader {
     coder: DefaultRangeDecoder,
@@ -220,9 +224,9 @@ impl BitReader {
         bit
     }
 
-    /// Decodes a signed integer with the models of its context; `Err` where the stream
-    /// spells a magnitude beyond 2³¹.
-    pub fn integer(&mut self, models: &mut IntegerModels) -> Result<i32, ()> {
+    /// Decodes a signed integer with the models of its context; [`Overflow`] where the
+    /// stream spells a magnitude beyond 2³¹.
+    pub fn integer(&mut self, models: &mut IntegerModels) -> Result<i32, Overflow> {
         if self.bit(&mut models.zero) {
             return Ok(0);
         }
@@ -236,7 +240,7 @@ impl BitReader {
             let slot = e * EXPONENT_CLASSES + b;
             m = (m << 1) | u32::from(self.bit(&mut models.mantissa[slot]));
         }
-        let m = i32::try_from(m).map_err(|_| ())?;
+        let m = i32::try_from(m).map_err(|_| Overflow)?;
         Ok(if negative { -m } else { m })
     }
 }

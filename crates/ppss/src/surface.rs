@@ -138,6 +138,9 @@ fn models_with<D: pss_mls::ReferenceDomain<f64>>(
     Ok(out)
 }
 
+/// A projected point and the surface normal there.
+pub type OnSurface = (Point3<f64>, Vector3<f64>);
+
 /// The MLS projection of each of `queries` onto the surface of `points` (the reference
 /// S_R, in the encoder) and the surface normal there, or `None` where it does not
 /// project. In parallel, through the lean batch projection.
@@ -147,7 +150,7 @@ pub fn project_onto(
     radius: f64,
     recipe: Recipe,
     queries: &[Point3<f64>],
-) -> Result<Vec<Option<(Point3<f64>, Vector3<f64>)>>, PpssError> {
+) -> Result<Vec<Option<OnSurface>>, PpssError> {
     let weight = Gaussian::from_radius(radius)?;
     macro_rules! with {
         ($domain:expr) => {{

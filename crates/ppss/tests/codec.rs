@@ -216,7 +216,8 @@ fn hostile_headers_are_refused_before_any_allocation() {
     let (_, encoded) = encoded_sphere();
     // Offsets in the HEAD payload: domain 0, degree 1, levels 2, input count 3..11, error
     // 11, diagonal 19, step 27, grid corner 35..59, cell 59, depth 67, base count 68..72.
-    let cases: Vec<(&str, Box<dyn Fn(&mut Vec<u8>)>)> = vec![
+    type Edit = Box<dyn Fn(&mut Vec<u8>)>;
+    let cases: Vec<(&str, Edit)> = vec![
         ("levels 255", Box::new(|h| h[2] = 255)),
         ("domain 9", Box::new(|h| h[0] = 9)),
         ("degree 7", Box::new(|h| h[1] = 7)),
