@@ -683,9 +683,9 @@ impl Planned {
 /// ever): the points of the last level are moved along their normals so that the MLS
 /// surface of the whole decoded set, at pss's default radius for it (3.6 mean spacings,
 /// what `pss distance` and every command take), passes through S_R at them. Points on S_R
-/// alone do not give S_R back: their surface is S_R smoothed once more. Each of
-/// [`COMPENSATION_STEPS`] fixed-point steps adds ⟨n, P_R(x) − P_F(x)⟩ to Δ, where F is the
-/// decoded set with the current landings x.
+/// alone do not give S_R back: their surface is S_R smoothed once more. With t = P_R(x₀)
+/// at the first landings x₀, each of [`COMPENSATION_STEPS`] fixed-point steps adds
+/// ⟨n, t − P_F(x)⟩ to Δ, where F is the decoded set with the current landings x.
 fn compensate_last_level(
     reference: &[Point3<f64>],
     r_index: &KdTreeIndex<f64>,
@@ -694,27 +694,51 @@ fn compensate_last_level(
     level_points: &[Point3<f64>],
     planned: &mut [Planned],
 ) -> Result<(), PpssError> {
-    for _ in 0..COMPENSATION_STEPS {
-        let live: Vec<usize> = (0..planned.len())
-            .filter(|&j| planned[j].delta.is_some())
-            .collect();
-        let landing: Vec<Point3<f64>> = live
-            .iter()
+    let live: Vec<usize> = (0..planned.len())
+        .filter(|&j| planned[j].delta.is_some())
+        .collect();
+    let landings = |planned: &[Planned]| -> Vec<Point3<f64>> {
+        live.iter()
             .map(|&j| planned[j].landing(planned[j].delta.unwrap_or(0.0)))
-            .collect();
+            .collect()
+    };
+    // The targets on S_R, once: the landings move by a few steps of the bound only.
+    let targets = project_in_blocks(reference, r_index, r_radius, recipe, &landings(planned))?;
+    // The decoded set's radius, once: its mean spacing moves by as little.
+    let mut radius = None;
+    for _ in 0..COMPENSATION_STEPS {
+        let landing = landings(planned);
         let mut decoded = level_points.to_vec();
         decoded.extend_from_slice(&landing);
         let d_index = KdTreeIndex::new(&decoded);
-        let d_radius = DEFAULT_RADIUS_FACTOR * mean_spacing(&decoded, &d_index)?;
-        let on_decoded = project_onto(&decoded, &d_index, d_radius, recipe, &landing)?;
-        let on_reference = project_onto(reference, r_index, r_radius, recipe, &landing)?;
-        for ((&j, f), r) in live.iter().zip(on_decoded).zip(on_reference) {
-            if let (Some((pf, _)), Some((pr, _)), Some(d)) = (f, r, planned[j].delta.as_mut()) {
-                *d += planned[j].normal.dot(&(pr - pf));
+        let d_radius = match radius {
+            Some(r) => r,
+            None => *radius.insert(DEFAULT_RADIUS_FACTOR * mean_spacing(&decoded, &d_index)?),
+        };
+        let on_decoded = project_in_blocks(&decoded, &d_index, d_radius, recipe, &landing)?;
+        for ((&j, f), t) in live.iter().zip(on_decoded).zip(&targets) {
+            if let (Some(pf), Some(t), Some(d)) = (f, t, planned[j].delta.as_mut()) {
+                *d += planned[j].normal.dot(&(t - pf));
             }
         }
     }
     Ok(())
+}
+
+/// [`project_onto`]'s points, [`BATCH`] queries at a time (to bound the batch's buffers).
+fn project_in_blocks(
+    points: &[Point3<f64>],
+    index: &KdTreeIndex<f64>,
+    radius: f64,
+    recipe: Recipe,
+    queries: &[Point3<f64>],
+) -> Result<Vec<Option<Point3<f64>>>, PpssError> {
+    let mut out = Vec::with_capacity(queries.len());
+    for chunk in queries.chunks(BATCH) {
+        let projected = project_onto(points, index, radius, recipe, chunk)?;
+        out.extend(projected.into_iter().map(|p| p.map(|(p, _)| p)));
+    }
+    Ok(out)
 }
 
 /// One level of a file as [`read_info`] sees it, without decoding.
