@@ -16,7 +16,7 @@ for ax, name in zip(axes[0], sets):
         pts = sorted(
             (float(r["bits_per_input_point"]), float(r["mean"]))
             for r in rows
-            if r["coder"] == coder
+            if r["coder"] == coder and r["mean"]
         )
         if pts:
             ax.plot(*zip(*pts), style, label=coder.upper() if coder == "ppss" else "Draco")

@@ -55,8 +55,9 @@ with open(sys.argv[2], "wb") as f:
 PY
 }
 
-# "mean max failed" of `pss distance A B`.
-dist() { "$pss" -q distance "$1" "$2" --json | python3 -c 'import json,sys; d=json.load(sys.stdin); print(d["mean_relative"], d["max_relative"], d["failed"])'; }
+# "mean max failed" of `pss distance A B`; empty where A has no MLS surface (Draco's
+# coarsest settings collapse points onto few cells).
+dist() { "$pss" -q distance "$1" "$2" --json 2>/dev/null | python3 -c 'import json,sys; d=json.load(sys.stdin); print(d["mean_relative"], d["max_relative"], d["failed"])' 2>/dev/null || echo "  "; }
 
 for name in "${sets[@]}"; do
   prepare "$name"

@@ -12,7 +12,7 @@ out, sets = sys.argv[1], sys.argv[2:]
 
 def draco_bits_at(rows, error):
     """Draco's bits per input point at mean error `error`, or None outside its range."""
-    pts = sorted((float(r["mean"]), float(r["bits_per_input_point"])) for r in rows)
+    pts = sorted((float(r["mean"]), float(r["bits_per_input_point"])) for r in rows if r["mean"])
     for (e0, b0), (e1, b1) in zip(pts, pts[1:]):
         if e0 <= error <= e1:
             t = (math.log(error) - math.log(e0)) / (math.log(e1) - math.log(e0))
@@ -42,4 +42,7 @@ for name in sets:
         )
     print("\n| Draco | b/p | mean error | max error |\n|---|---|---|---|")
     for r in draco:
+        if not r["mean"]:
+            print(f"| {r['setting']} | {float(r['bits_per_input_point']):.2f} | no MLS surface (quantised points collapse) | |")
+            continue
         print(f"| {r['setting']} | {float(r['bits_per_input_point']):.2f} | {float(r['mean']):.2e} | {float(r['max']):.2e} |")

@@ -50,10 +50,13 @@ const MAX_STEPS: i64 = 1 << 30;
 /// two sides. Chosen on the tuning set (kitten: mean error 5.4e-5 against 7.8e-5 at 3.6, at
 /// fewer bits), see BENCHMARKS.md.
 pub const LEVEL_RADIUS_FACTOR: f64 = 2.5;
-/// Fixed-point steps of the last level's compensation ([`compensate_last_level`]).
-const COMPENSATION_STEPS: usize = 4;
-/// Newton steps of the encoder's displacement toward S_R (see [`displacements`]).
-const SNAP_STEPS: usize = 2;
+/// Fixed-point steps of the last level's compensation ([`compensate_last_level`]); see
+/// [`SNAP_STEPS`].
+const COMPENSATION_STEPS: usize = 3;
+/// Newton steps of the encoder's displacement toward S_R (see [`displacements`]): one, and
+/// three steps of the compensation, chosen on the tuning set (kitten at 1e-6: mean error
+/// 1.41e-5, as with two and four; 1.65e-5 with two and two).
+const SNAP_STEPS: usize = 1;
 /// The encoder vetoes a sample whose displacement exceeds this many ρ of its level: S_P is
 /// wrong there (two sheets blended, a thin part), and a point so far from its sample would
 /// carry the error into every finer level.
@@ -478,6 +481,9 @@ pub fn encode(
             }
         }
         let found = planned.len();
+        // The samples and P's tree are done with: the compensation's buffers take their room.
+        drop(samples);
+        drop(p_index);
         if level == last_level {
             compensate_last_level(
                 points,
