@@ -10,14 +10,16 @@
 //!    it, and measure the decoded surface (chapter 3).
 //!
 //! Every stage prints what it did and adds its figures to `report.json` in the output
-//! folder, beside the files it writes.
+//! folder, beside the files it writes. Then each stage's result is drawn to a PNG there
+//! (section 2.5, [`demo_pictures`]), and `index.html` shows the figures and the pictures
+//! ([`demo_page`]).
 
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
 use super::info::{self, Summary};
-use super::{denoise, downsample, ppss, project};
+use super::{demo_page, demo_pictures, denoise, downsample, ppss, project};
 
 /// The bundled point model, in `data/`.
 const BUNNY: &str = "bunny.ply";
@@ -32,6 +34,7 @@ struct Report {
     resampling: serde_json::Value,
     denoising: denoise::DemoStage,
     progressive: serde_json::Value,
+    pictures: demo_pictures::Pictures,
 }
 
 /// Finds the bundled data: `--data`, else `./data`, else the source tree's `data/`.
@@ -105,18 +108,24 @@ pub fn run(output: &Path, data: Option<&Path>, quiet: bool) -> Result<(), String
     );
     let progressive = ppss::demo_stage(&bunny, output, quiet)?;
 
+    stage(quiet, "pictures of each stage's result (thesis 2.5)");
+    let pictures = demo_pictures::render(output, quiet)?;
+
     let report = Report {
         models,
         mls_projection,
         resampling,
         denoising,
         progressive,
+        pictures,
     };
     let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    let json = serde_json::to_value(&report).map_err(|e| e.to_string())?;
     let path = output.join("report.json");
     pss_io::write_file_atomically(&path, text.as_bytes()).map_err(|e| e.to_string())?;
+    let page = demo_page::write(output, &json)?;
     if !quiet {
-        eprintln!("wrote {}", path.display());
+        eprintln!("wrote {} and {}", path.display(), page.display());
     }
     Ok(())
 }

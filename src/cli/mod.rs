@@ -4,6 +4,8 @@ mod compare;
 mod convert;
 mod curvature;
 mod demo;
+mod demo_page;
+mod demo_pictures;
 mod denoise;
 mod distance;
 mod downsample;

@@ -1,7 +1,7 @@
 //! `pss render IN -o OUT.png`: draws a point set (or a mesh) with the thesis's renderer
 //! (section 2.5, crate pss-render) on the software back-end, from the default camera of
 //! the input's bounding box or from `--camera`, optionally as a turntable. Also
-//! [`render_to_png`], for the demo.
+//! [`picture`], for the demo's pictures.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -263,12 +263,8 @@ pub fn run(args: &RenderArgs, quiet: bool) -> Result<(), String> {
     }
     let loaded = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
     let model = loaded.model;
-    let bounds = model
-        .points
-        .bounding_box()
+    let (min, max) = frame_of(&model.points)
         .ok_or_else(|| format!("{}: no points to render", args.input.display()))?;
-    let f = |p: &pss_core::Point3<f64>| Vec3::new(p.x as f32, p.y as f32, p.z as f32);
-    let (min, max) = (f(&bounds.min), f(&bounds.max));
     let mode = args.mode.mode();
     let (azimuth, elevation, distance) = args.camera.unwrap_or((0.0, 15.0, 1.0));
     let settings = RenderSettings {
@@ -349,21 +345,30 @@ pub fn run(args: &RenderArgs, quiet: bool) -> Result<(), String> {
     })
 }
 
-/// Renders `input` in `mode` (a `--mode` name: patches, splats, points, mesh, patch-ids,
-/// curvature) at 512 × 512 from the default camera into `output` (a PNG), for the demo's
-/// pages; returns what it drew: the mode, the size, the seconds taken and the output path.
-#[allow(
-    dead_code,
-    reason = "the entry point of the demo's rendering stage (issue 16), which calls it once it lands"
-)]
-pub fn render_to_png(input: &Path, output: &Path, mode: &str) -> Result<serde_json::Value, String> {
-    let mode_arg = <ModeArg as clap::ValueEnum>::from_str(mode, false)
-        .map_err(|_| format!("unknown render mode {mode:?}"))?;
+/// The box `(min, max)` of `points`, whose default camera ([`Camera::fit_box`]) frames
+/// them; `None` for no points.
+pub fn frame_of(points: &PointCloud<f64>) -> Option<(Vec3, Vec3)> {
+    let bounds = points.bounding_box()?;
+    let f = |p: &pss_core::Point3<f64>| Vec3::new(p.x as f32, p.y as f32, p.z as f32);
+    Some((f(&bounds.min), f(&bounds.max)))
+}
+
+/// Draws `model` as `pss render --mode MODE --size WxH` does with its other defaults (the
+/// software back-end of section 2.5, the headlight, h from the data, degree 2), but from
+/// the default camera of the box `frame` (from [`frame_of`]), so that several models (a
+/// model before and after a stage, or the levels of a progressive set) are seen from the
+/// same camera. For the demo's pictures.
+pub fn picture(
+    model: &Model<f64>,
+    mode: ModeArg,
+    (width, height): (u32, u32),
+    (min, max): (Vec3, Vec3),
+) -> Result<RgbImage, String> {
     let args = RenderArgs {
-        input: input.to_path_buf(),
-        output: output.to_path_buf(),
-        mode: mode_arg,
-        size: (512, 512),
+        input: PathBuf::new(),
+        output: PathBuf::new(),
+        mode,
+        size: (width, height),
         camera: None,
         turntable: None,
         h: None,
@@ -375,13 +380,8 @@ pub fn render_to_png(input: &Path, output: &Path, mode: &str) -> Result<serde_js
         point_size: 2.0,
         threads: None,
     };
-    let start = Instant::now();
-    run(&args, true)?;
-    Ok(serde_json::json!({
-        "input": input.display().to_string(),
-        "output": output.display().to_string(),
-        "mode": mode_arg.mode().name(),
-        "size": [512, 512],
-        "seconds": start.elapsed().as_secs_f64(),
-    }))
+    let camera = Camera::fit_box(min, max, 0.0, 15.0, 1.0).map_err(|e| e.to_string())?;
+    let view = View::new(camera, width, height).map_err(|e| e.to_string())?;
+    let drawable = drawable(model, mode.mode(), &args, true)?;
+    frame(&drawable, &view, mode.mode(), &RenderSettings::default())
 }
