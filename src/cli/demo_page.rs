@@ -49,8 +49,8 @@ fn escape(text: &str) -> String {
 fn number(n: &serde_json::Number) -> String {
     match (n.as_i64(), n.as_f64()) {
         (Some(i), _) => i.to_string(),
-        (None, Some(x)) if x == 0.0 => "0".into(),
-        (None, Some(x)) if (x.abs() < 1e-3 || x.abs() >= 1e6) => format!("{x:.3e}"),
+        (None, Some(0.0)) => "0".into(),
+        (None, Some(x)) if x.abs() < 1e-3 || x.abs() >= 1e6 => format!("{x:.3e}"),
         (None, Some(x)) => {
             let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
             format!("{x:.digits$}")
@@ -99,14 +99,14 @@ pub fn page(report: &Value) -> String {
          pictures, drawn by the project's software renderer (thesis 2.5).</p>\n"
     );
     for (key, title) in STAGES {
-        let _ = write!(out, "<section id=\"{key}\"><h2>{}</h2>\n", escape(title));
+        let _ = writeln!(out, "<section id=\"{key}\"><h2>{}</h2>", escape(title));
         if let Some(Value::Array(pictures)) = report.pointer(&format!("/pictures/{key}")) {
             for p in pictures {
                 let file = p.get("file").and_then(Value::as_str).unwrap_or_default();
                 let caption = p.get("caption").and_then(Value::as_str).unwrap_or_default();
-                let _ = write!(
+                let _ = writeln!(
                     out,
-                    "<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>\n",
+                    "<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>",
                     escape(file),
                     escape(caption),
                     escape(caption)
