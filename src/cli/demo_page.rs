@@ -35,7 +35,8 @@ figure{display:inline-block;margin:0 1em 1em 0;vertical-align:top}\
 figure img{display:block;border:1px solid #ccc;max-width:100%}\
 figcaption{font-size:.85em;max-width:48em}table{border-collapse:collapse;font-size:.85em;\
 margin:.5em 0}td,th{border:1px solid #ddd;padding:.15em .5em;text-align:left;\
-vertical-align:top}th{background:#eee;font-weight:normal}";
+vertical-align:top}th{background:#eee;font-weight:normal}\
+.row{display:flex;flex-wrap:wrap;gap:1em;align-items:flex-start}";
 
 /// `text` with `&`, `<`, `>` and `"` escaped.
 fn escape(text: &str) -> String {
@@ -59,7 +60,8 @@ fn number(n: &serde_json::Number) -> String {
     }
 }
 
-/// `value` as HTML: objects as tables of their fields, arrays of scalars as lists.
+/// `value` as HTML: objects as tables of their fields, arrays of scalars as lists, arrays
+/// of objects as a row of tables.
 fn figures(value: &Value, out: &mut String) {
     match value {
         Value::Object(fields) => {
@@ -79,7 +81,11 @@ fn figures(value: &Value, out: &mut String) {
                 figures(v, out);
             }
         }
-        Value::Array(items) => items.iter().for_each(|v| figures(v, out)),
+        Value::Array(items) => {
+            out.push_str("<div class=\"row\">");
+            items.iter().for_each(|v| figures(v, out));
+            out.push_str("</div>");
+        }
         Value::Number(n) => out.push_str(&number(n)),
         Value::String(s) => out.push_str(&escape(s)),
         Value::Bool(b) => out.push_str(if *b { "yes" } else { "no" }),

@@ -1,8 +1,9 @@
 //! Polynomial patches (section 2.5.2) and their grid pyramids (section 2.5.3).
 //!
 //! A [`Patch`] is a point's local MLS model: the support plane's frame and the polynomial
-//! over it, with the extent of Figure 2.10. Its [`Pyramid`] holds grids of 2^k × 2^k cells
-//! over the square around the extent's circle, each evaluated on first use and kept: the
+//! over it, with the extent of Figure 2.10. Its [`Pyramid`] holds grids of n × n cells
+//! ([`CELLS_PER_SIDE`]: n grows by about √2 a level) over the square around the extent's
+//! circle, each evaluated on first use and kept: the
 //! polynomial is evaluated at every grid vertex with the frame folded in (world position
 //! q + x·u + y·v + g(x, y)·n and the normal from g's gradient). The thesis scans the grid
 //! by forward differences; here each level is evaluated once, directly, by
@@ -14,8 +15,15 @@ use std::sync::OnceLock;
 use glam::Vec3;
 use pss_mls::Polynomial;
 
-/// The number of grid levels: 2⁰ to 2⁶ = 64 cells a side.
-pub const LEVELS: usize = 7;
+/// The cells a side of each grid level: 1 to 64, in steps of about √2 (round(2^(k/2)),
+/// from 2 on), not the powers of two of a mip-map. A patch's grid is the coarsest whose
+/// samples are dense enough (section 2.5.3's level choice), so a power-of-two pyramid can
+/// draw up to twice the samples a side (four times the triangles) the patch needs; with √2
+/// steps the excess is at most √2 a side, and on average about half the triangles.
+pub const CELLS_PER_SIDE: [u32; LEVELS] = [1, 2, 3, 4, 6, 8, 11, 16, 23, 32, 45, 64];
+
+/// The number of grid levels ([`CELLS_PER_SIDE`]).
+pub const LEVELS: usize = 12;
 
 /// Sampling density asked of a level, in grid samples per projected pixel of the patch:
 /// the level chosen is the coarsest whose spacing is at most 1/`OVERSAMPLING` pixels
@@ -72,16 +80,17 @@ pub struct GridLevel {
     /// last where none does): the vertices a renderer needs to project, a fifth fewer than
     /// the whole grid's, since the corners outside the extent's circle are left out.
     pub spans: Vec<(u32, u32)>,
-    /// The centre of a sphere holding every vertex: the middle vertex.
+    /// The centre of a sphere holding every vertex: the middle vertex (where n is odd, the
+    /// vertex beside the middle).
     pub center: Vec3,
     /// That sphere's radius.
     pub radius: f32,
 }
 
 impl GridLevel {
-    /// Level `k` of `patch`: 2^k cells a side.
+    /// Level `k` of `patch`: [`CELLS_PER_SIDE`]`[k]` cells a side.
     pub fn evaluate(patch: &Patch, k: usize) -> Self {
-        let n = 1u32 << k.min(LEVELS - 1);
+        let n = CELLS_PER_SIDE[k.min(LEVELS - 1)];
         let e = patch.extent;
         let d = 2.0 * e / n as f32;
         let side = n as usize + 1;
@@ -169,14 +178,14 @@ impl Pyramid {
 }
 
 /// The pyramid level for a patch whose extent projects to `diameter_px` pixels: the
-/// coarsest 2^k with 2^k ≥ [`OVERSAMPLING`] × diameter, clamped to the finest level.
+/// coarsest with n ≥ [`OVERSAMPLING`] × diameter cells a side ([`CELLS_PER_SIDE`]), clamped
+/// to the finest level.
 pub fn level_for(diameter_px: f32) -> usize {
     let needed = (OVERSAMPLING * diameter_px).max(1.0);
-    let mut k = 0;
-    while k + 1 < LEVELS && ((1u32 << k) as f32) < needed {
-        k += 1;
-    }
-    k
+    CELLS_PER_SIDE
+        .iter()
+        .position(|&n| n as f32 >= needed)
+        .unwrap_or(LEVELS - 1)
 }
 
 #[cfg(test)]
@@ -205,7 +214,7 @@ mod tests {
     #[test]
     fn a_level_evaluates_the_polynomial_with_the_frame_folded_in() {
         let patch = paraboloid();
-        let level = GridLevel::evaluate(&patch, 2);
+        let level = GridLevel::evaluate(&patch, 3);
         assert_eq!(level.cells_per_side, 4);
         assert_eq!(level.positions.len(), 25);
         // The corner (−e, −e) lifted by g = e².
@@ -220,7 +229,8 @@ mod tests {
         // nearest point to the centre is within e. At 16 × 16 the corners drop out.
         assert_eq!(level.cells.len(), 16);
         assert!(level.spans.iter().all(|&s| s == (0, 4)));
-        let fine = GridLevel::evaluate(&patch, 4);
+        let fine = GridLevel::evaluate(&patch, 7);
+        assert_eq!(fine.cells_per_side, 16);
         assert!(fine.cells.len() < 256 && fine.cells.len() as f32 > 256.0 * 0.78);
         // Every vertex of a drawn cell lies in its row's span.
         for &c in &fine.cells {
@@ -243,18 +253,22 @@ mod tests {
         let patch = paraboloid();
         let pyramid = Pyramid::default();
         assert_eq!(pyramid.evaluated(), 0);
-        let a = pyramid.level(&patch, 3) as *const GridLevel;
-        let b = pyramid.level(&patch, 3) as *const GridLevel;
+        // Level 5: 8 × 8 cells, 81 vertices.
+        let a = pyramid.level(&patch, 5) as *const GridLevel;
+        let b = pyramid.level(&patch, 5) as *const GridLevel;
         assert_eq!(a, b);
         assert_eq!(pyramid.evaluated(), 1);
         assert!(pyramid.heap_bytes() > 81 * 24);
         assert_eq!(level_for(0.1), 0);
-        assert_eq!(level_for(7.0), 3); // 7.7 samples wanted: 8.
-        assert_eq!(level_for(7.5), 4); // 8.25 wanted: 16.
+        assert_eq!(level_for(7.0), 5); // 7.7 samples wanted: 8.
+        assert_eq!(level_for(7.5), 6); // 8.25 wanted: 11.
         assert_eq!(level_for(1e6), LEVELS - 1);
         for d in [1.0f32, 3.0, 10.0, 40.0] {
-            let n = (1u32 << level_for(d)) as f32;
+            let n = CELLS_PER_SIDE[level_for(d)] as f32;
             assert!(d / n <= 1.0 / OVERSAMPLING + 1e-6, "{d}");
+            // The coarsest that is dense enough: at most √2 (and a rounding) too fine.
+            assert!(n <= (OVERSAMPLING * d).max(1.0) * 1.5 + 1.0, "{d}");
         }
+        assert!(CELLS_PER_SIDE.windows(2).all(|w| w[0] < w[1]));
     }
 }
