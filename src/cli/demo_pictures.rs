@@ -3,7 +3,8 @@
 //! object from one default camera (that of its bounding box) so that its pictures compare:
 //!
 //! - the projected bunny coloured by MLS mean curvature (section 2.2);
-//! - the down-sampled and the up-sampled bunny as splats (sections 2.3, 2.4);
+//! - the down-sampled bunny (in the stage's colours, by contribution) and the up-sampled
+//!   bunny as splats (sections 2.3, 2.4);
 //! - the noisy and the denoised fandisk side by side, as meshes (chapter 4);
 //! - the bunny's progressive point set surface decoded up to each level, as patches
 //!   (chapter 3).
@@ -174,7 +175,10 @@ pub fn render(dir: &Path, quiet: bool) -> Result<Pictures, String> {
         draw(
             dir,
             "bunny_10k_splats.png",
-            &format!("Down-sampled to {} points, as splats", down.points.len()),
+            &format!(
+                "Down-sampled to {} points, as splats coloured by each point's contribution",
+                down.points.len()
+            ),
             &[&down],
             ModeArg::Splats,
             bunny,
