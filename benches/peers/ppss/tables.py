@@ -5,6 +5,8 @@ Draco's two nearest settings), with the ratio.
     python3 benches/peers/ppss/tables.py target/ppss-bench bunny scans fandisk ..."""
 import csv
 import math
+import os
+import struct
 import sys
 
 out, sets = sys.argv[1], sys.argv[2:]
@@ -18,6 +20,19 @@ def draco_bits_at(rows, error):
             t = (math.log(error) - math.log(e0)) / (math.log(e1) - math.log(e0))
             return b0 + t * (b1 - b0)
     return None
+
+
+def base_split(path):
+    """(base points, octree bits a point, correction bits a point) of a .ppss file: the
+    HEAD block's base count, the BASE block's octree length prefix."""
+    b = open(path, "rb").read()
+    at = 5
+    head_len = struct.unpack("<I", b[at + 4 : at + 8])[0]
+    head = b[at + 8 : at + 8 + head_len]
+    count = struct.unpack("<I", head[68:72])[0]
+    at += 12 + head_len
+    base_len, octree_len = struct.unpack("<II", b[at + 4 : at + 12])
+    return count, octree_len * 8 / count, (base_len - 4 - octree_len) * 8 / count
 
 
 for name in sets:
@@ -40,6 +55,12 @@ for name in sets:
             f"{int(r['cover_failed'])} ({100 * int(r['cover_failed']) / n:.1f}%) | {dtext} | {ratio} | "
             f"{float(r['encode_s']):.1f} | {float(r['decode_s']):.1f} | {int(r['encode_peak_kb']) / 1024:.0f} |"
         )
+    print("\n| bound | base points | octree b/p | normal corrections b/p |\n|---|---|---|---|")
+    for r in ppss:
+        f = f"{out}/{name}-{r['setting']}.ppss"
+        if os.path.exists(f):
+            count, octree, corrections = base_split(f)
+            print(f"| {r['setting']} | {count:,} | {octree:.2f} | {corrections:.2f} |")
     print("\n| Draco | b/p | mean error | max error |\n|---|---|---|---|")
     for r in draco:
         if not r["mean"]:
