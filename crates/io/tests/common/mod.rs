@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-/// The shared real data (`/work/shared/data`), or `None` with a printed reason.
+/// The shared real data (`../shared/data` beside the project), or `None` with a printed reason.
 pub fn shared_data() -> Option<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
     if dir.is_dir() {
