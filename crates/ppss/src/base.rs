@@ -11,14 +11,14 @@
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Neighbour, Point3, SpatialIndex, Vector3};
 use pss_mls::domain::Neighbourhood;
-use pss_mls::{FixedPlane, Gaussian, PcaPlane, QueryPoint, ReferenceDomain, ThesisSolver, Weight};
+use pss_mls::{Gaussian, QueryPoint, ReferenceDomain, Weight};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::error::PpssError;
-use crate::surface::{DomainKind, line_angle};
+use crate::surface::{DomainKind, line_angle, with_domain};
 
 /// Candidates whose eligibility is computed per parallel block.
 const BLOCK: usize = 2048;
@@ -44,17 +44,9 @@ pub fn select(
     options: &BaseOptions,
 ) -> Result<Vec<usize>, PpssError> {
     let weight = Gaussian::from_radius(options.radius)?;
-    match options.domain {
-        DomainKind::Thesis => select_with(
-            points,
-            index,
-            &weight,
-            &ThesisSolver::exact_projection(),
-            options,
-        ),
-        DomainKind::Pca => select_with(points, index, &weight, &PcaPlane, options),
-        DomainKind::Fixed => select_with(points, index, &weight, &FixedPlane, options),
-    }
+    with_domain!(options.domain, |d| select_with(
+        points, index, &weight, &d, options
+    ))
 }
 
 fn select_with<D: ReferenceDomain<f64>>(

@@ -709,7 +709,7 @@ fn compensate_last_level(
             .collect()
     };
     // The targets on S_R, once: the landings move by a few steps of the bound only.
-    let targets = project_in_blocks(reference, r_index, r_radius, recipe, &landings(planned))?;
+    let targets = project_onto(reference, r_index, r_radius, recipe, &landings(planned))?;
     // The decoded set's radius, once: its mean spacing moves by as little.
     let mut radius = None;
     for _ in 0..COMPENSATION_STEPS {
@@ -721,30 +721,14 @@ fn compensate_last_level(
             Some(r) => r,
             None => *radius.insert(DEFAULT_RADIUS_FACTOR * mean_spacing(&decoded, &d_index)?),
         };
-        let on_decoded = project_in_blocks(&decoded, &d_index, d_radius, recipe, &landing)?;
+        let on_decoded = project_onto(&decoded, &d_index, d_radius, recipe, &landing)?;
         for ((&j, f), t) in live.iter().zip(on_decoded).zip(&targets) {
-            if let (Some(pf), Some(t), Some(d)) = (f, t, planned[j].delta.as_mut()) {
+            if let (Some((pf, _)), Some((t, _)), Some(d)) = (f, t, planned[j].delta.as_mut()) {
                 *d += planned[j].normal.dot(&(t - pf));
             }
         }
     }
     Ok(())
-}
-
-/// [`project_onto`]'s points, [`BATCH`] queries at a time (to bound the batch's buffers).
-fn project_in_blocks(
-    points: &[Point3<f64>],
-    index: &KdTreeIndex<f64>,
-    radius: f64,
-    recipe: Recipe,
-    queries: &[Point3<f64>],
-) -> Result<Vec<Option<Point3<f64>>>, PpssError> {
-    let mut out = Vec::with_capacity(queries.len());
-    for chunk in queries.chunks(BATCH) {
-        let projected = project_onto(points, index, radius, recipe, chunk)?;
-        out.extend(projected.into_iter().map(|p| p.map(|(p, _)| p)));
-    }
-    Ok(out)
 }
 
 /// One level of a file as [`read_info`] sees it, without decoding.

@@ -8,10 +8,7 @@
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Neighbour, Point3, SpatialIndex, Vector3};
 use pss_mls::fit::{LocalSample, fit_polynomial};
-use pss_mls::{
-    Degree, FitOptions, FixedPlane, Frame, Gaussian, MlsSurface, PcaPlane, Polynomial, QueryPoint,
-    ThesisSolver, Weight,
-};
+use pss_mls::{Degree, FitOptions, Frame, Gaussian, MlsSurface, Polynomial, QueryPoint, Weight};
 use rayon::prelude::*;
 
 use crate::error::PpssError;
@@ -61,6 +58,28 @@ impl DomainKind {
     }
 }
 
+/// Runs `$body` with `$d` bound to the reference domain of `$kind` (a [`DomainKind`]): the
+/// one place the file's domain code becomes a monomorphised `ReferenceDomain`.
+macro_rules! with_domain {
+    ($kind:expr, |$d:ident| $body:expr) => {
+        match $kind {
+            $crate::surface::DomainKind::Thesis => {
+                let $d = pss_mls::ThesisSolver::exact_projection();
+                $body
+            }
+            $crate::surface::DomainKind::Pca => {
+                let $d = pss_mls::PcaPlane;
+                $body
+            }
+            $crate::surface::DomainKind::Fixed => {
+                let $d = pss_mls::FixedPlane;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_domain;
+
 /// The MLS surface of a level: a Gaussian weight (Eq. 2.4) of neglect radius `radius`,
 /// the reference domain and the polynomial degree.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,18 +121,14 @@ pub fn local_models(
     queries: &[Point3<f64>],
 ) -> Result<Vec<Option<LocalModel>>, PpssError> {
     let weight = Gaussian::from_radius(radius)?;
-    match recipe.domain {
-        DomainKind::Thesis => models_with(
-            points,
-            index,
-            weight,
-            ThesisSolver::exact_projection(),
-            recipe.degree,
-            queries,
-        ),
-        DomainKind::Pca => models_with(points, index, weight, PcaPlane, recipe.degree, queries),
-        DomainKind::Fixed => models_with(points, index, weight, FixedPlane, recipe.degree, queries),
-    }
+    with_domain!(recipe.domain, |d| models_with(
+        points,
+        index,
+        weight,
+        d,
+        recipe.degree,
+        queries
+    ))
 }
 
 fn models_with<D: pss_mls::ReferenceDomain<f64>>(
@@ -143,7 +158,8 @@ pub type OnSurface = (Point3<f64>, Vector3<f64>);
 
 /// The MLS projection of each of `queries` onto the surface of `points` (the reference
 /// S_R, in the encoder) and the surface normal there, or `None` where it does not
-/// project. In parallel, through the lean batch projection.
+/// project. In parallel, through the lean batch projection, [`BATCH`] queries at a time
+/// (to bound the batch's buffers).
 pub fn project_onto(
     points: &[Point3<f64>],
     index: &KdTreeIndex<f64>,
@@ -152,20 +168,18 @@ pub fn project_onto(
     queries: &[Point3<f64>],
 ) -> Result<Vec<Option<OnSurface>>, PpssError> {
     let weight = Gaussian::from_radius(radius)?;
-    macro_rules! with {
-        ($domain:expr) => {{
-            let surface = MlsSurface::new(points, index, weight, $domain, recipe.degree)?;
-            surface
-                .project_points(queries, None)?
-                .into_iter()
-                .map(Result::ok)
-                .collect()
-        }};
-    }
-    Ok(match recipe.domain {
-        DomainKind::Thesis => with!(ThesisSolver::exact_projection()),
-        DomainKind::Pca => with!(PcaPlane),
-        DomainKind::Fixed => with!(FixedPlane),
+    with_domain!(recipe.domain, |d| {
+        let surface = MlsSurface::new(points, index, weight, d, recipe.degree)?;
+        let mut out = Vec::with_capacity(queries.len());
+        for chunk in queries.chunks(BATCH) {
+            out.extend(
+                surface
+                    .project_points(chunk, None)?
+                    .into_iter()
+                    .map(Result::ok),
+            );
+        }
+        Ok(out)
     })
 }
 
