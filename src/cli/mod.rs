@@ -19,6 +19,8 @@ mod progress;
 mod project;
 mod render;
 mod upsample;
+#[cfg(feature = "gpu")]
+mod view;
 
 use std::path::PathBuf;
 
@@ -81,6 +83,10 @@ pub enum Command {
     Ppss(ppss::PpssCommand),
     /// Draw points or a mesh with the thesis's renderer (2.5): patches, splats, points, mesh.
     Render(render::RenderArgs),
+    /// Show a point set surface in a window (built with `--features gpu`): orbit, zoom,
+    /// modes, level of detail while the camera moves.
+    #[cfg(feature = "gpu")]
+    View(view::ViewArgs),
     /// Run the project's main job on the bundled data and report on each stage.
     Demo {
         /// Where to write the demo's outputs.
@@ -126,6 +132,8 @@ pub fn run(args: Args) -> Result<(), String> {
         Command::Distance(a) => distance::run(&a, quiet),
         Command::Ppss(c) => ppss::run(&c, quiet),
         Command::Render(a) => render::run(&a, quiet),
+        #[cfg(feature = "gpu")]
+        Command::View(a) => view::run(&a, quiet),
         Command::Demo { output, data } => demo::run(&output, data.as_deref(), quiet),
     }
 }

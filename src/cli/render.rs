@@ -10,8 +10,9 @@ use pss_core::PointCloud;
 use pss_io::Model;
 use pss_render::glam::Vec3;
 use pss_render::{
-    BuildOptions, Camera, Light, Lighting, Mode, RenderSettings, RgbImage, SoftwareRasteriser,
-    SurfaceTree, TriangleMesh, View, render_mesh, render_tree, write_gif, write_png,
+    Backend, BuildOptions, Camera, Light, Lighting, Mode, RenderSettings, RgbImage,
+    SoftwareRasteriser, SurfaceTree, TriangleMesh, View, render_mesh, render_tree, write_gif,
+    write_png,
 };
 
 use super::mls_params::with_threads;
@@ -37,7 +38,7 @@ pub enum ModeArg {
 }
 
 impl ModeArg {
-    fn mode(self) -> Mode {
+    pub(super) fn mode(self) -> Mode {
         match self {
             ModeArg::Patches => Mode::Patches,
             ModeArg::Splats => Mode::Splats,
@@ -97,9 +98,47 @@ pub struct RenderArgs {
     /// Worker threads (default: one per core). The image is the same at any count.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Who draws: the software rasteriser, or wgpu (a GPU, or Mesa's lavapipe; needs a pss
+    /// built with `--features gpu`).
+    #[arg(long, value_enum, default_value_t = BackendArg::Software)]
+    pub backend: BackendArg,
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+/// The back-ends of `pss render`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendArg {
+    /// The multi-threaded software rasteriser: deterministic, on any machine.
+    Software,
+    /// wgpu: Vulkan, Metal or DX12 (feature `gpu`).
+    Gpu,
+}
+
+/// The back-end that `choice` names.
+fn backend(choice: BackendArg, quiet: bool) -> Result<Box<dyn Backend + Send>, String> {
+    match choice {
+        BackendArg::Software => Ok(Box::new(SoftwareRasteriser::default())),
+        #[cfg(feature = "gpu")]
+        BackendArg::Gpu => {
+            let gpu = pss_render::gpu::GpuRasteriser::new(pss_render::gpu::AdapterChoice::Any)
+                .map_err(|e| e.to_string())?;
+            if !quiet {
+                eprintln!("drawing on {}", gpu.adapter_name());
+            }
+            Ok(Box::new(gpu))
+        }
+        #[cfg(not(feature = "gpu"))]
+        BackendArg::Gpu => {
+            let _ = quiet;
+            Err(
+                "--backend gpu: this pss was built without the `gpu` feature \
+                 (cargo install --path . --features gpu)"
+                    .into(),
+            )
+        }
+    }
+}
+
+pub(super) fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("size {s:?} is not WIDTHxHEIGHT"))?;
@@ -141,13 +180,13 @@ fn parse_vector(s: &str) -> Result<(f32, f32, f32), String> {
 }
 
 /// What is drawn: the tree of the points, or the mesh.
-enum Drawable {
+pub(super) enum Drawable {
     Tree(Box<SurfaceTree>),
     Mesh(TriangleMesh),
 }
 
 /// The model's drawable for `mode`: the mesh of its faces, or the sphere tree of its points.
-fn drawable(
+pub(super) fn drawable(
     model: &Model<f64>,
     mode: Mode,
     args: &RenderArgs,
@@ -216,14 +255,14 @@ fn scalar_names(points: &PointCloud<f64>) -> String {
     }
 }
 
-/// Renders one frame of the drawable.
+/// Renders one frame of the drawable on `backend`.
 fn frame(
     drawable: &Drawable,
     view: &View,
     mode: Mode,
     settings: &RenderSettings,
+    backend: &mut dyn Backend,
 ) -> Result<RgbImage, String> {
-    let backend = &mut SoftwareRasteriser::default();
     match drawable {
         Drawable::Tree(tree) => render_tree(tree, view, mode, settings, backend).map(|(i, _)| i),
         Drawable::Mesh(mesh) => render_mesh(mesh, view, settings, backend),
@@ -285,13 +324,20 @@ pub fn run(args: &RenderArgs, quiet: bool) -> Result<(), String> {
             .map_err(|e| format!("--camera: {e}"))?;
         View::new(camera, width, height).map_err(|e| e.to_string())
     };
-    // A bad camera is said before the tree is built.
+    // A bad camera or a missing back-end is said before the tree is built.
     view_at(azimuth)?;
+    let mut backend = backend(args.backend, quiet)?;
     with_threads(args.threads, || {
         let drawable = drawable(&model, mode, args, quiet)?;
         let start = Instant::now();
         let Some(n) = args.turntable else {
-            let image = frame(&drawable, &view_at(azimuth)?, mode, &settings)?;
+            let image = frame(
+                &drawable,
+                &view_at(azimuth)?,
+                mode,
+                &settings,
+                backend.as_mut(),
+            )?;
             write_png(&image, &args.output).map_err(|e| e.to_string())?;
             if !quiet {
                 eprintln!(
@@ -315,6 +361,7 @@ pub fn run(args: &RenderArgs, quiet: bool) -> Result<(), String> {
                 &view_at(azimuth + 360.0 * k as f32 / n as f32)?,
                 mode,
                 &settings,
+                backend.as_mut(),
             )?;
             if gif {
                 frames.push(image);
@@ -379,9 +426,16 @@ pub fn picture(
         flat: false,
         point_size: 2.0,
         threads: None,
+        backend: BackendArg::Software,
     };
     let camera = Camera::fit_box(min, max, 0.0, 15.0, 1.0).map_err(|e| e.to_string())?;
     let view = View::new(camera, width, height).map_err(|e| e.to_string())?;
     let drawable = drawable(model, mode.mode(), &args, true)?;
-    frame(&drawable, &view, mode.mode(), &RenderSettings::default())
+    frame(
+        &drawable,
+        &view,
+        mode.mode(),
+        &RenderSettings::default(),
+        &mut SoftwareRasteriser::default(),
+    )
 }

@@ -186,6 +186,12 @@ impl View {
         })
     }
 
+    /// The world-to-camera rotation: its rows are the camera's right, up and forward axes.
+    #[inline]
+    pub fn rotation(&self) -> Mat3 {
+        self.rotation
+    }
+
     /// `p` in camera coordinates (x right, y up, depth forward).
     #[inline]
     pub fn to_camera(&self, p: Vec3) -> Vec3 {

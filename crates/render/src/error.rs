@@ -67,4 +67,10 @@ pub enum RenderError {
         /// The cause.
         source: image::ImageError,
     },
+    /// The GPU back-end (feature `gpu`) found no adapter to run on.
+    #[error("GPU back-end: {0}")]
+    NoAdapter(String),
+    /// The GPU device failed or refused a command.
+    #[error("GPU back-end: {0}")]
+    Gpu(String),
 }

@@ -42,6 +42,8 @@ pub mod camera;
 pub mod colormap;
 pub mod draw;
 pub mod error;
+#[cfg(feature = "gpu")]
+pub mod gpu;
 pub mod hierarchy;
 pub mod mesh;
 pub mod output;
