@@ -16,6 +16,9 @@ use crate::frame::Frame;
 use crate::hierarchy::{Exact, Gathered, NeighbourSource};
 use crate::weight::Weight;
 
+mod many;
+pub use many::{LocalView, PROGRESS_STEP, Progress};
+
 /// The default neglect radius is this many mean spacings: 3.6 (see [`default_radius`]).
 pub const DEFAULT_RADIUS_FACTOR: f64 = 3.6;
 
@@ -355,24 +358,15 @@ where
 
     /// Projects every query, in parallel (rayon), with an optional normal per query. The
     /// outer error is a length mismatch; each inner result names its query's index. The
-    /// bits are the same at any thread count.
+    /// bits are the same at any thread count. [`MlsSurface::project_many`] keeping
+    /// everything.
     #[allow(clippy::type_complexity)]
     pub fn project_all(
         &self,
         queries: &[Point3<S>],
         normals: Option<&[Vector3<S>]>,
     ) -> Result<Vec<Result<Projection<S>, MlsError>>, MlsError> {
-        check_normals(queries, normals)?;
-        Ok(self.batch(queries, |scratch, cursor, i| {
-            let m = self.local_model(
-                &queries[i],
-                normals.map(|n| &n[i]),
-                Some(i),
-                scratch,
-                cursor,
-            )?;
-            Ok(self.projection(&m))
-        }))
+        self.project_many(queries, normals, None, |m| m.projection())
     }
 
     /// Projects every query, in parallel (rayon), with an optional normal per query, and
@@ -380,65 +374,14 @@ where
     /// projection (48 bytes a point in `f64` where [`Projection`] takes over 400). The outer
     /// error is a length mismatch; each inner result names its query's index. The bits are
     /// those of [`MlsSurface::project_all`], at any thread count.
-    ///
-    /// The results are computed in the batch's cell order with their errors boxed (56 bytes
-    /// a result in `f64` where the returned ones, with the error inline, take 80), and
-    /// gathered into query order in parallel, rather than moved back in place one cycle of
-    /// the permutation at a time: the serial pass that had cost a tenth of the time at two
-    /// threads.
+    /// [`MlsSurface::project_many`] keeping [`LocalView::point_and_normal`].
     #[allow(clippy::type_complexity)]
     pub fn project_points(
         &self,
         queries: &[Point3<S>],
         normals: Option<&[Vector3<S>]>,
     ) -> Result<Vec<Result<(Point3<S>, Vector3<S>), MlsError>>, MlsError> {
-        check_normals(queries, normals)?;
-        let (results, order) = self.batch_in_cell_order(queries, |scratch, cursor, i| {
-            let m = self
-                .local_model(
-                    &queries[i],
-                    normals.map(|n| &n[i]),
-                    Some(i),
-                    scratch,
-                    cursor,
-                )
-                .map_err(Box::new)?;
-            let (point, normal) = point_and_normal(&m);
-            Ok((
-                nalgebra::Point3::from(of_f64(&point.coords)),
-                of_f64(&normal),
-            ))
-        });
-        let unbox = |r: &Result<(Point3<S>, Vector3<S>), Box<MlsError>>| match r {
-            Ok(found) => Ok(*found),
-            Err(e) => Err(MlsError::clone(e)),
-        };
-        Ok(match order {
-            None => results.par_iter().map(unbox).collect(),
-            Some(order) => {
-                // Where each query's result is: the inverse of the order.
-                let mut at = vec![0; order.len()];
-                for (k, &i) in order.iter().enumerate() {
-                    at[i] = k;
-                }
-                drop(order);
-                at.par_iter().map(|&k| unbox(&results[k])).collect()
-            }
-        })
-    }
-
-    /// `f(scratch, cursor, i)` for every query `i`, in parallel (rayon), in the order of the
-    /// queries: [`Self::batch_in_cell_order`]'s results moved back into query order in
-    /// place ([`unpermute`]).
-    fn batch<T: Send>(
-        &self,
-        queries: &[Point3<S>],
-        f: impl Fn(&mut Scratch<S>, Option<&mut GridCursor<'_, S>>, usize) -> T + Sync,
-    ) -> Vec<T> {
-        match self.batch_in_cell_order(queries, f) {
-            (results, Some(order)) => unpermute(results, order),
-            (results, None) => results,
-        }
+        self.project_many(queries, normals, None, |m| m.point_and_normal())
     }
 
     /// `f(scratch, cursor, i)` for every query `i`, in parallel (rayon), in the order the
@@ -509,35 +452,7 @@ where
         scratch: &mut Scratch<S>,
     ) -> Result<Projection<S>, MlsError> {
         let m = self.local_model(r, normal, index, scratch, None)?;
-        Ok(self.projection(&m))
-    }
-
-    /// The full projection from a local model.
-    fn projection(&self, m: &LocalModel) -> Projection<S> {
-        let (point, normal) = point_and_normal(m);
-        let g = &m.fit.polynomial;
-        let curvature = curvature(&m.frame, g);
-        Projection {
-            point: nalgebra::Point3::from(of_f64(&point.coords)),
-            normal: of_f64(&normal),
-            frame: m.frame.cast(),
-            polynomial: g.cast(),
-            curvature: Curvature {
-                k1: S::of_f64(curvature.k1),
-                k2: S::of_f64(curvature.k2),
-                d1: of_f64(&curvature.d1),
-                d2: of_f64(&curvature.d2),
-                mean: S::of_f64(curvature.mean),
-                gaussian: S::of_f64(curvature.gaussian),
-            },
-            diagnostics: Diagnostics {
-                neighbours: m.neighbours,
-                iterations: m.plane.iterations,
-                converged: m.plane.converged,
-                condition: m.fit.condition,
-                degree: g.degree,
-            },
-        }
+        Ok(LocalView::new(&m).projection())
     }
 
     /// The radius within which neighbours are gathered around r for a domain reach of

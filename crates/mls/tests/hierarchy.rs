@@ -120,3 +120,45 @@ fn lean_batch_matches_the_full_one_at_any_thread_count() {
     let surface = MlsSurface::new(&pts, &index, weight, FixedPlane, degree).unwrap();
     assert!(surface.with_source(&other).is_err());
 }
+
+/// `project_many` keeps what it is asked for, with the bits of `project_all`, and its
+/// progress callback hears every query by the end, with counts that only grow per thread
+/// and never pass the total.
+#[test]
+fn project_many_keeps_what_is_asked_and_reports_progress() {
+    use std::sync::Mutex;
+    let (pts, weight) = setup::<f64>();
+    let index = KdTreeIndex::new(&pts);
+    let degree = Degree::new(2).unwrap();
+    // More queries than one progress step per worker, off the points so the batch sorts them.
+    let queries: Vec<_> = pts
+        .iter()
+        .chain(&pts)
+        .chain(&pts)
+        .map(|p| p * 1.002)
+        .collect();
+    let surface = MlsSurface::new(&pts, &index, weight, PcaPlane, degree).unwrap();
+    let full = surface.project_all(&queries, None).unwrap();
+    let heard = Mutex::new(Vec::new());
+    let report = |done: usize| heard.lock().unwrap().push(done);
+    let kept = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| {
+            surface
+                .project_many(&queries, None, Some(&report), |m| {
+                    (m.point(), m.curvature().mean, m.diagnostics().neighbours)
+                })
+                .unwrap()
+        });
+    for (f, k) in full.iter().zip(&kept) {
+        let (f, k) = (f.as_ref().unwrap(), k.as_ref().unwrap());
+        assert_eq!((f.point, f.curvature.mean, f.diagnostics.neighbours), *k);
+    }
+    let heard = heard.into_inner().unwrap();
+    assert_eq!(heard.last(), Some(&queries.len()));
+    assert!(heard.iter().all(|&d| d <= queries.len()));
+    // 12,000 queries: two full steps of 4096 at least, then the total.
+    assert!(heard.len() >= 3, "{heard:?}");
+}
