@@ -76,7 +76,9 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<(), String> {
     );
     match report.volume_change_percent {
         Some(v) => println!("volume change:  {v:+.4}%"),
-        None => println!("volume change:  n/a (a mesh is not closed)"),
+        None => println!(
+            "volume change:  n/a (a mesh is not closed, or the ground truth encloses no volume)"
+        ),
     }
     Ok(())
 }

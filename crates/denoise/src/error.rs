@@ -55,8 +55,11 @@ pub enum DenoiseError {
         /// The denoised mesh's count.
         found: usize,
     },
-    /// The enclosed volume is too close to zero to be measured or restored (section 4.2.3).
-    #[error("the enclosed volume is {volume:e}, too close to zero to {action}")]
+    /// The enclosed volume cannot be restored or compared (section 4.2.3): it is zero, not
+    /// finite, or of the opposite sign to the volume it is to be scaled to.
+    #[error(
+        "cannot {action} the enclosed volume: it is {volume:e} (zero, not finite, or of the opposite sign to the original's)"
+    )]
     DegenerateVolume {
         /// The volume measured.
         volume: f64,

@@ -183,7 +183,7 @@ pub struct Metrics {
     /// The ground truth's bounding-box diagonal, to read the distances relative to size.
     pub truth_diagonal: f64,
     /// Enclosed volume change from the ground truth to the denoised mesh, percent; `None`
-    /// when either is not closed.
+    /// when either is not closed, or the ground truth encloses no volume to divide by.
     pub volume_change_percent: Option<f64>,
 }
 
@@ -204,7 +204,9 @@ pub fn compare<S: Real>(
         enclosed_volume(truth.0, truth.1),
         enclosed_volume(denoised.0, denoised.1),
     ) {
-        (Some(before), Some(after)) => Some(volume_change_percent(before, after)?),
+        // A ground truth that encloses no volume (flat, or degenerate) has no volume change
+        // to report: n/a, like an open mesh, rather than a failure of the whole comparison.
+        (Some(before), Some(after)) => volume_change_percent(before, after).ok(),
         _ => None,
     };
     Ok(Metrics {

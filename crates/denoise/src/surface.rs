@@ -53,19 +53,24 @@ pub fn polygon_area_vector<S: Real>(positions: &[Point3<S>], polygon: &[u32]) ->
 }
 
 /// The signed volume enclosed by a set of consistently oriented triangles (divergence
-/// theorem: `Σ ⟨p0, p1 × p2⟩ / 6`), and the centroid of the enclosed solid (the same sum
-/// weighted by each tetrahedron's centroid). Each triangle's terms are computed in parallel,
-/// then summed in `f64` in triangle order on one thread, so the result does not depend on
-/// the thread count. The centroid is `None` when the volume is zero.
+/// theorem: `Σ ⟨p0 − o, (p1 − o) × (p2 − o)⟩ / 6`), and the centroid of the enclosed solid
+/// (the same sum weighted by each tetrahedron's centroid). Both are taken about a local
+/// origin `o`, the centre of the positions' bounding box ([`local_origin`]), so they do not
+/// depend on where the mesh sits: a mesh in survey coordinates (10⁷ from the origin) gets
+/// the volume of the same mesh at the origin to the rounding of its coordinates, where sums
+/// of raw coordinates would cancel all their digits. Each triangle's terms are computed in
+/// parallel, then summed in `f64` in triangle order on one thread, so the result does not
+/// depend on the thread count. The centroid is `None` when the volume is zero.
 pub fn volume_and_centroid<S: Real>(
     positions: &[Point3<S>],
     tris: &[[u32; 3]],
 ) -> (f64, Option<Point3<f64>>) {
+    let o = local_origin(positions);
     let terms: Vec<Option<(f64, Vector3<f64>)>> = tris
         .par_iter()
         .with_min_len(1024)
         .map(|t| {
-            let [a, b, c] = corners(positions, t)?.map(|p| p.coords.map(|x| x.as_f64()));
+            let [a, b, c] = corners(positions, t)?.map(|p| p.coords.map(|x| x.as_f64()) - o);
             let det = a.dot(&b.cross(&c));
             Some((det, (a + b + c) * det))
         })
@@ -77,8 +82,28 @@ pub fn volume_and_centroid<S: Real>(
         moment += m;
     }
     let volume = six_v / 6.0;
-    let centroid = (six_v != 0.0).then(|| Point3::from(moment / (4.0 * six_v)));
+    let centroid = (six_v != 0.0).then(|| Point3::from(o + moment / (4.0 * six_v)));
     (volume, centroid)
+}
+
+/// The centre of the bounding box of the finite positions, in `f64` (the origin when there
+/// are none): the local origin about which geometric sums are taken, so that they keep
+/// their digits however far from the coordinate origin the data sit.
+pub fn local_origin<S: Real>(positions: &[Point3<S>]) -> Vector3<f64> {
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    for p in positions {
+        let q = p.coords.map(|x| x.as_f64());
+        if q.iter().all(|x| x.is_finite()) {
+            lo = lo.inf(&q);
+            hi = hi.sup(&q);
+        }
+    }
+    if lo.x > hi.x {
+        return Vector3::zeros();
+    }
+    // Halves first: (lo + hi) could overflow near f64::MAX.
+    lo * 0.5 + hi * 0.5
 }
 
 /// True when every edge of `faces` is shared by exactly two faces that traverse it in

@@ -324,11 +324,14 @@ impl<S: Real> Octree<S> {
 /// The node over `order[start..start + count]`: centroid and spread, no children yet.
 fn summary(p64: &[[f64; 3]], order: &[u32], start: usize, count: usize) -> Node {
     let ids = &order[start..start + count];
+    // The mean of the offsets from the node's first point, then back: a sum of raw
+    // coordinates would lose the node's scale to the data's distance from the origin.
+    let base = V3::from(p64[ids[0] as usize]);
     let mut c = V3::zeros();
     for &i in ids {
-        c += V3::from(p64[i as usize]);
+        c += V3::from(p64[i as usize]) - base;
     }
-    c /= count as f64;
+    c = base + c / count as f64;
     let spread = ids
         .iter()
         .map(|&i| (V3::from(p64[i as usize]) - c).norm())

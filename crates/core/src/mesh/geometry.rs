@@ -116,20 +116,18 @@ impl<S: Real> HalfEdgeMesh<S> {
     }
 
     /// The signed volume enclosed by the faces, by the divergence theorem: the sum over faces
-    /// of `det(a − o, b − o, c − o) / 6`, with `o` the mean of the positions (to reduce
-    /// rounding; the result does not depend on `o` for a closed mesh).
+    /// of `det(a − o, b − o, c − o) / 6`, with `o` the centre of the positions' bounding box.
+    /// The local origin keeps the sum's digits wherever the mesh sits (a mesh 10⁷ from the
+    /// origin gets the volume it has at the origin, to the rounding of its coordinates); for
+    /// a closed mesh the result does not depend on `o`.
     ///
     /// Positive when the normals point outwards. Meaningful only when the mesh is
     /// [closed](Self::is_closed); for a mesh with boundary it depends on `o`.
     pub fn signed_volume(&self) -> S {
-        if self.positions.is_empty() {
+        let Some(bounds) = crate::BoundingBox::of_points(&self.positions) else {
             return S::zero();
-        }
-        let sum = self
-            .positions
-            .iter()
-            .fold(Vector3::zeros(), |sum, p| sum + p.coords);
-        let o = Point3::from(sum / S::of_usize(self.positions.len()));
+        };
+        let o = bounds.center();
         let total = self.faces().fold(S::zero(), |total, f| {
             let [a, b, c] = self.face_vertices(f).map(|v| self.position(v) - o);
             total + a.dot(&b.cross(&c))
