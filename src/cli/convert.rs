@@ -25,11 +25,20 @@ pub fn run(input: &Path, output: &Path, encoding: Encoding, quiet: bool) -> Resu
     let precision = Precision::of(&loaded.model);
     output::write(output, &loaded.model, precision, &options)?;
     if !quiet {
+        // What the file holds, not what was read: faces left out (--allow-loss) are not
+        // counted as written.
+        let kept = pss_io::Format::from_path(output)
+            .map(|f| pss_io::lost_in(f, &loaded.model))
+            .unwrap_or_default();
+        let faces = if kept.iter().any(|l| l.ends_with(" faces")) {
+            0
+        } else {
+            loaded.model.faces.len()
+        };
         eprintln!(
-            "wrote {} ({} points, {} faces, {:?} precision)",
+            "wrote {} ({} points, {faces} faces, {:?} precision)",
             output.display(),
             loaded.model.points.len(),
-            loaded.model.faces.len(),
             precision
         );
     }

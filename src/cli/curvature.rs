@@ -95,7 +95,7 @@ pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
         )?;
         let mut projections =
             mls_params::project_points(cloud, &index, &args.mls, h, cloud.positions(), quiet)?;
-        mls_params::report_failures(&projections, quiet);
+        mls_params::report_failures(&projections)?;
         let normals = mls_params::orient(cloud.positions(), &mut projections, cloud.normals())?;
         let mut points = cloud.clone();
         if points.normals().is_none() {

@@ -13,6 +13,7 @@ use pss_denoise::{
 use pss_io::{Model, WriteOptions};
 use serde::Serialize;
 
+use super::output;
 use super::progress;
 
 /// Which smoother `pss denoise` runs.
@@ -38,10 +39,10 @@ pub struct DenoiseArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     /// σ_c, the spatial scale (default: the mean edge length, or --radius with --pick).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sigma_c: Option<f64>,
     /// σ_s, the offset scale (default: from the data, or from --pick/--radius).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sigma_s: Option<f64>,
     /// Filtering passes (for the baselines: steps, or λ|μ pairs). Default: 3, or 10 at most
     /// with --adaptive.
@@ -52,7 +53,7 @@ pub struct DenoiseArgs {
     #[arg(long, requires = "radius")]
     pub pick: Option<usize>,
     /// The radius of the --pick neighbourhood.
-    #[arg(long, requires = "pick")]
+    #[arg(long, allow_negative_numbers = true, requires = "pick")]
     pub radius: Option<f64>,
     /// Normals from the k-ring's faces (1 for the 1-ring; 2 or more for very noisy data).
     /// Default: 1 (with --adaptive too).
@@ -61,7 +62,7 @@ pub struct DenoiseArgs {
     /// Take each vertex normal as the mode of its ring's face normals, found by mean shift
     /// with this angular scale in radians (BilateralParams::normals; --adaptive uses 0.5),
     /// instead of their area-weighted mean.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub normal_sigma: Option<f64>,
     /// Also relax each interior vertex within its tangent plane towards its 1-ring's
     /// centroid after its move along the normal (on with --adaptive).
@@ -249,7 +250,7 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
             }
         }
     }
-    pss_io::write(&args.output, &model_of(&out)?, &WriteOptions::default())
+    output::save(&args.output, &model_of(&out)?, &WriteOptions::default())
         .map_err(|e| e.to_string())
 }
 
@@ -282,7 +283,7 @@ fn run_cloud(args: &DenoiseArgs, model: Model<f64>, quiet: bool) -> Result<(), S
         points,
         faces: model.faces,
     };
-    pss_io::write(&args.output, &out, &WriteOptions::default()).map_err(|e| e.to_string())
+    output::save(&args.output, &out, &WriteOptions::default()).map_err(|e| e.to_string())
 }
 
 /// What the demo's denoising stage reports.
@@ -345,7 +346,7 @@ pub fn demo_stage(input: &Path, output_dir: &Path, quiet: bool) -> Result<DemoSt
     let after = metrics::compare((out.positions(), &clean_model.faces), truth)
         .map_err(|e| e.to_string())?;
     for (name, mesh) in [("noisy.ply", &noisy), ("denoised.ply", &out)] {
-        pss_io::write(
+        output::save(
             &output_dir.join(name),
             &model_of(mesh)?,
             &WriteOptions::default(),

@@ -26,7 +26,7 @@ pub enum DomainChoice {
 #[derive(clap::Args, Debug, Clone, Copy)]
 pub struct SurfaceArgs {
     /// The weight's neglect radius (default: 3.6 mean 6-neighbour spacings of the input).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub radius: Option<f64>,
     /// The degree of the local polynomial.
     #[arg(long, default_value_t = 2)]
@@ -220,6 +220,13 @@ pub fn run(args: &DistanceArgs, quiet: bool) -> Result<(), String> {
         args.domain,
         &options,
         quiet,
+    )?;
+    super::mls_params::require_share(
+        d.failed,
+        d.samples + d.failed,
+        "distance samples",
+        "left out of the figures",
+        None,
     )?;
     if args.json {
         println!(

@@ -15,6 +15,7 @@ use super::distance::{
     DomainChoice, SurfaceArgs, degree, distance_json, measure, read_points, surface_distance,
     uniformity_json, uniformity_line, weight_for, with_domain,
 };
+use super::output;
 
 /// Arguments of `pss downsample`.
 #[derive(clap::Args, Debug)]
@@ -30,12 +31,12 @@ pub struct DownsampleArgs {
     /// The error bound, as a fraction of the bounding-box diagonal: keep the distance
     /// between the input's MLS surface and the result's below this, over S_P near every
     /// input point (checked over discs of radius h/4, the region `pss distance` samples).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub error: Option<f64>,
     /// With --count: keep every input point within this many target spacings of a kept
     /// point (the target spacing is the input's mean nearest-neighbour distance × √(input
     /// count / N)); 0 turns the guard off, removing by least contribution alone.
-    #[arg(long, default_value_t = pss_mls::resample::DEFAULT_COVER)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = pss_mls::resample::DEFAULT_COVER)]
     pub cover: f64,
     /// Project the points onto the MLS surface first (thesis Figure 2.7).
     #[arg(long)]
@@ -136,7 +137,7 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
         out.set_colors(Some(contribution_colors(&result.contributions, scale)))
             .map_err(|e| e.to_string())?;
     }
-    pss_io::write(
+    output::save(
         &args.output,
         &Model::from_points(out),
         &WriteOptions::default(),
@@ -173,7 +174,7 @@ pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_jso
     out.set_colors(Some(contribution_colors(&down.contributions, scale)))
         .map_err(|e| e.to_string())?;
     std::fs::create_dir_all(out_dir).map_err(|e| e.to_string())?;
-    pss_io::write(
+    output::save(
         &out_dir.join("bunny_10k.ply"),
         &Model::from_points(out),
         &WriteOptions::default(),
@@ -206,7 +207,7 @@ pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_jso
     .map_err(|e| e.to_string())?;
     let up_s = start.elapsed().as_secs_f64();
     let up_cloud = pss_core::PointCloud::new(up.points.clone()).map_err(|e| e.to_string())?;
-    pss_io::write(
+    output::save(
         &out_dir.join("upsampled.ply"),
         &Model::from_points(up_cloud),
         &WriteOptions::default(),

@@ -46,14 +46,19 @@ pub struct MlsArgs {
     /// θ < 10⁻³) are neglected; for the cubic, h is the support radius. Default: from the
     /// data, a neglect radius of 3.6 × the mean spacing (the mean distance to the 6 nearest
     /// neighbours), about 40 neighbours; printed unless --quiet.
-    #[arg(long, value_name = "H")]
+    #[arg(long, allow_negative_numbers = true, value_name = "H")]
     pub h: Option<f64>,
     /// The weight function.
     #[arg(long, value_enum, default_value_t = WeightKind::Gaussian)]
     pub weight: WeightKind,
     /// ε of the interpolating weight (Eq. 2.9): smaller interpolates more closely. Divided
     /// by each point's confidence where the input has positive confidences.
-    #[arg(long, default_value_t = 0.5, value_name = "E")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 0.5,
+        value_name = "E"
+    )]
     pub epsilon: f64,
     /// Total degree of the local polynomial (Eq. 2.3), 0 to 4.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(0..=4))]
@@ -118,7 +123,17 @@ pub fn resolve_h(
     Ok(h)
 }
 
-/// Runs `work` on a pool of `threads` workers, or on rayon's global pool.
+/// The most worker threads `--threads` may ask for: 4 × the cores available, at least 64
+/// (so that a run's thread count can be reproduced on a smaller machine) and at most 1024.
+/// More only adds busy threads that compete for the same cores (100,000 of them spun for
+/// minutes before any work began); the output is the same at any count.
+pub fn max_threads() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (4 * cores).clamp(64, 1024)
+}
+
+/// Runs `work` on a pool of `threads` workers, or on rayon's global pool. Refuses 0 and
+/// more than [`max_threads`].
 pub fn with_threads<T: Send>(
     threads: Option<usize>,
     work: impl FnOnce() -> Result<T, String> + Send,
@@ -126,12 +141,69 @@ pub fn with_threads<T: Send>(
     match threads {
         None => work(),
         Some(0) => Err("--threads must be at least 1".into()),
+        Some(n) if n > max_threads() => Err(format!(
+            "--threads {n}: at most {} on this machine (4 × its {} cores, within 64..=1024); the output is the same at any count",
+            max_threads(),
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        )),
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
             .map_err(|e| format!("cannot start {n} threads: {e}"))?
             .install(work),
     }
+}
+
+/// The least share of the points whose projection (or normal) must succeed for a command
+/// to succeed, unless `--min-projected` says otherwise: below it the output would be mostly
+/// the input unchanged, which looks like a result and is not one.
+pub const DEFAULT_MIN_PROJECTED: f64 = 0.9;
+
+static MIN_PROJECTED: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+
+/// Sets the share of [`require_share`] for this run (`--min-projected`): 0 to 1.
+pub fn set_min_projected(share: f64) -> Result<(), String> {
+    if !(0.0..=1.0).contains(&share) {
+        return Err(format!(
+            "--min-projected {share}: must be a share between 0 and 1"
+        ));
+    }
+    // Set once, from the command line, before any command runs.
+    let _ = MIN_PROJECTED.set(share);
+    Ok(())
+}
+
+/// The share of [`require_share`]: `--min-projected`, else [`DEFAULT_MIN_PROJECTED`].
+pub fn min_projected() -> f64 {
+    *MIN_PROJECTED.get().unwrap_or(&DEFAULT_MIN_PROJECTED)
+}
+
+/// The rule of every command that projects points (or estimates their normals): says how
+/// many of `total` `what` failed and what became of those points (`consequence`), on
+/// stderr even under `--quiet` (the count is part of the result), with the first failure;
+/// and fails when fewer than [`min_projected`] of them succeeded, or there were none.
+pub fn require_share(
+    failed: usize,
+    total: usize,
+    what: &str,
+    consequence: &str,
+    first: Option<&str>,
+) -> Result<(), String> {
+    if total == 0 {
+        return Err(format!("no {what} to work on: the input has no points"));
+    }
+    let first = first.map(|e| format!("; first: {e}")).unwrap_or_default();
+    let done = total - failed;
+    let share = min_projected();
+    if (done as f64) < share * total as f64 || done == 0 {
+        return Err(format!(
+            "only {done} of {total} {what} succeeded, fewer than --min-projected {share} of them (h too small or too large, too few neighbours, or a degenerate reference?){first}"
+        ));
+    }
+    if failed > 0 {
+        eprintln!("{failed} of {total} {what} failed ({consequence}){first}");
+    }
+    Ok(())
 }
 
 /// A progress bar on stderr that appears only once the work has lasted a second.
@@ -318,19 +390,20 @@ pub fn orient(
     Ok(oriented.normals)
 }
 
-/// Counts the failures and says how many there were and the first, unless `quiet`.
-pub fn report_failures(projections: &[Result<Projection<f64>, MlsError>], quiet: bool) -> usize {
+/// Applies [`require_share`] to the projections: says how many failed (even under
+/// `--quiet`) and fails when too few succeeded. Returns the failures.
+pub fn report_failures(projections: &[Result<Projection<f64>, MlsError>]) -> Result<usize, String> {
     let failed = projections.iter().filter(|p| p.is_err()).count();
-    if !quiet && failed > 0 {
-        let first = projections
-            .iter()
-            .find_map(|p| p.as_ref().err())
-            .map(|e| e.to_string())
-            .unwrap_or_default();
-        eprintln!(
-            "{failed} of {} projections failed (those points keep their position); first: {first}",
-            projections.len()
-        );
-    }
-    failed
+    let first = projections
+        .iter()
+        .find_map(|p| p.as_ref().err())
+        .map(|e| e.to_string());
+    require_share(
+        failed,
+        projections.len(),
+        "projections",
+        "those points keep their input position",
+        first.as_deref(),
+    )?;
+    Ok(failed)
 }

@@ -28,9 +28,20 @@ use clap::{Parser, Subcommand, ValueEnum};
 #[derive(Parser, Debug)]
 #[command(name = "pss", version, about, long_about = None)]
 pub struct Args {
-    /// Print nothing but results and errors: no progress bars, no defaults.
+    /// Print nothing but results and errors: no progress bars, no defaults. Counts of failed
+    /// projections and warnings about the input are still printed.
     #[arg(long, short, global = true)]
     pub quiet: bool,
+    /// Write into a format that cannot hold all of the result (faces into XYZ or PCD,
+    /// curvature or confidence into OFF or OBJ), dropping what it cannot hold; without it
+    /// such a write is refused with the list of what would be lost.
+    #[arg(long, global = true)]
+    pub allow_loss: bool,
+    /// The least share (0 to 1) of the points that must project onto the MLS surface (or get
+    /// a normal of their own) for a command to succeed; below it the command fails and
+    /// writes nothing. The count of failures is printed whenever there are any.
+    #[arg(long, global = true, value_name = "SHARE", allow_negative_numbers = true, default_value_t = mls_params::DEFAULT_MIN_PROJECTED)]
+    pub min_projected: f64,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -105,9 +116,38 @@ pub enum Encoding {
     Compressed,
 }
 
+/// Checks every file a command will write, before it reads or computes anything
+/// ([`output::check_target`]): a wrong `-o` is said at once, not after the work.
+fn check_outputs(command: &Command) -> Result<(), String> {
+    let models: Vec<&std::path::Path> = match command {
+        Command::Convert { output, .. } => vec![output],
+        Command::Denoise(a) => vec![&a.output],
+        Command::Noise(a) => vec![&a.output],
+        Command::Project(a) => vec![&a.output],
+        Command::Normals(a) => vec![&a.output],
+        Command::Curvature(a) => vec![&a.output],
+        Command::Downsample(a) => vec![&a.output],
+        Command::Upsample(a) => vec![&a.output],
+        Command::Ppss(ppss::PpssCommand::Encode(a)) => {
+            output::check_folder(&a.output)?;
+            a.decoded.iter().map(|p| p.as_path()).collect()
+        }
+        Command::Ppss(ppss::PpssCommand::Decode(a)) => vec![&a.output],
+        Command::Info { .. }
+        | Command::Compare(_)
+        | Command::Distance(_)
+        | Command::Render(_)
+        | Command::Demo { .. } => vec![],
+    };
+    models.into_iter().try_for_each(output::check_target)
+}
+
 /// Runs one parsed command line.
 pub fn run(args: Args) -> Result<(), String> {
     let quiet = args.quiet;
+    output::set_allow_loss(args.allow_loss);
+    mls_params::set_min_projected(args.min_projected)?;
+    check_outputs(&args.command)?;
     match args.command {
         Command::Info { input, json } => info::run(&input, json, quiet),
         Command::Convert {

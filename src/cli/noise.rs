@@ -7,6 +7,7 @@ use pss_denoise::{NoiseDirection, NoiseParams, add_noise};
 use pss_io::WriteOptions;
 
 use super::denoise::{mesh_of, model_of};
+use super::output;
 use super::progress;
 
 /// Directions of `pss noise`.
@@ -27,7 +28,7 @@ pub struct NoiseArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     /// σ as a fraction of the mean edge length (the protocol uses 0.1 to 0.7).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sigma: f64,
     /// The seed of the generator: the same seed gives the same noise.
     #[arg(long, default_value_t = 0)]
@@ -68,6 +69,6 @@ pub fn run(args: &NoiseArgs, quiet: bool) -> Result<(), String> {
     let positions = add_noise(mesh.positions(), &mesh.vertex_normals(), edge, &params)
         .map_err(|e| e.to_string())?;
     mesh.set_positions(positions).map_err(|e| e.to_string())?;
-    pss_io::write(&args.output, &model_of(&mesh)?, &WriteOptions::default())
+    output::save(&args.output, &model_of(&mesh)?, &WriteOptions::default())
         .map_err(|e| e.to_string())
 }

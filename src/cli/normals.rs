@@ -29,7 +29,7 @@ pub struct NormalsArgs {
     /// The h of the Gaussian weight θ(d) = exp(−d²/h²) of the PCA; points farther than
     /// 2.63·h are neglected. Default: from the data, a neglect radius of 3.6 × the mean
     /// spacing (about 40 neighbours); printed unless --quiet.
-    #[arg(long, value_name = "H")]
+    #[arg(long, allow_negative_numbers = true, value_name = "H")]
     pub h: Option<f64>,
     /// Worker threads (default: one per core). The output is the same at any count.
     #[arg(long, value_name = "N")]
@@ -63,23 +63,21 @@ pub fn run(args: &NormalsArgs, quiet: bool) -> Result<(), String> {
         .map_err(|e| e.to_string())
     })?;
     let seconds = start.elapsed().as_secs_f64();
+    let inherited = estimated.orientation.as_ref().map_or(0, |o| o.inherited);
+    let first = estimated.first_undefined.as_ref().map(|e| e.to_string());
+    mls_params::require_share(
+        inherited,
+        cloud.len(),
+        "normal estimates",
+        "those points took a neighbour's normal",
+        first.as_deref(),
+    )?;
     if !quiet {
         if let Some(o) = &estimated.orientation {
             eprintln!(
                 "oriented over the {}-nearest graph: {} connected part(s), {} normals flipped",
                 args.k, o.components, o.flipped
             );
-            if o.inherited > 0 {
-                eprintln!(
-                    "{} points had no normal of their own and took a neighbour's; first: {}",
-                    o.inherited,
-                    estimated
-                        .first_undefined
-                        .as_ref()
-                        .map(|e| e.to_string())
-                        .unwrap_or_default()
-                );
-            }
         }
         if estimated.from_nearest > 0 {
             eprintln!(

@@ -1,4 +1,10 @@
-//! Writing results in the precision of their source.
+//! Writing results in the precision of their source, without silent loss.
+//!
+//! A result is written only when its format holds all of it: a format that would leave out
+//! faces, colours, confidence or scalars (curvature into XYZ, faces into PCD) is refused
+//! with the list of what would be lost, unless `--allow-loss` accepts it. Outputs are
+//! checked ([`check_target`]) before the work, so an unwritable or unknown `-o` is said at
+//! once rather than after minutes of work.
 //!
 //! The CLI computes in `f64`. A result is written in single precision when its source held
 //! nothing finer (every value an `f32`, or the decimal an `f32` prints as), so converting
@@ -6,8 +12,9 @@
 //! digits keep `f64`.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use pss_io::{Model, WriteOptions};
+use pss_io::{Format, Model, WriteOptions};
 
 /// The floating-point precision to write results in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -29,13 +36,72 @@ impl Precision {
     }
 }
 
-/// Writes `model` to `path` (format from the extension, atomically) in `precision`.
+static ALLOW_LOSS: AtomicBool = AtomicBool::new(false);
+
+/// Accepts (`--allow-loss`) writing results into formats that cannot hold all of them.
+pub fn set_allow_loss(allow: bool) {
+    ALLOW_LOSS.store(allow, Ordering::Relaxed);
+}
+
+/// [`check_target`] for a file that is not a model (a `.ppss`): only the folder is checked.
+pub fn check_folder(path: &Path) -> Result<(), String> {
+    pss_io::check_folder(path).map_err(|e| e.to_string())
+}
+
+/// Fails, before any work, when `path` cannot be written: an unknown or read-only format,
+/// a missing folder, a folder where the file should be, no permission.
+pub fn check_target(path: &Path) -> Result<(), String> {
+    pss_io::check_target(path)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+}
+
+/// Fails with the list of what writing `model` to `path` would leave out, unless there is
+/// nothing or `--allow-loss` was given (then it says on stderr what was left out: a loss
+/// the user accepted is still worth one line).
+pub fn check_loss<S: pss_core::Real>(path: &Path, model: &Model<S>) -> Result<(), String> {
+    let Some(format) = Format::from_path(path) else {
+        return Ok(());
+    };
+    let lost = pss_io::lost_in(format, model);
+    if lost.is_empty() {
+        return Ok(());
+    }
+    if ALLOW_LOSS.load(Ordering::Relaxed) {
+        eprintln!(
+            "{}: left out (--allow-loss): {}",
+            path.display(),
+            lost.join(", ")
+        );
+        return Ok(());
+    }
+    Err(format!(
+        "{}: {format} cannot hold {}; write .ply (or .pcd for points) to keep them, or pass --allow-loss to drop them",
+        path.display(),
+        lost.join(", ")
+    ))
+}
+
+/// Writes `model` to `path` as it is (format from the extension, atomically), after
+/// [`check_loss`].
+pub fn save<S: pss_core::Real>(
+    path: &Path,
+    model: &Model<S>,
+    options: &WriteOptions,
+) -> Result<(), String> {
+    check_loss(path, model)?;
+    pss_io::write(path, model, options).map_err(|e| e.to_string())
+}
+
+/// Writes `model` to `path` (format from the extension, atomically) in `precision`, after
+/// [`check_loss`].
 pub fn write(
     path: &Path,
     model: &Model<f64>,
     precision: Precision,
     options: &WriteOptions,
 ) -> Result<(), String> {
+    check_loss(path, model)?;
     let result = match precision {
         Precision::Double => pss_io::write(path, model, options),
         Precision::Single => {

@@ -10,6 +10,7 @@ use serde::Serialize;
 
 use super::distance::{DomainChoice, read_points};
 use super::mls_params::with_threads;
+use super::output;
 
 /// The subcommands of `pss ppss`.
 #[derive(clap::Subcommand, Debug)]
@@ -30,7 +31,7 @@ pub struct EncodeArgs {
     pub output: PathBuf,
     /// The bound on each displacement's error, relative to the bounding-box diagonal
     /// (the thesis's Table 3.1 uses 1e-7 to 5e-5).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub error: f64,
     /// Refinement levels (default: until ρ reaches the input's mean spacing).
     #[arg(long)]
@@ -45,14 +46,14 @@ pub struct EncodeArgs {
     #[arg(long, default_value_t = 2)]
     pub degree: usize,
     /// The neglect radius of the input's surface (default: 3.6 mean spacings).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub radius: Option<f64>,
     /// The base set's weight radius in units of the input's radius (sets P₀'s spacing).
-    #[arg(long, default_value_t = EncodeOptions::new(1e-4).base_scale)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = EncodeOptions::new(1e-4).base_scale)]
     pub base_scale: f64,
     /// The largest angle between a base point's planes with and without its neighbourhood,
     /// in degrees (section 3.3.2).
-    #[arg(long, default_value_t = EncodeOptions::new(1e-4).max_deviation_deg)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = EncodeOptions::new(1e-4).max_deviation_deg)]
     pub deviation: f64,
     /// Worker threads (default: one per core). The file is the same at any count.
     #[arg(long)]
@@ -251,7 +252,7 @@ fn run_decode(args: &DecodeArgs, quiet: bool) -> Result<(), String> {
             decoded.level_of.iter().map(|&l| f64::from(l)).collect(),
         )
         .map_err(|e| e.to_string())?;
-    pss_io::write(
+    output::save(
         &args.output,
         &Model::from_points(cloud),
         &WriteOptions::default(),
@@ -278,7 +279,7 @@ fn write_points(
     cloud
         .set_scalar("level", level_of.iter().map(|&l| f64::from(l)).collect())
         .map_err(|e| e.to_string())?;
-    pss_io::write(path, &Model::from_points(cloud), &WriteOptions::default())
+    output::save(path, &Model::from_points(cloud), &WriteOptions::default())
         .map_err(|e| e.to_string())
 }
 

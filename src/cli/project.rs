@@ -107,7 +107,7 @@ fn project_model(
     let start = Instant::now();
     let mut projections = mls_params::project_points(data, &index, args, h, queries, quiet)?;
     let seconds = start.elapsed().as_secs_f64();
-    let failures = mls_params::report_failures(&projections, quiet);
+    let failures = mls_params::report_failures(&projections)?;
     let positions: Vec<Point3<f64>> = queries
         .iter()
         .zip(&projections)

@@ -6,11 +6,13 @@ use std::time::Instant;
 
 use pss_core::PointCloud;
 use pss_io::{Model, WriteOptions};
-use pss_mls::resample::{Mls, UpsampleOptions, upsample};
+use pss_mls::resample::{MAX_UPSAMPLE_NEIGHBOURS, Mls, UpsampleOptions, upsample};
 
 use super::distance::{
     DomainChoice, SurfaceArgs, degree, read_points, uniformity_line, weight_for, with_domain,
 };
+use super::mls_params;
+use super::output;
 
 /// Arguments of `pss upsample`.
 #[derive(clap::Args, Debug)]
@@ -22,7 +24,7 @@ pub struct UpsampleArgs {
     pub output: PathBuf,
     /// Stop when no empty circle on the surface has a radius above this (the thesis's
     /// threshold); the spacing ends between about S and 1.7·S.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub spacing: f64,
     /// The seed of the random choice of points.
     #[arg(long, default_value_t = 0)]
@@ -51,13 +53,28 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
             args.neighbours
         ));
     }
+    if args.neighbours > MAX_UPSAMPLE_NEIGHBOURS {
+        return Err(format!(
+            "--neighbours {}: at most {MAX_UPSAMPLE_NEIGHBOURS} (the circles need only the ring about each point, about 6; the default is {})",
+            args.neighbours,
+            pss_mls::resample::DEFAULT_UPSAMPLE_NEIGHBOURS
+        ));
+    }
     let cloud = read_points(&args.input, quiet)?;
     let points = cloud.positions();
+    let neighbours = args.neighbours.min(points.len()).max(4);
+    if neighbours < args.neighbours && !quiet {
+        eprintln!(
+            "--neighbours {}: the input has only {} points, so each triangulation takes them all",
+            args.neighbours,
+            points.len()
+        );
+    }
     let weight = weight_for(points, args.surface.radius, "input surface", quiet)?;
     let degree = degree(args.surface.degree)?;
     let options = UpsampleOptions {
         seed: args.seed,
-        neighbours: args.neighbours,
+        neighbours,
         ..UpsampleOptions::new(args.spacing)
     };
     if !quiet {
@@ -75,22 +92,15 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
     ))
     .map_err(|e| e.to_string())?;
     let seconds = start.elapsed().as_secs_f64();
-    if result.unprojected == points.len() {
-        return Err(format!(
-            "up-sampling: none of the {} input points projects onto the input's MLS surface \
-             (too few neighbours within the radius? try a larger --radius or a lower --degree)",
-            points.len()
-        ));
-    }
+    mls_params::require_share(
+        result.unprojected,
+        points.len(),
+        "input projections",
+        "no circle is sought about those points",
+        None,
+    )
+    .map_err(|e| format!("up-sampling: {e}; try a larger --radius or a lower --degree"))?;
     if !quiet {
-        if result.unprojected > 0 {
-            eprintln!(
-                "{} of {} input points do not project onto the input's MLS surface: no circle \
-                 is sought about them",
-                result.unprojected,
-                points.len()
-            );
-        }
         eprintln!(
             "inserted {} points in {seconds:.3} s ({:.0} points/s), {} steps, {} centres refused",
             result.inserted,
@@ -112,7 +122,7 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
         eprintln!("{}", uniformity_line("after", &result.points));
     }
     let out = PointCloud::new(result.points).map_err(|e| e.to_string())?;
-    pss_io::write(
+    output::save(
         &args.output,
         &Model::from_points(out),
         &WriteOptions::default(),

@@ -21,7 +21,9 @@
 //! since dropping it would renumber the vertices the faces refer to.
 //!
 //! Writers write to a temporary file beside the target and rename it into place, so a
-//! failed write never leaves a half-written file over a good one.
+//! failed write never leaves a half-written file over a good one; [`lost_in`] says what a
+//! format would leave out of a model, and [`remove_pending_temporaries`] removes the
+//! temporary files of writes cut short by a signal.
 //!
 //! ```no_run
 //! use std::path::Path;
@@ -139,8 +141,10 @@ pub struct WriteOptions {
 ///
 /// The model is checked first ([`Model::validate`]); the data goes to a temporary file in
 /// the same folder, which is renamed over `path` only once complete, so a failed write
-/// leaves any old file at `path` as it was. Attributes the format cannot hold are left
-/// out: faces in XYZ and PCD; confidence and scalars in OFF, OBJ and XYZ; colours in XYZ.
+/// leaves any old file at `path` as it was (and [`remove_pending_temporaries`] removes the
+/// temporary file of a write cut short by a signal). Attributes the format cannot hold are
+/// left out: faces in XYZ and PCD; confidence and scalars in OFF, OBJ and XYZ; colours in
+/// XYZ. [`lost_in`] lists them, for a caller that would rather refuse.
 pub fn write<S: Real>(
     path: &Path,
     model: &Model<S>,
@@ -155,6 +159,48 @@ pub fn write<S: Real>(
     write_atomically(path, |file| {
         write_to(file, format, model, options).map_err(|e| e.with_path(path))
     })
+}
+
+/// Checks, before any work is done, that [`write`] can write a model to `path`: that its
+/// extension names a format pss-io writes, that its folder exists, that `path` is not a
+/// folder, and that a file can be created in the folder (by creating the temporary file a
+/// write would, and removing it). Returns the format. Nothing at `path` is touched.
+pub fn check_target(path: &Path) -> Result<Format, IoError> {
+    let format = Format::from_path(path).ok_or_else(|| {
+        IoError::unsupported(
+            "cannot tell the format to write from the file's extension (ply, off, obj, xyz or pcd)",
+        )
+        .with_path(path)
+    })?;
+    check_writable(format).map_err(|e| e.with_path(path))?;
+    check_folder(path)?;
+    Ok(format)
+}
+
+/// The part of [`check_target`] that does not look at the extension: `path` is not a
+/// folder, its folder exists, and a file can be created there (for files of other kinds,
+/// such as `.ppss`, written by [`write_file_atomically`]).
+pub fn check_folder(path: &Path) -> Result<(), IoError> {
+    if path.is_dir() {
+        return Err(IoError::unsupported("is a folder, not a file").with_path(path));
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        return Err(
+            IoError::unsupported(format!("the folder {} does not exist", dir.display()))
+                .with_path(path),
+        );
+    }
+    let probe = tempfile::Builder::new()
+        .prefix(".pss-io-")
+        .tempfile_in(dir)
+        .map_err(|e| IoError::io(path, e))?;
+    let _pending = Pending::register(probe.path());
+    probe.close().map_err(|e| IoError::io(path, e))?;
+    Ok(())
 }
 
 /// Writes `bytes` (a report, say) to `path` the way [`write`] writes models: into a
@@ -181,10 +227,86 @@ fn write_atomically(
         builder.permissions(p);
     }
     let mut tmp = builder.tempfile_in(dir).map_err(|e| IoError::io(path, e))?;
+    let _pending = Pending::register(tmp.path());
     fill(tmp.as_file_mut())?;
     tmp.as_file().sync_all().map_err(|e| IoError::io(path, e))?;
     tmp.persist(path).map_err(|e| IoError::io(path, e.error))?;
     Ok(())
+}
+
+/// The temporary files of the writes in progress, for [`remove_pending_temporaries`].
+static PENDING: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// A temporary file's entry in [`PENDING`], removed from it when the write ends (the file
+/// itself is then renamed into place, or removed by `tempfile`).
+struct Pending(std::path::PathBuf);
+
+impl Pending {
+    fn register(path: &Path) -> Self {
+        let path = path.to_path_buf();
+        PENDING
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(path.clone());
+        Pending(path)
+    }
+}
+
+impl Drop for Pending {
+    fn drop(&mut self) {
+        let mut pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(i) = pending.iter().position(|p| *p == self.0) {
+            pending.swap_remove(i);
+        }
+    }
+}
+
+/// Removes the temporary files of the writes in progress (the hidden `.pss-io-XXXXXX`
+/// beside each target) and returns how many it removed. For a program that is about to
+/// exit on a signal (SIGINT, SIGTERM), which skips the destructors that would remove them:
+/// call it from the signal's handler thread (such as the `ctrlc` crate's), not from a
+/// signal handler proper, since it takes a lock. The targets are left as they were.
+pub fn remove_pending_temporaries() -> usize {
+    let mut pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
+    let mut removed = 0;
+    for path in pending.drain(..) {
+        if std::fs::remove_file(&path).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// What writing `model` as `format` would leave out, one entry per kind of data with its
+/// count (`"12946 faces"`, `"the scalar k1"`): empty when the format holds everything.
+/// PLY holds all of a [`Model`]; PCD all but faces; OFF and OBJ positions, normals,
+/// colours and faces, not confidence or scalars; XYZ positions and normals only.
+pub fn lost_in<S: Real>(format: Format, model: &Model<S>) -> Vec<String> {
+    let cloud = &model.points;
+    let (faces, colours, confidence, scalars) = match format {
+        Format::Ply => (true, true, true, true),
+        Format::Pcd => (false, true, true, true),
+        Format::Off | Format::Obj => (true, true, false, false),
+        Format::Xyz => (false, false, false, false),
+        // Not written at all: `write` refuses them.
+        Format::Las | Format::ScanSet => (true, true, true, true),
+    };
+    let mut lost = Vec::new();
+    if !faces && !model.faces.is_empty() {
+        lost.push(format!("{} faces", model.faces.len()));
+    }
+    if !colours && cloud.colors().is_some() {
+        lost.push("the colours".to_string());
+    }
+    if !confidence && cloud.confidence().is_some() {
+        lost.push("the confidence".to_string());
+    }
+    if !scalars {
+        for s in cloud.scalars() {
+            lost.push(format!("the scalar {}", s.name));
+        }
+    }
+    lost
 }
 
 /// The permissions for a file written over `path`: those of the file already there, or

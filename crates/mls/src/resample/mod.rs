@@ -54,7 +54,8 @@ pub use live::NeighbourCache;
 pub use queue::IndexedHeap;
 pub use uniformity::{DEFAULT_UNIFORMITY_NEIGHBOURS, Uniformity, uniformity};
 pub use upsample::{
-    DEFAULT_SETTLE_TOLERANCE, DEFAULT_UPSAMPLE_NEIGHBOURS, UpsampleOptions, Upsampled, upsample,
+    DEFAULT_SETTLE_TOLERANCE, DEFAULT_UPSAMPLE_NEIGHBOURS, MAX_UPSAMPLE_NEIGHBOURS,
+    UpsampleOptions, Upsampled, upsample,
 };
 
 use pss_core::{BoundingBox, CoreError, Point3, Real, SpatialIndex};

@@ -18,6 +18,14 @@ use crate::weight::Weight;
 /// Default number of neighbours in each local Delaunay triangulation.
 pub const DEFAULT_UPSAMPLE_NEIGHBOURS: usize = 24;
 
+/// The most neighbours a local triangulation may take. The empty circles need only the
+/// ring about a point (about 6 neighbours, 24 by default for margin); each triangulation
+/// costs O(k log k) and is built for every point of every round, so a k near the point
+/// count turns seconds into many minutes while adding nothing to the circles found.
+pub const MAX_UPSAMPLE_NEIGHBOURS: usize = 256;
+// The refusal's message names the bound.
+const _: () = assert!(MAX_UPSAMPLE_NEIGHBOURS == 256);
+
 /// The parameters of an up-sampling.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UpsampleOptions {
@@ -28,7 +36,8 @@ pub struct UpsampleOptions {
     /// The seed of the generator that picks the points (ChaCha8).
     pub seed: u64,
     /// Neighbours in each local triangulation, the point itself included
-    /// ([`DEFAULT_UPSAMPLE_NEIGHBOURS`]).
+    /// ([`DEFAULT_UPSAMPLE_NEIGHBOURS`]): 4 to [`MAX_UPSAMPLE_NEIGHBOURS`]. A count above
+    /// the number of points takes them all.
     pub neighbours: usize,
     /// Most points to insert; `None` for no limit.
     pub max_inserted: Option<usize>,
@@ -233,6 +242,13 @@ where
             name: "neighbours",
             value: options.neighbours.to_string(),
             reason: "a triangulation needs the point and at least 3 others",
+        });
+    }
+    if options.neighbours > MAX_UPSAMPLE_NEIGHBOURS {
+        return Err(ResampleError::InvalidParameter {
+            name: "neighbours",
+            value: options.neighbours.to_string(),
+            reason: "at most 256: the circles need only the ring about each point, and each local triangulation's cost grows with it",
         });
     }
     if points.len() < 3 {
