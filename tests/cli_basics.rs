@@ -92,11 +92,17 @@ fn assert_same_box_in_f32(a: &serde_json::Value, b: &serde_json::Value, name: &s
     }
 }
 
-/// Runs `pss convert SRC -o DIR/NAME --encoding ENCODING` and returns the output's
+/// Runs `pss convert SRC -o DIR/NAME --encoding ENCODING [EXTRA]` and returns the output's
 /// `info --json` report.
-fn convert(src: &Path, dir: &Path, name: &str, encoding: &str) -> serde_json::Value {
+fn convert(
+    src: &Path,
+    dir: &Path,
+    name: &str,
+    encoding: &str,
+    extra: &[&str],
+) -> serde_json::Value {
     let out = dir.join(name);
-    let r = pss(&[
+    let mut args = vec![
         "convert",
         src.to_str().unwrap(),
         "-o",
@@ -104,7 +110,9 @@ fn convert(src: &Path, dir: &Path, name: &str, encoding: &str) -> serde_json::Va
         "--encoding",
         encoding,
         "--quiet",
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    let r = pss(&args);
     assert!(
         r.status.success(),
         "{name}: {}",
@@ -126,7 +134,7 @@ fn convert_round_trips_through_every_writable_format() {
         ("d.obj", "ascii"),
         ("e.off", "ascii"),
     ] {
-        let back = convert(&src, dir.path(), name, encoding);
+        let back = convert(&src, dir.path(), name, encoding, &[]);
         assert_eq!(back["points"], reference["points"], "{name}");
         assert_eq!(back["mesh"]["faces"], reference["mesh"]["faces"], "{name}");
         assert_eq!(back["mesh"]["genus"], 0, "{name}");
@@ -136,13 +144,28 @@ fn convert_round_trips_through_every_writable_format() {
     let header = std::fs::read(dir.path().join("b.ply")).unwrap();
     let header = String::from_utf8_lossy(&header[..200]);
     assert!(header.contains("property float x"), "{header}");
-    // Point formats keep the points.
+    // Point formats cannot hold the faces: refused, with what would be lost, and nothing
+    // written; with --allow-loss they keep the points.
     for (name, encoding) in [
         ("f.pcd", "compressed"),
         ("g.pcd", "ascii"),
         ("h.xyz", "ascii"),
     ] {
-        let back = convert(&src, dir.path(), name, encoding);
+        let out = dir.path().join(name);
+        let line = fails_with_one_line(&[
+            "convert",
+            src.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--encoding",
+            encoding,
+        ]);
+        assert!(
+            line.contains(name) && line.contains("12946 faces") && line.contains("--allow-loss"),
+            "{line}"
+        );
+        assert!(!out.exists(), "{name} was written");
+        let back = convert(&src, dir.path(), name, encoding, &["--allow-loss"]);
         assert_eq!(back["points"], 6475, "{name}");
         assert!(back["mesh"].is_null(), "{name}");
         assert_same_box_in_f32(&back, &reference, name);

@@ -118,6 +118,8 @@ fn info_shows_the_header_and_levels_and_a_level_prefix_decodes() {
         s(&one),
         "--level",
         "1",
+        // XYZ has no room for the `level` scalar of each point: accepted here.
+        "--allow-loss",
     ]);
     let level1: u64 = json["levels"][0]["points"].as_u64().unwrap()
         + json["levels"][1]["points"].as_u64().unwrap();

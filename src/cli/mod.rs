@@ -42,6 +42,11 @@ pub struct Args {
     /// writes nothing. The count of failures is printed whenever there are any.
     #[arg(long, global = true, value_name = "SHARE", allow_negative_numbers = true, default_value_t = mls_params::DEFAULT_MIN_PROJECTED)]
     pub min_projected: f64,
+    /// Refuse inputs that are read with a warning otherwise: data after what the header
+    /// declares (a PLY that declares fewer vertices than it holds, bytes after a binary
+    /// PLY, lines after an OFF's faces), points dropped for NaN or infinite values.
+    #[arg(long, global = true)]
+    pub strict: bool,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -146,6 +151,7 @@ fn check_outputs(command: &Command) -> Result<(), String> {
 pub fn run(args: Args) -> Result<(), String> {
     let quiet = args.quiet;
     output::set_allow_loss(args.allow_loss);
+    progress::set_strict(args.strict);
     mls_params::set_min_projected(args.min_projected)?;
     check_outputs(&args.command)?;
     match args.command {

@@ -1,6 +1,7 @@
 //! Progress bars on stderr, shown only for work that lasts longer than about a second.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -10,8 +11,52 @@ use pss_io::{IoError, Loaded};
 /// How long work runs before its bar appears.
 const SHOW_AFTER: Duration = Duration::from_secs(1);
 
-/// Reads a file with a byte-count progress bar that appears only if the read is slow.
+static STRICT: AtomicBool = AtomicBool::new(false);
+
+/// Refuses (`--strict`) the inputs that [`read`] would otherwise only warn about.
+pub fn set_strict(strict: bool) {
+    STRICT.store(strict, Ordering::Relaxed);
+}
+
+/// Warns on stderr (even under `--quiet`) about what the reader found wrong but could read
+/// past: data after what the header declared (a header that lies about its counts), points
+/// dropped for NaN or infinite values (the output's points then no longer match the input's
+/// by index). Under `--strict` these are errors.
+fn check<S: Real>(path: &Path, loaded: Loaded<S>) -> Result<Loaded<S>, IoError> {
+    let mut problems = Vec::new();
+    if let Some(surplus) = &loaded.info.surplus {
+        problems.push(format!(
+            "{surplus}, not read (does the header declare too few elements?)"
+        ));
+    }
+    let dropped = loaded.info.dropped_non_finite;
+    if dropped > 0 {
+        problems.push(format!(
+            "{dropped} points with a NaN or infinite value were dropped, so the points after them are renumbered"
+        ));
+    }
+    if problems.is_empty() {
+        return Ok(loaded);
+    }
+    if STRICT.load(Ordering::Relaxed) {
+        return Err(IoError::InvalidModel {
+            path: Some(path.to_path_buf()),
+            message: format!("{} (refused under --strict)", problems.join("; ")),
+        });
+    }
+    for p in problems {
+        eprintln!("pss: warning: {}: {p}", path.display());
+    }
+    Ok(loaded)
+}
+
+/// Reads a file with a byte-count progress bar that appears only if the read is slow, and
+/// [`check`]s what was read.
 pub fn read<S: Real>(path: &Path, quiet: bool) -> Result<Loaded<S>, IoError> {
+    read_quietly(path, quiet).and_then(|l| check(path, l))
+}
+
+fn read_quietly<S: Real>(path: &Path, quiet: bool) -> Result<Loaded<S>, IoError> {
     if quiet {
         return pss_io::read(path);
     }

@@ -61,6 +61,12 @@ pub struct FileInfo {
     /// Elements or properties that were skipped: unknown PLY elements (`range_grid`),
     /// list properties of vertices (`vertex.NAME`), PCD padding fields.
     pub skipped_elements: Vec<String>,
+    /// Data after everything the header declared, which the reader did not read: a PLY
+    /// whose header declares fewer vertices than the file holds, bytes after a binary
+    /// PLY's last element, lines after an OFF's last face. Where it starts and how much
+    /// there is, in words (`"312 bytes after the declared elements, from byte 1024"`);
+    /// `None` when the file ends where its header says. A caller may warn or refuse.
+    pub surplus: Option<String>,
 }
 
 impl FileInfo {
@@ -73,6 +79,7 @@ impl FileInfo {
             vertex_properties: Vec::new(),
             dropped_non_finite: 0,
             skipped_elements: Vec::new(),
+            surplus: None,
         }
     }
 }

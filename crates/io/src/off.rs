@@ -154,9 +154,13 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
                     format!("face {f} of {nf}: fewer than {n} corners"),
                 )
             })?;
-            let i = t
-                .parse::<u64>()
-                .map_err(|_| bad_number(lines.at(), "vertex index", t))?;
+            let i = t.parse::<u64>().map_err(|_| match t.parse::<i64>() {
+                Ok(negative) => IoError::parse(
+                    lines.at(),
+                    format!("face {f} of {nf}: vertex index {negative} is negative"),
+                ),
+                Err(_) => bad_number(lines.at(), "vertex index", t),
+            })?;
             if i >= nv {
                 return Err(IoError::parse(
                     lines.at(),
@@ -168,6 +172,13 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
         // The rest of the line is an optional face colour: ignored.
         faces.push(&corners);
         progress.at(lines.offset());
+    }
+    let rest = lines.rest().len();
+    if lines.next_data_line(Some('#')).is_some() {
+        info.surplus = Some(format!(
+            "{rest} bytes of data after the {nf} faces the header declares, from {}",
+            lines.at()
+        ));
     }
     info.dropped_non_finite = builder.dropped();
     let model = builder.finish(faces)?;

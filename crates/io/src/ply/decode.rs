@@ -28,6 +28,9 @@ pub(crate) trait Decoder {
     fn offset(&self) -> usize;
     /// The fewest bytes that the rest of the body can hold.
     fn remaining(&self) -> usize;
+    /// What is left after the declared elements, in words, or `None` when nothing but
+    /// blank lines (ascii) or no bytes (binary) are: [`FileInfo::surplus`](crate::FileInfo).
+    fn surplus(&mut self) -> Option<String>;
 }
 
 const EOF: &str = "unexpected end of file";
@@ -107,6 +110,15 @@ impl Decoder for AsciiDecoder<'_> {
     fn remaining(&self) -> usize {
         self.lines.rest().len()
     }
+
+    fn surplus(&mut self) -> Option<String> {
+        let rest = self.lines.rest().len();
+        self.lines.next_data_line(None)?;
+        Some(format!(
+            "{rest} bytes of data after the elements the header declares, from {}",
+            self.lines.at()
+        ))
+    }
 }
 
 /// Values of a binary body.
@@ -166,5 +178,15 @@ impl Decoder for BinaryDecoder<'_> {
 
     fn remaining(&self) -> usize {
         self.bytes.remaining()
+    }
+
+    fn surplus(&mut self) -> Option<String> {
+        let rest = self.bytes.remaining();
+        (rest > 0).then(|| {
+            format!(
+                "{rest} bytes after the elements the header declares, from byte {}",
+                self.bytes.pos()
+            )
+        })
     }
 }

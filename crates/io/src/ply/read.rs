@@ -161,6 +161,7 @@ fn read_body<S: Real, D: Decoder>(
             skip_element(element, &mut dec, progress)?;
         }
     }
+    info.surplus = dec.surplus();
     let builder = builder.unwrap_or_else(|| CloudBuilder::new(Layout::default(), 0));
     info.dropped_non_finite = builder.dropped();
     let model = builder.finish(faces)?;
