@@ -45,7 +45,7 @@ pub struct DenoiseArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub sigma_s: Option<f64>,
     /// Filtering passes (for the baselines: steps, or λ|μ pairs). Default: 3, or 10 at most
-    /// with --adaptive.
+    /// with --adaptive. At most 1000.
     #[arg(long)]
     pub iterations: Option<usize>,
     /// Pick σ_c and σ_s at this vertex (section 4.2.5): σ_c = --radius, σ_s = the deviation
@@ -182,8 +182,21 @@ fn bilateral_params(
     Ok(params)
 }
 
+/// The most passes `--iterations` may ask for: far beyond any useful smoothing (the noise
+/// rule stops by itself within 10), and about 10 s a thousand passes on fandisk, so that a
+/// mistyped count fails at once rather than running for hours.
+pub const MAX_ITERATIONS: usize = 1000;
+
 /// `pss denoise`.
 pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
+    if let Some(n) = args.iterations
+        && n > MAX_ITERATIONS
+    {
+        return Err(format!(
+            "--iterations {n}: at most {MAX_ITERATIONS} (each pass smooths further; a few passes are the usual, {} by default)",
+            pss_denoise::bilateral::DEFAULT_ITERATIONS
+        ));
+    }
     let loaded = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
     let model = loaded.model;
     if model.faces.is_empty() {

@@ -110,7 +110,7 @@ impl CellGeometry {
         if !(cell_size > 0.0 && cell_size.is_finite() && inv_cell.is_finite()) {
             return Err(CoreError::InvalidParameter {
                 name: "cell size",
-                value: cell_size.to_string(),
+                value: format!("{cell_size:e}"),
                 reason: "must be positive and finite, with a finite inverse",
             });
         }
@@ -124,7 +124,7 @@ impl CellGeometry {
     pub(crate) fn too_far(&self) -> CoreError {
         CoreError::InvalidParameter {
             name: "cell size",
-            value: self.cell_size.to_string(),
+            value: format!("{:e}", self.cell_size),
             reason: "too small for the extent of the points (over 2^52 cells from the origin)",
         }
     }
