@@ -785,6 +785,8 @@ fn an_interrupted_write_leaves_the_old_output_and_nothing_else() {
     let big = i.path("big.xyz");
     std::fs::write(&big, text).unwrap();
     let out = i.path("big.ply");
+    #[cfg_attr(not(unix), allow(unused_mut, unused_variables))]
+    let mut interruptions = 0;
     #[cfg(unix)]
     for signal in [libc_sig::SIGTERM, libc_sig::SIGINT] {
         std::fs::write(&out, b"precious").unwrap();
@@ -831,6 +833,7 @@ fn an_interrupted_write_leaves_the_old_output_and_nothing_else() {
             assert!(status.success());
             continue;
         }
+        interruptions += 1;
         assert_eq!(
             status.code(),
             Some(128 + signal),
@@ -848,6 +851,19 @@ fn an_interrupted_write_leaves_the_old_output_and_nothing_else() {
             .collect();
         assert!(left.is_empty(), "signal {signal} left {left:?}");
     }
+    // A test that never interrupted tested nothing.
+    #[cfg(unix)]
+    assert!(interruptions > 0, "no write was caught in progress");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_device_without_end_is_an_error_not_a_read_until_memory_runs_out() {
+    let i = Inputs::new();
+    // Its content is no format; a name that says PLY reads at most 1 GiB of it.
+    let r = check(i.dir.path(), &args!["info", "/dev/zero"], &[], Expect::Fail);
+    assert!(r.elapsed < Duration::from_secs(5), "{:?}", r.elapsed);
+    assert!(r.stderr.contains("/dev/zero"), "{}", r.stderr);
 }
 
 /// The signal numbers of Linux (and the BSDs) used above.

@@ -80,7 +80,7 @@ pub fn read_with_progress<S: Real>(
     path: &Path,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Loaded<S>, IoError> {
-    let bytes = std::fs::read(path).map_err(|e| IoError::io(path, e))?;
+    let bytes = read_bounded(path)?;
     let format = detect_format(path, &bytes[..bytes.len().min(HEAD)])?;
     if format == Format::ScanSet {
         return scanset::read(path, &bytes, progress);
@@ -90,6 +90,42 @@ pub fn read_with_progress<S: Real>(
     let loaded = parse(bytes.into(), format, &mut progress).map_err(|e| e.with_path(path))?;
     progress.finish();
     Ok(loaded)
+}
+
+/// The most bytes read from a file that is not a regular file (a pipe, a device such as
+/// `/dev/zero`), whose size cannot be known beforehand.
+pub const MAX_STREAM_BYTES: u64 = 1 << 30;
+
+/// The bytes of the file at `path`. A regular file is read whole; anything else is read
+/// only while its first bytes look like a format pss-io reads, and up to
+/// [`MAX_STREAM_BYTES`], so that a device without end is an error rather than a read
+/// until memory runs out.
+fn read_bounded(path: &Path) -> Result<Vec<u8>, IoError> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| IoError::io(path, e))?;
+    if meta.is_file() {
+        return std::fs::read(path).map_err(|e| IoError::io(path, e));
+    }
+    let file = std::fs::File::open(path).map_err(|e| IoError::io(path, e))?;
+    let mut bytes = Vec::new();
+    let mut reader = file.take(MAX_STREAM_BYTES + 1);
+    (&mut reader)
+        .take(HEAD as u64)
+        .read_to_end(&mut bytes)
+        .map_err(|e| IoError::io(path, e))?;
+    // Unknown content fails here, before the rest is read.
+    detect_format(path, &bytes)?;
+    reader
+        .read_to_end(&mut bytes)
+        .map_err(|e| IoError::io(path, e))?;
+    if bytes.len() as u64 > MAX_STREAM_BYTES {
+        return Err(IoError::unsupported(format!(
+            "not a regular file, and longer than the {} MiB read from such files",
+            MAX_STREAM_BYTES >> 20
+        ))
+        .with_path(path));
+    }
+    Ok(bytes)
 }
 
 /// Reads a model of `format` from bytes in memory. A [`Format::ScanSet`] refers to other
