@@ -301,7 +301,7 @@ impl Inputs {
         w(
             "binary_noise.ply",
             &(0..4096u32)
-                .map(|i| (i * 2654435761u32 >> 24) as u8)
+                .map(|i| ((i * 2654435761u32) >> 24) as u8)
                 .collect::<Vec<_>>(),
         );
         w("bad.ppss", b"PPSS but not really");
@@ -731,9 +731,9 @@ fn nothing_is_lost_without_a_word() {
 
 /// Closes the read end of `pss args`'s stdout at once: the program must end without a
 /// panic, by success or by SIGPIPE.
-fn with_closed_stdout(args: &[String]) {
+fn with_closed_stdout(args: Vec<String>) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_pss"))
-        .args(args)
+        .args(&args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -765,12 +765,12 @@ fn a_closed_stdout_ends_quietly() {
     let i = Inputs::new();
     let sphere = i.s("sphere.xyz");
     let fandisk = i.s("fandisk.off");
-    with_closed_stdout(&args!["distance", &sphere, &sphere, "--json"]);
-    with_closed_stdout(&args!["distance", &sphere, &sphere]);
-    with_closed_stdout(&args!["info", &fandisk, "--json"]);
-    with_closed_stdout(&args!["info", &fandisk]);
-    with_closed_stdout(&args!["compare", &fandisk, &fandisk, "--json"]);
-    with_closed_stdout(&args!["--help"]);
+    with_closed_stdout(args!["distance", &sphere, &sphere, "--json"]);
+    with_closed_stdout(args!["distance", &sphere, &sphere]);
+    with_closed_stdout(args!["info", &fandisk, "--json"]);
+    with_closed_stdout(args!["info", &fandisk]);
+    with_closed_stdout(args!["compare", &fandisk, &fandisk, "--json"]);
+    with_closed_stdout(args!["--help"]);
 }
 
 #[test]
@@ -861,7 +861,8 @@ fn an_interrupted_write_leaves_the_old_output_and_nothing_else() {
 fn a_device_without_end_is_an_error_not_a_read_until_memory_runs_out() {
     let i = Inputs::new();
     // Its content is no format; a name that says PLY reads at most 1 GiB of it.
-    let r = check(i.dir.path(), &args!["info", "/dev/zero"], &[], Expect::Fail);
+    let args = args!["info", "/dev/zero"];
+    let r = check(i.dir.path(), &args, &[], Expect::Fail);
     assert!(r.elapsed < Duration::from_secs(5), "{:?}", r.elapsed);
     assert!(r.stderr.contains("/dev/zero"), "{}", r.stderr);
 }

@@ -13,7 +13,7 @@ fn shared(rel: &str) -> Option<PathBuf> {
     if p.is_file() {
         Some(p)
     } else {
-        eprintln!("skipped: {} is absent", p.display());
+        skip_absent(&p);
         None
     }
 }

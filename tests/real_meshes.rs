@@ -2,6 +2,8 @@
 //! topology that is known of each model, and the explicit repair of a raw scan's bow-ties.
 //! Each test skips, with a printed reason, when the data folder is absent.
 
+mod common;
+
 use std::path::PathBuf;
 
 use pss::core::mesh::{HalfEdgeMesh, diagnose};
@@ -14,7 +16,7 @@ fn shared(rel: &str) -> Option<PathBuf> {
     if p.is_file() {
         Some(p)
     } else {
-        eprintln!("skipped: {} is absent", p.display());
+        common::skip_absent(&p);
         None
     }
 }

@@ -187,7 +187,10 @@ fn shared_data(rel: &str) -> Option<PathBuf> {
 #[test]
 fn kitten_normals_match_the_reference() {
     let Some(path) = shared_data("points/kitten.xyz") else {
-        println!("skipped: ../shared/data/points/kitten.xyz is absent");
+        common::skip_absent(
+            &PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join("../../../shared/data/points/kitten.xyz"),
+        );
         return;
     };
     let model = pss_io::read::<f64>(&path).unwrap().model;

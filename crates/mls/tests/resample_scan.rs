@@ -27,7 +27,7 @@ fn read(rel: &str, stride: usize) -> Option<Vec<Point3<f64>>> {
         .join("../../../shared/data")
         .join(rel);
     if !path.is_file() {
-        println!("skipped: {} is absent", path.display());
+        common::skip_absent(&path);
         return None;
     }
     let model = pss_io::read::<f64>(&path)

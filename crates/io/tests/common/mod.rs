@@ -9,7 +9,7 @@ pub fn shared_data() -> Option<PathBuf> {
     if dir.is_dir() {
         Some(dir)
     } else {
-        eprintln!("skipped: no shared data at {}", dir.display());
+        skip_absent(&dir);
         None
     }
 }
@@ -22,4 +22,25 @@ pub fn bundled_data() -> PathBuf {
 /// The seed corpus of tiny valid files.
 pub fn corpus() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/corpus")
+}
+
+/// Says that a test is skipped because the shared data file (or folder) `path` is absent:
+/// on the terminal, past the test harness's capture (so a run that skipped says so where
+/// it is seen), and as a failure when `PSS_REQUIRE_DATA=1` (CI sets it, so that a missing
+/// `../shared/data` cannot pass unseen).
+pub fn skip_absent(path: &std::path::Path) {
+    if std::env::var("PSS_REQUIRE_DATA").is_ok_and(|v| v == "1") {
+        panic!(
+            "{} is absent, and PSS_REQUIRE_DATA=1 requires the shared data",
+            path.display()
+        );
+    }
+    use std::io::Write;
+    // Written to the process's stderr directly: `eprintln!` would be captured and shown
+    // only for failing tests.
+    let _ = writeln!(
+        std::io::stderr().lock(),
+        "SKIPPED (shared data absent; PSS_REQUIRE_DATA=1 makes this a failure): {}",
+        path.display()
+    );
 }
