@@ -788,7 +788,7 @@ fn an_interrupted_write_leaves_the_old_output_and_nothing_else() {
     #[cfg_attr(not(unix), allow(unused_mut, unused_variables))]
     let mut interruptions = 0;
     #[cfg(unix)]
-    for signal in [libc_sig::SIGTERM, libc_sig::SIGINT] {
+    for signal in [libc::SIGTERM, libc::SIGINT] {
         std::fs::write(&out, b"precious").unwrap();
         let mut child = Command::new(env!("CARGO_BIN_EXE_pss"))
             .args([
@@ -814,10 +814,10 @@ fn an_interrupted_write_leaves_the_old_output_and_nothing_else() {
                         && e.metadata().map(|m| m.len() > 0).unwrap_or(false)
                 });
             if writing {
-                Command::new("kill")
-                    .args([format!("-{signal}"), child.id().to_string()])
-                    .status()
-                    .unwrap();
+                // SAFETY: kill(2) on the child's pid, which is ours and not yet reaped.
+                unsafe {
+                    libc::kill(child.id() as libc::pid_t, signal);
+                }
                 interrupted = true;
                 break;
             }
@@ -865,13 +865,6 @@ fn a_device_without_end_is_an_error_not_a_read_until_memory_runs_out() {
     let r = check(i.dir.path(), &args, &[], Expect::Fail);
     assert!(r.elapsed < Duration::from_secs(5), "{:?}", r.elapsed);
     assert!(r.stderr.contains("/dev/zero"), "{}", r.stderr);
-}
-
-/// The signal numbers of Linux (and the BSDs) used above.
-#[cfg(unix)]
-mod libc_sig {
-    pub const SIGINT: i32 = 2;
-    pub const SIGTERM: i32 = 15;
 }
 
 /// Reads the positions of a written file.

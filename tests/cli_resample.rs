@@ -241,7 +241,7 @@ fn tiny_inputs_report_what_could_not_be_done() {
         "--quiet",
     ]);
     assert!(
-        line.contains("none of the 5 input points projects"),
+        line.contains("up-sampling: only 0 of 5 input projections succeeded"),
         "{line}"
     );
     assert!(!up.exists());

@@ -41,6 +41,12 @@ struct Report {
 pub fn run(args: &CompareArgs, quiet: bool) -> Result<(), String> {
     let ours = progress::read::<f64>(&args.denoised, quiet).map_err(|e| e.to_string())?;
     let truth = progress::read::<f64>(&args.ground_truth, quiet).map_err(|e| e.to_string())?;
+    if truth.model.faces.is_empty() {
+        return Err(format!(
+            "{}: the ground truth has no faces: compare measures against a mesh (the denoised file may be a point set)",
+            args.ground_truth.display()
+        ));
+    }
     let m = metrics::compare(
         (ours.model.points.positions(), &ours.model.faces),
         (truth.model.points.positions(), &truth.model.faces),

@@ -83,6 +83,8 @@ fn colours(projections: &[Result<Projection<f64>, MlsError>]) -> (Vec<Rgb>, f64)
 /// `pss curvature`.
 pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
     let input = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
+    let names: Vec<&str> = CurvatureScalar::ALL.iter().map(|s| s.name()).collect();
+    output::check_loss_before(&args.output, &input.model, &names, args.colors)?;
     let model = mls_params::with_threads(args.mls.threads, || {
         let cloud = &input.model.points;
         let index = KdTreeIndex::new(cloud.positions());

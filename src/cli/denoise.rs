@@ -241,6 +241,24 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
             }
             (p, passes.count())
         }
+        None if args.method == Method::Mls => {
+            let mls = MlsProjection {
+                iterations,
+                ..MlsProjection::default()
+            };
+            let (p, failed) = mls.smooth_counting(&mesh).map_err(|e| e.to_string())?;
+            // The rule of every command that projects, over all the passes' projections.
+            if iterations > 0 {
+                super::mls_params::require_share(
+                    failed,
+                    mesh.vertex_count() * iterations,
+                    "vertex projections",
+                    "those vertices kept their position in that pass",
+                    None,
+                )?;
+            }
+            (p, iterations)
+        }
         None => (
             smoother.smooth(&mesh).map_err(|e| e.to_string())?,
             iterations,

@@ -82,6 +82,47 @@ pub fn check_loss<S: pss_core::Real>(path: &Path, model: &Model<S>) -> Result<()
     ))
 }
 
+/// [`check_loss`] before the work, from what the result will hold: the attributes of
+/// `input` (which the result keeps) and, where `scalars` names them, scalars (and, with
+/// `colours`, colours) that the command adds. So `project --curvature -o out.xyz` is
+/// refused at once, not after the projection.
+pub fn check_loss_before<S: pss_core::Real>(
+    path: &Path,
+    input: &Model<S>,
+    scalars: &[&str],
+    colours: bool,
+) -> Result<(), String> {
+    let Some(format) = Format::from_path(path) else {
+        return Ok(());
+    };
+    let mut lost = pss_io::lost_in(format, input);
+    // What the format holds, asked of a one-point model with the added attributes.
+    let mut probe = pss_core::PointCloud::new(vec![pss_core::Point3::new(0.0f64, 0.0, 0.0)])
+        .map_err(|e| e.to_string())?;
+    for s in scalars {
+        probe.set_scalar(s, vec![0.0]).map_err(|e| e.to_string())?;
+    }
+    if colours {
+        probe
+            .set_colors(Some(vec![[0, 0, 0]]))
+            .map_err(|e| e.to_string())?;
+    }
+    for l in pss_io::lost_in(format, &Model::from_points(probe)) {
+        if !lost.contains(&l) {
+            lost.push(l);
+        }
+    }
+    if lost.is_empty() || ALLOW_LOSS.load(Ordering::Relaxed) {
+        // Said once, when written.
+        return Ok(());
+    }
+    Err(format!(
+        "{}: {format} cannot hold {}; write .ply (or .pcd for points) to keep them, or pass --allow-loss to drop them",
+        path.display(),
+        lost.join(", ")
+    ))
+}
+
 /// Writes `model` to `path` as it is (format from the extension, atomically), after
 /// [`check_loss`].
 pub fn save<S: pss_core::Real>(

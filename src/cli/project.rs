@@ -173,6 +173,8 @@ pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
     } else {
         &[]
     };
+    let names: Vec<&str> = scalars.iter().map(|s| s.name()).collect();
+    output::check_loss_before(&args.output, &input.model, &names, false)?;
     let outcome = mls_params::with_threads(args.mls.threads, || {
         project_model(&input.model, reference.as_ref(), &args.mls, scalars, quiet)
     })?;

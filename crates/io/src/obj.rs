@@ -14,7 +14,7 @@ use pss_core::{Point3, PointCloud, Polygons, Real, Rgb, Vector3};
 
 use crate::Format;
 use crate::error::{IoError, Location};
-use crate::model::{FileInfo, Loaded, Model, face_range_message};
+use crate::model::{FileInfo, Loaded, Model};
 use crate::progress::Progress;
 use crate::text::{Lines, bad_number, parse_real, unit_to_channel};
 
@@ -87,10 +87,15 @@ pub(crate) fn read<S: Real>(bytes: &[u8], progress: &mut Progress) -> Result<Loa
                     let v = parts.next().unwrap_or("");
                     let index = match resolve(v, positions.len()) {
                         Some(Ok(i)) => i,
-                        Some(Err(i)) => {
+                        Some(Err(_)) => {
+                            // The index as written: OBJ counts from 1, or from the end with
+                            // negative indices, and 0 is neither.
+                            let n = positions.len();
                             return Err(IoError::parse(
                                 at,
-                                face_range_message(face, i.max(0) as u64, positions.len()),
+                                format!(
+                                    "face {face}: vertex index {v} is out of range: OBJ indices run from 1 to {n} (or -1 to -{n} from the end) here"
+                                ),
                             ));
                         }
                         None => return Err(bad_number(at, "vertex index", corner)),
@@ -236,10 +241,14 @@ mod tests {
         let e = read64("v 0 0 0\nf 1 2 3\n").unwrap_err();
         assert_eq!(
             e.to_string(),
-            "line 2: face 0 refers to vertex 1 but there are 1 vertices"
+            "line 2: face 0: vertex index 2 is out of range: OBJ indices run from 1 to 1 (or -1 to -1 from the end) here"
         );
         assert!(read64("v 0 0\n").is_err());
-        assert!(read64("v 0 0 0\nf 0 1 1\n").is_err());
+        // Index 0 is named as written, not as the vertex it would wrap to.
+        let e = read64("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("vertex index 0 is out of range"), "{e}");
         let l = read64("v 0 0 0\nv inf 0 0\n").unwrap();
         assert_eq!(l.info.dropped_non_finite, 1);
         let e = read64("v 0 0 0\nv inf 0 0\nf 1 1 1\n").unwrap_err();

@@ -46,11 +46,18 @@ fn project<S: Real>(positions: &[Point3<S>], polygon: &[u32], plane: &mut Vec<[f
         [p.x.as_f64(), p.y.as_f64(), p.z.as_f64()]
     };
     let n = polygon.len();
+    if n == 0 {
+        return;
+    }
+    // The mean of the offsets from the first corner, then back: a sum of raw coordinates
+    // would lose the polygon's size to its distance from the origin.
+    let base = point(0);
     let mut centre = [0.0; 3];
     for k in 0..n {
         let p = point(k);
-        (0..3).for_each(|i| centre[i] += p[i] / n as f64);
+        (0..3).for_each(|i| centre[i] += (p[i] - base[i]) / n as f64);
     }
+    (0..3).for_each(|i| centre[i] += base[i]);
     let mut normal = [0.0f64; 3];
     for k in 0..n {
         let (p, q) = (point(k), point((k + 1) % n));

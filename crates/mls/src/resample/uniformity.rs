@@ -119,10 +119,14 @@ fn median(sorted: &[f64]) -> f64 {
 /// The normal of the plane of least squares through `points`, if they define one.
 fn plane_normal(points: &[nalgebra::Point3<f64>]) -> Option<nalgebra::Vector3<f64>> {
     let k = points.len() as f64;
-    let centre = points
-        .iter()
-        .fold(nalgebra::Vector3::zeros(), |a, p| a + p.coords)
-        / k;
+    // The mean of the offsets from the first point: sums of raw coordinates would lose the
+    // neighbourhood's scale to its distance from the origin.
+    let base = points.first()?.coords;
+    let centre = base
+        + points
+            .iter()
+            .fold(nalgebra::Vector3::zeros(), |a, p| a + (p.coords - base))
+            / k;
     let mut b = Matrix3::zeros();
     for p in points {
         let d = p.coords - centre;
