@@ -13,6 +13,7 @@ use pss_denoise::{
 use pss_io::{Model, WriteOptions};
 use serde::Serialize;
 
+use super::output;
 use super::progress;
 
 /// Which smoother `pss denoise` runs.
@@ -38,13 +39,13 @@ pub struct DenoiseArgs {
     #[arg(short, long)]
     pub output: PathBuf,
     /// σ_c, the spatial scale (default: the mean edge length, or --radius with --pick).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sigma_c: Option<f64>,
     /// σ_s, the offset scale (default: from the data, or from --pick/--radius).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sigma_s: Option<f64>,
     /// Filtering passes (for the baselines: steps, or λ|μ pairs). Default: 3, or 10 at most
-    /// with --adaptive.
+    /// with --adaptive. At most 1000.
     #[arg(long)]
     pub iterations: Option<usize>,
     /// Pick σ_c and σ_s at this vertex (section 4.2.5): σ_c = --radius, σ_s = the deviation
@@ -52,7 +53,7 @@ pub struct DenoiseArgs {
     #[arg(long, requires = "radius")]
     pub pick: Option<usize>,
     /// The radius of the --pick neighbourhood.
-    #[arg(long, requires = "pick")]
+    #[arg(long, allow_negative_numbers = true, requires = "pick")]
     pub radius: Option<f64>,
     /// Normals from the k-ring's faces (1 for the 1-ring; 2 or more for very noisy data).
     /// Default: 1 (with --adaptive too).
@@ -61,7 +62,7 @@ pub struct DenoiseArgs {
     /// Take each vertex normal as the mode of its ring's face normals, found by mean shift
     /// with this angular scale in radians (BilateralParams::normals; --adaptive uses 0.5),
     /// instead of their area-weighted mean.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub normal_sigma: Option<f64>,
     /// Also relax each interior vertex within its tangent plane towards its 1-ring's
     /// centroid after its move along the normal (on with --adaptive).
@@ -181,8 +182,21 @@ fn bilateral_params(
     Ok(params)
 }
 
+/// The most passes `--iterations` may ask for: far beyond any useful smoothing (the noise
+/// rule stops by itself within 10), and about 10 s a thousand passes on fandisk, so that a
+/// mistyped count fails at once rather than running for hours.
+pub const MAX_ITERATIONS: usize = 1000;
+
 /// `pss denoise`.
 pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
+    if let Some(n) = args.iterations
+        && n > MAX_ITERATIONS
+    {
+        return Err(format!(
+            "--iterations {n}: at most {MAX_ITERATIONS} (each pass smooths further; a few passes are the usual, {} by default)",
+            pss_denoise::bilateral::DEFAULT_ITERATIONS
+        ));
+    }
     let loaded = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
     let model = loaded.model;
     if model.faces.is_empty() {
@@ -227,6 +241,24 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
             }
             (p, passes.count())
         }
+        None if args.method == Method::Mls => {
+            let mls = MlsProjection {
+                iterations,
+                ..MlsProjection::default()
+            };
+            let (p, failed) = mls.smooth_counting(&mesh).map_err(|e| e.to_string())?;
+            // The rule of every command that projects, over all the passes' projections.
+            if iterations > 0 {
+                super::mls_params::require_share(
+                    failed,
+                    mesh.vertex_count() * iterations,
+                    "vertex projections",
+                    "those vertices kept their position in that pass",
+                    None,
+                )?;
+            }
+            (p, iterations)
+        }
         None => (
             smoother.smooth(&mesh).map_err(|e| e.to_string())?,
             iterations,
@@ -249,7 +281,7 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
             }
         }
     }
-    pss_io::write(&args.output, &model_of(&out)?, &WriteOptions::default())
+    output::save(&args.output, &model_of(&out)?, &WriteOptions::default())
         .map_err(|e| e.to_string())
 }
 
@@ -282,7 +314,7 @@ fn run_cloud(args: &DenoiseArgs, model: Model<f64>, quiet: bool) -> Result<(), S
         points,
         faces: model.faces,
     };
-    pss_io::write(&args.output, &out, &WriteOptions::default()).map_err(|e| e.to_string())
+    output::save(&args.output, &out, &WriteOptions::default()).map_err(|e| e.to_string())
 }
 
 /// What the demo's denoising stage reports.
@@ -345,7 +377,7 @@ pub fn demo_stage(input: &Path, output_dir: &Path, quiet: bool) -> Result<DemoSt
     let after = metrics::compare((out.positions(), &clean_model.faces), truth)
         .map_err(|e| e.to_string())?;
     for (name, mesh) in [("noisy.ply", &noisy), ("denoised.ply", &out)] {
-        pss_io::write(
+        output::save(
             &output_dir.join(name),
             &model_of(mesh)?,
             &WriteOptions::default(),

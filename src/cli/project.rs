@@ -107,7 +107,7 @@ fn project_model(
     let start = Instant::now();
     let mut projections = mls_params::project_points(data, &index, args, h, queries, quiet)?;
     let seconds = start.elapsed().as_secs_f64();
-    let failures = mls_params::report_failures(&projections, quiet);
+    let failures = mls_params::report_failures(&projections)?;
     let positions: Vec<Point3<f64>> = queries
         .iter()
         .zip(&projections)
@@ -173,6 +173,8 @@ pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
     } else {
         &[]
     };
+    let names: Vec<&str> = scalars.iter().map(|s| s.name()).collect();
+    output::check_loss_before(&args.output, &input.model, &names, false)?;
     let outcome = mls_params::with_threads(args.mls.threads, || {
         project_model(&input.model, reference.as_ref(), &args.mls, scalars, quiet)
     })?;
