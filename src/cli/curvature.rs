@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use pss_core::Rgb;
 use pss_core::prelude::KdTreeIndex;
 use pss_io::{Model, WriteOptions};
-use pss_mls::{MlsError, Projection};
+use pss_mls::MlsError;
 
-use super::mls_params::{self, MlsArgs};
+use super::mls_params::{self, MlsArgs, Projected};
 use super::output::{self, Precision};
 use super::progress;
 use super::project::{CurvatureScalar, set_curvature};
@@ -67,15 +67,15 @@ pub fn robust_range(values: &[f64]) -> f64 {
 
 /// The colours of the projections' mean curvature, grey where a projection failed; and
 /// the range v of the map.
-fn colours(projections: &[Result<Projection<f64>, MlsError>]) -> (Vec<Rgb>, f64) {
+fn colours(projections: &[Result<Projected, MlsError>]) -> (Vec<Rgb>, f64) {
     let means: Vec<f64> = projections
         .iter()
-        .filter_map(|p| p.as_ref().ok().map(|p| p.curvature.mean))
+        .filter_map(|p| p.as_ref().ok().map(Projected::mean))
         .collect();
     let range = robust_range(&means);
     let colours = projections
         .iter()
-        .map(|p| diverging(p.as_ref().map_or(0.0, |p| p.curvature.mean), range))
+        .map(|p| diverging(p.as_ref().map_or(0.0, Projected::mean), range))
         .collect();
     (colours, range)
 }
@@ -95,8 +95,15 @@ pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
             &index,
             quiet,
         )?;
-        let mut projections =
-            mls_params::project_points(cloud, &index, &args.mls, h, cloud.positions(), quiet)?;
+        let mut projections = mls_params::project_points(
+            cloud,
+            &index,
+            &args.mls,
+            h,
+            cloud.positions(),
+            true,
+            quiet,
+        )?;
         mls_params::report_failures(&projections)?;
         let normals = mls_params::orient(cloud.positions(), &mut projections, cloud.normals())?;
         let mut points = cloud.clone();

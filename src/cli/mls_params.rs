@@ -2,6 +2,7 @@
 //! defaults from the data, the thread pool, batch projection with a progress bar, and the
 //! orientation of the projected normals.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -12,9 +13,8 @@ use pss_mls::surface::SPACING_NEIGHBOURS;
 use pss_mls::weight::DEFAULT_NEGLECT_THRESHOLD;
 use pss_mls::{
     CompactCubic, DEFAULT_RADIUS_FACTOR, Degree, Epsilon, FixedPlane, Gaussian, Interpolating,
-    MlsError, MlsSurface, PcaPlane, Projection, ReferenceDomain, Scratch, ThesisSolver, Weight,
+    MlsError, MlsSurface, PcaPlane, ReferenceDomain, ThesisSolver, Weight,
 };
-use rayon::prelude::*;
 
 /// The weight functions θ of the MLS sums.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -206,11 +206,12 @@ pub fn require_share(
     Ok(())
 }
 
-/// A progress bar on stderr that appears only once the work has lasted a second.
+/// A progress bar on stderr that appears only once the work has lasted a second. Its
+/// [`Bar::set`] takes `&self`, so that the batch's workers can report to it.
 pub struct Bar {
     bar: ProgressBar,
     start: Instant,
-    shown: bool,
+    shown: AtomicBool,
     quiet: bool,
 }
 
@@ -230,17 +231,22 @@ impl Bar {
         Bar {
             bar,
             start: Instant::now(),
-            shown: false,
+            shown: AtomicBool::new(false),
             quiet,
         }
     }
 
-    /// Sets the steps done, showing the bar once the work has lasted long enough.
-    pub fn set(&mut self, done: usize) {
-        self.bar.set_position(done as u64);
-        if !self.quiet && !self.shown && self.start.elapsed() > SHOW_AFTER {
+    /// Sets the steps done (keeping the largest heard, since workers report out of order),
+    /// showing the bar once the work has lasted long enough.
+    pub fn set(&self, done: usize) {
+        if done as u64 > self.bar.position() {
+            self.bar.set_position(done as u64);
+        }
+        if !self.quiet
+            && self.start.elapsed() > SHOW_AFTER
+            && !self.shown.swap(true, Ordering::Relaxed)
+        {
             self.bar.set_draw_target(ProgressDrawTarget::stderr());
-            self.shown = true;
         }
     }
 
@@ -250,39 +256,55 @@ impl Bar {
     }
 }
 
-/// Queries projected per progress step.
-const CHUNK: usize = 4096;
+/// What a command keeps of one projection: the point, the unit surface normal and, where
+/// asked for, the curvature (80 bytes, where a whole [`pss_mls::Projection`] takes over
+/// 400).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Projected {
+    /// P(r).
+    pub point: Point3<f64>,
+    /// The unit surface normal at P(r).
+    pub normal: Vector3<f64>,
+    /// Mean curvature, Gaussian curvature, k1 and k2 (k1 ≥ k2), or zeros where not asked
+    /// for.
+    pub curvature: [f64; 4],
+}
+
+impl Projected {
+    /// The mean curvature.
+    pub fn mean(&self) -> f64 {
+        self.curvature[0]
+    }
+}
 
 /// Projects `queries` onto the MLS surface of `data` (whose kd-tree is `index`) with the
-/// weight, degree and frame of `args` and scale `h`, in parallel, with a progress bar.
-/// Each failure is the operator's error, naming the query's index.
+/// weight, degree and frame of `args` and scale `h`, through the library's batch path
+/// ([`MlsSurface::project_many`], monomorphised for each weight and domain), with a
+/// progress bar; the curvature only where `with_curvature`. Each failure is the operator's
+/// error, naming the query's index.
 pub fn project_points(
     data: &PointCloud<f64>,
     index: &KdTreeIndex<f64>,
     args: &MlsArgs,
     h: f64,
     queries: &[Point3<f64>],
+    with_curvature: bool,
     quiet: bool,
-) -> Result<Vec<Result<Projection<f64>, MlsError>>, String> {
+) -> Result<Vec<Result<Projected, MlsError>>, String> {
     let points = data.positions();
     let degree = Degree::new(args.degree.into()).map_err(|e| e.to_string())?;
-    let run = |weight: &dyn Weight<f64>| match args.frame {
-        FrameKind::Full => project_with(
-            points,
-            index,
-            weight,
-            ThesisSolver::default(),
-            degree,
-            queries,
-            quiet,
-        ),
-        FrameKind::Fixed => project_with(points, index, weight, FixedPlane, degree, queries, quiet),
-        FrameKind::Pca => project_with(points, index, weight, PcaPlane, degree, queries, quiet),
+    let batch = Batch {
+        points,
+        index,
+        degree,
+        queries,
+        with_curvature,
+        quiet,
     };
     let e = |e: MlsError| e.to_string();
     match args.weight {
-        WeightKind::Gaussian => run(&Gaussian::new(h).map_err(e)?),
-        WeightKind::Cubic => run(&CompactCubic::new(h).map_err(e)?),
+        WeightKind::Gaussian => batch.run(Gaussian::new(h).map_err(e)?, args.frame),
+        WeightKind::Cubic => batch.run(CompactCubic::new(h).map_err(e)?, args.frame),
         WeightKind::Interpolating => {
             let weight = match data.confidence() {
                 Some(c) if c.iter().all(|&c| c > 0.0 && c.is_finite()) => {
@@ -291,52 +313,71 @@ pub fn project_points(
                 _ => Interpolating::new(h, Epsilon::Constant(args.epsilon)),
             }
             .map_err(e)?;
-            run(&weight)
+            batch.run(weight, args.frame)
         }
     }
 }
 
-/// [`project_points`] for one weight and domain.
-fn project_with<D: ReferenceDomain<f64>>(
-    points: &[Point3<f64>],
-    index: &KdTreeIndex<f64>,
-    weight: &dyn Weight<f64>,
-    domain: D,
+/// One batch of [`project_points`], before its weight and domain are chosen.
+struct Batch<'a> {
+    points: &'a [Point3<f64>],
+    index: &'a KdTreeIndex<f64>,
     degree: Degree,
-    queries: &[Point3<f64>],
+    queries: &'a [Point3<f64>],
+    with_curvature: bool,
     quiet: bool,
-) -> Result<Vec<Result<Projection<f64>, MlsError>>, String> {
-    let surface =
-        MlsSurface::new(points, index, weight, domain, degree).map_err(|e| e.to_string())?;
-    let mut bar = Bar::new(queries.len(), "projecting", quiet);
-    let mut out = Vec::with_capacity(queries.len());
-    for (c, chunk) in queries.chunks(CHUNK).enumerate() {
-        let offset = c * CHUNK;
-        let part: Vec<_> = chunk
-            .par_iter()
-            .enumerate()
-            .map_init(Scratch::default, |scratch, (i, r)| {
-                surface.project_with(r, None, Some(offset + i), scratch)
-            })
-            .collect();
-        out.extend(part);
-        bar.set(out.len());
+}
+
+impl Batch<'_> {
+    fn run<W: Weight<f64>>(
+        &self,
+        weight: W,
+        frame: FrameKind,
+    ) -> Result<Vec<Result<Projected, MlsError>>, String> {
+        match frame {
+            FrameKind::Full => self.with(weight, ThesisSolver::default()),
+            FrameKind::Fixed => self.with(weight, FixedPlane),
+            FrameKind::Pca => self.with(weight, PcaPlane),
+        }
     }
-    bar.finish();
-    Ok(out)
+
+    fn with<W: Weight<f64>, D: ReferenceDomain<f64>>(
+        &self,
+        weight: W,
+        domain: D,
+    ) -> Result<Vec<Result<Projected, MlsError>>, String> {
+        let surface = MlsSurface::new(self.points, self.index, weight, domain, self.degree)
+            .map_err(|e| e.to_string())?;
+        let bar = Bar::new(self.queries.len(), "projecting", self.quiet);
+        let report = |done: usize| bar.set(done);
+        let with_curvature = self.with_curvature;
+        let out = surface
+            .project_many(self.queries, None, Some(&report), |m| {
+                let (point, normal) = m.point_and_normal();
+                let curvature = if with_curvature {
+                    let k = m.curvature();
+                    [k.mean, k.gaussian, k.k1, k.k2]
+                } else {
+                    [0.0; 4]
+                };
+                Projected {
+                    point,
+                    normal,
+                    curvature,
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        bar.finish();
+        Ok(out)
+    }
 }
 
 /// Flips a projection's normal and the curvature that follows its sign: k1, k2 become −k2,
-/// −k1 (with their directions), the mean curvature changes sign, the Gaussian does not.
-pub fn flip(p: &mut Projection<f64>) {
+/// −k1, the mean curvature changes sign, the Gaussian does not.
+pub fn flip(p: &mut Projected) {
     p.normal = -p.normal;
-    let k = &mut p.curvature;
-    let (k1, k2, d1, d2) = (k.k1, k.k2, k.d1, k.d2);
-    k.k1 = -k2;
-    k.k2 = -k1;
-    k.d1 = d2;
-    k.d2 = d1;
-    k.mean = -k.mean;
+    let [mean, gaussian, k1, k2] = p.curvature;
+    p.curvature = [-mean, gaussian, -k2, -k1];
 }
 
 /// Gives the successful projections a consistent orientation, flipping their curvature
@@ -345,7 +386,7 @@ pub fn flip(p: &mut Projection<f64>) {
 /// graph of `positions` (the output points), where failed queries take a neighbour's.
 pub fn orient(
     positions: &[Point3<f64>],
-    projections: &mut [Result<Projection<f64>, MlsError>],
+    projections: &mut [Result<Projected, MlsError>],
     given: Option<&[Vector3<f64>]>,
 ) -> Result<Vec<Vector3<f64>>, String> {
     if let Some(given) = given {
@@ -392,7 +433,7 @@ pub fn orient(
 
 /// Applies [`require_share`] to the projections: says how many failed (even under
 /// `--quiet`) and fails when too few succeeded. Returns the failures.
-pub fn report_failures(projections: &[Result<Projection<f64>, MlsError>]) -> Result<usize, String> {
+pub fn report_failures(projections: &[Result<Projected, MlsError>]) -> Result<usize, String> {
     let failed = projections.iter().filter(|p| p.is_err()).count();
     let first = projections
         .iter()

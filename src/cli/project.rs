@@ -8,9 +8,9 @@ use std::time::Instant;
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Point3, PointCloud, Vector3};
 use pss_io::{Model, WriteOptions};
-use pss_mls::{MlsError, Projection};
+use pss_mls::MlsError;
 
-use super::mls_params::{self, MlsArgs, WeightKind};
+use super::mls_params::{self, MlsArgs, Projected, WeightKind};
 use super::output::{self, Precision};
 use super::progress;
 
@@ -40,7 +40,7 @@ struct Outcome {
     /// The output model.
     model: Model<f64>,
     /// The projections, oriented.
-    projections: Vec<Result<Projection<f64>, MlsError>>,
+    projections: Vec<Result<Projected, MlsError>>,
     /// Failed projections.
     failures: usize,
     /// The weight's h.
@@ -49,6 +49,9 @@ struct Outcome {
     mean_displacement: f64,
     /// The seconds the projection took, reading and writing aside.
     seconds: f64,
+    /// The seconds of the kd-tree and the default h, and of the normals' orientation.
+    index_seconds: f64,
+    orient_seconds: f64,
 }
 
 /// A curvature quantity written as a vertex scalar.
@@ -79,13 +82,13 @@ impl CurvatureScalar {
     }
 
     /// The quantity's value at a projection.
-    pub fn of(self, p: &Projection<f64>) -> f64 {
-        let k = &p.curvature;
+    pub fn of(self, p: &Projected) -> f64 {
+        let [mean, gaussian, k1, k2] = p.curvature;
         match self {
-            Self::Mean => k.mean,
-            Self::Gaussian => k.gaussian,
-            Self::K1 => k.k1,
-            Self::K2 => k.k2,
+            Self::Mean => mean,
+            Self::Gaussian => gaussian,
+            Self::K1 => k1,
+            Self::K2 => k2,
         }
     }
 }
@@ -102,10 +105,13 @@ fn project_model(
 ) -> Result<Outcome, String> {
     let data = reference.unwrap_or(&input.points);
     let queries = input.points.positions();
+    let start = Instant::now();
     let index = KdTreeIndex::new(data.positions());
     let h = mls_params::resolve_h(args.h, args.weight, data.positions(), &index, quiet)?;
+    let index_seconds = start.elapsed().as_secs_f64();
     let start = Instant::now();
-    let mut projections = mls_params::project_points(data, &index, args, h, queries, quiet)?;
+    let mut projections =
+        mls_params::project_points(data, &index, args, h, queries, !scalars.is_empty(), quiet)?;
     let seconds = start.elapsed().as_secs_f64();
     let failures = mls_params::report_failures(&projections)?;
     let positions: Vec<Point3<f64>> = queries
@@ -113,7 +119,9 @@ fn project_model(
         .zip(&projections)
         .map(|(q, p)| p.as_ref().map_or(*q, |p| p.point))
         .collect();
+    let start = Instant::now();
     let normals = mls_params::orient(&positions, &mut projections, input.points.normals())?;
+    let orient_seconds = start.elapsed().as_secs_f64();
     let moved: f64 = queries
         .iter()
         .zip(&projections)
@@ -135,13 +143,15 @@ fn project_model(
         mean_displacement: moved / (projections.len() - failures).max(1) as f64,
         projections,
         seconds,
+        index_seconds,
+        orient_seconds,
     })
 }
 
 /// Sets the curvature `scalars` of `points` from the projections, 0 where one failed.
 pub fn set_curvature(
     points: &mut PointCloud<f64>,
-    projections: &[Result<Projection<f64>, MlsError>],
+    projections: &[Result<Projected, MlsError>],
     scalars: &[CurvatureScalar],
 ) -> Result<(), String> {
     for &scalar in scalars {
@@ -158,6 +168,7 @@ pub fn set_curvature(
 
 /// `pss project`.
 pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
+    let start = Instant::now();
     let input = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
     let reference = match &args.onto {
         Some(path) => Some(
@@ -175,15 +186,18 @@ pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
     };
     let names: Vec<&str> = scalars.iter().map(|s| s.name()).collect();
     output::check_loss_before(&args.output, &input.model, &names, false)?;
+    let read_seconds = start.elapsed().as_secs_f64();
     let outcome = mls_params::with_threads(args.mls.threads, || {
         project_model(&input.model, reference.as_ref(), &args.mls, scalars, quiet)
     })?;
+    let start = Instant::now();
     output::write(
         &args.output,
         &outcome.model,
         Precision::of(&input.model),
         &WriteOptions::default(),
     )?;
+    let write_seconds = start.elapsed().as_secs_f64();
     if !quiet {
         eprintln!(
             "projected {} of {} points in {:.2} s (mean displacement {:.3e}); wrote {}",
@@ -192,6 +206,10 @@ pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
             outcome.seconds,
             outcome.mean_displacement,
             args.output.display()
+        );
+        eprintln!(
+            "stages: read {read_seconds:.2} s, index and h {:.2} s, project {:.2} s, orient {:.2} s, write {write_seconds:.2} s",
+            outcome.index_seconds, outcome.seconds, outcome.orient_seconds
         );
     }
     Ok(())

@@ -1,5 +1,7 @@
 //! Point clouds: positions and their optional per-point attributes.
 
+use rayon::prelude::*;
+
 use crate::spatial::{KdTreeIndex, Neighbour, SpatialIndex};
 use crate::{BoundingBox, CoreError, Point3, Real, Vector3};
 
@@ -335,18 +337,27 @@ pub fn mean_spacing_with<S: Real, I: SpatialIndex<S> + ?Sized>(
     if k == 0 || points.len() < 2 {
         return None;
     }
-    let mut buf: Vec<Neighbour<S>> = Vec::with_capacity(k + 1);
+    // Each point's mean distance in parallel, summed in index order: the same bits at any
+    // thread count.
+    let means: Vec<f64> = points
+        .par_iter()
+        .enumerate()
+        .map_init(
+            || Vec::with_capacity(k + 1),
+            |buf: &mut Vec<Neighbour<S>>, (i, p)| {
+                index.knn(p, k + 1, buf);
+                let (mut sum, mut n) = (0.0f64, 0usize);
+                for nb in buf.iter().filter(|nb| nb.index != i).take(k) {
+                    sum += nb.dist2.as_f64().sqrt();
+                    n += 1;
+                }
+                if n > 0 { sum / n as f64 } else { 0.0 }
+            },
+        )
+        .collect();
     let mut total = 0.0f64;
-    for (i, p) in points.iter().enumerate() {
-        index.knn(p, k + 1, &mut buf);
-        let (mut sum, mut n) = (0.0f64, 0usize);
-        for nb in buf.iter().filter(|nb| nb.index != i).take(k) {
-            sum += nb.dist2.as_f64().sqrt();
-            n += 1;
-        }
-        if n > 0 {
-            total += sum / n as f64;
-        }
+    for m in means {
+        total += m;
     }
     Some(S::of_f64(total / points.len() as f64))
 }

@@ -14,8 +14,9 @@
 //! - [`estimate_normals`]: both, with the default radius of the cloud.
 //!
 //! Everything is deterministic: per-point work runs in parallel but depends on its point
-//! alone, and the graph, the tree and the traversal are built serially in index order, so
-//! the bits are the same at any thread count.
+//! alone, the graph's edges are sorted (in parallel) into a strict total order, and the
+//! tree and the traversal are built serially in that order, so the bits are the same at
+//! any thread count.
 //!
 //! ```
 //! use pss_core::{Point3, prelude::KdTreeIndex};
@@ -39,9 +40,6 @@
 //! ```
 
 use nalgebra::Vector3 as V3;
-use petgraph::algo::min_spanning_tree;
-use petgraph::data::Element;
-use petgraph::graph::UnGraph;
 use pss_core::{Neighbour, Point3, Real, SpatialIndex, Vector3};
 use rayon::prelude::*;
 
@@ -255,7 +253,7 @@ impl<S: Real> PcaScratch<S> {
 ///    points (the symmetric k-nearest graph), of cost 1 − |n_i·n_j|, so that the tree
 ///    prefers to pass between nearly parallel normals, where the sign is unambiguous. A
 ///    point without a normal (`None`, zero or not finite) costs 1 on each of its edges.
-/// 2. Its minimum spanning forest (Kruskal, petgraph's `min_spanning_tree`), with ties in
+/// 2. Its minimum spanning forest (Kruskal over the edges sorted in parallel), with ties in
 ///    cost broken by the edge's (smaller, larger) point index, so the forest is unique.
 /// 3. In each connected component, a seed: the point of largest z with a normal (ties to
 ///    the smaller index), its normal turned to n_z ≥ 0, which is outward at the top of a
@@ -408,6 +406,44 @@ impl Forest {
     }
 }
 
+/// Union–find over point indices, by size with path halving.
+struct DisjointSets {
+    parent: Vec<u32>,
+    size: Vec<u32>,
+}
+
+impl DisjointSets {
+    fn new(n: usize) -> Self {
+        DisjointSets {
+            parent: (0..n as u32).collect(),
+            size: vec![1; n],
+        }
+    }
+
+    fn find(&mut self, mut v: u32) -> u32 {
+        while self.parent[v as usize] != v {
+            let grandparent = self.parent[self.parent[v as usize] as usize];
+            self.parent[v as usize] = grandparent;
+            v = grandparent;
+        }
+        v
+    }
+
+    /// Joins the sets of `a` and `b`; false where they were one already.
+    fn union(&mut self, a: u32, b: u32) -> bool {
+        let (mut a, mut b) = (self.find(a), self.find(b));
+        if a == b {
+            return false;
+        }
+        if self.size[a as usize] < self.size[b as usize] {
+            std::mem::swap(&mut a, &mut b);
+        }
+        self.parent[b as usize] = a;
+        self.size[a as usize] += self.size[b as usize];
+        true
+    }
+}
+
 /// The minimum spanning forest of the symmetric k-nearest graph, edge cost 1 − |n_i·n_j|
 /// with ties broken by the edge's point indices.
 fn spanning_forest<S: Real, I: SpatialIndex<S> + ?Sized>(
@@ -442,23 +478,28 @@ fn spanning_forest<S: Real, I: SpatialIndex<S> + ?Sized>(
     drop(lists);
     edges.par_sort_unstable();
     edges.dedup();
-    let mut graph = UnGraph::<(), (f64, u32, u32), u32>::with_capacity(n, edges.len());
-    for _ in 0..n {
-        graph.add_node(());
-    }
-    for &(i, j) in &edges {
-        let cost = match (unit[i as usize], unit[j as usize]) {
-            (Some(a), Some(b)) => (1.0 - a.dot(&b).abs()).max(0.0),
-            _ => 1.0,
-        };
-        graph.add_edge(i.into(), j.into(), (cost, i, j));
-    }
+    // Kruskal: the edges by (cost, i, j), a strict total order (the costs are finite and
+    // the pairs distinct), so the forest is unique; each edge joining two trees of a
+    // union-find joins the forest.
+    let mut weighted: Vec<(f64, u32, u32)> = edges
+        .par_iter()
+        .map(|&(i, j)| {
+            let cost = match (unit[i as usize], unit[j as usize]) {
+                (Some(a), Some(b)) => (1.0 - a.dot(&b).abs()).max(0.0),
+                _ => 1.0,
+            };
+            (cost, i, j)
+        })
+        .collect();
     drop(edges);
-    let mut tree: Vec<(usize, usize)> = Vec::with_capacity(n);
-    for element in min_spanning_tree(&graph) {
-        if let Element::Edge { source, target, .. } = element {
-            tree.push((source, target));
-            tree.push((target, source));
+    weighted
+        .par_sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut sets = DisjointSets::new(n);
+    let mut tree: Vec<(usize, usize)> = Vec::with_capacity(2 * n);
+    for (_, i, j) in weighted {
+        if sets.union(i, j) {
+            tree.push((i as usize, j as usize));
+            tree.push((j as usize, i as usize));
         }
     }
     tree.sort_unstable();
