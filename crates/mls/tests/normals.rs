@@ -228,4 +228,8 @@ fn kitten_normals_match_the_reference() {
         .sum::<f64>()
         / n as f64;
     println!("kitten: mean angle to the reference normals {angle:.2}°");
+    // Measured 2.29° (the file's normals come from another estimator, over another
+    // neighbourhood); a normal of the wrong plane would be tens of degrees off. Asserted at
+    // about twice the measured figure.
+    assert!(angle < 5.0, "mean angle {angle}° to the reference normals");
 }

@@ -60,7 +60,11 @@ fn a_jump_of_e_is_reported_as_unconverged() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        // 24 by default, for a quick local run; CI sets PROPTEST_CASES=256.
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(24),
+        ..ProptestConfig::default()
+    })]
 
     /// P(P(r)) = P(r) for the thesis solver with each weight. With the normal turned about
     /// q (`NormalStep::AtQ`, the default) the plane found for r is a fixed point for P(r)
