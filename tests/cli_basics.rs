@@ -211,3 +211,20 @@ fn errors_are_one_line_and_leave_outputs_alone() {
     ]));
     assert!(line.contains("x.unknown"), "{line}");
 }
+
+#[test]
+fn info_counts_the_polygons_own_edges() {
+    // A cube of six quads: 12 edges (not 18 with the diagonals of its triangulation),
+    // Euler characteristic 8 − 12 + 6 = 2.
+    let dir = tempfile::tempdir().unwrap();
+    let cube = dir.path().join("cube.off");
+    std::fs::write(
+        &cube,
+        "OFF\n8 6 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n0 0 1\n1 0 1\n0 1 1\n1 1 1\n4 0 2 3 1\n4 4 5 7 6\n4 0 1 5 4\n4 2 6 7 3\n4 0 4 6 2\n4 1 3 7 5\n",
+    )
+    .unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&stdout_of(&["info", cube.to_str().unwrap(), "--json"])).unwrap();
+    assert_eq!(json["mesh"]["edges"], 12, "{json}");
+    assert_eq!(json["mesh"]["euler_characteristic"], 2, "{json}");
+}

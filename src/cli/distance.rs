@@ -109,10 +109,22 @@ pub(crate) fn uniformity_json(u: &Uniformity) -> serde_json::Value {
 /// few points), a line that says why, so that the report never fails the command.
 pub(crate) fn uniformity_line(label: &str, points: &[Point3<f64>]) -> String {
     match measure(points) {
-        Ok(u) => format!(
-            "{label}: {} points, nearest-neighbour distance min {:.3e} median {:.3e} max {:.3e}, largest empty circle {:.3e} = {:.2} mean spacings",
-            u.points, u.min, u.median, u.max, u.largest_empty_circle, u.circle_to_spacing
-        ),
+        Ok(u) => {
+            // Zero spacings (coincident points) make the ratio NaN: said in words.
+            let ratio = if u.circle_to_spacing.is_finite() {
+                format!("{:.2} mean spacings", u.circle_to_spacing)
+            } else {
+                "(no ratio: the mean spacing is zero)".to_string()
+            };
+            format!(
+                "{label}: {} points, nearest-neighbour distance min {:.3e} median {:.3e} max {:.3e}, largest empty circle {:.3e} = {ratio}",
+                u.points,
+                u.min,
+                u.median,
+                u.max,
+                u.largest_empty_circle.abs()
+            )
+        }
         Err(e) => format!("{label}: uniformity not measured ({e})"),
     }
 }

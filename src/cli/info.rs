@@ -113,7 +113,17 @@ fn summarise_mesh(loaded: &Loaded<f64>) -> MeshSummary {
     };
     if let Ok(mesh) = HalfEdgeMesh::from_polygons(cloud.positions().to_vec(), faces) {
         let closed = mesh.is_closed();
-        summary.edges = Some(mesh.edge_count());
+        // The polygons' own edges: the half-edge mesh triangulates quads and larger
+        // polygons, and its diagonals are no edges of the file. (The Euler characteristic
+        // is the same either way: each diagonal adds an edge and a face.)
+        let mut edges = std::collections::HashSet::with_capacity(faces.corner_count());
+        for f in faces.iter() {
+            for i in 0..f.len() {
+                let (a, b) = (f[i], f[(i + 1) % f.len()]);
+                edges.insert((a.min(b), a.max(b)));
+            }
+        }
+        summary.edges = Some(edges.len());
         summary.boundary_loops = Some(mesh.boundary_loops().len());
         summary.components = Some(mesh.connected_components().count);
         summary.euler_characteristic = Some(mesh.euler_characteristic());
