@@ -96,8 +96,15 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, IoError> {
     let (mut names, mut sizes, mut types, mut counts) = (None, None, None, None);
     let (mut width, mut height, mut points, mut encoding) = (None, None, None, None);
     let number = |lines: &Lines, t: Option<&str>, what: &str| -> Result<u64, IoError> {
-        t.and_then(|t| t.parse::<u64>().ok())
-            .ok_or_else(|| IoError::parse(lines.at(), format!("{what} must be a whole number")))
+        t.and_then(|t| t.parse::<u64>().ok()).ok_or_else(|| {
+            IoError::parse(
+                lines.at(),
+                format!(
+                    "{what} must be a count: digits only, from 0 to {}",
+                    u64::MAX
+                ),
+            )
+        })
     };
     while let Some(line) = lines.next_data_line(Some('#')) {
         let mut words = line.split_ascii_whitespace();

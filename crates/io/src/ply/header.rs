@@ -165,7 +165,10 @@ pub(crate) fn parse(bytes: &[u8]) -> Result<Header, IoError> {
                 let count = count.parse::<u64>().map_err(|_| {
                     err(
                         &lines,
-                        format!("element count `{count}` is not a whole number"),
+                        format!(
+                            "element count `{count}` is not a count: digits only, from 0 to {}",
+                            u64::MAX
+                        ),
                     )
                 })?;
                 if elements.iter().any(|e| e.name == name) {
@@ -274,10 +277,16 @@ property float32 x\r\nproperty list uint8 int32 vertex_index\r\nend_header\r\nBO
         let e = parse(b"ply\nformat ascii 1.0\nelement vertex -3\nend_header\n").unwrap_err();
         assert_eq!(
             e.to_string(),
-            "line 3: element count `-3` is not a whole number"
+            "line 3: element count `-3` is not a count: digits only, from 0 to 18446744073709551615"
         );
         let e = parse(b"ply\nformat ascii 1.0\nproperty float x\nend_header\n").unwrap_err();
         assert_eq!(e.to_string(), "line 3: property before any element");
+        // 1e21 is a whole number, but not a count as PLY writes one.
+        let e = parse(b"ply\nformat ascii 1.0\nelement vertex 1e21\nend_header\n").unwrap_err();
+        assert!(
+            e.to_string().contains("`1e21` is not a count: digits only"),
+            "{e}"
+        );
         assert!(parse(b"ply\nformat ascii 1.0\n").is_err());
         assert!(parse(b"PLY\nend_header\n").is_err());
         let e =
