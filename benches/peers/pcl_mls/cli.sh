@@ -47,11 +47,11 @@ timed() { /usr/bin/time -f '%e %M' -o "$work/time" "$@"; }
 for data in scans milk; do
     "$peer" points "$work/$data.xyz" "$work/$data.pcd"
     read -r radius _ < <("$peer" radius "$work/$data.xyz" 50)
-    h=$(echo "$radius / 2.628" | bc -l)
+    h=$(awk -v r="$radius" 'BEGIN { printf "%.10g", r / 2.628 }')
     points=$(wc -l < "$work/$data.xyz")
     echo
     echo "== $data ($points points): R = $radius (~50 neighbours), pss h = R/2.628; median of $rounds rounds"
-    printf '%-20s %14s %14s %12s %10s %10s\n' method "project pts/s" "vs PCL" "process s" "vs PCL" "peak MB"
+    printf '%-24s %14s %14s %12s %10s %10s\n' method "project pts/s" "vs PCL" "process s" "vs PCL" "peak MB"
     rm -rf "$work/s"; mkdir -p "$work/s"
     for _ in $(seq "$rounds"); do
         timed "$work/pcl_mls" "$work/$data.pcd" "$work/pcl.ply" "$radius" "$radius" "$threads" simple 1 2>/dev/null \
@@ -72,7 +72,8 @@ for data in scans milk; do
         p=$(awk '{print $1}' "$work/s/$m.proc" | median)
         mem=$(awk '{print $2}' "$work/s/$m.proc" | median)
         label="PCL SIMPLE"; [ $m != pcl ] && label="pss project --frame $m"
-        printf '%-20s %14s %13.2fx %12s %9.2fx %10.0f\n' "$label" "$r" "$(echo "$r/$base_rate" | bc -l)" "$p" "$(echo "$base_proc/$p" | bc -l)" "$(echo "$mem/1024" | bc -l)"
+        awk -v l="$label" -v r="$r" -v br="$base_rate" -v p="$p" -v bp="$base_proc" -v m="$mem" \
+            'BEGIN { printf "%-24s %14d %13.2fx %12.2f %9.2fx %10.0f\n", l, r, r / br, p, bp / p, m / 1024 }'
     done
     for frame in fixed pca full; do echo "  $frame: $(tail -1 "$work/s/$frame.stages")"; done
 done
