@@ -453,29 +453,26 @@ fn spanning_forest<S: Real, I: SpatialIndex<S> + ?Sized>(
     k: usize,
 ) -> Forest {
     let n = points.len();
-    // Directed k-nearest lists, in parallel; each list depends on its point alone.
-    let lists: Vec<Vec<u32>> = points
+    // The directed k-nearest edges as (smaller, larger) pairs, in parallel and in point
+    // order; each point's depend on it alone. The point count fits u32 (checked by the
+    // caller).
+    let mut edges: Vec<(u32, u32)> = points
         .par_iter()
         .enumerate()
         .map_init(Vec::new, |buf: &mut Vec<Neighbour<S>>, (i, p)| {
             index.knn(p, k + 1, buf);
-            buf.iter()
-                .filter(|nb| nb.index != i)
-                .take(k)
-                .map(|nb| nb.index as u32)
-                .collect()
-        })
-        .collect();
-    // The point count fits u32 (checked by the caller).
-    let mut edges: Vec<(u32, u32)> = lists
-        .iter()
-        .enumerate()
-        .flat_map(|(i, list)| {
             let i = i as u32;
-            list.iter().map(move |&j| (i.min(j), i.max(j)))
+            buf.iter()
+                .filter(|nb| nb.index as u32 != i)
+                .take(k)
+                .map(|nb| {
+                    let j = nb.index as u32;
+                    (i.min(j), i.max(j))
+                })
+                .collect::<Vec<_>>()
         })
+        .flatten_iter()
         .collect();
-    drop(lists);
     edges.par_sort_unstable();
     edges.dedup();
     // Kruskal: the edges by (cost, i, j), a strict total order (the costs are finite and
