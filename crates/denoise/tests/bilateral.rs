@@ -123,30 +123,131 @@ fn noise_reduction_on_a_sphere_in_both_precisions() {
     );
 }
 
+/// `a − b`, `a × b`, `a · b` on plain arrays: the hand computation below uses no library
+/// vector type.
+fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
 #[test]
-fn updates_are_jacobi() {
-    // One pass, checked by hand at one vertex from the *input* positions alone.
-    let mesh = noisy(&grid::<f64>(12), 0.3, 2);
+fn one_pass_matches_the_thesis_update_computed_by_hand() {
+    // A vertex (0) with an irregular, closed 1-ring of six vertices at distinct distances,
+    // angles and heights (so distinct offsets h and face normals), and two vertices beyond
+    // the ring: 7, hung on the ring edge 1–2 and within ρ = 2σ_c of vertex 0 (gathered, as
+    // the neighbourhood is every vertex reachable through the mesh within ρ), and 8, hung
+    // on the ring edge 3–4 and farther than ρ (left out).
+    let p: [[f64; 3]; 9] = [
+        [0.02, -0.01, 0.07],
+        [1.00, 0.05, 0.10],
+        [0.45, 0.90, -0.12],
+        [-0.60, 0.70, 0.03],
+        [-1.10, -0.15, 0.21],
+        [-0.35, -0.95, -0.06],
+        [0.70, -0.80, 0.15],
+        [1.05, 0.85, 0.30],
+        [-1.40, 0.95, -0.25],
+    ];
+    let t: [[u32; 3]; 8] = [
+        [0, 1, 2],
+        [0, 2, 3],
+        [0, 3, 4],
+        [0, 4, 5],
+        [0, 5, 6],
+        [0, 6, 1],
+        [1, 7, 2],
+        [3, 8, 4],
+    ];
+    let (sigma_c, sigma_s) = (0.8, 0.15);
+    let rho = 2.0 * sigma_c;
+    let positions: Vec<Point3<f64>> = p.iter().map(|c| Point3::from(*c)).collect();
+    let mesh = HalfEdgeMesh::from_triangles(positions, &t).unwrap();
     let params = BilateralParams {
         iterations: 1,
         preserve_volume: false,
-        ..BilateralParams::new(1.0, 0.2)
+        ..BilateralParams::new(sigma_c, sigma_s)
     };
+    assert_eq!(params.normal_rings, 1);
+    assert!(!params.tangential_relaxation && !params.adaptive);
     let out = BilateralDenoiser::new(params)
         .unwrap()
         .smooth(&mesh)
         .unwrap();
-    let kernel = BilateralKernel::new(1.0, 0.2).unwrap();
-    let mut buf = pss_core::mesh::Neighbourhood::new();
-    for v in [0usize, 13, 50, 77] {
-        let id = pss_core::mesh::VertexId(v as u32);
-        let n = mesh.vertex_normal(id);
-        mesh.radius_neighbourhood(id, 2.0, &mut buf);
-        let p = mesh.position(id);
-        let q = buf.vertices()[1..].iter().map(|&u| mesh.position(u));
-        let expected = p + n * kernel.offset(&p, &n, q);
-        assert_eq!(out[v], expected, "vertex {v}");
+
+    // By hand. The normal: the area-weighted mean of the normals of the six faces around
+    // vertex 0, i.e. the normalised sum of their cross products (each twice the area times
+    // the unit normal).
+    let v = p[0];
+    let mut n = [0.0; 3];
+    for [a, b, c] in &t[..6] {
+        let x = cross3(
+            sub3(p[*b as usize], p[*a as usize]),
+            sub3(p[*c as usize], p[*a as usize]),
+        );
+        for k in 0..3 {
+            n[k] += x[k];
+        }
     }
+    let len = dot3(n, n).sqrt();
+    let n = [n[0] / len, n[1] / len, n[2] / len];
+    // The neighbourhood: the ring and vertex 7 are within ρ; vertex 8 is not.
+    let dist = |i: usize| dot3(sub3(p[i], v), sub3(p[i], v)).sqrt();
+    for i in 1..=7 {
+        assert!(dist(i) < rho, "vertex {i} at {} within ρ {rho}", dist(i));
+    }
+    assert!(dist(8) > rho, "vertex 8 at {} beyond ρ {rho}", dist(8));
+    // Section 4.2: t = ‖v − q‖, h = ⟨n, q − v⟩ (the height of the neighbour over the
+    // tangent plane, the sign that moves v towards its neighbours), W_c(t) = exp(−t²/2σ_c²),
+    // W_s(h) = exp(−h²/2σ_s²), d = Σ W_c W_s h / Σ W_c W_s, v' = v + n·d.
+    let (mut num, mut den) = (0.0, 0.0);
+    let mut offsets = Vec::new();
+    for q in &p[1..=7] {
+        let tt = dist_between(v, *q);
+        let h = dot3(n, sub3(*q, v));
+        let wc = (-tt * tt / (2.0 * sigma_c * sigma_c)).exp();
+        let ws = (-h * h / (2.0 * sigma_s * sigma_s)).exp();
+        num += wc * ws * h;
+        den += wc * ws;
+        offsets.push(h);
+    }
+    // The offsets are distinct, so the weights matter: an unweighted mean would differ.
+    let plain = offsets.iter().sum::<f64>() / offsets.len() as f64;
+    let d = num / den;
+    assert!((d - plain).abs() > 0.01, "d {d} vs plain mean {plain}");
+    let expected = [v[0] + n[0] * d, v[1] + n[1] * d, v[2] + n[2] * d];
+    let got = out[0];
+    let moved = dot3(sub3(expected, v), sub3(expected, v)).sqrt();
+    for k in 0..3 {
+        let tol = 1e-12 * expected[k].abs().max(moved);
+        assert!(
+            (got[k] - expected[k]).abs() <= tol,
+            "coordinate {k}: {} vs hand-computed {} (d = {d})",
+            got[k],
+            expected[k]
+        );
+    }
+    // And the move itself (the library's d), to 1e-12 relative of the hand-computed d
+    // (measured d = −5.755e-4: the subtraction loses ~1e-17 / 6e-4 ≈ 2e-14 relative).
+    let dv = sub3([got[0], got[1], got[2]], v);
+    let d_lib = dot3(dv, n);
+    eprintln!("hand-computed d = {d:.15}, library's {d_lib:.15}");
+    assert!(
+        (d_lib - d).abs() <= 1e-12 * d.abs(),
+        "library d {d_lib} vs hand-computed {d}"
+    );
+}
+
+fn dist_between(a: [f64; 3], b: [f64; 3]) -> f64 {
+    dot3(sub3(a, b), sub3(a, b)).sqrt()
 }
 
 /// One pass from the mesh's own queries, vertex by vertex: the definition that the
