@@ -161,13 +161,29 @@ fn bilateral_against_the_baselines_on_fandisk() {
         return;
     };
     eprintln!("fandisk\n{HEADER}");
-    for (sigma, seed) in [(0.2, 1), (0.4, 2), (0.7, 3)] {
+    // Measured (release build, these seeds; the run is deterministic): the noisy mesh's
+    // face-normal error 20.60°, 35.18°, 49.22°; the defaults 7.77°, 12.31°, 24.83°; the
+    // rule 5.65°, 8.87°, 11.72°; best Laplacian 8.21°, 10.44°, 12.34° (8.52°, 10.44°,
+    // 13.49° at 4 it); best Taubin 8.06°, 10.04°, 11.71° (8.30°, 10.14°, 12.97° at 60
+    // pairs); best MLS 8.81°, 12.76°, 20.07°.
+    for (sigma, seed, defaults_measured, rule_measured) in [
+        (0.2, 1, 7.77, 5.65),
+        (0.4, 2, 12.31, 8.87),
+        (0.7, 3, 24.83, 11.72),
+    ] {
         let row = compare_at(&clean, sigma, seed, true);
         let (ours, rule) = (row.defaults, row.rule);
-        // Every method must improve on the input by a clear margin.
+        // The error a user gets, within 10% of what was measured (a margin for deliberate,
+        // still acceptable changes of the filter; the run itself has no randomness left).
+        // For the rule that is also at most 0.3 × the input's error (measured 0.27, 0.25, 0.24).
         assert!(
-            ours < 0.75 * row.noisy && rule < 0.75 * row.noisy,
-            "{sigma}"
+            ours <= 1.1 * defaults_measured,
+            "{sigma}: defaults {ours}° (measured {defaults_measured}°)"
+        );
+        assert!(
+            rule <= 1.1 * rule_measured && rule <= 0.3 * row.noisy,
+            "{sigma}: rule {rule}° (measured {rule_measured}°), noisy {}°",
+            row.noisy
         );
         // The feature-preserving filter beats the smooth point set surface at every level
         // (the thesis's reason for chapter 4).
@@ -175,9 +191,7 @@ fn bilateral_against_the_baselines_on_fandisk() {
         // The target: the bilateral filter (the noise rule) beats every smoothing
         // baseline at every level — each baseline at the fixed setting of the CLI and the
         // peer script, and the Laplacian and the MLS projection even at their best setting
-        // for this very mesh, picked against the ground truth (measured with the rule:
-        // 5.65°, 8.87°, 11.72°; best Laplacian 8.21°, 10.44°, 12.34°; Taubin at 60 pairs 8.30°,
-        // 10.14°, 12.97°).
+        // for this very mesh, picked against the ground truth.
         assert!(
             rule < row.laplacian.best && rule < row.laplacian.fixed && rule < row.taubin.fixed,
             "{sigma}: {rule} vs laplacian {} / {}, taubin at 60 {}",
@@ -185,19 +199,26 @@ fn bilateral_against_the_baselines_on_fandisk() {
             row.laplacian.fixed,
             row.taubin.fixed
         );
-        // Taubin's filter at its best iteration count is beaten at 0.2 and 0.4 (8.06° and
-        // 10.04°); at 0.7 its best, 11.71° after the iteration count that the ground truth
-        // picks, is 0.01° ahead of the rule, so that comparison is recorded, not asserted.
+        // Taubin's filter at its best iteration count (picked against the ground truth) is
+        // beaten at 0.2 and 0.4; at 0.7 its best, 11.71°, is 0.01° ahead of the rule: there
+        // the rule must tie it within 1% (0.12°), asserted rather than skipped.
         if sigma <= 0.4 {
             assert!(
                 rule < row.taubin.best,
                 "{sigma}: {rule} vs {}",
                 row.taubin.best
             );
+        } else {
+            assert!(
+                rule <= 1.01 * row.taubin.best,
+                "{sigma}: {rule} vs {}",
+                row.taubin.best
+            );
         }
         // The thesis's filter as written (1-ring area-weighted normals, no relaxation, three
         // passes) beats every baseline at 0.2 only (7.77°); at 0.4 and 0.7 its moves along
-        // normals that lean across the creases erode them and fold thin faces.
+        // normals that lean across the creases erode them and fold thin faces (bounded
+        // above by the measured figures).
         if sigma <= 0.2 {
             let best = row.laplacian.best.min(row.taubin.best).min(row.mls.0);
             assert!(ours < best, "{sigma}: {ours} vs {best}");
@@ -211,9 +232,17 @@ fn bilateral_against_the_baselines_on_the_closed_bunny() {
         return;
     };
     eprintln!("bunny_closed\n{HEADER}");
-    for (sigma, seed) in [(0.2, 1), (0.4, 2), (0.7, 3)] {
+    // Measured (release build, these seeds): noisy 23.10°, 37.62°, 50.46°; the rule 4.22°,
+    // 4.86°, 7.28°. Asserted: within 10% of the measured error (the margin as on fandisk),
+    // and at most a fifth of the input's (measured 0.18, 0.13, 0.14).
+    for (sigma, seed, rule_measured) in [(0.2, 1, 4.22), (0.4, 2, 4.86), (0.7, 3, 7.28)] {
         let row = compare_at(&clean, sigma, seed, false);
-        assert!(row.rule < 0.75 * row.noisy, "{sigma}");
+        assert!(
+            row.rule <= 1.1 * rule_measured && row.rule <= row.noisy / 5.0,
+            "{sigma}: rule {}° (measured {rule_measured}°), noisy {}°",
+            row.rule,
+            row.noisy
+        );
         // The rule, set on nothing but the noisy mesh, improves on the fixed defaults at
         // every level (measured: 4.22° against 4.45° at 0.2, 4.86° against 10.3° at 0.4,
         // 7.28° against 25.1° at 0.7), and on Taubin's filter at the fixed 60 pairs at 0.4

@@ -154,21 +154,49 @@ fn scan_features_survive_while_noise_drops() {
     );
     // The thesis's defaults, and the noise rule (mean-shift normals, tangential relaxation
     // of the interior as strong as the noise, adaptive passes), under the same checks.
-    // Measured: the defaults keep 95% of the feature curvature, the rule 79%: its
-    // relaxation (a third of a full step at this scan's noise, σ_s/σ_c ≈ 0.1) slides
-    // vertices along the surface, and the top-5% vertices, picked where the input's
-    // curvature peaks, then sit off the peaks. The uniform Laplacian keeps 77%.
-    check(&mesh, BilateralParams::from_mesh(&mesh).unwrap(), 0.85);
+    // Measured (this file, release build; the filter gives the same bits at any thread
+    // count): the defaults leave 47% of the roughness and keep 95% of the feature
+    // curvature, the border moving 0.082 edges (0.0081 inwards); the rule leaves 54% and
+    // keeps 79%, the border moving 0.073 (0.0056 inwards). The rule's relaxation (a third
+    // of a full step at this scan's noise, σ_s/σ_c ≈ 0.1) slides vertices along the
+    // surface, and the top-5% vertices, picked where the input's curvature peaks, then sit
+    // off the peaks. The uniform Laplacian reaches the defaults' roughness in 2 iterations
+    // and keeps 77%.
+    check(
+        &mesh,
+        BilateralParams::from_mesh(&mesh).unwrap(),
+        Measured {
+            roughness: 0.47,
+            kept: 0.95,
+            moved: 0.082,
+            inward: 0.0081,
+        },
+    );
     check(
         &mesh,
         BilateralParams::adaptive_from_mesh(&mesh).unwrap(),
-        0.75,
+        Measured {
+            roughness: 0.54,
+            kept: 0.79,
+            moved: 0.073,
+            inward: 0.0056,
+        },
     );
 }
 
-/// Denoises `mesh` with `params` and checks the noise, the features (at least `kept` of
-/// the feature curvature) and the border.
-fn check(mesh: &HalfEdgeMesh<f64>, params: BilateralParams<f64>, kept: f64) {
+/// What one setting measured on bun000 (fractions of the input's roughness and feature
+/// curvature; border motion in mean edges). The asserted bounds are derived from these
+/// with stated margins, in [`check`].
+struct Measured {
+    roughness: f64,
+    kept: f64,
+    moved: f64,
+    inward: f64,
+}
+
+/// Denoises `mesh` with `params` and checks the noise, the features and the border against
+/// what was `measured`.
+fn check(mesh: &HalfEdgeMesh<f64>, params: BilateralParams<f64>, measured: Measured) {
     let edge = mesh.mean_edge_length();
     let t = std::time::Instant::now();
     let out = BilateralDenoiser::new(params)
@@ -215,36 +243,57 @@ fn check(mesh: &HalfEdgeMesh<f64>, params: BilateralParams<f64>, kept: f64) {
     );
     // For scale: the uniform Laplacian with as many iterations as it needs to reach the same
     // roughness (up to 10), and what it leaves of the features and the border.
-    let laplacian = (1..=10)
+    // The uniform Laplacian must reach it within 10 iterations (measured: 2); not reaching it
+    // is a failure, not a skipped comparison.
+    let (it, p) = (1..=10)
         .map(|it| (it, UniformLaplacian::new(it).smooth(mesh).unwrap()))
-        .find(|(_, p)| measure(p).0 <= rough_out);
-    if let Some((it, p)) = laplacian {
-        let (r, s) = measure(&p);
-        let (m, i) = border_motion(mesh, &p);
-        eprintln!(
-            "laplacian ({it} it): roughness {r:.3e}; feature curvature {s:.2} ({:.0}%); border moved {:.3} edges, inwards {:+.4}",
-            100.0 * s / sharp_in,
-            m / edge,
-            i / edge
-        );
-        // At equal roughness the feature-preserving filter keeps more of the features.
-        assert!(s < sharp_out, "laplacian {s} vs bilateral {sharp_out}");
-    }
+        .find(|(_, p)| measure(p).0 <= rough_out)
+        .unwrap_or_else(|| {
+            panic!("the uniform Laplacian does not reach roughness {rough_out} in 10 iterations")
+        });
+    let (r, s) = measure(&p);
+    let (m, i) = border_motion(mesh, &p);
+    eprintln!(
+        "laplacian ({it} it): roughness {r:.3e}; feature curvature {s:.2} ({:.0}%); border moved {:.3} edges, inwards {:+.4}",
+        100.0 * s / sharp_in,
+        m / edge,
+        i / edge
+    );
+    // At equal roughness the feature-preserving filter keeps more of the features (what a
+    // user picks it for). Measured: 95% and 79% against the Laplacian's 77%.
+    assert!(s < sharp_out, "laplacian {s} vs bilateral {sharp_out}");
 
-    // Measured with the defaults (the rule): roughness 47% (54%) of the input's, feature
-    // curvature 95% (79%), the border moved 0.08 (0.07) edges, along the normals, and 0.008
-    // (0.006) edges inwards.
+    // The bounds, from the measured figures: the roughness left at most 1.1 × the measured
+    // fraction, the feature curvature kept at least 0.95 × the measured fraction (margins
+    // for a deliberate change of the filter that is still acceptable; the run itself is
+    // deterministic), and each at least what a user relies on — the noise at least
+    // halved, give or take those margins (roughness ≤ 0.6), and most of the features
+    // kept (≥ 0.75). The border moves at most 1.5 × and inwards at most 2 × the measured
+    // (in mean edges); both are small against an edge, so the border stays (section 4.2.4).
+    let rough_bound = (1.1 * measured.roughness).min(0.6);
+    let kept_bound = (0.95 * measured.kept).max(0.75);
     assert!(
-        rough_out < 0.6 * rough_in,
-        "roughness {rough_in} -> {rough_out}"
+        rough_out <= rough_bound * rough_in,
+        "roughness {rough_in} -> {rough_out} ({:.3}; measured {})",
+        rough_out / rough_in,
+        measured.roughness
     );
     assert!(
-        sharp_out > kept * sharp_in,
-        "feature curvature {sharp_in} -> {sharp_out}"
+        sharp_out >= kept_bound * sharp_in,
+        "feature curvature {sharp_in} -> {sharp_out} ({:.3}; measured {})",
+        sharp_out / sharp_in,
+        measured.kept
     );
     assert!(
-        moved < 0.25 * edge,
-        "border moved {moved} against edge {edge}"
+        moved <= 1.5 * measured.moved * edge,
+        "border moved {} edges (measured {})",
+        moved / edge,
+        measured.moved
     );
-    assert!(inward.abs() < 0.02 * edge, "border inward {inward}");
+    assert!(
+        inward.abs() <= 2.0 * measured.inward * edge,
+        "border inward {} edges (measured {})",
+        inward / edge,
+        measured.inward
+    );
 }
