@@ -272,3 +272,152 @@ fn bad_input_is_one_line_and_non_zero() {
     }
     assert!(!out.exists());
 }
+
+/// Writes `points` as an XYZ file (positions only) in `dir`.
+fn write_points(dir: &Path, name: &str, points: &[[f64; 3]]) -> PathBuf {
+    let text: String = points
+        .iter()
+        .map(|[x, y, z]| format!("{x} {y} {z}\n"))
+        .collect();
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// `pss curvature` on `points`, returning (mean, Gaussian, k1, k2) per point.
+fn curvatures(dir: &Path, name: &str, points: &[[f64; 3]]) -> [Vec<f64>; 4] {
+    let input = write_points(dir, &format!("{name}.xyz"), points);
+    let out = dir.join(format!("{name}.ply"));
+    stderr_of(&["curvature", s(&input), "-o", s(&out), "-q"]);
+    let cloud = read(&out);
+    assert_eq!(cloud.len(), points.len());
+    ["mean_curvature", "gaussian_curvature", "k1", "k2"].map(|n| {
+        cloud
+            .scalar(n)
+            .unwrap_or_else(|| panic!("{n} written"))
+            .to_vec()
+    })
+}
+
+/// The `q`-quantile of `values`.
+fn quantile(values: &[f64], q: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+#[test]
+fn curvature_of_a_sphere_and_a_cylinder_is_the_analytic_one() {
+    let dir = tempfile::tempdir().unwrap();
+    // A sphere of radius R = 2 by a Fibonacci lattice of 3,000 points (spacing ≈ 0.13 R):
+    // k1 = k2 = 1/R, mean 1/R, Gaussian 1/R² everywhere (in magnitude: the sign follows
+    // the orientation of the normals).
+    let radius = 2.0;
+    let n = 3000;
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let sphere: Vec<[f64; 3]> = (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let a = golden * i as f64;
+            [radius * r * a.cos(), radius * r * a.sin(), radius * z]
+        })
+        .collect();
+    let [mean, gauss, k1, k2] = curvatures(dir.path(), "sphere", &sphere);
+    let rel = |v: &[f64], truth: f64| -> Vec<f64> {
+        v.iter().map(|x| (x.abs() - truth).abs() / truth).collect()
+    };
+    let (em, eg, e1, e2) = (
+        rel(&mean, 1.0 / radius),
+        rel(&gauss, 1.0 / (radius * radius)),
+        rel(&k1, 1.0 / radius),
+        rel(&k2, 1.0 / radius),
+    );
+    eprintln!(
+        "sphere R = {radius}: relative error median / max: mean {:.2e} / {:.2e}, gaussian {:.2e} / {:.2e}, k1 {:.2e} / {:.2e}, k2 {:.2e} / {:.2e}",
+        quantile(&em, 0.5),
+        quantile(&em, 1.0),
+        quantile(&eg, 0.5),
+        quantile(&eg, 1.0),
+        quantile(&e1, 0.5),
+        quantile(&e1, 1.0),
+        quantile(&e2, 0.5),
+        quantile(&e2, 1.0),
+    );
+    // The Gaussian curvature has the same sign everywhere (a sphere is convex whichever
+    // way the normals point), and so have the mean curvature's.
+    assert!(gauss.iter().all(|&g| g > 0.0));
+    assert!(mean.iter().all(|&m| m > 0.0) || mean.iter().all(|&m| m < 0.0));
+    // Measured (largest relative error over the 3,000 points): mean 9.19e-3, Gaussian
+    // 1.85e-2, k1 9.23e-3, k2 9.16e-3 (a bias of the degree-2 fit at the default h, the
+    // same at every point: the medians are within 2% of the maxima). Asserted: twice that.
+    for (what, e, bound) in [
+        ("mean", &em, 2e-2),
+        ("gaussian", &eg, 4e-2),
+        ("k1", &e1, 2e-2),
+        ("k2", &e2, 2e-2),
+    ] {
+        assert!(
+            quantile(e, 1.0) < bound,
+            "{what}: relative error {}",
+            quantile(e, 1.0)
+        );
+    }
+
+    // A cylinder of radius r = 1 and length 8 (80 rings of 60 points, spacing ≈ 0.1):
+    // |k1| = 1/r across, k2 = 0 along, Gaussian 0, |mean| = 1/2r; checked away from the
+    // open ends (|z| < 2), where the MLS surface rounds off.
+    let cylinder: Vec<[f64; 3]> = (0..80)
+        .flat_map(|j| {
+            (0..60).map(move |i| {
+                let a = std::f64::consts::TAU * (i as f64 + 0.5 * (j % 2) as f64) / 60.0;
+                [a.cos(), a.sin(), -4.0 + 0.1 * j as f64]
+            })
+        })
+        .collect();
+    let [mean, gauss, k1, k2] = curvatures(dir.path(), "cylinder", &cylinder);
+    let middle: Vec<usize> = (0..cylinder.len())
+        .filter(|&i| cylinder[i][2].abs() < 2.0)
+        .collect();
+    let pick = |v: &[f64]| -> Vec<f64> { middle.iter().map(|&i| v[i]).collect() };
+    // Whatever the orientation: the larger magnitude is across, the smaller along.
+    let across: Vec<f64> = middle
+        .iter()
+        .map(|&i| (k1[i].abs().max(k2[i].abs()) - 1.0).abs())
+        .collect();
+    let along: Vec<f64> = middle
+        .iter()
+        .map(|&i| k1[i].abs().min(k2[i].abs()))
+        .collect();
+    let em: Vec<f64> = pick(&mean)
+        .iter()
+        .map(|m| (m.abs() - 0.5).abs() / 0.5)
+        .collect();
+    let eg: Vec<f64> = pick(&gauss).iter().map(|g| g.abs()).collect();
+    eprintln!(
+        "cylinder r = 1: |k_across − 1| median / max {:.2e} / {:.2e}; |k_along| {:.2e} / {:.2e}; mean rel {:.2e} / {:.2e}; |gaussian| {:.2e} / {:.2e}",
+        quantile(&across, 0.5),
+        quantile(&across, 1.0),
+        quantile(&along, 0.5),
+        quantile(&along, 1.0),
+        quantile(&em, 0.5),
+        quantile(&em, 1.0),
+        quantile(&eg, 0.5),
+        quantile(&eg, 1.0),
+    );
+    // Measured over the middle (largest): |k_across − 1/r| 1.67e-2 r⁻¹, mean relative
+    // 1.67e-2, |k_along| 2.44e-5 r⁻¹, |Gaussian| 2.49e-5 r⁻². Asserted: twice the first
+    // two; the zero ones below 1e-3 (0.1% of 1/r), a zero at the scale of the shape.
+    for (what, e, bound) in [
+        ("across", &across, 3.5e-2),
+        ("mean", &em, 3.5e-2),
+        ("along", &along, 1e-3),
+        ("gaussian", &eg, 1e-3),
+    ] {
+        assert!(
+            quantile(e, 1.0) < bound,
+            "{what}: error {}",
+            quantile(e, 1.0)
+        );
+    }
+}

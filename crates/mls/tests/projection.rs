@@ -66,47 +66,6 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
-    /// P(P(r)) = P(r) for the thesis solver with each weight. With the normal turned about
-    /// q (`NormalStep::AtQ`, the default) the plane found for r is a fixed point for P(r)
-    /// too, so only the solver tolerance (1.5e-10·h, of which the point sees far less) and
-    /// f64 sums remain: measured ≤ 1e-13·h, asserted 1e-11·h. The thesis's literal plane
-    /// search (`NormalStep::OnPlane`, `ThesisSolver::literal()`) is not an exact projection
-    /// (see its docs): measured up to 2.1e-6·h over a grid of 6,300 queries (θ × φ × offset,
-    /// 30 × 30 × 7) with each weight, asserted 1e-5·h. With the compact cubic weight its
-    /// conjugate gradients leave the reach for 890 of those queries (all at offsets of
-    /// 0.2–0.3·h, where few points carry weight), and it reports `OutOfReach`: a known
-    /// limitation of the literal scheme, so its errors are skipped here; the default solver
-    /// projects all 6,300.
-    #[test]
-    fn thesis_projection_is_idempotent(theta in 0.1f64..3.0, phi in 0.0f64..6.2, off in -0.3f64..0.3, w in 0usize..3, exact in proptest::bool::ANY) {
-        let (pts, radius) = sphere_setup();
-        let index = KdTreeIndex::new(&pts);
-        let gauss = Gaussian::from_radius(radius).unwrap();
-        let h = gauss.h();
-        let weight: Box<dyn Weight<f64>> = match w {
-            0 => Box::new(gauss),
-            1 => Box::new(CompactCubic::new(radius).unwrap()),
-            _ => Box::new(Interpolating::new(h, Epsilon::Constant(0.5)).unwrap()),
-        };
-        let h = weight.h();
-        let (solver, bound) = if exact { (ThesisSolver::default(), 1e-11) } else { (ThesisSolver::literal(), 1e-5) };
-        let s = MlsSurface::new(&pts, &index, weight, solver, Degree::new(2).unwrap()).unwrap();
-        let r = polar(theta, phi, 1.0 + off * h);
-        let p1 = match s.project(&r) {
-            Ok(p) => p,
-            Err(e) if !exact && matches!(e, MlsError::OutOfReach { .. }) => return Ok(()),
-            Err(e) => panic!("exact {exact}: {e}"),
-        };
-        // Where E jumps at the neglect radius there may be no fixed point to converge to
-        // (see the test above); such a result says so, and is no projection to test.
-        if !p1.diagnostics.converged {
-            return Ok(());
-        }
-        let p2 = s.project(&p1.point).unwrap();
-        let err = (p2.point - p1.point).norm();
-        prop_assert!(err < bound * h, "exact {exact}: idempotence error {err:e} = {:e} h", err / h);
-    }
-
     /// P(T r) = T P(r) for a rigid motion T of cloud and query: the operator uses only
     /// distances and the frame rule, whose choice cannot change the point. Rounding of the
     /// moved coordinates (1e-16 relative) is amplified by the solver at most to its tolerance
@@ -511,5 +470,128 @@ fn failures_are_errors_not_nan() {
         thesis
             .project_all(&pts[..2], Some(&[Vector3::z()]))
             .is_err()
+    );
+}
+
+/// The number of cases of the counted property test below: `PROPTEST_CASES` (CI sets 256),
+/// else 24.
+fn cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(24)
+}
+
+/// P(P(r)) = P(r) for the thesis solver with each weight, every case on **both** solvers
+/// (the default runs on every case, not half of them), and the cases where a solver does
+/// not converge or leaves the reach **counted and bounded**, not skipped.
+///
+/// With the normal turned about q (`NormalStep::AtQ`, the default) the plane found for r is
+/// a fixed point for P(r) too, so only the solver tolerance (1.5e-10·h, of which the point
+/// sees far less) and f64 sums remain: asserted 1e-11·h. The thesis's literal plane search
+/// (`NormalStep::OnPlane`, `ThesisSolver::literal()`) is not an exact projection (see its
+/// docs): asserted 1e-5·h where it converges. An error of the default solver is a failure;
+/// either may report `converged: false` where E jumps at the neglect radius (see the test
+/// above), and the literal one `OutOfReach` (formerly seen with the compact cubic weight at
+/// offsets of 0.2–0.3·h). Measured at 4,096 cases (release build): the default solver 1
+/// unconverged, worst idempotence 1.65e-13·h; the literal one 0 unconverged, 0 out of
+/// reach, worst 2.02e-6·h; in two runs at 256 cases (CI; proptest draws new cases each
+/// run) 0 and 1 unconverged for the default solver, none for the literal one. Each count
+/// is bounded at 2% of the cases plus two (7 of 256; at 1 in 256 measured, more than 7
+/// has odds of about 1e-5).
+#[test]
+fn thesis_projection_is_idempotent_counting_failures() {
+    use proptest::test_runner::{Config, TestRunner};
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    let (pts, radius) = sphere_setup();
+    let index = KdTreeIndex::new(&pts);
+    let n = cases();
+    let mut runner = TestRunner::new(Config {
+        cases: n,
+        failure_persistence: None,
+        ..Config::default()
+    });
+    let (default_unconverged, literal_unconverged, literal_out) = (
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+        AtomicUsize::new(0),
+    );
+    let (worst_default, worst_literal) =
+        (std::sync::Mutex::new(0.0f64), std::sync::Mutex::new(0.0f64));
+    runner
+        .run(
+            &(0.1f64..3.0, 0.0f64..6.2, -0.3f64..0.3, 0usize..3),
+            |(theta, phi, off, w)| {
+                let gauss = Gaussian::from_radius(radius).unwrap();
+                let h0 = gauss.h();
+                for exact in [true, false] {
+                    let weight: Box<dyn Weight<f64>> = match w {
+                        0 => Box::new(gauss),
+                        1 => Box::new(CompactCubic::new(radius).unwrap()),
+                        _ => Box::new(Interpolating::new(h0, Epsilon::Constant(0.5)).unwrap()),
+                    };
+                    let h = weight.h();
+                    let (solver, bound) = if exact {
+                        (ThesisSolver::default(), 1e-11)
+                    } else {
+                        (ThesisSolver::literal(), 1e-5)
+                    };
+                    let s = MlsSurface::new(&pts, &index, weight, solver, Degree::new(2).unwrap())
+                        .unwrap();
+                    let r = polar(theta, phi, 1.0 + off * h);
+                    let p1 = match s.project(&r) {
+                        Ok(p) => p,
+                        Err(MlsError::OutOfReach { .. }) if !exact => {
+                            literal_out.fetch_add(1, Relaxed);
+                            continue;
+                        }
+                        Err(e) => panic!("exact {exact}, weight {w}: {e}"),
+                    };
+                    if !p1.diagnostics.converged {
+                        if exact {
+                            &default_unconverged
+                        } else {
+                            &literal_unconverged
+                        }
+                        .fetch_add(1, Relaxed);
+                        continue;
+                    }
+                    let p2 = s.project(&p1.point).unwrap();
+                    let err = (p2.point - p1.point).norm() / h;
+                    let worst = if exact {
+                        &worst_default
+                    } else {
+                        &worst_literal
+                    };
+                    let mut worst = worst.lock().unwrap();
+                    *worst = worst.max(err);
+                    prop_assert!(err < bound, "exact {exact}: idempotence error {err:e} h");
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
+    let (du, lu, lo) = (
+        default_unconverged.load(Relaxed),
+        literal_unconverged.load(Relaxed),
+        literal_out.load(Relaxed),
+    );
+    eprintln!(
+        "{n} cases: default solver {du} unconverged, worst idempotence {:.2e} h; literal {lu} unconverged, {lo} out of reach, worst {:.2e} h",
+        *worst_default.lock().unwrap(),
+        *worst_literal.lock().unwrap()
+    );
+    let share = |f: f64, plus: usize| (f * n as f64) as usize + plus;
+    assert!(
+        du <= share(0.02, 2),
+        "default solver: {du} of {n} unconverged"
+    );
+    assert!(
+        lu <= share(0.02, 2),
+        "literal solver: {lu} of {n} unconverged"
+    );
+    assert!(
+        lo <= share(0.02, 2),
+        "literal solver: {lo} of {n} out of reach"
     );
 }
