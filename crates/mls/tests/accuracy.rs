@@ -82,9 +82,12 @@ fn table(name: &str, clean: &[Point3<f64>], sigma: f64, distance: &dyn Fn(&Point
                 input / err
             );
             // Noise of σ puts the input at mean distance σ·√(2/π) ≈ 0.8σ; averaging over
-            // ~150 weighted neighbours should cut that well over 2× for every combination.
+            // ~150 weighted neighbours cuts it, measured (seeded, release build): sphere
+            // 4.64–4.73× (Gaussian), 5.54–5.59× (cubic), 3.98–4.12× (interpolating);
+            // torus 4.40–4.49×, 4.60–4.71×, 3.91–4.06×. Asserted: 0.8 × the lowest
+            // measured, 3.1×, for every combination.
             assert!(
-                input / err >= 2.0,
+                input / err >= 3.1,
                 "{name}, {wname}, {dname}: only {:.2}×",
                 input / err
             );
