@@ -140,6 +140,7 @@ fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)] // coordinates by index, as the formula writes them
 fn one_pass_matches_the_thesis_update_computed_by_hand() {
     // A vertex (0) with an irregular, closed 1-ring of six vertices at distinct distances,
     // angles and heights (so distinct offsets h and face normals), and two vertices beyond

@@ -5,6 +5,9 @@
 //! indices, PCD ascii as PCL writes it), and read back against the values put in. This
 //! breaks the circle of `roundtrip.rs`, where the reader is checked only against our writer.
 
+// The expected values are parallel arrays indexed by point: an index reads plainer here.
+#![allow(clippy::needless_range_loop)]
+
 use pss_io::{Format, read_bytes};
 
 const P: [[f32; 3]; 4] = [
