@@ -23,8 +23,8 @@ use std::time::{Duration, Instant};
 use pss_render::glam::Vec3;
 use pss_render::gpu::GpuScene;
 use pss_render::{
-    Camera, Frame, Light, Lighting, Mode, Primitive, RgbImage, SurfaceTree, TraversalOptions, View,
-    traverse, write_png,
+    Camera, Frame, Light, Lighting, Mode, Primitive, SurfaceTree, TraversalOptions, View, traverse,
+    write_png,
 };
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -288,7 +288,10 @@ impl App {
             if moving { ", moving: half detail" } else { "" }
         ));
         let close = if !moving && let Some(path) = self.screenshot.take() {
-            let image = read_back(&gpu.scene, &texture.texture, gpu.config.format)?;
+            let image = gpu
+                .scene
+                .read_back(&texture.texture)
+                .map_err(|e| format!("--screenshot: {e}"))?;
             write_png(&image, &path).map_err(|e| e.to_string())?;
             eprintln!("pss view: wrote the window's frame to {}", path.display());
             true
@@ -354,63 +357,6 @@ impl App {
         }
         self.moved();
     }
-}
-
-/// The pixels of a presented surface texture (BGRA or RGBA, 8 bits) as an RGB image.
-fn read_back(
-    scene: &GpuScene,
-    texture: &wgpu::Texture,
-    format: wgpu::TextureFormat,
-) -> Result<RgbImage, String> {
-    if !texture.usage().contains(wgpu::TextureUsages::COPY_SRC) {
-        return Err("--screenshot: the window's surface cannot be read back here".into());
-    }
-    let bgra = match format {
-        wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb => true,
-        wgpu::TextureFormat::Rgba8Unorm | wgpu::TextureFormat::Rgba8UnormSrgb => false,
-        other => return Err(format!("--screenshot: cannot read a {other:?} window")),
-    };
-    let (w, h) = (texture.width(), texture.height());
-    let row =
-        (4 * w).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-    let device = scene.device();
-    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("pss view screenshot"),
-        size: u64::from(row) * u64::from(h),
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    let mut encoder = device.create_command_encoder(&Default::default());
-    encoder.copy_texture_to_buffer(
-        texture.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(row),
-                rows_per_image: Some(h),
-            },
-        },
-        texture.size(),
-    );
-    scene.queue().submit([encoder.finish()]);
-    let slice = buffer.slice(..);
-    slice.map_async(wgpu::MapMode::Read, |_| {});
-    device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| e.to_string())?;
-    let data = slice.get_mapped_range().map_err(|e| e.to_string())?;
-    let mut rgb = Vec::with_capacity(3 * (w * h) as usize);
-    for line in data.chunks_exact(row as usize) {
-        for px in line[..4 * w as usize].chunks_exact(4) {
-            if bgra {
-                rgb.extend_from_slice(&[px[2], px[1], px[0]]);
-            } else {
-                rgb.extend_from_slice(&px[..3]);
-            }
-        }
-    }
-    RgbImage::from_raw(w, h, rgb).ok_or_else(|| "--screenshot: image size".into())
 }
 
 impl ApplicationHandler for App {

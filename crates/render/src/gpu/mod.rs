@@ -284,6 +284,75 @@ impl GpuScene {
     }
 }
 
+impl GpuScene {
+    /// The pixels of `texture` (8-bit RGBA or BGRA, sRGB or not, made with `COPY_SRC`) as
+    /// an RGB image: the offscreen frame of [`GpuRasteriser`], or a window's surface
+    /// texture before it is presented.
+    pub fn read_back(&self, texture: &wgpu::Texture) -> Result<RgbImage, RenderError> {
+        use wgpu::TextureFormat as F;
+        if !texture.usage().contains(wgpu::TextureUsages::COPY_SRC) {
+            return Err(gpu_error("the texture cannot be read back (no COPY_SRC)"));
+        }
+        let bgra = match texture.format() {
+            F::Bgra8Unorm | F::Bgra8UnormSrgb => true,
+            F::Rgba8Unorm | F::Rgba8UnormSrgb => false,
+            other => return Err(gpu_error(format!("cannot read back a {other:?} texture"))),
+        };
+        let (width, height) = (texture.width(), texture.height());
+        // Rows of the buffer: 4·width rounded up to wgpu's 256.
+        let row_bytes = (4 * width).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("pss-render read-back"),
+            size: u64::from(row_bytes) * u64::from(height),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        encoder.copy_texture_to_buffer(
+            texture.as_image_copy(),
+            wgpu::TexelCopyBufferInfo {
+                buffer: &buffer,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row_bytes),
+                    rows_per_image: Some(height),
+                },
+            },
+            texture.size(),
+        );
+        self.queue.submit([encoder.finish()]);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(gpu_error(e));
+        }
+        let slice = buffer.slice(..);
+        let (sender, receiver) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = sender.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(gpu_error)?;
+        receiver.recv().map_err(gpu_error)?.map_err(gpu_error)?;
+        let mut rgb = Vec::with_capacity(3 * width as usize * height as usize);
+        {
+            let data = slice.get_mapped_range().map_err(gpu_error)?;
+            for row in data.chunks_exact(row_bytes as usize) {
+                for px in row[..4 * width as usize].chunks_exact(4) {
+                    if bgra {
+                        rgb.extend_from_slice(&[px[2], px[1], px[0]]);
+                    } else {
+                        rgb.extend_from_slice(&px[..3]);
+                    }
+                }
+            }
+        }
+        buffer.unmap();
+        RgbImage::from_raw(width, height, rgb).ok_or_else(|| gpu_error("image size"))
+    }
+}
+
 /// The shader's uniforms of `frame`, eight vec4s (see shader.wgsl).
 fn uniforms(frame: &Frame<'_, '_>) -> [f32; 32] {
     let view = frame.view;
@@ -345,17 +414,8 @@ pub enum AdapterChoice {
 /// The headless wgpu [`Backend`]: draws into an offscreen texture and reads it back.
 pub struct GpuRasteriser {
     scene: GpuScene,
-    target: Option<Offscreen>,
-}
-
-/// The offscreen colour texture and the buffer it is read back through.
-struct Offscreen {
-    width: u32,
-    height: u32,
-    texture: wgpu::Texture,
-    readback: wgpu::Buffer,
-    /// Bytes a row in the readback buffer: 4·width rounded up to wgpu's 256.
-    row_bytes: u32,
+    /// The offscreen colour texture, kept between frames of one size.
+    target: Option<wgpu::Texture>,
 }
 
 /// The instance the back-ends share: Vulkan, Metal and DX12, as the build has them.
@@ -404,105 +464,37 @@ impl GpuRasteriser {
         self.scene.adapter_name()
     }
 
-    fn offscreen(&mut self, width: u32, height: u32) -> &Offscreen {
-        if !matches!(&self.target, Some(t) if (t.width, t.height) == (width, height)) {
-            let device = &self.scene.device;
-            let texture = device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("pss-render offscreen"),
-                size: wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: OFFSCREEN_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-                view_formats: &[],
-                texture_binding_view_dimension: None,
-            });
-            let row_bytes = (4 * width).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-                * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
-            let readback = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("pss-render readback"),
-                size: u64::from(row_bytes) * u64::from(height),
-                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                mapped_at_creation: false,
-            });
-            self.target = Some(Offscreen {
+    fn offscreen(&mut self, width: u32, height: u32) -> wgpu::Texture {
+        if let Some(t) = &self.target
+            && (t.width(), t.height()) == (width, height)
+        {
+            return t.clone();
+        }
+        let texture = self.scene.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("pss-render offscreen"),
+            size: wgpu::Extent3d {
                 width,
                 height,
-                texture,
-                readback,
-                row_bytes,
-            });
-        }
-        self.target.as_ref().expect("set above")
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: OFFSCREEN_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+            texture_binding_view_dimension: None,
+        });
+        self.target = Some(texture.clone());
+        texture
     }
 }
 
 impl Backend for GpuRasteriser {
     fn draw(&mut self, frame: &Frame<'_, '_>) -> Result<RgbImage, RenderError> {
-        let (width, height) = (frame.view.width, frame.view.height);
-        let target = self.offscreen(width, height);
-        let (texture, readback, row_bytes) = (
-            target.texture.clone(),
-            target.readback.clone(),
-            target.row_bytes,
-        );
-        let colour = texture.create_view(&Default::default());
-        let scope = self
-            .scene
-            .device
-            .push_error_scope(wgpu::ErrorFilter::Validation);
-        let mut encoder =
-            self.scene
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("pss-render offscreen frame"),
-                });
-        self.scene.record(frame, &colour, &mut encoder)?;
-        encoder.copy_texture_to_buffer(
-            texture.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(row_bytes),
-                    rows_per_image: Some(height),
-                },
-            },
-            wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-        );
-        self.scene.queue.submit([encoder.finish()]);
-        if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(gpu_error(e));
-        }
-        let slice = readback.slice(..);
-        let (sender, receiver) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = sender.send(r);
-        });
+        let texture = self.offscreen(frame.view.width, frame.view.height);
         self.scene
-            .device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(gpu_error)?;
-        receiver.recv().map_err(gpu_error)?.map_err(gpu_error)?;
-        let mut rgb = Vec::with_capacity(3 * width as usize * height as usize);
-        {
-            let data = slice.get_mapped_range().map_err(gpu_error)?;
-            for row in data.chunks_exact(row_bytes as usize) {
-                for px in row[..4 * width as usize].chunks_exact(4) {
-                    rgb.extend_from_slice(&px[..3]);
-                }
-            }
-        }
-        readback.unmap();
-        RgbImage::from_raw(width, height, rgb).ok_or_else(|| gpu_error("image size"))
+            .draw_into(frame, &texture.create_view(&Default::default()))?;
+        self.scene.read_back(&texture)
     }
 }
