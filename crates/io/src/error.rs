@@ -95,6 +95,23 @@ impl IoError {
         }
     }
 
+    /// This error with a binary position moved on by `base` bytes: for a decoder that read
+    /// a buffer starting at byte `base` of the file.
+    pub(crate) fn shifted(self, base: u64) -> Self {
+        match self {
+            IoError::Parse {
+                path,
+                at: Location::Byte(b),
+                message,
+            } => IoError::Parse {
+                path,
+                at: Location::Byte(b + base),
+                message,
+            },
+            other => other,
+        }
+    }
+
     /// An unsupported-operation error, without a path yet.
     pub(crate) fn unsupported(message: impl Into<String>) -> Self {
         IoError::Unsupported {

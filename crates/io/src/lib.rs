@@ -54,6 +54,7 @@ pub mod pcd;
 pub mod ply;
 mod progress;
 pub mod scanset;
+pub mod stream;
 mod text;
 mod xyz;
 
@@ -253,21 +254,55 @@ fn write_atomically(
     path: &Path,
     fill: impl FnOnce(&mut std::fs::File) -> Result<(), IoError>,
 ) -> Result<(), IoError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(".pss-io-");
-    if let Some(p) = new_file_permissions(path) {
-        builder.permissions(p);
+    let mut out = TempOutput::create(path)?;
+    fill(out.file())?;
+    out.commit()
+}
+
+/// A temporary file in a target's folder, registered for [`remove_pending_temporaries`]:
+/// renamed over the target by [`TempOutput::commit`], removed if dropped before.
+pub(crate) struct TempOutput {
+    tmp: tempfile::NamedTempFile,
+    target: std::path::PathBuf,
+    _pending: Pending,
+}
+
+impl TempOutput {
+    pub(crate) fn create(path: &Path) -> Result<Self, IoError> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(".pss-io-");
+        if let Some(p) = new_file_permissions(path) {
+            builder.permissions(p);
+        }
+        let tmp = builder.tempfile_in(dir).map_err(|e| IoError::io(path, e))?;
+        let pending = Pending::register(tmp.path());
+        Ok(TempOutput {
+            tmp,
+            target: path.to_path_buf(),
+            _pending: pending,
+        })
     }
-    let mut tmp = builder.tempfile_in(dir).map_err(|e| IoError::io(path, e))?;
-    let _pending = Pending::register(tmp.path());
-    fill(tmp.as_file_mut())?;
-    tmp.as_file().sync_all().map_err(|e| IoError::io(path, e))?;
-    tmp.persist(path).map_err(|e| IoError::io(path, e.error))?;
-    Ok(())
+
+    pub(crate) fn file(&mut self) -> &mut std::fs::File {
+        self.tmp.as_file_mut()
+    }
+
+    /// Syncs the file and renames it over the target.
+    pub(crate) fn commit(self) -> Result<(), IoError> {
+        let path = &self.target;
+        self.tmp
+            .as_file()
+            .sync_all()
+            .map_err(|e| IoError::io(path, e))?;
+        self.tmp
+            .persist(path)
+            .map_err(|e| IoError::io(path, e.error))?;
+        Ok(())
+    }
 }
 
 /// The temporary files of the writes in progress, for [`remove_pending_temporaries`].

@@ -9,8 +9,10 @@
 mod decode;
 mod header;
 mod read;
+mod stream;
 mod write;
 
 pub use header::PlyEncoding;
 pub(crate) use read::read;
-pub(crate) use write::{check_scalar_name, write};
+pub(crate) use stream::PlyChunks;
+pub(crate) use write::{check_scalar_name, write, write_header, write_vertices};

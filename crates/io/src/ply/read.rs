@@ -33,9 +33,9 @@ enum Target {
 }
 
 /// How to decode the vertex element.
-struct VertexPlan {
+pub(super) struct VertexPlan {
     targets: Vec<(Target, ScalarType)>,
-    layout: Layout,
+    pub(super) layout: Layout,
 }
 
 const POSITION: [&str; 3] = ["x", "y", "z"];
@@ -44,7 +44,18 @@ const COLOR: [&str; 3] = ["red", "green", "blue"];
 const DIFFUSE: [&str; 3] = ["diffuse_red", "diffuse_green", "diffuse_blue"];
 
 impl VertexPlan {
-    fn new(element: &Element, skipped: &mut Vec<String>) -> Result<Self, IoError> {
+    /// The bytes of one binary vertex, where every property is a scalar.
+    pub(super) fn fixed_size(&self) -> Option<usize> {
+        self.targets
+            .iter()
+            .map(|(target, ty)| match target {
+                Target::SkipList(..) => None,
+                _ => Some(ty.size()),
+            })
+            .sum()
+    }
+
+    pub(super) fn new(element: &Element, skipped: &mut Vec<String>) -> Result<Self, IoError> {
         let has = |names: [&str; 3]| {
             names.iter().all(|n| {
                 element
@@ -151,7 +162,7 @@ fn read_body<S: Real, D: Decoder>(
                 .collect();
             let plan = VertexPlan::new(element, &mut info.skipped_elements)?;
             let mut b = CloudBuilder::<S>::new(plan.layout.clone(), capacity);
-            read_vertices(element, &plan, &mut b, &mut dec, progress)?;
+            read_vertices(element, 0..element.count, &plan, &mut b, &mut dec, progress)?;
             builder = Some(b);
         } else if let (true, Some(list)) = (Some(i) == face_element, face_list(element)) {
             faces = Polygons::with_capacity(capacity, capacity.saturating_mul(3));
@@ -176,15 +187,17 @@ fn instance_error<D: Decoder>(dec: &D, element: &Element, index: u64, msg: Strin
     )
 }
 
-fn read_vertices<S: Real, D: Decoder>(
+/// Decodes instances `range` of the vertex `element` into `builder`.
+pub(super) fn read_vertices<S: Real, D: Decoder>(
     element: &Element,
+    range: std::ops::Range<u64>,
     plan: &VertexPlan,
     builder: &mut CloudBuilder<S>,
     dec: &mut D,
     progress: &mut Progress,
 ) -> Result<(), IoError> {
     let mut v: Vertex = builder.blank();
-    for i in 0..element.count {
+    for i in range {
         let result = (|| {
             dec.begin()?;
             let at = dec.at();

@@ -2,7 +2,7 @@
 
 use std::io::Write;
 
-use pss_core::Real;
+use pss_core::{PointCloud, Real};
 
 use super::header::{PlyEncoding, type_name};
 use crate::binary::ScalarType;
@@ -113,6 +113,24 @@ pub(crate) fn write<S: Real, W: Write>(
     model: &Model<S>,
     encoding: PlyEncoding,
 ) -> Result<(), IoError> {
+    write_header(w, model, model.points.len() as u64, encoding)?;
+    write_vertices(w, &model.points, encoding)?;
+    write_faces(w, model, encoding)
+}
+
+/// Whether the faces' corner counts are written as `uchar` (or `uint`).
+fn short_counts<S: Real>(model: &Model<S>) -> bool {
+    model.faces.iter().map(<[u32]>::len).max().unwrap_or(0) <= 255
+}
+
+/// Writes the header of `model` with its attributes and faces, declaring `vertices`
+/// vertices (the model's own count, or that of a file written a chunk at a time).
+pub(crate) fn write_header<S: Real, W: Write>(
+    w: &mut W,
+    model: &Model<S>,
+    vertices: u64,
+    encoding: PlyEncoding,
+) -> Result<(), IoError> {
     let cloud = &model.points;
     for s in cloud.scalars() {
         check_scalar_name(&s.name, &RESERVED)?;
@@ -122,8 +140,7 @@ pub(crate) fn write<S: Real, W: Write>(
     } else {
         type_name(ScalarType::F64)
     };
-    let longest = model.faces.iter().map(<[u32]>::len).max().unwrap_or(0);
-    let count_type = if longest <= 255 { "uchar" } else { "uint" };
+    let count_type = if short_counts(model) { "uchar" } else { "uint" };
     let index_type = match model.faces.max_index() {
         Some(m) if m > i32::MAX as u32 => "uint",
         _ => "int",
@@ -133,7 +150,7 @@ pub(crate) fn write<S: Real, W: Write>(
     h.push_str("ply\n");
     h.push_str(&format!("format {} 1.0\n", encoding.name()));
     h.push_str("comment written by pss-io\n");
-    h.push_str(&format!("element vertex {}\n", cloud.len()));
+    h.push_str(&format!("element vertex {vertices}\n"));
     for n in ["x", "y", "z"] {
         h.push_str(&format!("property {real} {n}\n"));
     }
@@ -161,7 +178,15 @@ pub(crate) fn write<S: Real, W: Write>(
     }
     h.push_str("end_header\n");
     w.write_all(h.as_bytes())?;
+    Ok(())
+}
 
+/// Writes the vertices of `cloud`, in the order of the properties [`write_header`] names.
+pub(crate) fn write_vertices<S: Real, W: Write>(
+    w: &mut W,
+    cloud: &PointCloud<S>,
+    encoding: PlyEncoding,
+) -> Result<(), IoError> {
     let mut sink = Sink {
         w,
         encoding,
@@ -190,8 +215,23 @@ pub(crate) fn write<S: Real, W: Write>(
         }
         sink.end_line()?;
     }
+    Ok(())
+}
+
+/// Writes the faces of `model`.
+fn write_faces<S: Real, W: Write>(
+    w: &mut W,
+    model: &Model<S>,
+    encoding: PlyEncoding,
+) -> Result<(), IoError> {
+    let short = short_counts(model);
+    let mut sink = Sink {
+        w,
+        encoding,
+        line_start: true,
+    };
     for face in model.faces.iter() {
-        if count_type == "uchar" {
+        if short {
             sink.u8(face.len() as u8)?;
         } else {
             sink.u32(face.len() as u32)?;

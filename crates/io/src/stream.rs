@@ -1,0 +1,278 @@
+//! Point sets larger than memory: the points of a file a chunk at a time
+//! ([`PointChunks`]), and a file written a chunk at a time ([`PointChunkWriter`]).
+//!
+//! A chunked read yields the same points, in the same order and with the same values, as
+//! [`crate::read`] of the whole file, and a chunked write the same bytes as
+//! [`crate::write`] of the whole model: a program may stream where it would run out of
+//! memory and get the result it would have got in memory.
+//!
+//! | format | chunked read | chunked write |
+//! |---|---|---|
+//! | PLY, binary, vertices first with scalar properties | yes | yes (any encoding) |
+//! | XYZ | yes | yes |
+//!
+//! Others are an [`IoError::Unsupported`] that says so. Streams carry positions and
+//! normals (and, on write, named scalars); [`PointChunks::left_out`] lists what a file
+//! holds beyond them.
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use pss_core::{PointCloud, Polygons, Real};
+
+use crate::error::IoError;
+use crate::format::{Format, detect_format};
+use crate::model::Model;
+use crate::ply::{self, PlyChunks, PlyEncoding};
+use crate::xyz::XyzChunks;
+use crate::{HEAD, TempOutput, WriteOptions};
+
+enum Source<S: Real> {
+    Ply(PlyChunks),
+    Xyz(XyzChunks<S>),
+}
+
+/// The points of a PLY or XYZ file, read a chunk at a time.
+pub struct PointChunks<S: Real> {
+    source: Source<S>,
+    path: PathBuf,
+    format: Format,
+    dropped: usize,
+}
+
+impl<S: Real> PointChunks<S> {
+    /// Opens `path` for a chunked read. Fails where the format cannot be streamed (with
+    /// the reason), and on a malformed PLY header.
+    pub fn open(path: &Path) -> Result<Self, IoError> {
+        let mut head = Vec::with_capacity(HEAD);
+        {
+            use std::io::Read;
+            let file = std::fs::File::open(path).map_err(|e| IoError::io(path, e))?;
+            file.take(HEAD as u64)
+                .read_to_end(&mut head)
+                .map_err(|e| IoError::io(path, e))?;
+        }
+        let format = detect_format(path, &head)?;
+        let source = match format {
+            Format::Ply => Source::Ply(PlyChunks::open(path)?),
+            Format::Xyz => Source::Xyz(XyzChunks::open(path)?),
+            other => {
+                return Err(IoError::unsupported(format!(
+                    "{} files are not read in chunks (PLY binary and XYZ are)",
+                    other
+                ))
+                .with_path(path));
+            }
+        };
+        Ok(PointChunks {
+            source,
+            path: path.to_path_buf(),
+            format,
+            dropped: 0,
+        })
+    }
+
+    /// The file's format.
+    pub fn format(&self) -> Format {
+        self.format
+    }
+
+    /// The point count the file declares, where its header does (PLY).
+    pub fn declared_points(&self) -> Option<u64> {
+        match &self.source {
+            Source::Ply(p) => Some(p.declared()),
+            Source::Xyz(_) => None,
+        }
+    }
+
+    /// Whether the points carry normals; for XYZ, known after the first chunk.
+    pub fn has_normals(&self) -> bool {
+        match &self.source {
+            Source::Ply(p) => p.has_normals(),
+            Source::Xyz(x) => x.has_normals(),
+        }
+    }
+
+    /// What the file holds that the chunks do not carry: vertex attributes other than
+    /// positions and normals, and the elements after the vertices (faces among them).
+    pub fn left_out(&self) -> Vec<String> {
+        match &self.source {
+            Source::Ply(p) => {
+                let mut out = p.extra_attributes();
+                out.extend(
+                    p.later
+                        .iter()
+                        .filter(|(_, n)| *n > 0)
+                        .map(|(name, n)| format!("{n} {name} elements")),
+                );
+                out
+            }
+            Source::Xyz(_) => Vec::new(),
+        }
+    }
+
+    /// The next chunk of about `max` points (exactly `max`, but for the last, in PLY),
+    /// `None` after the last. Points with a NaN or infinite value are dropped, as
+    /// [`crate::read`] drops them, and counted in [`Self::dropped_non_finite`].
+    pub fn next_chunk(&mut self, max: usize) -> Result<Option<PointCloud<S>>, IoError> {
+        let next = match &mut self.source {
+            Source::Ply(p) => p.next_chunk::<S>(max),
+            Source::Xyz(x) => x.next_chunk(max),
+        }
+        .map_err(|e| e.with_path(&self.path))?;
+        Ok(next.map(|(points, dropped)| {
+            self.dropped += dropped;
+            points
+        }))
+    }
+
+    /// The points dropped so far for a NaN or infinite value.
+    pub fn dropped_non_finite(&self) -> usize {
+        self.dropped
+    }
+}
+
+/// A PLY or XYZ file of a known number of points, written a chunk at a time to a
+/// temporary file that [`PointChunkWriter::finish`] renames into place: the bytes that
+/// [`crate::write`] writes for the whole model.
+pub struct PointChunkWriter {
+    out: Option<BufWriter<TempOutput>>,
+    path: PathBuf,
+    format: Format,
+    encoding: PlyEncoding,
+    expected: u64,
+    written: u64,
+    normals: bool,
+    scalars: Vec<String>,
+}
+
+impl Write for TempOutput {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.file().write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file().flush()
+    }
+}
+
+impl PointChunkWriter {
+    /// Starts a file at `path` (its format from the extension) for `points` points of
+    /// `S`, each with a normal where `normals`, and the named `scalars`.
+    pub fn create<S: Real>(
+        path: &Path,
+        points: u64,
+        normals: bool,
+        scalars: &[String],
+        options: &WriteOptions,
+    ) -> Result<Self, IoError> {
+        let format = Format::from_path(path).ok_or_else(|| {
+            IoError::unsupported("cannot tell the format to write from the file's extension")
+                .with_path(path)
+        })?;
+        if !matches!(format, Format::Ply | Format::Xyz) {
+            return Err(IoError::unsupported(format!(
+                "{} files are not written in chunks (PLY and XYZ are)",
+                format
+            ))
+            .with_path(path));
+        }
+        if format == Format::Xyz && !scalars.is_empty() {
+            return Err(IoError::unsupported(format!(
+                "XYZ holds no scalars, and {} would be lost",
+                scalars.join(", ")
+            ))
+            .with_path(path));
+        }
+        let mut out = BufWriter::with_capacity(1 << 20, TempOutput::create(path)?);
+        if format == Format::Ply {
+            let template = template::<S>(normals, scalars, 0).map_err(|e| e.with_path(path))?;
+            ply::write_header(&mut out, &template, points, options.ply_encoding)
+                .map_err(|e| e.with_path(path))?;
+        }
+        Ok(PointChunkWriter {
+            out: Some(out),
+            path: path.to_path_buf(),
+            format,
+            encoding: options.ply_encoding,
+            expected: points,
+            written: 0,
+            normals,
+            scalars: scalars.to_vec(),
+        })
+    }
+
+    /// Appends `chunk`, which must carry normals and the scalars as declared.
+    pub fn write<S: Real>(&mut self, chunk: &PointCloud<S>) -> Result<(), IoError> {
+        let names: Vec<&str> = chunk.scalars().iter().map(|s| s.name.as_str()).collect();
+        if chunk.normals().is_some() != self.normals || names != self.scalars {
+            return Err(IoError::invalid(format!(
+                "a chunk with normals {} and scalars [{}] in a file declared with normals {} and scalars [{}]",
+                chunk.normals().is_some(),
+                names.join(", "),
+                self.normals,
+                self.scalars.join(", ")
+            ))
+            .with_path(&self.path));
+        }
+        if self.written + chunk.len() as u64 > self.expected {
+            return Err(IoError::invalid(format!(
+                "more than the {} points declared",
+                self.expected
+            ))
+            .with_path(&self.path));
+        }
+        let out = self.out.as_mut().expect("present until finish");
+        let result = match self.format {
+            Format::Ply => ply::write_vertices(out, chunk, self.encoding),
+            _ => crate::xyz::write(
+                out,
+                &Model {
+                    points: chunk.clone(),
+                    faces: Polygons::new(),
+                },
+            ),
+        };
+        result.map_err(|e| e.with_path(&self.path))?;
+        self.written += chunk.len() as u64;
+        Ok(())
+    }
+
+    /// Checks that every declared point was written, then syncs the file and renames it
+    /// into place. Dropped before, the writer removes its temporary file and leaves the
+    /// target as it was.
+    pub fn finish(mut self) -> Result<(), IoError> {
+        if self.written != self.expected {
+            return Err(IoError::invalid(format!(
+                "{} of the {} points declared were written",
+                self.written, self.expected
+            ))
+            .with_path(&self.path));
+        }
+        let out = self.out.take().expect("present until finish");
+        let out = out
+            .into_inner()
+            .map_err(|e| IoError::io(&self.path, e.into_error()))?;
+        out.commit()
+    }
+}
+
+/// An empty model with the attributes of a chunked write, for its header.
+fn template<S: Real>(normals: bool, scalars: &[String], n: usize) -> Result<Model<S>, IoError> {
+    let invalid = |e: pss_core::CoreError| IoError::invalid(e.to_string());
+    let mut points = PointCloud::<S>::new(vec![pss_core::Point3::origin(); n]).map_err(invalid)?;
+    if normals {
+        points
+            .set_normals(Some(vec![pss_core::Vector3::zeros(); n]))
+            .map_err(invalid)?;
+    }
+    for name in scalars {
+        points
+            .set_scalar(name, vec![S::zero(); n])
+            .map_err(invalid)?;
+    }
+    Ok(Model {
+        points,
+        faces: Polygons::new(),
+    })
+}
