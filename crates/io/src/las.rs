@@ -80,7 +80,7 @@ fn check_sizes(bytes: &[u8]) -> Result<(), IoError> {
             .or_else(|| u64_at(bytes, bytes.len().saturating_sub(8)));
         if let Some(chunks) = table
             .and_then(|t| usize::try_from(t).ok())
-            .and_then(|t| u32_at(bytes, t + 4))
+            .and_then(|t| u32_at(bytes, t.checked_add(4)?))
             && u64::from(chunks) > len
         {
             return Err(IoError::parse(
