@@ -94,19 +94,33 @@ pub fn resolve_h(
     quiet: bool,
 ) -> Result<f64, String> {
     if let Some(h) = given {
-        if !(h > 0.0 && h.is_finite()) {
-            return Err(format!("--h must be positive and finite, not {h}"));
-        }
-        return Ok(h);
+        return checked_h(h);
     }
-    let spacing = mean_spacing_with(points, index, SPACING_NEIGHBOURS)
-        .filter(|s| *s > 0.0)
-        .ok_or_else(|| {
-            format!(
-                "cannot choose h from {} points: the mean spacing needs at least two distinct points (give --h)",
-                points.len()
-            )
-        })?;
+    let spacing = mean_spacing_with(points, index, SPACING_NEIGHBOURS);
+    h_from_spacing(spacing, weight, points.len(), quiet)
+}
+
+/// A given h, checked.
+pub fn checked_h(h: f64) -> Result<f64, String> {
+    if !(h > 0.0 && h.is_finite()) {
+        return Err(format!("--h must be positive and finite, not {h}"));
+    }
+    Ok(h)
+}
+
+/// The default h of `weight` from the mean spacing of `count` points (the mean distance
+/// to their [`SPACING_NEIGHBOURS`] nearest), said on stderr unless `quiet`.
+pub fn h_from_spacing(
+    spacing: Option<f64>,
+    weight: WeightKind,
+    count: usize,
+    quiet: bool,
+) -> Result<f64, String> {
+    let spacing = spacing.filter(|s| *s > 0.0).ok_or_else(|| {
+        format!(
+            "cannot choose h from {count} points: the mean spacing needs at least two distinct points (give --h)"
+        )
+    })?;
     let radius = DEFAULT_RADIUS_FACTOR * spacing;
     let h = radius / radius_per_h(weight);
     if !quiet {
@@ -121,6 +135,28 @@ pub fn resolve_h(
         }
     }
     Ok(h)
+}
+
+/// The radius around a query beyond which no point changes its projection under the
+/// weight and domain of `args` at scale `h` ([`pss_mls::surface::support_radius`]).
+pub fn support_radius(args: &MlsArgs, h: f64) -> Result<f64, String> {
+    fn of<W: Weight<f64>>(weight: W, frame: FrameKind) -> f64 {
+        use pss_mls::surface::support_radius as radius;
+        match frame {
+            FrameKind::Full => radius(&weight, &ThesisSolver::default()),
+            FrameKind::Fixed => radius(&weight, &FixedPlane),
+            FrameKind::Pca => radius(&weight, &PcaPlane),
+        }
+    }
+    let e = |e: MlsError| e.to_string();
+    Ok(match args.weight {
+        WeightKind::Gaussian => of(Gaussian::new(h).map_err(e)?, args.frame),
+        WeightKind::Cubic => of(CompactCubic::new(h).map_err(e)?, args.frame),
+        WeightKind::Interpolating => of(
+            Interpolating::new(h, Epsilon::Constant(args.epsilon)).map_err(e)?,
+            args.frame,
+        ),
+    })
 }
 
 /// The most worker threads `--threads` may ask for: 4 × the cores available, at least 64

@@ -50,6 +50,22 @@ fn check<S: Real>(path: &Path, loaded: Loaded<S>) -> Result<Loaded<S>, IoError> 
     Ok(loaded)
 }
 
+/// [`check`]'s rule for a streamed read that dropped `dropped` points for a NaN or
+/// infinite value: a warning, or under `--strict` an error.
+pub fn warn_dropped(path: &Path, dropped: usize) -> Result<(), String> {
+    let problem = format!(
+        "{dropped} points with a NaN or infinite value were dropped, so the points after them are renumbered"
+    );
+    if STRICT.load(Ordering::Relaxed) {
+        return Err(format!(
+            "{}: {problem} (refused under --strict)",
+            path.display()
+        ));
+    }
+    eprintln!("pss: warning: {}: {problem}", path.display());
+    Ok(())
+}
+
 /// Reads a file with a byte-count progress bar that appears only if the read is slow, and
 /// [`check`]s what was read.
 pub fn read<S: Real>(path: &Path, quiet: bool) -> Result<Loaded<S>, IoError> {

@@ -337,8 +337,8 @@ pub fn mean_spacing_with<S: Real, I: SpatialIndex<S> + ?Sized>(
     if k == 0 || points.len() < 2 {
         return None;
     }
-    // Each point's mean distance in parallel, summed in index order: the same bits at any
-    // thread count.
+    // Each point's mean distance in parallel, summed exactly (ExactSum) and rounded once:
+    // the same bits at any thread count and over any split of the points into tiles.
     let means: Vec<f64> = points
         .par_iter()
         .enumerate()
@@ -355,11 +355,11 @@ pub fn mean_spacing_with<S: Real, I: SpatialIndex<S> + ?Sized>(
             },
         )
         .collect();
-    let mut total = 0.0f64;
+    let mut total = crate::ExactSum::new();
     for m in means {
-        total += m;
+        total.add(m);
     }
-    Some(S::of_f64(total / points.len() as f64))
+    Some(S::of_f64(total.value() / points.len() as f64))
 }
 
 fn check_len(attribute: &str, expected: usize, found: usize) -> Result<(), CoreError> {

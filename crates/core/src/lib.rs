@@ -12,15 +12,18 @@ pub mod batch_exp;
 pub mod bbox;
 pub mod cloud;
 pub mod error;
+pub mod exact_sum;
 pub mod mesh;
 pub mod polygons;
 pub mod real;
 pub mod simd;
 pub mod spatial;
+pub mod tiles;
 
 pub use bbox::BoundingBox;
 pub use cloud::{PointCloud, Rgb, ScalarAttribute, mean_spacing_with};
 pub use error::CoreError;
+pub use exact_sum::ExactSum;
 pub use mesh::{FaceId, HalfEdgeId, HalfEdgeMesh, MeshError, VertexId};
 pub use polygons::Polygons;
 pub use real::Real;

@@ -86,7 +86,8 @@ impl Default for Orientation {
 pub struct OrientationReport {
     /// Connected components of the k-nearest graph, each oriented from its own seed.
     pub components: usize,
-    /// The seed of each component, in order of the components' smallest point index: the
+    /// The seed of each component not grown from fixed normals ([`orient_normals_from`]),
+    /// in order of the components' smallest point index: the
     /// point of largest z among those with a normal (ties to the smaller index), whose
     /// normal is turned to +z.
     pub seeds: Vec<usize>,
@@ -273,7 +274,35 @@ where
     S: Real,
     I: SpatialIndex<S> + ?Sized,
 {
+    orient_normals_from(points, index, normals, k, None)
+}
+
+/// [`orient_normals`] where some normals are oriented already (`fixed[i]`, with a normal):
+/// a component of the graph that holds any of them grows from all of them (breadth-first,
+/// starting in index order) and keeps their signs; the others are seeded as in
+/// [`orient_normals`]. For work in tiles: the points of a tile's seams, oriented with an
+/// earlier tile, carry its orientation on.
+pub fn orient_normals_from<S, I>(
+    points: &[Point3<S>],
+    index: &I,
+    normals: &[Option<Vector3<S>>],
+    k: usize,
+    fixed: Option<&[bool]>,
+) -> Result<Oriented<S>, MlsError>
+where
+    S: Real,
+    I: SpatialIndex<S> + ?Sized,
+{
     check_input(points, index)?;
+    if let Some(fixed) = fixed
+        && fixed.len() != points.len()
+    {
+        return Err(MlsError::InvalidParameter {
+            name: "fixed",
+            value: format!("{} for {} points", fixed.len(), points.len()),
+            reason: "must have one flag per point",
+        });
+    }
     if normals.len() != points.len() {
         return Err(MlsError::InvalidParameter {
             name: "normals",
@@ -336,6 +365,21 @@ where
                 }
             }
         }
+        queue.clear();
+        let mut held: Vec<usize> = members
+            .iter()
+            .copied()
+            .filter(|&v| fixed.is_some_and(|f| f[v]) && unit[v].is_some())
+            .collect();
+        held.sort_unstable();
+        for &v in &held {
+            out[v] = unit[v];
+            queue.push_back(v);
+        }
+        if !held.is_empty() {
+            grow(&tree, &unit, &mut out, &mut queue, &mut report);
+            continue;
+        }
         let seed = members
             .iter()
             .copied()
@@ -362,28 +406,8 @@ where
             report.flipped += 1;
         }
         out[seed] = Some(oriented);
-        queue.clear();
         queue.push_back(seed);
-        while let Some(v) = queue.pop_front() {
-            let parent = out[v].unwrap_or_else(V3::z);
-            for &w in tree.neighbours(v) {
-                if out[w].is_some() {
-                    continue;
-                }
-                out[w] = Some(match unit[w] {
-                    Some(n) if n.dot(&parent) < 0.0 => {
-                        report.flipped += 1;
-                        -n
-                    }
-                    Some(n) => n,
-                    None => {
-                        report.inherited += 1;
-                        parent
-                    }
-                });
-                queue.push_back(w);
-            }
-        }
+        grow(&tree, &unit, &mut out, &mut queue, &mut report);
     }
     Ok(Oriented {
         normals: out
@@ -392,6 +416,38 @@ where
             .collect(),
         report,
     })
+}
+
+/// The breadth-first traversal of the tree from the points in `queue`: turns each child's
+/// normal to agree with its parent's (n_child·n_parent ≥ 0); a child without a normal takes
+/// its parent's.
+fn grow(
+    tree: &Forest,
+    unit: &[Option<V3<f64>>],
+    out: &mut [Option<V3<f64>>],
+    queue: &mut std::collections::VecDeque<usize>,
+    report: &mut OrientationReport,
+) {
+    while let Some(v) = queue.pop_front() {
+        let parent = out[v].unwrap_or_else(V3::z);
+        for &w in tree.neighbours(v) {
+            if out[w].is_some() {
+                continue;
+            }
+            out[w] = Some(match unit[w] {
+                Some(n) if n.dot(&parent) < 0.0 => {
+                    report.flipped += 1;
+                    -n
+                }
+                Some(n) => n,
+                None => {
+                    report.inherited += 1;
+                    parent
+                }
+            });
+            queue.push_back(w);
+        }
+    }
 }
 
 /// A forest as adjacency lists in compressed rows, each row sorted.

@@ -233,6 +233,24 @@ struct LocalModel {
     neighbours: usize,
 }
 
+/// The radius around a query beyond which no data point changes its projection under
+/// `weight` and `domain`: the weight's radius plus the domain's full reach
+/// ([`ReferenceDomain::reach`]) in units of h, with the gather's margin for rounding. A
+/// computation over a tile's points gives the whole set's projection at every query of
+/// the tile's core when its halo is at least this ([`pss_core::tiles`]).
+pub fn support_radius<S: Real, W: Weight<S>, D: ReferenceDomain<S>>(weight: &W, domain: &D) -> f64 {
+    gather_radius(weight, domain.reach())
+}
+
+/// The neighbours' radius around r for a domain reach of `reach`·h: the weight's radius
+/// plus that reach, enlarged by a relative 1e-5 so that rounding of distances in S cannot
+/// drop a point that is within the radius of q in f64.
+fn gather_radius<S: Real, W: Weight<S>>(weight: &W, reach: f64) -> f64 {
+    let h = weight.h().as_f64();
+    let radius = weight.radius().as_f64();
+    (radius + reach * h) * (1.0 + 1e-5)
+}
+
 /// The MLS surface of a point set: composes the points, a [`SpatialIndex`] over them, a
 /// [`Weight`], a [`ReferenceDomain`] and a polynomial [`Degree`] into the projection
 /// operator P of section 2.2.1.
@@ -459,9 +477,7 @@ where
     /// `reach`·h: the weight's radius plus that reach, enlarged by a relative 1e-5 so that
     /// rounding of distances in S cannot drop a point that is within the radius of q in f64.
     fn gather_radius(&self, reach: f64) -> f64 {
-        let h = self.weight.h().as_f64();
-        let radius = self.weight.radius().as_f64();
-        (radius + reach * h) * (1.0 + 1e-5)
+        gather_radius(&self.weight, reach)
     }
 
     /// The cell side of the batch's grid ([`Self::batch`]) and of its [`CellOrder`]: the
