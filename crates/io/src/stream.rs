@@ -93,17 +93,19 @@ impl<S: Real> PointChunks<S> {
         }
     }
 
-    /// What the file holds that the chunks do not carry: vertex attributes other than
-    /// positions and normals, and the elements after the vertices (faces among them).
+    /// What the file holds that the chunks do not carry but a whole read would: vertex
+    /// attributes other than positions and normals, and faces.
     pub fn left_out(&self) -> Vec<String> {
         match &self.source {
             Source::Ply(p) => {
                 let mut out = p.extra_attributes();
+                // Other elements (the range grids of raw scans) are skipped by the whole
+                // read too.
                 out.extend(
                     p.later
                         .iter()
-                        .filter(|(_, n)| *n > 0)
-                        .map(|(name, n)| format!("{n} {name} elements")),
+                        .filter(|(name, n)| *n > 0 && name == "face")
+                        .map(|(_, n)| format!("{n} faces")),
                 );
                 out
             }

@@ -1,0 +1,226 @@
+//! `pss project` streamed through tiles (a small `--memory`) writes what the in-memory run
+//! writes: the same positions and unoriented normals bit for bit, orientations that agree,
+//! and the same failures; bad input fails in one line and leaves nothing behind.
+
+mod common;
+
+use std::path::Path;
+
+use common::{fails_with_one_line, skip_absent, stderr_of};
+use pss_core::{Point3, PointCloud, Polygons, Vector3};
+use pss_io::{Model, WriteOptions};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A unit sphere of `n` points with noise of σ = 0.003 along the radius, seeded; with the
+/// exact normals where `normals`.
+fn sphere(n: usize, normals: bool) -> Model<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    let mut positions = Vec::with_capacity(n);
+    let mut ns = Vec::with_capacity(n);
+    for _ in 0..n {
+        let z: f64 = rng.random_range(-1.0..1.0);
+        let t: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let r = (1.0 - z * z).sqrt();
+        let u = Vector3::new(r * t.cos(), r * t.sin(), z);
+        let noise: f64 = rng.random_range(-0.005..0.005);
+        positions.push(Point3::from(u * (1.0 + noise)));
+        ns.push(u);
+    }
+    let mut points = PointCloud::new(positions).unwrap();
+    if normals {
+        points.set_normals(Some(ns)).unwrap();
+    }
+    Model {
+        points,
+        faces: Polygons::new(),
+    }
+}
+
+/// Runs `pss project IN -o OUT args` in memory and with a `--memory` budget that makes it
+/// stream, and checks the outputs: the same positions and scalars, the same normals up to
+/// sign, and orientations agreeing on at least `agreement` of the points.
+fn same_in_tiles(input: &Path, out_ext: &str, args: &[&str], budget: &str, agreement: f64) {
+    let dir = input.parent().unwrap();
+    let whole = dir.join(format!("whole.{out_ext}"));
+    let tiled = dir.join(format!("tiled.{out_ext}"));
+    let run = |out: &Path, memory: &str| {
+        let mut a = vec![
+            "project",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--memory",
+            memory,
+        ];
+        a.extend_from_slice(args);
+        stderr_of(&a)
+    };
+    let said = run(&whole, "1T");
+    assert!(!said.contains("streaming"), "{said}");
+    let said = run(&tiled, budget);
+    let tiles: usize = said
+        .split("points in ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no tile count in: {said}"));
+    assert!(tiles >= 4, "only {tiles} tiles: {said}");
+    let a = pss_io::read::<f64>(&whole).unwrap().model.points;
+    let b = pss_io::read::<f64>(&tiled).unwrap().model.points;
+    assert_eq!(a.positions(), b.positions(), "positions differ ({args:?})");
+    // A point whose projection failed keeps its input position and takes its neighbour's
+    // normal over the orientation's tree, which differs between the runs; every other
+    // normal is the operator's, the same up to sign.
+    let source = pss_io::read::<f64>(input).unwrap().model.points;
+    let (na, nb) = (a.normals().unwrap(), b.normals().unwrap());
+    let (mut agree, mut failed) = (0, 0);
+    for (i, (x, y)) in na.iter().zip(nb).enumerate() {
+        if a.positions()[i] == source.positions()[i] {
+            failed += 1;
+            continue;
+        }
+        assert!(x == y || *x == -*y, "normal {i} differs: {x:?} {y:?}");
+        agree += usize::from(x == y);
+    }
+    assert!(failed * 100 < na.len(), "{failed} failed projections");
+    let share = agree as f64 / (na.len() - failed) as f64;
+    assert!(
+        share >= agreement,
+        "orientation agrees on {share} ({args:?})"
+    );
+    assert_eq!(a.scalars().len(), b.scalars().len());
+    for (s, t) in a.scalars().iter().zip(b.scalars()) {
+        assert_eq!(s.name, t.name);
+        // Curvature flips with the normal: equal where the orientations agree.
+        for (i, (x, y)) in s.values.iter().zip(&t.values).enumerate() {
+            if na[i] == nb[i] {
+                assert_eq!(x, y, "{} of point {i}", s.name);
+            }
+        }
+    }
+    // Nothing left beside the output.
+    let left: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn the_thesis_operator_with_the_default_h_streams_to_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("sphere.ply");
+    pss_io::write(&input, &sphere(12_000, false), &WriteOptions::default()).unwrap();
+    // 12,000 points × 600 bytes is 7 MB: 2 MB makes tiles of about 3,000 points.
+    same_in_tiles(&input, "ply", &[], "2M", 0.999);
+}
+
+#[test]
+fn a_fixed_plane_with_a_given_h_and_curvature_streams_to_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let dir = dir.keep();
+    eprintln!("DIR {}", dir.display());
+    let dir = tempfile::TempDir::new_in(&dir).unwrap();
+    let input = dir.path().join("sphere.ply");
+    pss_io::write(&input, &sphere(12_000, false), &WriteOptions::default()).unwrap();
+    same_in_tiles(
+        &input,
+        "ply",
+        &[
+            "--frame",
+            "fixed",
+            "--h",
+            "0.03",
+            "--curvature",
+            "--threads",
+            "1",
+        ],
+        "2M",
+        0.999,
+    );
+}
+
+#[test]
+fn input_normals_and_xyz_stream_to_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("sphere.xyz");
+    pss_io::write(&input, &sphere(8_000, true), &WriteOptions::default()).unwrap();
+    same_in_tiles(&input, "xyz", &["--frame", "pca"], "1M", 1.0);
+}
+
+#[test]
+fn a_real_scan_streams_to_the_same_bits() {
+    let scan = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bunny/scans/bun000.ply");
+    if !scan.exists() {
+        skip_absent(&scan);
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // The raw scan is an ascii PLY, which is read whole: converted to binary to stream.
+    let input = dir.path().join("bun000.ply");
+    stderr_of(&[
+        "convert",
+        scan.to_str().unwrap(),
+        "-o",
+        input.to_str().unwrap(),
+    ]);
+    same_in_tiles(&input, "ply", &[], "4M", 0.999);
+}
+
+#[test]
+fn a_streamed_file_that_ends_early_fails_in_one_line_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("cut.ply");
+    pss_io::write(&input, &sphere(6_000, false), &WriteOptions::default()).unwrap();
+    let bytes = std::fs::read(&input).unwrap();
+    std::fs::write(&input, &bytes[..bytes.len() - 1000]).unwrap();
+    let out = dir.path().join("out.ply");
+    std::fs::write(&out, "old").unwrap();
+    let err = fails_with_one_line(&[
+        "project",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--memory",
+        "1M",
+    ]);
+    assert!(
+        err.contains("cut.ply") && err.contains("the file ends here"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "old");
+    let entries = std::fs::read_dir(dir.path()).unwrap().count();
+    assert_eq!(entries, 2, "something was left beside the output");
+}
+
+#[test]
+fn a_streamed_run_refuses_an_output_that_cannot_be_written_in_chunks_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("s.ply");
+    pss_io::write(&input, &sphere(3_000, false), &WriteOptions::default()).unwrap();
+    let out = dir.path().join("out.pcd");
+    let err = fails_with_one_line(&[
+        "project",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--memory",
+        "100K",
+    ]);
+    assert!(err.contains("streamed run writes PLY"), "{err}");
+    let out = common::pss(&[
+        "project",
+        input.to_str().unwrap(),
+        "-o",
+        "x.ply",
+        "--memory",
+        "12Q",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("K, M, G or T"),
+        "{err}"
+    );
+}
