@@ -41,12 +41,24 @@ fn sphere(n: usize, normals: bool) -> Model<f64> {
 /// stream, and checks the outputs: the same positions and scalars, the same normals up to
 /// sign, and orientations agreeing on at least `agreement` of the points.
 fn same_in_tiles(input: &Path, out_ext: &str, args: &[&str], budget: &str, agreement: f64) {
+    same_in_tiles_of("project", input, out_ext, args, budget, agreement);
+}
+
+/// [`same_in_tiles`] for `command` (`project` or `curvature`).
+fn same_in_tiles_of(
+    command: &str,
+    input: &Path,
+    out_ext: &str,
+    args: &[&str],
+    budget: &str,
+    agreement: f64,
+) {
     let dir = input.parent().unwrap();
     let whole = dir.join(format!("whole.{out_ext}"));
     let tiled = dir.join(format!("tiled.{out_ext}"));
     let run = |out: &Path, memory: &str| {
         let mut a = vec![
-            "project",
+            command,
             input.to_str().unwrap(),
             "-o",
             out.to_str().unwrap(),
@@ -75,8 +87,15 @@ fn same_in_tiles(input: &Path, out_ext: &str, args: &[&str], budget: &str, agree
     let source = pss_io::read::<f64>(input).unwrap().model.points;
     let (na, nb) = (a.normals().unwrap(), b.normals().unwrap());
     let (mut agree, mut failed) = (0, 0);
+    let in_place = command == "curvature";
     for (i, (x, y)) in na.iter().zip(nb).enumerate() {
-        if a.positions()[i] == source.positions()[i] {
+        let k1 = a.scalar("k1").map(|k| k[i]);
+        let failure = if in_place {
+            k1 == Some(0.0)
+        } else {
+            a.positions()[i] == source.positions()[i]
+        };
+        if failure {
             failed += 1;
             continue;
         }
@@ -89,6 +108,8 @@ fn same_in_tiles(input: &Path, out_ext: &str, args: &[&str], budget: &str, agree
         share >= agreement,
         "orientation agrees on {share} ({args:?})"
     );
+    assert_eq!(a.colors(), b.colors());
+    assert_eq!(a.confidence(), b.confidence());
     assert_eq!(a.scalars().len(), b.scalars().len());
     for (s, t) in a.scalars().iter().zip(b.scalars()) {
         assert_eq!(s.name, t.name);
@@ -150,6 +171,50 @@ fn input_normals_and_xyz_stream_to_the_same_bits() {
     same_in_tiles(&input, "xyz", &["--frame", "pca"], "1M", 1.0);
 }
 
+/// The sphere with colours, a confidence and an intensity scalar, as a scan might have.
+fn with_attributes(mut model: Model<f64>) -> Model<f64> {
+    let n = model.points.len();
+    let p = &mut model.points;
+    p.set_colors(Some(
+        (0..n)
+            .map(|i| [(i % 251) as u8, 7, (i % 13) as u8])
+            .collect(),
+    ))
+    .unwrap();
+    p.set_confidence(Some((0..n).map(|i| 0.5 + (i % 7) as f64 * 0.1).collect()))
+        .unwrap();
+    p.set_scalar(
+        "intensity",
+        (0..n).map(|i| (i * 37 % 1000) as f64).collect(),
+    )
+    .unwrap();
+    model
+}
+
+#[test]
+fn colours_confidence_and_scalars_come_through_the_tiles() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("scan.ply");
+    let model = with_attributes(sphere(9_000, false));
+    pss_io::write(&input, &model, &WriteOptions::default()).unwrap();
+    same_in_tiles(&input, "ply", &["--curvature"], "1M", 0.999);
+}
+
+#[test]
+fn curvature_in_place_streams_to_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("scan.ply");
+    pss_io::write(&input, &sphere(9_000, false), &WriteOptions::default()).unwrap();
+    same_in_tiles_of("curvature", &input, "ply", &[], "1M", 0.999);
+    // The points stay where they were.
+    let out = pss_io::read::<f64>(&dir.path().join("tiled.ply")).unwrap();
+    let source = pss_io::read::<f64>(&input).unwrap();
+    assert_eq!(
+        out.model.points.positions(),
+        source.model.points.positions()
+    );
+}
+
 #[test]
 fn a_real_scan_streams_to_the_same_bits() {
     let scan = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/bunny/scans/bun000.ply");
@@ -209,7 +274,24 @@ fn a_streamed_run_refuses_an_output_that_cannot_be_written_in_chunks_before_any_
         "--memory",
         "100K",
     ]);
-    assert!(err.contains("streamed run writes PLY"), "{err}");
+    assert!(err.contains("streamed run writes PLY or XYZ"), "{err}");
+    // Attributes that XYZ cannot hold are refused before any work, as in memory.
+    let scan = dir.path().join("scan.ply");
+    pss_io::write(
+        &scan,
+        &with_attributes(sphere(3_000, false)),
+        &WriteOptions::default(),
+    )
+    .unwrap();
+    let err = fails_with_one_line(&[
+        "project",
+        scan.to_str().unwrap(),
+        "-o",
+        dir.path().join("out.xyz").to_str().unwrap(),
+        "--memory",
+        "100K",
+    ]);
+    assert!(err.contains("intensity"), "{err}");
     let out = common::pss(&[
         "project",
         input.to_str().unwrap(),

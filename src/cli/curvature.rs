@@ -12,6 +12,7 @@ use super::mls_params::{self, MlsArgs, Projected};
 use super::output::{self, Precision};
 use super::progress;
 use super::project::{CurvatureScalar, set_curvature};
+use super::tiled;
 
 /// Arguments of `pss curvature`.
 #[derive(clap::Args, Debug)]
@@ -29,6 +30,8 @@ pub struct CurvatureArgs {
     /// ±v with v the larger magnitude of the 2nd and 98th percentiles (beyond it, clamped).
     #[arg(long)]
     pub colors: bool,
+    #[command(flatten)]
+    pub memory: tiled::MemoryArgs,
     #[command(flatten)]
     pub mls: MlsArgs,
 }
@@ -80,8 +83,41 @@ fn colours(projections: &[Result<Projected, MlsError>]) -> (Vec<Rgb>, f64) {
     (colours, range)
 }
 
+/// `pss curvature` through tiles ([`tiled::project`] in place).
+fn run_tiled(args: &CurvatureArgs, budget: u64, quiet: bool) -> Result<(), String> {
+    tiled::check_run(&args.input, &args.output, &args.mls, true)?;
+    let job = tiled::Job {
+        curvature: true,
+        in_place: true,
+    };
+    let outcome = mls_params::with_threads(args.mls.threads, || {
+        tiled::project(&args.input, &args.output, &args.mls, job, budget, quiet)
+    })?;
+    if !quiet {
+        eprintln!(
+            "curvature at {} of {} points in {} tiles; wrote {}",
+            outcome.count - outcome.failures,
+            outcome.count,
+            outcome.tiles,
+            args.output.display()
+        );
+    }
+    Ok(())
+}
+
 /// `pss curvature`.
 pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
+    let budget = args.memory.budget();
+    if tiled::streams(&args.input, budget, quiet) {
+        if args.colors {
+            return Err(format!(
+                "{}: --colors needs every point's curvature at once (for the colour map's percentiles), and the input is larger than the --memory budget of {} MiB: give a larger budget or leave out --colors",
+                args.input.display(),
+                budget >> 20
+            ));
+        }
+        return run_tiled(args, budget, quiet);
+    }
     let input = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
     let names: Vec<&str> = CurvatureScalar::ALL.iter().map(|s| s.name()).collect();
     output::check_loss_before(&args.output, &input.model, &names, args.colors)?;

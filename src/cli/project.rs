@@ -32,12 +32,8 @@ pub struct ProjectArgs {
     /// the normal; 0 where the projection failed).
     #[arg(long)]
     pub curvature: bool,
-    /// The memory budget, in bytes with an optional K, M, G or T (default: half the memory
-    /// available). An input whose in-memory run would need more is streamed through
-    /// spatial tiles that fit it, with the same positions and unoriented normals, bit for
-    /// bit (a binary PLY or XYZ of points with or without normals, written as PLY or XYZ).
-    #[arg(long, value_name = "BYTES", value_parser = tiled::parse_bytes)]
-    pub memory: Option<u64>,
+    #[command(flatten)]
+    pub memory: tiled::MemoryArgs,
     #[command(flatten)]
     pub mls: MlsArgs,
 }
@@ -173,51 +169,18 @@ pub fn set_curvature(
     Ok(())
 }
 
-/// Whether `pss project` streams its input through tiles: when there is no `--onto`, the
-/// format streams, and the points times [`tiled::IN_MEMORY_BYTES_PER_POINT`] exceed the
-/// budget. Says so where the input is over budget but cannot be streamed.
-fn streams(args: &ProjectArgs, budget: u64, quiet: bool) -> bool {
-    if args.onto.is_some() {
-        return false;
-    }
-    let Ok(chunks) = pss_io::stream::PointChunks::<f64>::open(&args.input) else {
-        return false;
-    };
-    let points = chunks.declared_points().unwrap_or_else(|| {
-        // XYZ: at least 24 bytes a line of three values as written by most tools.
-        std::fs::metadata(&args.input).map_or(0, |m| m.len() / 24)
-    });
-    let over = points.saturating_mul(tiled::IN_MEMORY_BYTES_PER_POINT) > budget;
-    let left_out = chunks.left_out();
-    if over && !left_out.is_empty() && !quiet {
-        eprintln!(
-            "pss: note: about {points} points would take more than the memory budget of {} MiB, but streaming keeps positions and normals only and this file also holds {}: reading it whole",
-            budget >> 20,
-            left_out.join(", ")
-        );
-    }
-    over && left_out.is_empty()
-}
-
 /// `pss project` through tiles ([`tiled::project`]).
 fn run_tiled(args: &ProjectArgs, budget: u64, quiet: bool) -> Result<(), String> {
-    output::check_target(&args.output)?;
-    match pss_io::Format::from_path(&args.output) {
-        Some(pss_io::Format::Ply) => {}
-        Some(pss_io::Format::Xyz) if !args.curvature => {}
-        _ => {
-            return Err(format!(
-                "{}: a streamed run writes PLY (or XYZ without --curvature); choose such an output or a larger --memory",
-                args.output.display()
-            ));
-        }
-    }
+    tiled::check_run(&args.input, &args.output, &args.mls, args.curvature)?;
     let outcome = mls_params::with_threads(args.mls.threads, || {
         tiled::project(
             &args.input,
             &args.output,
             &args.mls,
-            args.curvature,
+            tiled::Job {
+                curvature: args.curvature,
+                in_place: false,
+            },
             budget,
             quiet,
         )
@@ -239,8 +202,8 @@ fn run_tiled(args: &ProjectArgs, budget: u64, quiet: bool) -> Result<(), String>
 
 /// `pss project`.
 pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
-    let budget = args.memory.unwrap_or_else(tiled::default_budget);
-    if streams(args, budget, quiet) {
+    let budget = args.memory.budget();
+    if args.onto.is_none() && tiled::streams(&args.input, budget, quiet) {
         return run_tiled(args, budget, quiet);
     }
     let start = Instant::now();

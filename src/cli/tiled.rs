@@ -54,6 +54,24 @@ pub const TILE_BYTES_PER_POINT: u64 = 640;
 /// the memory budget.
 pub const IN_MEMORY_BYTES_PER_POINT: u64 = 600;
 
+/// The memory option of the commands that stream.
+#[derive(clap::Args, Debug, Clone)]
+pub struct MemoryArgs {
+    /// The memory budget, in bytes with an optional K, M, G or T (default: half the memory
+    /// available). An input whose in-memory run would need more is streamed through
+    /// spatial tiles that fit it, with the same positions and unoriented normals, bit for
+    /// bit (a binary PLY or XYZ of points with or without normals, written as PLY or XYZ).
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    pub memory: Option<u64>,
+}
+
+impl MemoryArgs {
+    /// The budget given, or [`default_budget`].
+    pub fn budget(&self) -> u64 {
+        self.memory.unwrap_or_else(default_budget)
+    }
+}
+
 /// The default memory budget: half the memory the system has available now (Linux
 /// `MemAvailable`), or 4 GiB where that cannot be read.
 pub fn default_budget() -> u64 {
@@ -92,9 +110,83 @@ pub fn parse_bytes(text: &str) -> Result<u64, String> {
     Ok((value * scale as f64) as u64)
 }
 
+/// What a tiled run computes at each point.
+#[derive(Clone, Copy, Debug)]
+pub struct Job {
+    /// Write the four curvatures as scalars.
+    pub curvature: bool,
+    /// Keep the input positions (and the input normals, where there are any), as
+    /// `pss curvature` does, instead of moving the points onto the surface.
+    pub in_place: bool,
+}
+
+/// Whether a command streams `input` through tiles: when its format streams and its points
+/// times [`IN_MEMORY_BYTES_PER_POINT`] exceed `budget`. Says so where the input is over
+/// budget but cannot be streamed.
+pub fn streams(input: &Path, budget: u64, quiet: bool) -> bool {
+    let Ok(chunks) = PointChunks::<f64>::open(input) else {
+        return false;
+    };
+    let points = chunks.declared_points().unwrap_or_else(|| {
+        // XYZ: at least 24 bytes a line of three values as written by most tools.
+        std::fs::metadata(input).map_or(0, |m| m.len() / 24)
+    });
+    let over = points.saturating_mul(IN_MEMORY_BYTES_PER_POINT) > budget;
+    let left_out = chunks.left_out();
+    if over && !left_out.is_empty() && !quiet {
+        eprintln!(
+            "pss: note: about {points} points would take more than the memory budget of {} MiB, but streaming keeps positions and normals only and this file also holds {}: reading it whole",
+            budget >> 20,
+            left_out.join(", ")
+        );
+    }
+    over && left_out.is_empty()
+}
+
+/// Fails, before any work, where a streamed run of `args` cannot read `input` or write
+/// `output`: a folder or permission problem, a format other than PLY or XYZ, one that would
+/// lose attributes of the input or the curvatures (unless `--allow-loss`), or the
+/// interpolating weight over the input's confidences (not carried into the tiles).
+pub fn check_run(
+    input: &Path,
+    output: &Path,
+    args: &MlsArgs,
+    curvature: bool,
+) -> Result<(), String> {
+    super::output::check_target(output)?;
+    if !matches!(
+        pss_io::Format::from_path(output),
+        Some(pss_io::Format::Ply | pss_io::Format::Xyz)
+    ) {
+        return Err(format!(
+            "{}: a streamed run writes PLY or XYZ; choose such an output or a larger --memory",
+            output.display()
+        ));
+    }
+    let mut chunks = PointChunks::<f64>::open(input).map_err(|e| e.to_string())?;
+    let first = chunks.next_chunk(1).map_err(|e| e.to_string())?;
+    let Some(first) = first else {
+        return Err(format!("{}: no points to project", input.display()));
+    };
+    if args.weight == super::mls_params::WeightKind::Interpolating && first.confidence().is_some() {
+        return Err(format!(
+            "{}: the interpolating weight over per-point confidences is not streamed; give a larger --memory",
+            input.display()
+        ));
+    }
+    let names: Vec<&str> = if curvature {
+        CurvatureScalar::ALL.iter().map(|s| s.name()).collect()
+    } else {
+        Vec::new()
+    };
+    super::output::check_loss_before(output, &pss_io::Model::from_points(first), &names, false)
+}
+
 /// What the first read of the input found.
 struct Survey {
     count: usize,
+    /// The input's attributes beyond positions and normals, on an empty cloud.
+    attributes: PointCloud<f64>,
     bounds: BoundingBox<f64>,
     sample: Vec<Point3<f64>>,
     normals: bool,
@@ -122,8 +214,12 @@ fn survey(path: &Path) -> Result<Survey, String> {
     let mut sample = Vec::new();
     let mut fits_f32 = true;
     let mut top = Point3::origin();
+    let mut attributes = None;
     while let Some(chunk) = chunks.next_chunk(CHUNK).map_err(|e| e.to_string())? {
         fits_f32 &= chunk.fits_f32();
+        if attributes.is_none() {
+            attributes = Some(empty_like(&chunk)?);
+        }
         for p in chunk.positions() {
             match &mut bounds {
                 Some(b) => b.grow(p),
@@ -145,6 +241,10 @@ fn survey(path: &Path) -> Result<Survey, String> {
     let bounds = bounds.ok_or_else(|| format!("{}: no points to project", path.display()))?;
     Ok(Survey {
         count,
+        attributes: match attributes {
+            Some(a) => a,
+            None => PointCloud::new(Vec::new()).map_err(|e| e.to_string())?,
+        },
         bounds,
         sample,
         normals: chunks.has_normals(),
@@ -152,6 +252,33 @@ fn survey(path: &Path) -> Result<Survey, String> {
         top,
         dropped: chunks.dropped_non_finite(),
     })
+}
+
+/// An empty cloud with the colours, confidence and scalars of `cloud` (not its normals).
+fn empty_like(cloud: &PointCloud<f64>) -> Result<PointCloud<f64>, String> {
+    let e = |e: pss_core::CoreError| e.to_string();
+    let mut empty = PointCloud::new(Vec::new()).map_err(e)?;
+    if cloud.colors().is_some() {
+        empty.set_colors(Some(Vec::new())).map_err(e)?;
+    }
+    if cloud.confidence().is_some() {
+        empty.set_confidence(Some(Vec::new())).map_err(e)?;
+    }
+    for a in cloud.scalars() {
+        empty.set_scalar(&a.name, Vec::new()).map_err(e)?;
+    }
+    Ok(empty)
+}
+
+/// The bytes of one point's attributes in the attribute file: colour, confidence, scalars.
+fn attribute_record_len(attributes: &PointCloud<f64>) -> usize {
+    let colour = if attributes.colors().is_some() { 3 } else { 0 };
+    let confidence = if attributes.confidence().is_some() {
+        8
+    } else {
+        0
+    };
+    colour + confidence + 8 * attributes.scalars().len()
 }
 
 /// A first guess at the default h, from the sample's mean spacing scaled to the whole
@@ -181,11 +308,21 @@ impl Spill {
     fn result_path(&self, tile: usize) -> PathBuf {
         self.dir.path().join(format!("tile-{tile}.results"))
     }
+
+    /// Every point's colour, confidence and scalars, in input order.
+    fn attribute_path(&self) -> PathBuf {
+        self.dir.path().join("attributes")
+    }
 }
 
 /// Reads the input again and writes each point into the spill file of every tile whose
 /// data hold it.
-fn spill(path: &Path, plan: TilePlan, beside: &Path) -> Result<Spill, String> {
+fn spill(
+    path: &Path,
+    plan: TilePlan,
+    beside: &Path,
+    attributes: &PointCloud<f64>,
+) -> Result<Spill, String> {
     let folder = match beside.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -207,13 +344,38 @@ fn spill(path: &Path, plan: TilePlan, beside: &Path) -> Result<Spill, String> {
         let f = File::create(&p).map_err(|e| io(&p, e))?;
         files.push(BufWriter::with_capacity(1 << 16, f));
     }
+    let attribute_len = attribute_record_len(attributes);
+    let mut attribute_file = if attribute_len > 0 {
+        let p = spill.attribute_path();
+        Some(BufWriter::with_capacity(
+            1 << 16,
+            File::create(&p).map_err(|e| io(&p, e))?,
+        ))
+    } else {
+        None
+    };
     let mut chunks = PointChunks::<f64>::open(path).map_err(|e| e.to_string())?;
     let mut index = 0u64;
     let mut near = Vec::new();
     let mut record = [0u8; SPILL_RECORD];
+    let mut extra = Vec::with_capacity(attribute_len);
     while let Some(chunk) = chunks.next_chunk(CHUNK).map_err(|e| e.to_string())? {
         let normals = chunk.normals();
         for (k, p) in chunk.positions().iter().enumerate() {
+            if let Some(f) = &mut attribute_file {
+                extra.clear();
+                if let Some(c) = chunk.colors() {
+                    extra.extend_from_slice(&c[k]);
+                }
+                if let Some(c) = chunk.confidence() {
+                    extra.extend_from_slice(&c[k].to_le_bytes());
+                }
+                for a in chunk.scalars() {
+                    extra.extend_from_slice(&a.values[k].to_le_bytes());
+                }
+                f.write_all(&extra)
+                    .map_err(|e| io(&spill.attribute_path(), e))?;
+            }
             record[..8].copy_from_slice(&index.to_le_bytes());
             put(&mut record[8..32], &p.coords);
             put(
@@ -232,6 +394,10 @@ fn spill(path: &Path, plan: TilePlan, beside: &Path) -> Result<Spill, String> {
     for (t, f) in files.into_iter().enumerate() {
         f.into_inner()
             .map_err(|e| io(&spill.data_path(t), e.into_error()))?;
+    }
+    if let Some(f) = attribute_file {
+        f.into_inner()
+            .map_err(|e| io(&spill.attribute_path(), e.into_error()))?;
     }
     Ok(spill)
 }
@@ -421,7 +587,7 @@ fn run_tile(
     tile: usize,
     args: &MlsArgs,
     h: f64,
-    curvature: bool,
+    job: Job,
     given_normals: bool,
     seams: &mut Seams,
     totals: &mut Totals,
@@ -441,7 +607,7 @@ fn run_tile(
     let queries: Vec<Point3<f64>> = core.iter().map(|&i| data.positions[i]).collect();
     let index = KdTreeIndex::new(cloud.positions());
     let mut projections =
-        mls_params::project_points(&cloud, &index, args, h, &queries, curvature, true)?;
+        mls_params::project_points(&cloud, &index, args, h, &queries, job.curvature, true)?;
     drop(index);
     totals.project_seconds += start.elapsed().as_secs_f64();
     for (k, p) in projections.iter().enumerate() {
@@ -461,14 +627,19 @@ fn run_tile(
         }
     }
     let start = Instant::now();
-    let positions: Vec<Point3<f64>> = queries
-        .iter()
-        .zip(&projections)
-        .map(|(q, p)| p.as_ref().map_or(*q, |p| p.point))
-        .collect();
+    let positions: Vec<Point3<f64>> = if job.in_place {
+        queries
+    } else {
+        queries
+            .iter()
+            .zip(&projections)
+            .map(|(q, p)| p.as_ref().map_or(*q, |p| p.point))
+            .collect()
+    };
     let normals = if given_normals {
         let given: Vec<Vector3<f64>> = core.iter().map(|&i| data.normals[i]).collect();
-        mls_params::orient(&positions, &mut projections, Some(&given))?
+        let oriented = mls_params::orient(&positions, &mut projections, Some(&given))?;
+        if job.in_place { given } else { oriented }
     } else {
         orient_across_seams(&data, &core, &positions, &mut projections, seams)?
     };
@@ -497,7 +668,7 @@ fn run_tile(
         &positions,
         &normals,
         &projections,
-        curvature,
+        job.curvature,
     )
 }
 
@@ -584,22 +755,32 @@ fn write_results(
     Ok(())
 }
 
-/// Merges the tiles' result files by input index into the output.
+/// The output's attributes: normals, the input's colours, confidence and scalars, and the
+/// curvatures where asked for (replacing input scalars of their names), on an empty cloud:
+/// the order of the in-memory run, which sets them on a copy of the input.
+fn output_template(survey: &Survey, curvature: bool) -> Result<PointCloud<f64>, String> {
+    let e = |e: pss_core::CoreError| e.to_string();
+    let mut template = survey.attributes.clone();
+    template.set_normals(Some(Vec::new())).map_err(e)?;
+    if curvature {
+        for s in CurvatureScalar::ALL {
+            template.set_scalar(s.name(), Vec::new()).map_err(e)?;
+        }
+    }
+    Ok(template)
+}
+
+/// Merges the tiles' result files by input index into the output, with the input's
+/// attributes read beside them in input order.
 fn merge(spill: &Spill, survey: &Survey, output: &Path, curvature: bool) -> Result<(), String> {
     let len = result_record_len(curvature);
-    let scalars: Vec<String> = if curvature {
-        CurvatureScalar::ALL
-            .iter()
-            .map(|s| s.name().to_string())
-            .collect()
-    } else {
-        Vec::new()
-    };
+    let template = output_template(survey, curvature)?;
     let options = WriteOptions::default();
+    let count = survey.count as u64;
     let mut writer = if survey.fits_f32 {
-        PointChunkWriter::create::<f32>(output, survey.count as u64, true, &scalars, &options)
+        PointChunkWriter::create::<f32>(output, count, &template.cast::<f32>(), &options)
     } else {
-        PointChunkWriter::create::<f64>(output, survey.count as u64, true, &scalars, &options)
+        PointChunkWriter::create::<f64>(output, count, &template, &options)
     }
     .map_err(|e| e.to_string())?;
     let mut readers = Vec::new();
@@ -608,6 +789,14 @@ fn merge(spill: &Spill, survey: &Survey, output: &Path, curvature: bool) -> Resu
         let f = File::open(&p).map_err(|e| format!("{}: {e}", p.display()))?;
         readers.push(BufReader::with_capacity(1 << 16, f));
     }
+    let attribute_len = attribute_record_len(&survey.attributes);
+    let mut attributes = if attribute_len > 0 {
+        let p = spill.attribute_path();
+        let f = File::open(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        Some(BufReader::with_capacity(1 << 16, f))
+    } else {
+        None
+    };
     let next = |r: &mut BufReader<File>, buf: &mut [u8]| -> Option<u64> {
         r.read_exact(buf).ok()?;
         Some(u64::from_le_bytes(buf[..8].try_into().expect("8 bytes")))
@@ -619,7 +808,8 @@ fn merge(spill: &Spill, survey: &Survey, output: &Path, curvature: bool) -> Resu
             heap.push(std::cmp::Reverse((i, t)));
         }
     }
-    let mut chunk = Chunk::new(curvature);
+    let mut chunk = Chunk::new(&survey.attributes, curvature);
+    let mut extra = vec![0u8; attribute_len];
     let mut expected = 0u64;
     while let Some(std::cmp::Reverse((i, t))) = heap.pop() {
         if i != expected {
@@ -628,15 +818,19 @@ fn merge(spill: &Spill, survey: &Survey, output: &Path, curvature: bool) -> Resu
             ));
         }
         expected += 1;
-        chunk.push(&heads[t]);
+        if let Some(a) = &mut attributes {
+            a.read_exact(&mut extra)
+                .map_err(|e| format!("{}: {e}", spill.attribute_path().display()))?;
+        }
+        chunk.push(&heads[t], &extra);
         if let Some(i) = next(&mut readers[t], &mut heads[t]) {
             heap.push(std::cmp::Reverse((i, t)));
         }
         if chunk.len() == CHUNK {
-            chunk.write(&mut writer, survey.fits_f32)?;
+            chunk.write(&template, &mut writer, survey.fits_f32)?;
         }
     }
-    chunk.write(&mut writer, survey.fits_f32)?;
+    chunk.write(&template, &mut writer, survey.fits_f32)?;
     writer.finish().map_err(|e| e.to_string())
 }
 
@@ -644,15 +838,25 @@ fn merge(spill: &Spill, survey: &Survey, output: &Path, curvature: bool) -> Resu
 struct Chunk {
     positions: Vec<Point3<f64>>,
     normals: Vec<Vector3<f64>>,
-    curvature: Option<[Vec<f64>; 4]>,
+    colours: Option<Vec<pss_core::Rgb>>,
+    confidence: Option<Vec<f64>>,
+    /// The input's scalars, then the curvatures.
+    scalars: Vec<Vec<f64>>,
+    input_scalars: usize,
+    curvature: bool,
 }
 
 impl Chunk {
-    fn new(curvature: bool) -> Self {
+    fn new(attributes: &PointCloud<f64>, curvature: bool) -> Self {
+        let input_scalars = attributes.scalars().len();
         Chunk {
             positions: Vec::new(),
             normals: Vec::new(),
-            curvature: curvature.then(Default::default),
+            colours: attributes.colors().map(|_| Vec::new()),
+            confidence: attributes.confidence().map(|_| Vec::new()),
+            scalars: vec![Vec::new(); input_scalars + if curvature { 4 } else { 0 }],
+            input_scalars,
+            curvature,
         }
     }
 
@@ -660,29 +864,53 @@ impl Chunk {
         self.positions.len()
     }
 
-    fn push(&mut self, record: &[u8]) {
+    fn push(&mut self, record: &[u8], extra: &[u8]) {
+        let f64_at =
+            |b: &[u8], at: usize| f64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"));
         self.positions.push(Point3::from(get(&record[8..32])));
         self.normals.push(get(&record[32..56]));
-        if let Some(c) = &mut self.curvature {
-            for (a, column) in c.iter_mut().enumerate() {
-                let b = &record[56 + 8 * a..64 + 8 * a];
-                column.push(f64::from_le_bytes(b.try_into().expect("8 bytes")));
+        let mut at = 0;
+        if let Some(c) = &mut self.colours {
+            c.push([extra[0], extra[1], extra[2]]);
+            at += 3;
+        }
+        if let Some(c) = &mut self.confidence {
+            c.push(f64_at(extra, at));
+            at += 8;
+        }
+        for column in &mut self.scalars[..self.input_scalars] {
+            column.push(f64_at(extra, at));
+            at += 8;
+        }
+        if self.curvature {
+            for (a, column) in self.scalars[self.input_scalars..].iter_mut().enumerate() {
+                column.push(f64_at(record, 56 + 8 * a));
             }
         }
     }
 
-    fn write(&mut self, writer: &mut PointChunkWriter, single: bool) -> Result<(), String> {
+    fn write(
+        &mut self,
+        template: &PointCloud<f64>,
+        writer: &mut PointChunkWriter,
+        single: bool,
+    ) -> Result<(), String> {
         let e = |e: pss_core::CoreError| e.to_string();
         let mut cloud = PointCloud::new(std::mem::take(&mut self.positions)).map_err(e)?;
         cloud
             .set_normals(Some(std::mem::take(&mut self.normals)))
             .map_err(e)?;
-        if let Some(c) = &mut self.curvature {
-            for (s, column) in CurvatureScalar::ALL.iter().zip(c.iter_mut()) {
-                cloud
-                    .set_scalar(s.name(), std::mem::take(column))
-                    .map_err(e)?;
-            }
+        if let Some(c) = &mut self.colours {
+            cloud.set_colors(Some(std::mem::take(c))).map_err(e)?;
+        }
+        if let Some(c) = &mut self.confidence {
+            cloud.set_confidence(Some(std::mem::take(c))).map_err(e)?;
+        }
+        // The input's scalars, then the curvatures; a curvature named like an input scalar
+        // takes its place, as in the template.
+        let names = self.scalars_names(template);
+        for (name, column) in names.iter().zip(self.scalars.iter_mut()) {
+            cloud.set_scalar(name, std::mem::take(column)).map_err(e)?;
         }
         let result = if single {
             writer.write(&cloud.cast::<f32>())
@@ -690,6 +918,18 @@ impl Chunk {
             writer.write(&cloud)
         };
         result.map_err(|e| e.to_string())
+    }
+
+    /// The names of the chunk's scalar columns: the input's, then the curvatures'.
+    fn scalars_names(&self, template: &PointCloud<f64>) -> Vec<String> {
+        let input = template.scalars()[..self.input_scalars.min(template.scalars().len())]
+            .iter()
+            .map(|a| a.name.clone());
+        let curvature = CurvatureScalar::ALL
+            .iter()
+            .take(if self.curvature { 4 } else { 0 })
+            .map(|s| s.name().to_string());
+        input.chain(curvature).collect()
     }
 }
 
@@ -703,13 +943,13 @@ pub struct TiledOutcome {
     pub stages: String,
 }
 
-/// `pss project` on `input`, streamed through tiles that fit `budget` bytes, into
-/// `output` (PLY or XYZ).
+/// `pss project` (or, with [`Job::in_place`], `pss curvature`) on `input`, streamed
+/// through tiles that fit `budget` bytes, into `output` (PLY or XYZ).
 pub fn project(
     input: &Path,
     output: &Path,
     args: &MlsArgs,
-    curvature: bool,
+    job: Job,
     budget: u64,
     quiet: bool,
 ) -> Result<TiledOutcome, String> {
@@ -742,7 +982,7 @@ pub fn project(
             halo,
         )
         .map_err(|e| e.to_string())?;
-        let spill = spill(input, plan, output)?;
+        let spill = spill(input, plan, output, &survey.attributes)?;
         let h = match given_h {
             Some(h) => h,
             None => {
@@ -777,7 +1017,7 @@ pub fn project(
             tile,
             args,
             h,
-            curvature,
+            job,
             survey.normals,
             &mut seams,
             &mut totals,
@@ -793,7 +1033,7 @@ pub fn project(
         totals.first_failure.as_ref().map(|(_, e)| e.as_str()),
     )?;
     let clock = Instant::now();
-    merge(&spill, &survey, output, curvature)?;
+    merge(&spill, &survey, output, job.curvature)?;
     let write_seconds = clock.elapsed().as_secs_f64();
     Ok(TiledOutcome {
         count: survey.count,

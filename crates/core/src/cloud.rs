@@ -339,12 +339,15 @@ pub fn mean_spacing_with<S: Real, I: SpatialIndex<S> + ?Sized>(
     }
     // Each point's mean distance in parallel, summed exactly (ExactSum) and rounded once:
     // the same bits at any thread count and over any split of the points into tiles.
-    let means: Vec<f64> = points
+    // Asked in locality order (the sum does not depend on it), which keeps the index's
+    // memory warm between consecutive queries.
+    let order = crate::spatial::locality_order(points);
+    let means: Vec<f64> = order
         .par_iter()
-        .enumerate()
         .map_init(
             || Vec::with_capacity(k + 1),
-            |buf: &mut Vec<Neighbour<S>>, (i, p)| {
+            |buf: &mut Vec<Neighbour<S>>, &i| {
+                let p = &points[i];
                 index.knn(p, k + 1, buf);
                 let (mut sum, mut n) = (0.0f64, 0usize);
                 for nb in buf.iter().filter(|nb| nb.index != i).take(k) {

@@ -11,9 +11,9 @@
 //! | PLY, binary, vertices first with scalar properties | yes | yes (any encoding) |
 //! | XYZ | yes | yes |
 //!
-//! Others are an [`IoError::Unsupported`] that says so. Streams carry positions and
-//! normals (and, on write, named scalars); [`PointChunks::left_out`] lists what a file
-//! holds beyond them.
+//! Others are an [`IoError::Unsupported`] that says so. Chunks carry every vertex
+//! attribute (positions, normals, colours, confidence, scalars); [`PointChunks::left_out`]
+//! lists what a file holds beyond its vertices (faces).
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -93,22 +93,18 @@ impl<S: Real> PointChunks<S> {
         }
     }
 
-    /// What the file holds that the chunks do not carry but a whole read would: vertex
-    /// attributes other than positions and normals, and faces.
+    /// What the file holds that the chunks do not carry but a whole read would: faces.
+    /// (Vertex attributes, colours, confidence and scalars, come with the chunks.)
     pub fn left_out(&self) -> Vec<String> {
         match &self.source {
-            Source::Ply(p) => {
-                let mut out = p.extra_attributes();
-                // Other elements (the range grids of raw scans) are skipped by the whole
-                // read too.
-                out.extend(
-                    p.later
-                        .iter()
-                        .filter(|(name, n)| *n > 0 && name == "face")
-                        .map(|(_, n)| format!("{n} faces")),
-                );
-                out
-            }
+            // Other elements (the range grids of raw scans) are skipped by the whole read
+            // too.
+            Source::Ply(p) => p
+                .later
+                .iter()
+                .filter(|(name, n)| *n > 0 && name == "face")
+                .map(|(_, n)| format!("{n} faces"))
+                .collect(),
             Source::Xyz(_) => Vec::new(),
         }
     }
@@ -144,8 +140,7 @@ pub struct PointChunkWriter {
     encoding: PlyEncoding,
     expected: u64,
     written: u64,
-    normals: bool,
-    scalars: Vec<String>,
+    attributes: Vec<String>,
 }
 
 impl Write for TempOutput {
@@ -160,12 +155,13 @@ impl Write for TempOutput {
 
 impl PointChunkWriter {
     /// Starts a file at `path` (its format from the extension) for `points` points of
-    /// `S`, each with a normal where `normals`, and the named `scalars`.
+    /// `S` with the attributes of `template` (normals, colours, confidence and scalars, by
+    /// name; its points are not written). Fails where the format cannot hold them: XYZ
+    /// holds normals only.
     pub fn create<S: Real>(
         path: &Path,
         points: u64,
-        normals: bool,
-        scalars: &[String],
+        template: &PointCloud<S>,
         options: &WriteOptions,
     ) -> Result<Self, IoError> {
         let format = Format::from_path(path).ok_or_else(|| {
@@ -174,22 +170,30 @@ impl PointChunkWriter {
         })?;
         if !matches!(format, Format::Ply | Format::Xyz) {
             return Err(IoError::unsupported(format!(
-                "{} files are not written in chunks (PLY and XYZ are)",
-                format
+                "{format} files are not written in chunks (PLY and XYZ are)"
             ))
             .with_path(path));
         }
-        if format == Format::Xyz && !scalars.is_empty() {
+        let attributes = template.attribute_names();
+        let beyond_xyz: Vec<&String> = attributes.iter().filter(|a| *a != "normal").collect();
+        if format == Format::Xyz && !beyond_xyz.is_empty() {
             return Err(IoError::unsupported(format!(
-                "XYZ holds no scalars, and {} would be lost",
-                scalars.join(", ")
+                "XYZ holds positions and normals only, and {} would be lost",
+                beyond_xyz
+                    .iter()
+                    .map(|s| s.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ))
             .with_path(path));
         }
         let mut out = BufWriter::with_capacity(1 << 20, TempOutput::create(path)?);
         if format == Format::Ply {
-            let template = template::<S>(normals, scalars, 0).map_err(|e| e.with_path(path))?;
-            ply::write_header(&mut out, &template, points, options.ply_encoding)
+            let header = Model {
+                points: template.clone(),
+                faces: Polygons::new(),
+            };
+            ply::write_header(&mut out, &header, points, options.ply_encoding)
                 .map_err(|e| e.with_path(path))?;
         }
         Ok(PointChunkWriter {
@@ -199,21 +203,18 @@ impl PointChunkWriter {
             encoding: options.ply_encoding,
             expected: points,
             written: 0,
-            normals,
-            scalars: scalars.to_vec(),
+            attributes,
         })
     }
 
-    /// Appends `chunk`, which must carry normals and the scalars as declared.
+    /// Appends `chunk`, which must carry the template's attributes.
     pub fn write<S: Real>(&mut self, chunk: &PointCloud<S>) -> Result<(), IoError> {
-        let names: Vec<&str> = chunk.scalars().iter().map(|s| s.name.as_str()).collect();
-        if chunk.normals().is_some() != self.normals || names != self.scalars {
+        let attributes = chunk.attribute_names();
+        if attributes != self.attributes {
             return Err(IoError::invalid(format!(
-                "a chunk with normals {} and scalars [{}] in a file declared with normals {} and scalars [{}]",
-                chunk.normals().is_some(),
-                names.join(", "),
-                self.normals,
-                self.scalars.join(", ")
+                "a chunk with attributes [{}] in a file declared with [{}]",
+                attributes.join(", "),
+                self.attributes.join(", ")
             ))
             .with_path(&self.path));
         }
@@ -257,24 +258,4 @@ impl PointChunkWriter {
             .map_err(|e| IoError::io(&self.path, e.into_error()))?;
         out.commit()
     }
-}
-
-/// An empty model with the attributes of a chunked write, for its header.
-fn template<S: Real>(normals: bool, scalars: &[String], n: usize) -> Result<Model<S>, IoError> {
-    let invalid = |e: pss_core::CoreError| IoError::invalid(e.to_string());
-    let mut points = PointCloud::<S>::new(vec![pss_core::Point3::origin(); n]).map_err(invalid)?;
-    if normals {
-        points
-            .set_normals(Some(vec![pss_core::Vector3::zeros(); n]))
-            .map_err(invalid)?;
-    }
-    for name in scalars {
-        points
-            .set_scalar(name, vec![S::zero(); n])
-            .map_err(invalid)?;
-    }
-    Ok(Model {
-        points,
-        faces: Polygons::new(),
-    })
 }

@@ -159,8 +159,12 @@ fn chunked_writes_equal_whole_writes_byte_for_byte() {
         let whole = dir.path().join(format!("whole-{name}"));
         pss_io::write(&whole, &model, &options).unwrap();
         let chunked = dir.path().join(format!("chunked-{name}"));
-        let mut w =
-            PointChunkWriter::create::<f64>(&chunked, 5003, true, &scalars, &options).unwrap();
+        let mut template = PointCloud::<f64>::new(vec![]).unwrap();
+        template.set_normals(Some(vec![])).unwrap();
+        for name in &scalars {
+            template.set_scalar(name, vec![]).unwrap();
+        }
+        let mut w = PointChunkWriter::create::<f64>(&chunked, 5003, &template, &options).unwrap();
         let mut start = 0;
         for size in [1, 2000, 3000, 2] {
             let end = (start + size).min(5003);
@@ -188,8 +192,9 @@ fn an_unfinished_chunked_write_leaves_the_old_file() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("keep.xyz");
     std::fs::write(&path, "1 2 3\n").unwrap();
+    let template = PointCloud::<f64>::new(vec![]).unwrap();
     let mut w =
-        PointChunkWriter::create::<f64>(&path, 10, false, &[], &WriteOptions::default()).unwrap();
+        PointChunkWriter::create::<f64>(&path, 10, &template, &WriteOptions::default()).unwrap();
     w.write(&PointCloud::new(vec![Point3::new(0.0, 0.0, 0.0); 4]).unwrap())
         .unwrap();
     let err = w.finish().unwrap_err().to_string();

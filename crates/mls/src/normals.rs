@@ -512,11 +512,13 @@ fn spanning_forest<S: Real, I: SpatialIndex<S> + ?Sized>(
     // The directed k-nearest edges as (smaller, larger) pairs, in parallel and in point
     // order; each point's depend on it alone. The point count fits u32 (checked by the
     // caller).
-    let mut edges: Vec<(u32, u32)> = points
+    // Asked in locality order (the edges are sorted next, so the order does not show),
+    // which keeps the index's memory warm between consecutive queries.
+    let order = pss_core::spatial::locality_order(points);
+    let mut edges: Vec<(u32, u32)> = order
         .par_iter()
-        .enumerate()
-        .map_init(Vec::new, |buf: &mut Vec<Neighbour<S>>, (i, p)| {
-            index.knn(p, k + 1, buf);
+        .map_init(Vec::new, |buf: &mut Vec<Neighbour<S>>, &i| {
+            index.knn(&points[i], k + 1, buf);
             let i = i as u32;
             buf.iter()
                 .filter(|nb| nb.index as u32 != i)

@@ -32,11 +32,13 @@ mod cells;
 mod dynamic;
 mod grid;
 mod kdtree;
+mod order;
 
 pub use brute::BruteForce;
 pub use dynamic::DynamicIndex;
 pub use grid::{CellOrder, GridCursor, RadiusView, UniformGrid};
 pub use kdtree::KdTreeIndex;
+pub use order::locality_order;
 
 use crate::{Point3, Real};
 

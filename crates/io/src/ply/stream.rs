@@ -90,20 +90,6 @@ impl PlyChunks {
         self.plan.layout.normals
     }
 
-    /// The attributes a chunk cannot carry on (colours, confidence, scalars), by name.
-    pub(crate) fn extra_attributes(&self) -> Vec<String> {
-        let l = &self.plan.layout;
-        let mut extra = Vec::new();
-        if l.colors {
-            extra.push("colours".to_string());
-        }
-        if l.confidence {
-            extra.push("confidence".to_string());
-        }
-        extra.extend(l.scalars.iter().cloned());
-        extra
-    }
-
     /// The next up to `max` vertices (fewer at the end, `None` after it), and how many of
     /// them were dropped for a non-finite value. A file that ends before the declared
     /// count is an error at the byte where it ends.
