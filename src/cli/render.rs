@@ -290,18 +290,10 @@ pub fn run(args: &RenderArgs, quiet: bool) -> Result<(), String> {
     if args.turntable == Some(0) {
         return Err("--turntable needs at least 1 frame".into());
     }
-    if let Some(parent) = args.output.parent()
-        && !parent.as_os_str().is_empty()
-        && !parent.is_dir()
-    {
-        return Err(format!(
-            "{}: the folder {} does not exist",
-            args.output.display(),
-            parent.display()
-        ));
-    }
+    check_output(&args.output, args.turntable.is_some())?;
     let loaded = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
-    let model = loaded.model;
+    let mut model = loaded.model;
+    centre(&mut model.points)?;
     let (min, max) = frame_of(&model.points)
         .ok_or_else(|| format!("{}: no points to render", args.input.display()))?;
     let mode = args.mode.mode();
@@ -390,6 +382,47 @@ pub fn run(args: &RenderArgs, quiet: bool) -> Result<(), String> {
         }
         Ok(())
     })
+}
+
+/// Checks, before any work, that the image (or the turntable's frames) can be written at
+/// `output`: a `.png` (or, with `--turntable`, a `.gif` or `.png` name for the frames),
+/// not a folder, in a folder that exists and where a file can be created.
+fn check_output(output: &Path, turntable: bool) -> Result<(), String> {
+    let ext = output
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("png") => {}
+        Some("gif") if turntable => {}
+        Some("gif") => {
+            return Err(format!(
+                "{}: a GIF is written for --turntable only; name a .png for one image",
+                output.display()
+            ));
+        }
+        _ => {
+            return Err(format!(
+                "{}: cannot tell the image format from the file's extension (png, or gif with --turntable)",
+                output.display()
+            ));
+        }
+    }
+    // The frames of a PNG turntable go beside `output`, in its folder: the same check.
+    pss_io::check_folder(output).map_err(|e| e.to_string())
+}
+
+/// Moves `points` so that the centre of their bounding box is the origin. The renderer
+/// works in f32 (glam), whose spacing at survey coordinates (1e7) is a whole unit: drawn
+/// where they lie, far models come out as a few blurred dots. Since the default camera is
+/// fitted to the bounding box, and the light follows the camera or a direction, the moved
+/// model draws the same image.
+pub(crate) fn centre(points: &mut PointCloud<f64>) -> Result<(), String> {
+    let Some(b) = points.bounding_box() else {
+        return Ok(());
+    };
+    let c = b.min + (b.max - b.min) * 0.5;
+    let moved: Vec<_> = points.positions().iter().map(|p| p - c.coords).collect();
+    points.set_positions(moved).map_err(|e| e.to_string())
 }
 
 /// The box `(min, max)` of `points`, whose default camera ([`Camera::fit_box`]) frames

@@ -34,7 +34,9 @@ use winit::keyboard::{Key, ModifiersState, NamedKey};
 use winit::window::{Window, WindowId};
 
 use super::progress;
-use super::render::{BackendArg, Drawable, ModeArg, RenderArgs, drawable, frame_of, parse_size};
+use super::render::{
+    BackendArg, Drawable, ModeArg, RenderArgs, centre, drawable, frame_of, parse_size,
+};
 
 /// How long the camera must be still before the frame is refined to full detail.
 pub const SETTLE: Duration = Duration::from_millis(150);
@@ -475,9 +477,11 @@ pub fn run(args: &ViewArgs, quiet: bool) -> Result<(), String> {
     let event_loop = EventLoop::new().map_err(|e| {
         format!("cannot reach a window system ({e}); pss view needs X11 (is DISPLAY set?)")
     })?;
-    let model = progress::read::<f64>(&args.input, quiet)
+    let mut model = progress::read::<f64>(&args.input, quiet)
         .map_err(|e| e.to_string())?
         .model;
+    // As `pss render` draws it: about the centre of its box, so that f32 holds it.
+    centre(&mut model.points)?;
     let bounds = frame_of(&model.points)
         .ok_or_else(|| format!("{}: no points to show", args.input.display()))?;
     let mode = args.mode.mode();
