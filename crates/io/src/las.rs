@@ -106,8 +106,18 @@ pub(crate) fn read<S: Real>(bytes: Vec<u8>, progress: &mut Progress) -> Result<L
 
 fn decode<S: Real>(bytes: Vec<u8>, progress: &mut Progress) -> Result<Loaded<S>, IoError> {
     let file_len = bytes.len();
+    // Checked by `check_sizes`: within the file.
+    let offset = u32_at(&bytes, 96).map_or(0, u64::from);
     let las_error = |source| IoError::Las { path: None, source };
-    let mut reader = las::Reader::new(Cursor::new(bytes)).map_err(las_error)?;
+    let mut reader = las::Reader::new(Cursor::new(bytes)).map_err(|e| match e {
+        // LAZ's decoder reads its chunk table on opening; laz's errors carry no kind to
+        // tell an early end from damage.
+        las::Error::LasZipError(z) => IoError::parse(
+            Location::Byte(file_len as u64),
+            format!("the compressed (LAZ) point data ends early or is damaged ({z})"),
+        ),
+        e => las_error(e),
+    })?;
     let header = reader.header();
     let format = *header.point_format();
     let total = header.number_of_points();
@@ -132,10 +142,45 @@ fn decode<S: Real>(bytes: Vec<u8>, progress: &mut Progress) -> Result<Loaded<S>,
     let mut data = PointDataBuilder::new().for_header(header).build();
     let batch = (BATCH_BYTES / record).max(1);
     let mut done = 0u64;
+    // Where the point records stop short of the header's count: said with the count of
+    // whole records (an uncompressed file is checked before any point is decoded; LAZ,
+    // whose records have no fixed size, when its decoder runs out of bytes).
+    let short = |whole: u64| {
+        IoError::parse(
+            Location::Byte(file_len as u64),
+            if whole == 0 {
+                format!(
+                    "the file ends before its first point record ({total} declared, {record} bytes each from byte {offset}): no whole position"
+                )
+            } else {
+                format!(
+                    "point {whole} of {total}: unexpected end of file (only {whole} whole point records)"
+                )
+            },
+        )
+    };
+    if !format.is_compressed {
+        let whole = (file_len as u64).saturating_sub(offset) / record;
+        if whole < total {
+            return Err(short(whole));
+        }
+    }
     while done < total {
         let n = reader
             .fill_points(batch.min(total - done), &mut data)
-            .map_err(las_error)?;
+            .map_err(|e| match e {
+                las::Error::Io(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
+                    short(done)
+                }
+                // laz's errors carry no kind to tell an early end from damage.
+                las::Error::LasZipError(z) => IoError::parse(
+                    Location::Byte(file_len as u64),
+                    format!(
+                        "point {done} of {total}: the compressed point data ends early or is damaged ({z})"
+                    ),
+                ),
+                e => las_error(e),
+            })?;
         if n == 0 {
             break;
         }
@@ -160,10 +205,7 @@ fn decode<S: Real>(bytes: Vec<u8>, progress: &mut Progress) -> Result<Loaded<S>,
         progress.at((done.saturating_mul(record)).min(file_len as u64) as usize);
     }
     if done < total {
-        return Err(IoError::parse(
-            Location::Byte(file_len as u64),
-            format!("point {done} of {total}: unexpected end of file"),
-        ));
+        return Err(short(done));
     }
     info.dropped_non_finite = builder.dropped();
     let model = builder.finish(Polygons::new())?;

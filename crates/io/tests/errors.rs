@@ -309,3 +309,59 @@ fn las_and_laz_read_with_the_las_crate() {
         assert_eq!(read::<f32>(&path).unwrap().model.points.len(), 1000);
     }
 }
+
+/// A LAS (or LAZ) of 10 points of format 3 (34-byte records), written by the `las` crate.
+fn ten_point_las(compressed: bool) -> Vec<u8> {
+    let mut builder = las::Builder::from((1, 2));
+    builder.point_format = las::point::Format::new(3).unwrap();
+    builder.point_format.is_compressed = compressed;
+    let mut w = las::Writer::new(
+        std::io::Cursor::new(Vec::new()),
+        builder.into_header().unwrap(),
+    )
+    .unwrap();
+    for i in 0..10 {
+        w.write_point(las::Point {
+            x: i as f64 * 0.01,
+            color: Some(las::Color::new(0, 0, 0)),
+            gps_time: Some(0.0),
+            ..Default::default()
+        })
+        .unwrap();
+    }
+    w.into_inner().unwrap().into_inner()
+}
+
+#[test]
+fn truncated_las_says_what_is_missing() {
+    let las = ten_point_las(false);
+    // The points start at byte 227 (the LAS 1.2 header), 34 bytes each.
+    assert_eq!(las.len(), 227 + 10 * 34);
+    // Cut inside the first record: no whole position (was the std library's "failed to
+    // fill whole buffer").
+    for cut in [227, 240, 260] {
+        assert_eq!(
+            err(&las[..cut], Format::Las),
+            format!(
+                "byte {cut}: the file ends before its first point record (10 declared, 34 bytes each from byte 227): no whole position"
+            )
+        );
+    }
+    // Cut inside the last record.
+    assert_eq!(
+        err(&las[..las.len() - 1], Format::Las),
+        format!(
+            "byte {}: point 9 of 10: unexpected end of file (only 9 whole point records)",
+            las.len() - 1
+        )
+    );
+    // Before the points.
+    assert!(err(&las[..100], Format::Las).contains("past the end of the file"));
+    // LAZ: the decoder's own words, under ours.
+    let laz = ten_point_las(true);
+    let e = err(&laz[..laz.len() - 5], Format::Las);
+    assert!(
+        e.contains("compressed (LAZ) point data ends early or is damaged"),
+        "{e}"
+    );
+}
