@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use pss_denoise::metrics;
 use serde::Serialize;
 
+use super::output::{fixed, sci};
 use super::progress;
 
 /// Arguments of `pss compare`.
@@ -68,19 +69,22 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<(), String> {
         return Ok(());
     }
     match report.normal_error_deg {
-        Some(e) => println!("normal error:   {e:.4} degrees (mean over faces)"),
+        Some(e) => println!("normal error:   {} degrees (mean over faces)", fixed(e, 4)),
         None => println!("normal error:   n/a (the meshes do not share their faces)"),
     }
     let rel = |d: f64| 100.0 * d / report.truth_diagonal.max(f64::MIN_POSITIVE);
     println!(
-        "distance:       mean {:.6e} ({:.4}% of the diagonal), rms {:.6e}, max {:.6e} ({:.4}%)",
-        report.mean_distance,
-        rel(report.mean_distance),
-        report.rms_distance,
-        report.max_distance,
-        rel(report.max_distance)
+        "distance:       mean {} ({}% of the diagonal), rms {}, max {} ({}%)",
+        sci(report.mean_distance, 6),
+        fixed(rel(report.mean_distance), 4),
+        sci(report.rms_distance, 6),
+        sci(report.max_distance, 6),
+        fixed(rel(report.max_distance), 4)
     );
     match report.volume_change_percent {
+        Some(v) if fixed(v, 4) == "0" || fixed(v, 4) == "0.0000" => {
+            println!("volume change:  0%")
+        }
         Some(v) => println!("volume change:  {v:+.4}%"),
         None => println!(
             "volume change:  n/a (a mesh is not closed, or the ground truth encloses no volume)"

@@ -9,6 +9,7 @@ use pss_mls::resample::{DistanceOptions, SurfaceDistance, Uniformity, sample_err
 use pss_mls::{Degree, Gaussian, default_radius};
 use serde_json::json;
 
+use super::output::{fixed, sci};
 use super::progress;
 
 /// Which reference domain the resampling commands use.
@@ -112,17 +113,17 @@ pub(crate) fn uniformity_line(label: &str, points: &[Point3<f64>]) -> String {
         Ok(u) => {
             // Zero spacings (coincident points) make the ratio NaN: said in words.
             let ratio = if u.circle_to_spacing.is_finite() {
-                format!("{:.2} mean spacings", u.circle_to_spacing)
+                format!("{} mean spacings", fixed(u.circle_to_spacing, 2))
             } else {
                 "(no ratio: the mean spacing is zero)".to_string()
             };
             format!(
-                "{label}: {} points, nearest-neighbour distance min {:.3e} median {:.3e} max {:.3e}, largest empty circle {:.3e} = {ratio}",
+                "{label}: {} points, nearest-neighbour distance min {} median {} max {}, largest empty circle {} = {ratio}",
                 u.points,
-                u.min,
-                u.median,
-                u.max,
-                u.largest_empty_circle.abs()
+                sci(u.min, 3),
+                sci(u.median, 3),
+                sci(u.max, 3),
+                sci(u.largest_empty_circle.abs(), 3)
             )
         }
         Err(e) => format!("{label}: uniformity not measured ({e})"),
@@ -248,8 +249,13 @@ pub fn run(args: &DistanceArgs, quiet: bool) -> Result<(), String> {
     } else {
         let [mean, rms, max] = d.relative();
         println!(
-            "{} samples ({} failed): mean {mean:.3e}, RMS {rms:.3e}, max {max:.3e} of the diagonal {:.6}",
-            d.samples, d.failed, d.diagonal
+            "{} samples ({} failed): mean {}, RMS {}, max {} of the diagonal {}",
+            d.samples,
+            d.failed,
+            sci(mean, 3),
+            sci(rms, 3),
+            sci(max, 3),
+            fixed(d.diagonal, 6)
         );
     }
     Ok(())

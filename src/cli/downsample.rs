@@ -90,7 +90,11 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
             args.surface.degree,
             options
                 .error
-                .map(|e| format!(", error bound {e:.3e} (diagonal {diag:.6})"))
+                .map(|e| format!(
+                    ", error bound {} (diagonal {})",
+                    output::sci(e, 3),
+                    output::fixed(diag, 6)
+                ))
                 .unwrap_or_default()
         );
         eprintln!("{}", uniformity_line("before", points));
@@ -113,7 +117,7 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
             result.refused,
             result
                 .cover
-                .map(|r| format!("; covering radius {r:.3e}"))
+                .map(|r| format!("; covering radius {}", output::sci(r, 3)))
                 .unwrap_or_default()
         );
         if let (Some(count), StopReason::Exhausted) = (args.count, result.stop)

@@ -6,6 +6,7 @@ use pss_core::mesh::{HalfEdgeMesh, diagnose};
 use pss_io::Loaded;
 use serde::Serialize;
 
+use super::output::fixed;
 use super::progress;
 
 /// Everything `pss info` reports. Counts are plain integers in JSON.
@@ -154,13 +155,21 @@ pub fn print_text(s: &Summary) {
     }
     if let Some(b) = &s.bounding_box {
         println!(
-            "  bounding box  [{:.6}, {:.6}, {:.6}] .. [{:.6}, {:.6}, {:.6}]",
-            b.min[0], b.min[1], b.min[2], b.max[0], b.max[1], b.max[2]
+            "  bounding box  [{}, {}, {}] .. [{}, {}, {}]",
+            fixed(b.min[0], 6),
+            fixed(b.min[1], 6),
+            fixed(b.min[2], 6),
+            fixed(b.max[0], 6),
+            fixed(b.max[1], 6),
+            fixed(b.max[2], 6)
         );
-        println!("  diagonal      {:.6}", b.diagonal);
+        println!("  diagonal      {}", fixed(b.diagonal, 6));
     }
     if let Some(h) = s.mean_spacing {
-        println!("  mean spacing  {h:.6} (mean distance to 6 nearest neighbours)");
+        println!(
+            "  mean spacing  {} (mean distance to 6 nearest neighbours)",
+            fixed(h, 6)
+        );
     }
     if let Some(m) = &s.mesh {
         let kind = if m.triangles { "triangles" } else { "polygons" };
@@ -194,10 +203,10 @@ pub fn print_text(s: &Summary) {
             println!("  genus         {g}");
         }
         if let Some(v) = m.volume {
-            println!("  volume        {v:.6} (closed)");
+            println!("  volume        {} (closed)", fixed(v, 6));
         }
         if let Some(l) = m.mean_edge_length {
-            println!("  mean edge     {l:.6}");
+            println!("  mean edge     {}", fixed(l, 6));
         }
     }
 }

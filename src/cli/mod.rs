@@ -77,7 +77,8 @@ pub enum Command {
     },
     /// Bilateral mesh denoising (thesis chapter 4).
     Denoise(denoise::DenoiseArgs),
-    /// Add seeded Gaussian noise to a mesh or cloud.
+    /// Add seeded Gaussian noise to a mesh (its normals and mean edge length set the noise;
+    /// a point set without faces is refused).
     Noise(noise::NoiseArgs),
     /// Compare a denoised mesh with its ground truth: normal error, distance, volume.
     Compare(compare::CompareArgs),

@@ -155,3 +155,50 @@ pub fn write(
     };
     result.map_err(|e| e.to_string())
 }
+
+/// `x` for printed text in exponent form with `digits` decimals (`{:.digits$e}`), except
+/// that zero, of either sign, is `0` (not `0.000e0` or `-0.000e0`), and a value that is
+/// not finite is `n/a`: a report says what is missing rather than print NaN.
+pub fn sci(x: f64, digits: usize) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else if x.is_finite() {
+        format!("{x:.digits$e}")
+    } else {
+        "n/a".into()
+    }
+}
+
+/// `x` for printed text in fixed form with `digits` decimals (`{:.digits$}`), except that
+/// zero is `0`, a value that rounds to zero has no minus sign (not `-0.000000`), and a
+/// value that is not finite is `n/a`.
+pub fn fixed(x: f64, digits: usize) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    if !x.is_finite() {
+        return "n/a".into();
+    }
+    let s = format!("{x:.digits$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{fixed, sci};
+
+    #[test]
+    fn zero_prints_as_zero_and_nan_as_missing() {
+        assert_eq!(sci(0.0, 3), "0");
+        assert_eq!(sci(-0.0, 3), "0");
+        assert_eq!(sci(1.5e-7, 3), "1.500e-7");
+        assert_eq!(sci(f64::NAN, 3), "n/a");
+        assert_eq!(fixed(-0.0, 6), "0");
+        assert_eq!(fixed(-1e-9, 6), "0.000000");
+        assert_eq!(fixed(-0.25, 2), "-0.25");
+        assert_eq!(fixed(f64::INFINITY, 2), "n/a");
+    }
+}

@@ -341,8 +341,13 @@ pub fn info(path: &Path, json: bool) -> Result<(), String> {
     for l in &info.levels {
         total += l.count;
         println!(
-            "  level {:>2}: +{:>8} points ({:>9} total), {:>9} bytes, rho {:.3e}, radius {:.3e}",
-            l.level, l.count, total, l.bytes, l.rho, l.radius
+            "  level {:>2}: +{:>8} points ({:>9} total), {:>9} bytes, rho {}, radius {}",
+            l.level,
+            l.count,
+            total,
+            l.bytes,
+            super::output::sci(l.rho, 3),
+            super::output::sci(l.radius, 3)
         );
     }
     Ok(())

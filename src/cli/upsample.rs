@@ -110,9 +110,10 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
         );
         match result.largest_unfilled() {
             Some(r) => eprintln!(
-                "{} points keep an empty circle above {}: largest {r:.3e}",
+                "{} points keep an empty circle above {}: largest {}",
                 result.unfilled.len(),
-                args.spacing
+                args.spacing,
+                output::sci(r, 3)
             ),
             None => eprintln!("no empty circle above {} is left", args.spacing),
         }
