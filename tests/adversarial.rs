@@ -929,3 +929,199 @@ fn far_from_the_origin_gives_the_moved_result() {
     );
     let _ = std::io::stdout().flush();
 }
+
+/// Runs `pss args` and returns its standard output and standard error.
+fn texts(args: &[String]) -> (bool, String, String) {
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = common::pss(&refs);
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).to_string(),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+/// The error line of a failed run of `args` (held to the rules by [`check`]).
+fn error_of(dir: &Path, args: Vec<String>) -> String {
+    let r = check(dir, &args, &[], Expect::Fail);
+    r.stderr
+        .lines()
+        .find(|l| l.contains("error"))
+        .unwrap()
+        .to_string()
+}
+
+#[test]
+fn the_smaller_items_of_the_issue_say_the_right_thing() {
+    let i = Inputs::new();
+    let d = i.dir.path();
+    let w = |name: &str, bytes: &[u8]| std::fs::write(i.path(name), bytes).unwrap();
+    // A count of 1e21 is not a count (it was "not a whole number").
+    w("count.ply", HEADER.replace("{N}", "1e21").as_bytes());
+    let e = error_of(d, args!["info", i.s("count.ply")]);
+    assert!(e.contains("`1e21` is not a count"), "{e}");
+    // OBJ's index 0 is named as written (it reported vertex 3).
+    w("zero.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n");
+    let e = error_of(d, args!["info", i.s("zero.obj")]);
+    assert!(
+        e.contains("line 4") && e.contains("index 0 is out of range"),
+        "{e}"
+    );
+    // OFF's index -1 is negative (it was "not a number").
+    w(
+        "negative.off",
+        b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 -1\n",
+    );
+    let e = error_of(d, args!["info", i.s("negative.off")]);
+    assert!(e.contains("line 6") && e.contains("-1 is negative"), "{e}");
+    // A LAS cut inside its first point record: no whole position (it was the std
+    // library's "failed to fill whole buffer").
+    let las = {
+        let mut builder = las::Builder::from((1, 2));
+        builder.point_format = las::point::Format::new(0).unwrap();
+        let mut w = las::Writer::new(
+            std::io::Cursor::new(Vec::new()),
+            builder.into_header().unwrap(),
+        )
+        .unwrap();
+        for k in 0..5 {
+            w.write_point(las::Point {
+                x: k as f64,
+                ..Default::default()
+            })
+            .unwrap();
+        }
+        w.into_inner().unwrap().into_inner()
+    };
+    w("cut.las", &las[..las.len() - 5 * 20 + 7]);
+    let e = error_of(d, args!["info", i.s("cut.las")]);
+    assert!(
+        e.contains("cut.las") && e.contains("no whole position"),
+        "{e}"
+    );
+    // compare blames the file that lacks faces, the ground truth here.
+    let e = error_of(d, args!["compare", i.s("fandisk.off"), i.s("sphere.xyz")]);
+    assert!(
+        e.contains("sphere.xyz") && e.contains("ground truth") && !e.contains("fandisk"),
+        "{e}"
+    );
+    // A flat ground truth: the volume is n/a, the rest reported (it aborted).
+    let (ok, out, err) = texts(&args!["compare", i.s("square.off"), i.s("square.off")]);
+    assert!(ok, "{err}");
+    assert!(out.contains("volume change:  n/a"), "{out}");
+    // A quad's triangulation diagonal is not an edge.
+    w(
+        "quad.off",
+        b"OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n",
+    );
+    let (ok, out, err) = texts(&args!["info", i.s("quad.off"), "--json"]);
+    assert!(ok, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(j["mesh"]["edges"], 4, "{out}");
+    // noise's help promises what it does: meshes, not clouds, which it refuses.
+    let (_, help, _) = texts(&args!["noise", "--help"]);
+    assert!(!help.contains("cloud"), "{help}");
+    let e = error_of(
+        d,
+        args![
+            "noise",
+            i.s("sphere.xyz"),
+            "-o",
+            i.s("n.ply"),
+            "--sigma",
+            "0.1"
+        ],
+    );
+    assert!(e.contains("needs faces"), "{e}");
+    // A negative value after a space is taken as the value, and gets the range error.
+    let e = error_of(
+        d,
+        args![
+            "project",
+            i.s("sphere.xyz"),
+            "-o",
+            i.s("p.ply"),
+            "--h",
+            "-1"
+        ],
+    );
+    assert!(e.contains("--h must be positive"), "{e}");
+}
+
+#[test]
+fn printed_figures_say_zero_and_missing_in_words() {
+    let i = Inputs::new();
+    // Coincident points (zero spacings, a zero diagonal) and identical meshes (zero
+    // distances): no NaN, no -0, no 0.000e0 in what is printed.
+    for args in [
+        args!["info", i.s("coincident.xyz")],
+        args!["info", i.s("flat_closed.off")],
+        args!["compare", i.s("tetrahedron.off"), i.s("tetrahedron.off")],
+        args!["compare", i.s("square.off"), i.s("square.off")],
+        args![
+            "distance",
+            i.s("sphere.xyz"),
+            i.s("sphere.xyz"),
+            "--samples",
+            "50"
+        ],
+        args![
+            "downsample",
+            i.s("coincident.xyz"),
+            "-o",
+            i.s("d.ply"),
+            "--count",
+            "5"
+        ],
+    ] {
+        let (_, out, err) = texts(&args);
+        // The paths left out: a random folder name could hold any letters.
+        let text = format!("{out}{err}").replace(&*i.dir.path().to_string_lossy(), "DIR");
+        for bad in ["NaN", "nan ", "-0.0", "-0 ", "0.000e0", "0.000000e0", "inf"] {
+            assert!(!text.contains(bad), "{args:?} printed {bad}: {text}");
+        }
+    }
+    let (_, out, _) = texts(&args![
+        "compare",
+        i.s("tetrahedron.off"),
+        i.s("tetrahedron.off")
+    ]);
+    assert!(out.contains("mean 0 (0% of the diagonal)"), "{out}");
+    assert!(out.contains("volume change:  0%"), "{out}");
+}
+
+#[test]
+fn render_checks_its_output_before_the_work() {
+    let i = Inputs::new();
+    let d = i.dir.path();
+    let folder = i.path("folder.png");
+    std::fs::create_dir(&folder).unwrap();
+    let bunny = common::bundled("bunny.ply").to_string_lossy().to_string();
+    for (target, words) in [
+        (i.path("x.jpg"), "extension"),
+        (i.path("x.gif"), "--turntable"),
+        (i.path("missing/x.png"), "does not exist"),
+        (folder.clone(), "is a folder"),
+    ] {
+        let t = target.to_string_lossy().to_string();
+        let outputs: Vec<PathBuf> = if target == folder {
+            vec![]
+        } else {
+            vec![target.clone()]
+        };
+        // The bunny's tree takes about 1.5 s to build on two cores: refused before it.
+        let r = check(
+            d,
+            &args!["render", &bunny, "-o", &t, "--size", "400x400"],
+            &outputs,
+            Expect::Fail,
+        );
+        assert!(
+            r.elapsed < Duration::from_millis(700),
+            "{t}: {:?}",
+            r.elapsed
+        );
+        assert!(r.stderr.contains(words), "{t}: {}", r.stderr);
+    }
+    assert!(folder.is_dir());
+}
