@@ -931,7 +931,7 @@ fn far_from_the_origin_gives_the_moved_result() {
 }
 
 /// Runs `pss args` and returns its standard output and standard error.
-fn texts(args: &[String]) -> (bool, String, String) {
+fn texts(args: Vec<String>) -> (bool, String, String) {
     let refs: Vec<&str> = args.iter().map(String::as_str).collect();
     let out = common::pss(&refs);
     (
@@ -1006,7 +1006,7 @@ fn the_smaller_items_of_the_issue_say_the_right_thing() {
         "{e}"
     );
     // A flat ground truth: the volume is n/a, the rest reported (it aborted).
-    let (ok, out, err) = texts(&args!["compare", i.s("square.off"), i.s("square.off")]);
+    let (ok, out, err) = texts(args!["compare", i.s("square.off"), i.s("square.off")]);
     assert!(ok, "{err}");
     assert!(out.contains("volume change:  n/a"), "{out}");
     // A quad's triangulation diagonal is not an edge.
@@ -1014,12 +1014,12 @@ fn the_smaller_items_of_the_issue_say_the_right_thing() {
         "quad.off",
         b"OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n",
     );
-    let (ok, out, err) = texts(&args!["info", i.s("quad.off"), "--json"]);
+    let (ok, out, err) = texts(args!["info", i.s("quad.off"), "--json"]);
     assert!(ok, "{err}");
     let j: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(j["mesh"]["edges"], 4, "{out}");
     // noise's help promises what it does: meshes, not clouds, which it refuses.
-    let (_, help, _) = texts(&args!["noise", "--help"]);
+    let (_, help, _) = texts(args!["noise", "--help"]);
     assert!(!help.contains("cloud"), "{help}");
     let e = error_of(
         d,
@@ -1074,14 +1074,14 @@ fn printed_figures_say_zero_and_missing_in_words() {
             "5"
         ],
     ] {
-        let (_, out, err) = texts(&args);
+        let (_, out, err) = texts(args.clone());
         // The paths left out: a random folder name could hold any letters.
         let text = format!("{out}{err}").replace(&*i.dir.path().to_string_lossy(), "DIR");
         for bad in ["NaN", "nan ", "-0.0", "-0 ", "0.000e0", "0.000000e0", "inf"] {
             assert!(!text.contains(bad), "{args:?} printed {bad}: {text}");
         }
     }
-    let (_, out, _) = texts(&args![
+    let (_, out, _) = texts(args![
         "compare",
         i.s("tetrahedron.off"),
         i.s("tetrahedron.off")
@@ -1110,12 +1110,8 @@ fn render_checks_its_output_before_the_work() {
             vec![target.clone()]
         };
         // The bunny's tree takes about 1.5 s to build on two cores: refused before it.
-        let r = check(
-            d,
-            &args!["render", &bunny, "-o", &t, "--size", "400x400"],
-            &outputs,
-            Expect::Fail,
-        );
+        let args = args!["render", &bunny, "-o", &t, "--size", "400x400"];
+        let r = check(d, &args, &outputs, Expect::Fail);
         assert!(
             r.elapsed < Duration::from_millis(700),
             "{t}: {:?}",

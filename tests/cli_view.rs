@@ -8,6 +8,9 @@
 #![cfg(feature = "gpu")]
 
 mod common;
+#[path = "support/psnr.rs"]
+mod psnr;
+use psnr::psnr;
 
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -90,16 +93,6 @@ fn run_with_limit(mut command: Command, limit: Duration) -> (bool, String) {
     }
 }
 
-fn psnr(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
-    let sum: f64 = a
-        .as_raw()
-        .iter()
-        .zip(b.as_raw())
-        .map(|(&x, &y)| (f64::from(x) - f64::from(y)).powi(2))
-        .sum();
-    10.0 * (255.0f64.powi(2) / (sum / a.as_raw().len() as f64)).log10()
-}
-
 #[test]
 fn the_viewer_shows_the_model_under_xvfb() {
     let Some(x) = xvfb() else {
@@ -151,7 +144,7 @@ fn the_viewer_shows_the_model_under_xvfb() {
     let (ok, err) = run_with_limit(render, Duration::from_secs(120));
     assert!(ok, "{err}");
     let reference = image::open(&reference).unwrap().into_rgb8();
-    let p = psnr(&reference, &shown);
+    let p = psnr(reference.as_raw(), shown.as_raw());
     eprintln!("the window against pss render: {p:.2} dB");
     // Measured 52 dB (the back-ends' agreement, see crates/render/tests/backends.rs); a
     // window that shows another view, mode or light falls far below 35.

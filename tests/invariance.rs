@@ -18,6 +18,9 @@
 //! bound below names the figure it comes from.
 
 mod common;
+#[path = "support/psnr.rs"]
+mod psnr;
+use psnr::psnr;
 
 use std::path::{Path, PathBuf};
 
@@ -819,16 +822,6 @@ fn ppss_is_invariant() {
     }
 }
 
-fn psnr(a: &image::RgbImage, b: &image::RgbImage) -> f64 {
-    let sum: f64 = a
-        .as_raw()
-        .iter()
-        .zip(b.as_raw())
-        .map(|(&x, &y)| (f64::from(x) - f64::from(y)).powi(2))
-        .sum();
-    10.0 * (255.0f64.powi(2) / (sum / a.as_raw().len() as f64)).log10()
-}
-
 #[test]
 fn render_is_invariant_under_translation() {
     // The default camera is fitted to the bounding box and looks along fixed axes, so the
@@ -852,7 +845,7 @@ fn render_is_invariant_under_translation() {
         let a = image::open(case.path("ref.png")).unwrap().into_rgb8();
         let b = image::open(case.path("moved.png")).unwrap().into_rgb8();
         let differ = a.pixels().zip(b.pixels()).filter(|(x, y)| x != y).count();
-        let p = psnr(&a, &b);
+        let p = psnr(a.as_raw(), b.as_raw());
         eprintln!("render {mode}: {differ} pixels differ, {p:.2} dB");
         // Drawn about the box's centre, the moved model differs from the unmoved one by
         // the input's rounding, 1e-9 of its size: a pixel changes only where an edge or a

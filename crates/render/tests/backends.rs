@@ -7,32 +7,23 @@
 //! failure.
 #![cfg(feature = "gpu")]
 
+#[path = "../../../tests/support/psnr.rs"]
+mod psnr;
+use psnr::psnr;
+
 use std::path::PathBuf;
 
 use glam::Vec3;
 use pss_render::gpu::{AdapterChoice, GpuRasteriser};
 use pss_render::{
-    BuildOptions, Camera, Lighting, Mode, RenderError, RenderSettings, RgbImage,
-    SoftwareRasteriser, SurfaceTree, TriangleMesh, View, render_mesh, render_tree,
+    BuildOptions, Camera, Lighting, Mode, RenderError, RenderSettings, SoftwareRasteriser,
+    SurfaceTree, TriangleMesh, View, render_mesh, render_tree,
 };
 
 fn bundled(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../data")
         .join(name)
-}
-
-/// The PSNR of `b` against `a` in dB over the RGB channels (infinite where they agree).
-fn psnr(a: &RgbImage, b: &RgbImage) -> f64 {
-    assert_eq!(a.dimensions(), b.dimensions());
-    let sum: f64 = a
-        .as_raw()
-        .iter()
-        .zip(b.as_raw())
-        .map(|(&x, &y)| (f64::from(x) - f64::from(y)).powi(2))
-        .sum();
-    let mse = sum / a.as_raw().len() as f64;
-    10.0 * (255.0f64 * 255.0 / mse).log10()
 }
 
 fn gpu() -> Option<GpuRasteriser> {
@@ -108,7 +99,7 @@ fn both_back_ends_draw_the_bunny_alike_in_every_mode() {
             )
             .unwrap();
             let (hard, _) = render_tree(&tree, view, *mode, settings, &mut gpu).unwrap();
-            let p = psnr(&soft, &hard);
+            let p = psnr(soft.as_raw(), hard.as_raw());
             eprintln!(
                 "view {v} {:?}{}: {p:.2} dB",
                 mode,
@@ -141,7 +132,7 @@ fn both_back_ends_draw_a_mesh_alike() {
             let soft =
                 render_mesh(&mesh, &view, &settings, &mut SoftwareRasteriser::default()).unwrap();
             let hard = render_mesh(&mesh, &view, &settings, &mut gpu).unwrap();
-            let p = psnr(&soft, &hard);
+            let p = psnr(soft.as_raw(), hard.as_raw());
             eprintln!("mesh flat={flat}: {p:.2} dB");
             assert!(p >= MIN_PSNR, "flat={flat}: {p:.2} dB");
         }

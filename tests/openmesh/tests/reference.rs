@@ -8,6 +8,9 @@
 
 use std::path::PathBuf;
 
+#[path = "../../support/skip.rs"]
+mod skip;
+
 use pss_core::mesh::{HalfEdgeMesh, VertexId};
 use pss_core::{Point3, Polygons};
 use pss_denoise::{Smoother, UniformLaplacian};
@@ -27,19 +30,7 @@ fn shared_mesh(relative: &str) -> Option<HalfEdgeMesh<f64>> {
         .join("../../../shared/data")
         .join(relative);
     if !path.is_file() {
-        if std::env::var("PSS_REQUIRE_DATA").is_ok_and(|v| v == "1") {
-            panic!(
-                "{} is absent, and PSS_REQUIRE_DATA=1 requires the shared data",
-                path.display()
-            );
-        }
-        use std::io::Write;
-        // Past the harness's capture, so that the skip is seen.
-        let _ = writeln!(
-            std::io::stderr().lock(),
-            "SKIPPED (shared data absent): {}",
-            path.display()
-        );
+        skip::skip_absent(&path);
         return None;
     }
     let loaded = pss_io::read::<f64>(&path).expect("readable model");

@@ -24,23 +24,8 @@ pub fn corpus() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/corpus")
 }
 
-/// Says that a test is skipped because the shared data file (or folder) `path` is absent:
-/// on the terminal, past the test harness's capture (so a run that skipped says so where
-/// it is seen), and as a failure when `PSS_REQUIRE_DATA=1` (CI sets it, so that a missing
-/// `../shared/data` cannot pass unseen).
-pub fn skip_absent(path: &std::path::Path) {
-    if std::env::var("PSS_REQUIRE_DATA").is_ok_and(|v| v == "1") {
-        panic!(
-            "{} is absent, and PSS_REQUIRE_DATA=1 requires the shared data",
-            path.display()
-        );
-    }
-    use std::io::Write;
-    // Written to the process's stderr directly: `eprintln!` would be captured and shown
-    // only for failing tests.
-    let _ = writeln!(
-        std::io::stderr().lock(),
-        "SKIPPED (shared data absent; PSS_REQUIRE_DATA=1 makes this a failure): {}",
-        path.display()
-    );
-}
+#[path = "../../../../tests/support/skip.rs"]
+mod skip;
+/// The loud skip of a test whose shared data is absent (`tests/support/skip.rs`).
+#[allow(unused_imports)] // not every test file skips
+pub use skip::skip_absent;
