@@ -801,12 +801,15 @@ fn ppss_is_invariant() {
     for (k, m) in motions.iter().enumerate() {
         run(&case, &enc, Some(k), "moved.ppss");
         let back = decode("moved.ppss", "moved.ply");
-        // The octree of the base set quantises positions to cell centres, whose equal
-        // distances are ties that the last bit of an input decides (a translation by 1e7
-        // changes 1 of 840 insertions at level 2); the decoded points are another sampling
-        // of the same surface. Invariant: as many points within 2% (measured 0.4%), and a
-        // surface as close to the input's as the unmoved decoding's (measured 0.97 to
-        // 1.0 times its 3.3e-3; asserted 1.5 times: another sampling, not a worse one).
+        // Not invariant point for point. A rotation turns the input against the octree of
+        // the base set, whose cells are aligned with the axes: another base set, another
+        // sampling. A translation by 1e7 keeps levels 0 and 1 (to 4e-9) but changes 1 to 2
+        // of the 840 insertions of level 2 (1e6 changes none, nor do random offsets of
+        // 1e-7 at the origin): a decision of the refinement or the encoder that turns on
+        // the rounding of absolute coordinates at 1e7, not yet found (issue 22). What is
+        // asserted is what the format promises: as many points within 2% (measured 0.4%),
+        // and a surface as close to the input's as the unmoved decoding's (measured 0.97
+        // to 1.0 times its 3.3e-3; asserted 1.5 times: another sampling, not a worse one).
         let (a, b) = (decoded.positions.len() as f64, back.positions.len() as f64);
         let gap = surface_gap(&case, "bumpy.xyz", m, &back.positions);
         eprintln!(
