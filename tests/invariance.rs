@@ -801,17 +801,23 @@ fn ppss_is_invariant() {
     for (k, m) in motions.iter().enumerate() {
         run(&case, &enc, Some(k), "moved.ppss");
         let back = decode("moved.ppss", "moved.ply");
-        // Not invariant point for point. A rotation turns the input against the octree of
-        // the base set, whose cells are aligned with the axes: another base set, another
-        // sampling. A translation by 1e7 keeps levels 0 and 1 (to 4e-9) but changes 1 to 2
-        // of the 840 insertions of level 2 (1e6 changes none, nor do random offsets of
-        // 1e-7 at the origin): a decision of the refinement or the encoder that turns on
-        // the rounding of absolute coordinates at 1e7, not yet found (issue 22). What is
-        // asserted is what the format promises: as many points within 2% (measured 0.4%),
-        // and a surface as close to the input's as the unmoved decoding's (measured 0.97
-        // to 1.0 times its 3.3e-3; asserted 1.5 times: another sampling, not a worse one).
+        // Under a translation, point for point: measured 6.6e-9 at 1e7 (four levels of
+        // projections of points rounded by ULP_T); asserted 10 ulps of 1e7. Before format
+        // version 2 the spacing test turned on the rounding of lifted positions, and 1 to
+        // 2 of the 840 insertions of level 2 changed (points 2.1 apart in order).
+        //
+        // A rotation turns the input against the octree of the base set, whose cells are
+        // aligned with the axes: another base set, another sampling. What is asserted then
+        // is what the format promises: as many points within 2% (measured 0.4%), and a
+        // surface as close to the input's as the unmoved decoding's (measured 0.97 to 1.0
+        // times its 3.3e-3; asserted 1.5 times: another sampling, not a worse one).
         let (a, b) = (decoded.positions.len() as f64, back.positions.len() as f64);
         let gap = surface_gap(&case, "bumpy.xyz", m, &back.positions);
+        if !m.rotates() {
+            let p = worst_point(m, &decoded.positions, &back.positions);
+            eprintln!("ppss, {}: point for point {p:e}", m.name);
+            assert!(p <= 10.0 * ULP_T, "ppss, {}: {p:e}", m.name);
+        }
         eprintln!(
             "ppss, {}: {a} vs {b} points, from the input's surface {gap:e} (unmoved {own:e})",
             m.name

@@ -35,7 +35,7 @@ use crate::entropy::{BitModel, BitReader, BitWriter, IntegerModels, magnitude_cl
 use crate::error::PpssError;
 use crate::format::{Blocks, Fields, MAGIC, MAX_LEVELS, Payload, VERSION, write_block};
 use crate::octree::{self, Grid, MAX_DEPTH};
-use crate::refine::{LevelParams, refine};
+use crate::refine::{LevelParams, refine, spacing_slack};
 use crate::surface::{
     BATCH, DomainKind, LocalModel, Recipe, local_models, mean_spacing, project_onto,
     reference_heights,
@@ -456,6 +456,7 @@ pub fn encode(
         let params = LevelParams {
             rho,
             radius: level_radius(&level_points, &p_index)?,
+            slack: spacing_slack(rho, &header.grid),
         };
         let samples = refine(&level_points, &p_index, recipe, &params, usize::MAX)?;
         let mut clamped = 0;
@@ -849,7 +850,16 @@ fn split(bytes: &[u8]) -> Result<(Header, &[u8], Vec<LevelBlock<'_>>), PpssError
         total += count;
         levels.push(LevelBlock {
             level,
-            params: LevelParams { rho, radius },
+            params: LevelParams {
+                rho,
+                radius,
+                // Version 1's spacing test had no allowance.
+                slack: if blocks.version >= 2 {
+                    spacing_slack(rho, &header.grid)
+                } else {
+                    0.0
+                },
+            },
             count,
             coded,
             block_bytes: block.payload.len() + 12,

@@ -27,12 +27,14 @@ pub enum PpssError {
     #[error("not a .ppss file: {0}")]
     NotPpss(String),
     /// The file is of a version this decoder does not read.
-    #[error("unsupported .ppss version {found} (this decoder reads version {supported})")]
+    #[error("unsupported .ppss version {found} (this decoder reads versions {oldest} to {newest})")]
     Version {
         /// The file's version.
         found: u8,
-        /// The version read here.
-        supported: u8,
+        /// The oldest version read here.
+        oldest: u8,
+        /// The newest version read here (the one written).
+        newest: u8,
     },
     /// The file ends inside a block.
     #[error(

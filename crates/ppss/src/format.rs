@@ -17,8 +17,13 @@ use crate::error::PpssError;
 
 /// The first four bytes of a `.ppss` file.
 pub const MAGIC: &[u8; 4] = b"PPSS";
-/// The format version written and read here.
-pub const VERSION: u8 = 1;
+/// The format version written here. Version 2 (issue 22) gives the refinement's spacing
+/// and hull tests an allowance for the rounding of positions
+/// ([`crate::refine::spacing_slack`]), so that a file keeps the same samples wherever its
+/// points sit; version 1 files, whose tests had none, are read with their own rule.
+pub const VERSION: u8 = 2;
+/// The oldest format version read here.
+pub const OLDEST_VERSION: u8 = 1;
 /// The most refinement levels a file may declare.
 pub const MAX_LEVELS: usize = 16;
 
@@ -36,6 +41,8 @@ pub fn write_block(out: &mut Vec<u8>, tag: &[u8; 4], payload: &[u8]) {
 pub struct Blocks<'a> {
     bytes: &'a [u8],
     at: usize,
+    /// The file's format version ([`OLDEST_VERSION`] to [`VERSION`]).
+    pub version: u8,
 }
 
 /// One block's tag, payload and where it starts.
@@ -56,13 +63,18 @@ impl<'a> Blocks<'a> {
                 "it does not start with the magic \"PPSS\"".into(),
             ));
         }
-        if bytes[4] != VERSION {
+        if !(OLDEST_VERSION..=VERSION).contains(&bytes[4]) {
             return Err(PpssError::Version {
                 found: bytes[4],
-                supported: VERSION,
+                oldest: OLDEST_VERSION,
+                newest: VERSION,
             });
         }
-        Ok(Blocks { bytes, at: 5 })
+        Ok(Blocks {
+            bytes,
+            at: 5,
+            version: bytes[4],
+        })
     }
 
     /// Whether every byte has been read.

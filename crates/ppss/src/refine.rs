@@ -33,6 +33,31 @@ pub struct LevelParams {
     pub rho: f64,
     /// The neglect radius of the Gaussian weight of S_P.
     pub radius: f64,
+    /// How far under ρ a distance may fall and still count as ρ in the spacing test (test
+    /// 1), and how close to a line a point counts as on it in the hull test (test 2):
+    /// [`spacing_slack`] from format version 2, 0 in version 1.
+    pub slack: f64,
+}
+
+/// The spacing and hull tests' allowance at ρ = `rho` for points within `grid`'s cube: a
+/// millionth of ρ, plus 64 ulps of the cube's largest coordinate.
+///
+/// Two samples of one grid that are ρ apart in the plane are ρ·√(1 + s²) apart once lifted
+/// (s the polynomial's rise between them over ρ): more than ρ by about s²/2, which is below
+/// 1e-8 where the surface is flat along the grid. The lifted positions are rounded to
+/// their coordinates' ulps, 1.9e-9 at 1e7: without an allowance, whether such a sample
+/// counts as closer than ρ turned on that rounding, and a file of points far from the
+/// origin kept other samples than the same points at the origin (1 to 2 of 840 at the
+/// second level of a unit-sized set at 1e7). The allowance is far above the rounding
+/// and far below any spacing that matters (a millionth of ρ).
+pub fn spacing_slack(rho: f64, grid: &crate::octree::Grid) -> f64 {
+    let side = grid.cell * f64::from(1u32 << grid.depth.min(31));
+    let largest = grid
+        .min
+        .iter()
+        .map(|&m| m.abs().max((m + side).abs()))
+        .fold(0.0, f64::max);
+    1e-6 * rho + 64.0 * f64::EPSILON * largest
 }
 
 impl LevelParams {
@@ -69,18 +94,24 @@ fn grid_offsets() -> Vec<(i32, i32)> {
 /// grid sample, and SipHash's cost showed in the profile.
 struct SpacingGrid {
     cell: f64,
+    /// The squared distance under which a point counts as closer than the cell side:
+    /// (ρ − slack)².
+    closer2: f64,
     heads: FxHashMap<[i64; 3], u32>,
     /// Each point and the next in its cube's list (`u32::MAX` ends it).
     points: Vec<(Point3<f64>, u32)>,
 }
 
 impl SpacingGrid {
-    /// An empty grid of cubes of side `cell`, with room for `capacity` points.
-    fn new(cell: f64, capacity: usize) -> Self {
+    /// An empty grid of cubes of side `cell`, with room for `capacity` points, whose test
+    /// counts a point as closer than `cell` when it is closer than `cell − slack`.
+    fn new(cell: f64, slack: f64, capacity: usize) -> Self {
         let mut heads = FxHashMap::default();
         heads.reserve(capacity);
+        let closer = (cell - slack).max(0.0);
         SpacingGrid {
             cell,
+            closer2: closer * closer,
             heads,
             points: Vec::with_capacity(capacity),
         }
@@ -98,9 +129,10 @@ impl SpacingGrid {
         *head = at;
     }
 
-    /// Whether a point of the cube `key` is closer than the cell side to `p`.
+    /// Whether a point of the cube `key` is closer than the cell side (less the slack) to
+    /// `p`.
     fn cube_has_within(&self, key: &[i64; 3], p: &Point3<f64>) -> bool {
-        let r2 = self.cell * self.cell;
+        let r2 = self.closer2;
         let mut at = self.heads.get(key).copied().unwrap_or(u32::MAX);
         while at != u32::MAX {
             let (q, next) = &self.points[at as usize];
@@ -135,18 +167,29 @@ impl SpacingGrid {
 }
 
 /// Whether the origin lies strictly inside the convex hull of the 2-D offsets `dirs`: no
-/// line through the origin has every offset on one side (or on it). Outside exactly when
-/// some offset d_j has cross(d_j, d_k) ≥ 0 for every k: the half-plane to the left of d_j
-/// holds them all. Products and differences only, so the answer is the same on every
-/// IEEE-754 machine (no libm). Fewer than three offsets, or one at the origin, answer false.
-fn inside_hull(dirs: &[[f64; 2]]) -> bool {
+/// line through the origin has every offset on one side (or on it, or within `slack` of
+/// it). Outside exactly when some offset d_j has every d_k to its left or within `slack`
+/// of the line along it: cross(d_j, d_k) ≥ 0, or cross² ≤ slack²·|d_j|² (cross(d_j, d_k)
+/// is |d_j| times d_k's signed distance from that line). Products and differences only,
+/// so the answer is the same on every IEEE-754 machine (no libm). Fewer than three
+/// offsets, or one at the origin, answer false.
+///
+/// The slack (format version 2, [`spacing_slack`]) matters where P's points are collinear
+/// with the sample, as the base set's octree cell centres are on a plane: there the
+/// rounding of positions far from the origin decided the side.
+fn inside_hull(dirs: &[[f64; 2]], slack: f64) -> bool {
     if dirs.len() < 3 || dirs.iter().any(|d| d[0] == 0.0 && d[1] == 0.0) {
         return false;
     }
     let cross = |a: &[f64; 2], b: &[f64; 2]| a[0] * b[1] - a[1] * b[0];
-    !dirs
-        .iter()
-        .any(|dj| dirs.iter().all(|dk| cross(dj, dk) >= 0.0))
+    let s2 = slack * slack;
+    !dirs.iter().any(|dj| {
+        let reach = s2 * (dj[0] * dj[0] + dj[1] * dj[1]);
+        dirs.iter().all(|dk| {
+            let c = cross(dj, dk);
+            c >= 0.0 || c * c <= reach
+        })
+    })
 }
 
 /// The samples that refine `level` (with `index` over it) under `params` (section 3.3.1).
@@ -167,11 +210,11 @@ pub fn refine(
     let rho = params.rho;
     let hull_radius = params.h();
     let offsets = grid_offsets();
-    let mut from_level = SpacingGrid::new(rho, level.len());
+    let mut from_level = SpacingGrid::new(rho, params.slack, level.len());
     for p in level {
         from_level.insert(*p);
     }
-    let mut kept_grid = SpacingGrid::new(rho, 0);
+    let mut kept_grid = SpacingGrid::new(rho, params.slack, 0);
     let mut kept = Vec::new();
     for (block, chunk) in level.chunks(BATCH).enumerate() {
         let models = local_models(level, index, params.radius, recipe, chunk)?;
@@ -195,7 +238,7 @@ pub fn refine(
                                     index,
                                     model,
                                     sample,
-                                    hull_radius,
+                                    (hull_radius, params.slack),
                                     found,
                                     dirs,
                                 )
@@ -231,7 +274,7 @@ fn in_local_hull(
     index: &KdTreeIndex<f64>,
     model: &LocalModel,
     sample: &Point3<f64>,
-    radius: f64,
+    (radius, slack): (f64, f64),
     found: &mut Vec<Neighbour<f64>>,
     dirs: &mut Vec<[f64; 2]>,
 ) -> bool {
@@ -241,7 +284,7 @@ fn in_local_hull(
         let d = level[nb.index] - sample;
         [model.frame.u.dot(&d), model.frame.v.dot(&d)]
     }));
-    inside_hull(dirs)
+    inside_hull(dirs, slack)
 }
 
 #[cfg(test)]
@@ -250,17 +293,19 @@ mod tests {
 
     #[test]
     fn hull_test_by_angular_gap() {
-        assert!(inside_hull(&[[1.0, 0.0], [-1.0, 1.0], [-1.0, -1.0]]));
+        assert!(inside_hull(&[[1.0, 0.0], [-1.0, 1.0], [-1.0, -1.0]], 0.0));
         // All on one side of the line x = 0.5·y, and on the boundary.
-        assert!(!inside_hull(&[[1.0, 0.0], [1.0, 1.0], [0.5, -1.0]]));
-        assert!(!inside_hull(&[[1.0, 0.0], [-1.0, 0.0], [2.0, 0.0]]));
-        assert!(!inside_hull(&[[1.0, 0.0], [-1.0, 0.0]]));
-        assert!(inside_hull(&[
-            [1.0, 0.0],
-            [-1.0, 0.0],
-            [0.0, 1.0],
-            [0.0, -1.0]
-        ]));
+        assert!(!inside_hull(&[[1.0, 0.0], [1.0, 1.0], [0.5, -1.0]], 0.0));
+        assert!(!inside_hull(&[[1.0, 0.0], [-1.0, 0.0], [2.0, 0.0]], 0.0));
+        assert!(!inside_hull(&[[1.0, 0.0], [-1.0, 0.0]], 0.0));
+        assert!(inside_hull(
+            &[[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]],
+            0.0
+        ));
+        // Within the slack of the line along [1, 0]: on it, so outside.
+        let near = [[1.0, 0.0], [-1.0, -1e-9], [0.3, 1.0]];
+        assert!(inside_hull(&near, 0.0));
+        assert!(!inside_hull(&near, 1e-8));
     }
 
     #[test]

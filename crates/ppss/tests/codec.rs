@@ -268,3 +268,75 @@ fn bad_inputs_and_options_are_errors() {
         ));
     }
 }
+
+/// A closed, bumpy, unit-sized surface at `n` points of a Fibonacci spiral, moved by `t`.
+fn bumpy(n: usize, t: f64) -> Vec<Point3<f64>> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let s = (1.0 - z * z).sqrt();
+            let a = golden * i as f64;
+            let u = [s * a.cos(), s * a.sin(), z];
+            let r = 1.0 + 0.08 * (3.0 * u[0]).sin() * (2.0 * u[1] + 1.0).cos() + 0.05 * u[2];
+            Point3::new(1.2 * r * u[0] + t, 0.9 * r * u[1] + t, 0.7 * r * u[2] + t)
+        })
+        .collect()
+}
+
+#[test]
+fn far_from_the_origin_the_same_samples_are_kept() {
+    // At 1e7 a lifted position is rounded to 1.9e-9 (an ulp of 1e7). Two samples of one
+    // grid are ρ·√(1 + s²) apart, s their rise over ρ: within that rounding of ρ where the
+    // surface is flat along the grid. Format version 1's spacing test turned on it: this
+    // set kept 839 samples at level 2 at 1e7 and 840 at the origin, the plane others too.
+    let t = 1e7;
+    for (name, near) in [
+        ("the bumpy surface", bumpy(2000, 0.0)),
+        ("the jittered plane", plane(40, 3)),
+    ] {
+        let far: Vec<Point3<f64>> = near.iter().map(|p| p + nalgebra_shift(t)).collect();
+        let options = EncodeOptions::new(1e-3);
+        let a = encode(&near, &options, &mut |_| {}).unwrap();
+        let b = encode(&far, &options, &mut |_| {}).unwrap();
+        let counts =
+            |e: &pss_ppss::Encoded| e.levels.iter().map(|l| l.inserted).collect::<Vec<_>>();
+        assert_eq!(counts(&a), counts(&b), "{name}");
+        let worst = a
+            .points
+            .iter()
+            .zip(&b.points)
+            .map(|(p, q)| (q - nalgebra_shift(t) - p).norm())
+            .fold(0.0, f64::max);
+        eprintln!("{name}: {:?}, worst {worst:e}", counts(&a));
+        // Measured 6.6e-9 on the bumpy surface (four levels of projections of points
+        // rounded by 1.9e-9); asserted 10 ulps of 1e7.
+        assert!(worst < 1.9e-8, "{name}: {worst:e}");
+    }
+}
+
+fn nalgebra_shift(t: f64) -> pss_core::Vector3<f64> {
+    pss_core::Vector3::new(t, t, t)
+}
+
+#[test]
+fn a_version_1_file_is_read_with_its_own_rule() {
+    // Version 1 differs from 2 only in the spacing test's allowance (a millionth of ρ),
+    // which changes no decision on the sphere at the origin: its bytes with the version
+    // byte set to 1 are the file the version-1 encoder wrote, and decode to the same
+    // points, bit for bit.
+    let (_, encoded) = encoded_sphere();
+    let mut old = encoded.bytes.clone();
+    assert_eq!(old[4], VERSION);
+    old[4] = 1;
+    let a = decode(&old, None, &mut |_, _| {}).unwrap();
+    let b = decode(&encoded.bytes, None, &mut |_, _| {}).unwrap();
+    assert_eq!(a.points, b.points);
+    assert!(read_info(&old).is_ok());
+    old[4] = 0;
+    let e = decode(&old, None, &mut |_, _| {}).unwrap_err().to_string();
+    assert_eq!(
+        e,
+        "unsupported .ppss version 0 (this decoder reads versions 1 to 2)"
+    );
+}
