@@ -306,3 +306,30 @@ fn a_streamed_run_refuses_an_output_that_cannot_be_written_in_chunks_before_any_
         "{err}"
     );
 }
+
+#[test]
+fn a_streamed_conversion_writes_the_bytes_of_a_whole_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("scan.ply");
+    let model = with_attributes(sphere(20_000, true));
+    pss_io::write(&input, &model, &WriteOptions::default()).unwrap();
+    for (ext, extra) in [("ply", None), ("ply", Some("ascii"))] {
+        let whole = dir.path().join(format!("whole.{ext}"));
+        let streamed = dir.path().join(format!("streamed.{ext}"));
+        let mut args = vec!["convert", input.to_str().unwrap()];
+        if let Some(e) = extra {
+            args.extend(["--encoding", e]);
+        }
+        args.push("-o");
+        let mut a = args.clone();
+        a.extend([whole.to_str().unwrap(), "--memory", "1T"]);
+        assert!(!stderr_of(&a).contains("streamed"));
+        let mut b = args.clone();
+        b.extend([streamed.to_str().unwrap(), "--memory", "200K"]);
+        assert!(stderr_of(&b).contains("streamed"));
+        assert_eq!(
+            std::fs::read(&whole).unwrap(),
+            std::fs::read(&streamed).unwrap()
+        );
+    }
+}

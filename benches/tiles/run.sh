@@ -19,28 +19,44 @@ cargo build --release -p pss-mls --example peer_data >/dev/null
 pss=$root/target/release/pss
 gen=$root/target/release/examples/peer_data
 
+# sphere4m: the 4M-point set of BENCHMARKS' whole-program figures (noise about the spacing);
+# sphere4m-q and sphere40m: noise a quarter of the spacing, where the orientation of the
+# normals is well posed (on sphere4m the in-memory run itself orients 2% of them inward).
 [ -s "$work/sphere4m.ply" ] || "$gen" sphere "$work/sphere4m.ply" 4000000 0.002 1
-[ -s "$work/sphere40m.ply" ] || "$gen" sphere "$work/sphere40m.ply" 40000000 0.0002 1
+[ -s "$work/sphere4m-q.ply" ] || "$gen" sphere "$work/sphere4m-q.ply" 4000000 0.0005 1
+[ -s "$work/sphere40m.ply" ] || "$gen" sphere "$work/sphere40m.ply" 40000000 0.00016 1
 
 timed() { # LABEL ARGS...: runs pss, prints wall seconds and peak MB, keeps stderr
   local label=$1; shift
   /usr/bin/time -f '%e %M' -o "$work/time.txt" "$pss" "$@" 2>"$work/$label.err"
   read -r wall kb <"$work/time.txt"
   echo "$label: wall ${wall} s, peak $((kb / 1024)) MB; $(grep -h '^stages' "$work/$label.err")"
+  grep -h '^streaming' "$work/$label.err" || true
   echo "$wall" >"$work/$label.wall"
+}
+run() { # LABEL INPUT MEMORY
+  timed "$1" project "$work/$2.ply" -o "$work/$1.ply" --frame "$frame" --threads 2 --memory "$3"
 }
 
 echo "machine: $(nproc) cores, $(awk '/MemTotal/ {printf "%.0f GiB", $2/1048576}' /proc/meminfo); frame $frame, two threads"
-timed mem4m project "$work/sphere4m.ply" -o "$work/mem4m.ply" --frame "$frame" --threads 2 --memory 1T
-timed tiles4m project "$work/sphere4m.ply" -o "$work/tiles4m.ply" --frame "$frame" --threads 2 --memory 2G
-grep -h '^streaming' "$work/tiles4m.err"
+# The in-memory reference before and after the 40M run, so that a change in the machine's
+# load shows.
+run mem4m sphere4m 1T
+run tiles4m sphere4m 2G
 python3 "$here/compare.py" "$work/mem4m.ply" "$work/tiles4m.ply"
-timed tiles40m project "$work/sphere40m.ply" -o "$work/tiles40m.ply" --frame "$frame" --threads 2 --memory 2G
-grep -h '^streaming' "$work/tiles40m.err"
-python3 - "$work" <<'EOF'
+run tiles4m-16 sphere4m 300M
+python3 "$here/compare.py" "$work/mem4m.ply" "$work/tiles4m-16.ply"
+run mem4mq sphere4m-q 1T
+run tiles4mq-16 sphere4m-q 300M
+python3 "$here/compare.py" "$work/mem4mq.ply" "$work/tiles4mq-16.ply"
+run tiles40m sphere40m 2G
+run mem4m-after sphere4m 1T
+python3 - "$work" <<'EOF2'
 import sys
 w = sys.argv[1]
 t = lambda n: float(open(f"{w}/{n}.wall").read())
-mem, big = 4e6 / t("mem4m"), 40e6 / t("tiles40m")
-print(f"throughput: in memory 4M {mem:,.0f} pts/s, streamed 40M {big:,.0f} pts/s: {big / mem:.2f}x")
-EOF
+mem = 4e6 / ((t("mem4m") + t("mem4m-after")) / 2)
+big = 40e6 / t("tiles40m")
+print(f"throughput: in memory 4M {mem:,.0f} pts/s (mean of the runs before and after), "
+      f"streamed 40M {big:,.0f} pts/s: {big / mem:.2f}x")
+EOF2

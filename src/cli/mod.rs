@@ -75,6 +75,8 @@ pub enum Command {
         /// Encoding for PLY and PCD outputs.
         #[arg(long, value_enum, default_value_t = Encoding::Binary)]
         encoding: Encoding,
+        #[command(flatten)]
+        memory: tiled::MemoryArgs,
     },
     /// Bilateral mesh denoising (thesis chapter 4).
     Denoise(denoise::DenoiseArgs),
@@ -170,7 +172,8 @@ pub fn run(args: Args) -> Result<(), String> {
             input,
             output,
             encoding,
-        } => convert::run(&input, &output, encoding, quiet),
+            memory,
+        } => convert::run(&input, &output, encoding, &memory, quiet),
         Command::Denoise(a) => denoise::run(&a, quiet),
         Command::Noise(a) => noise::run(&a, quiet),
         Command::Compare(a) => compare::run(&a, quiet),

@@ -38,7 +38,7 @@ use super::mls_params::{self, MlsArgs, Projected};
 use super::project::CurvatureScalar;
 
 /// Points read from the input at a time.
-const CHUNK: usize = 1 << 18;
+pub const CHUNK: usize = 1 << 18;
 
 /// The most sample points kept for planning and the first guess at h.
 const SAMPLE: usize = 1 << 18;
@@ -121,9 +121,15 @@ pub struct Job {
 }
 
 /// Whether a command streams `input` through tiles: when its format streams and its points
-/// times [`IN_MEMORY_BYTES_PER_POINT`] exceed `budget`. Says so where the input is over
-/// budget but cannot be streamed.
+/// times [`IN_MEMORY_BYTES_PER_POINT`] exceed `budget`.
 pub fn streams(input: &Path, budget: u64, quiet: bool) -> bool {
+    streams_at(input, budget, IN_MEMORY_BYTES_PER_POINT, quiet)
+}
+
+/// Whether a command that takes `bytes_per_point` in memory streams `input` within
+/// `budget`: when its format streams and it is over budget. Says so where the input is
+/// over budget but cannot be streamed (it has faces).
+pub fn streams_at(input: &Path, budget: u64, bytes_per_point: u64, quiet: bool) -> bool {
     let Ok(chunks) = PointChunks::<f64>::open(input) else {
         return false;
     };
@@ -131,11 +137,11 @@ pub fn streams(input: &Path, budget: u64, quiet: bool) -> bool {
         // XYZ: at least 24 bytes a line of three values as written by most tools.
         std::fs::metadata(input).map_or(0, |m| m.len() / 24)
     });
-    let over = points.saturating_mul(IN_MEMORY_BYTES_PER_POINT) > budget;
+    let over = points.saturating_mul(bytes_per_point) > budget;
     let left_out = chunks.left_out();
     if over && !left_out.is_empty() && !quiet {
         eprintln!(
-            "pss: note: about {points} points would take more than the memory budget of {} MiB, but streaming keeps positions and normals only and this file also holds {}: reading it whole",
+            "pss: note: about {points} points would take more than the memory budget of {} MiB, but the file also holds {}, which streaming does not carry: reading it whole",
             budget >> 20,
             left_out.join(", ")
         );
@@ -228,7 +234,7 @@ fn survey(path: &Path) -> Result<Survey, String> {
             if count == 0 || p.z > top.z {
                 top = *p;
             }
-            if count.is_multiple_of(stride) {
+            if count % stride == 0 {
                 sample.push(*p);
                 if sample.len() == SAMPLE {
                     sample = sample.into_iter().step_by(2).collect();
@@ -255,7 +261,7 @@ fn survey(path: &Path) -> Result<Survey, String> {
 }
 
 /// An empty cloud with the colours, confidence and scalars of `cloud` (not its normals).
-fn empty_like(cloud: &PointCloud<f64>) -> Result<PointCloud<f64>, String> {
+pub fn empty_like(cloud: &PointCloud<f64>) -> Result<PointCloud<f64>, String> {
     let e = |e: pss_core::CoreError| e.to_string();
     let mut empty = PointCloud::new(Vec::new()).map_err(e)?;
     if cloud.colors().is_some() {
@@ -582,16 +588,29 @@ fn result_record_len(curvature: bool) -> usize {
 
 /// Projects and orients the core points of `tile`, writing their results to its result
 /// file in input order, and adds its border points to `seams`.
-fn run_tile(
-    spill: &Spill,
-    tile: usize,
-    args: &MlsArgs,
+/// What every tile of a run shares.
+struct Run<'a> {
+    spill: &'a Spill,
+    args: &'a MlsArgs,
     h: f64,
     job: Job,
+    /// Whether the input has normals, which then orient the projected ones.
     given_normals: bool,
+}
+
+fn run_tile(
+    run: &Run<'_>,
+    tile: usize,
     seams: &mut Seams,
     totals: &mut Totals,
 ) -> Result<(), String> {
+    let Run {
+        spill,
+        args,
+        h,
+        job,
+        given_normals,
+    } = *run;
     let data = load(spill, tile)?;
     std::fs::remove_file(spill.data_path(tile)).ok();
     let start = Instant::now();
@@ -1010,18 +1029,16 @@ pub fn project(
     let order = spill.plan.order(spill.plan.tile_of(&survey.top));
     let mut seams = Seams::new();
     let mut totals = Totals::default();
+    let run = Run {
+        spill: &spill,
+        args,
+        h,
+        job,
+        given_normals: survey.normals,
+    };
     let bar = mls_params::Bar::new(order.len(), "tiles", quiet);
     for (done, &tile) in order.iter().enumerate() {
-        run_tile(
-            &spill,
-            tile,
-            args,
-            h,
-            job,
-            survey.normals,
-            &mut seams,
-            &mut totals,
-        )?;
+        run_tile(&run, tile, &mut seams, &mut totals)?;
         bar.set(done + 1);
     }
     bar.finish();

@@ -271,9 +271,9 @@ impl TilePlan {
             while head < order.len() {
                 let t = order[head];
                 head += 1;
-                for u in 0..n {
-                    if !seen[u] && meets(t, u) {
-                        seen[u] = true;
+                for (u, seen_u) in seen.iter_mut().enumerate() {
+                    if !*seen_u && meets(t, u) {
+                        *seen_u = true;
                         order.push(u);
                     }
                 }
