@@ -333,3 +333,31 @@ fn a_streamed_conversion_writes_the_bytes_of_a_whole_one() {
         );
     }
 }
+
+#[test]
+fn many_tiles_carry_the_outward_orientation_round_a_sphere() {
+    // 40,000 points (spacing about 0.018, noise ±0.005) in some 20 tiles of about 2,000:
+    // every tile must take its orientation from its neighbours', outward as the in-memory
+    // run's (seeded at the top, n_z > 0).
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("sphere.ply");
+    pss_io::write(&input, &sphere(40_000, false), &WriteOptions::default()).unwrap();
+    same_in_tiles(&input, "ply", &["--frame", "fixed"], "1300K", 0.999);
+    for name in ["whole.ply", "tiled.ply"] {
+        let out = pss_io::read::<f64>(&dir.path().join(name))
+            .unwrap()
+            .model
+            .points;
+        let outward = out
+            .positions()
+            .iter()
+            .zip(out.normals().unwrap())
+            .filter(|(p, n)| p.coords.dot(n) > 0.0)
+            .count();
+        assert!(
+            outward as f64 >= 0.999 * out.len() as f64,
+            "{name}: {outward} of {} outward",
+            out.len()
+        );
+    }
+}

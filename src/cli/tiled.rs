@@ -8,9 +8,9 @@
 //! so each projection sees the same neighbours in the same order; the default h is the
 //! same exact sum of the same per-point spacings ([`pss_core::ExactSum`]). The orientation
 //! is Hoppe's MST within each tile, carried across seams: the points near a tile's border,
-//! once oriented, seed the tiles that meet it ([`orient_normals_from`]), in an order where
-//! each tile meets an earlier one, starting from the tile of the highest point (the
-//! in-memory seed).
+//! once oriented, seed the tiles that meet it ([`orient_normals_from`]): starting from the
+//! tile of the highest point (the in-memory seed), the next tile is always the one whose
+//! data hold the most oriented seam points.
 //!
 //! Stages: (1) read once for the count, bounds, precision and an even sample; (2) plan the
 //! tiles; (3) read again, writing each point into the spill file of every tile whose data
@@ -42,6 +42,12 @@ pub const CHUNK: usize = 1 << 18;
 
 /// The most sample points kept for planning and the first guess at h.
 const SAMPLE: usize = 1 << 18;
+
+/// The most points a tile's data hold, whatever the budget: a tile's index and grid then
+/// stay near the processor's caches. On the 4M-point sphere (`benches/tiles/run.sh`),
+/// tiles of 265K points ran the whole program in 23.8 s where tiles of 2M took 27.8 s and
+/// the in-memory run 27.5 s; the halos of tiles this size add about 5% of points.
+pub const MAX_TILE_POINTS: u64 = 1 << 18;
 
 /// Bytes a point of a tile's data takes while the tile is worked on: its position and
 /// normal, the kd-tree, the batch's grid, the kept projections, the orientation's graph.
@@ -567,8 +573,43 @@ fn box_distance2(b: &BoundingBox<f64>, p: &Point3<f64>) -> f64 {
 }
 
 /// The seams: points oriented in a finished tile that lie in the data of another tile,
-/// with their projected position and oriented normal, by input index.
-type Seams = HashMap<u64, (Point3<f64>, Vector3<f64>)>;
+/// with their projected position and oriented normal, by input index; and how many of them
+/// each tile's data holds, which picks the next tile.
+struct Seams {
+    points: HashMap<u64, (Point3<f64>, Vector3<f64>)>,
+    waiting: Vec<usize>,
+    done: Vec<bool>,
+}
+
+impl Seams {
+    fn new(tiles: usize) -> Self {
+        Seams {
+            points: HashMap::new(),
+            waiting: vec![0; tiles],
+            done: vec![false; tiles],
+        }
+    }
+
+    /// The next tile to orient: `first` (the tile of the highest point, the in-memory
+    /// seed) to begin with; then the unfinished tile whose data hold the most oriented seam
+    /// points (the lower id on ties), so that each grows from what is oriented already;
+    /// where none holds any (a part of the set apart from the rest), the unfinished tile
+    /// whose core reaches highest.
+    fn next(&self, plan: &TilePlan, first: usize) -> Option<usize> {
+        if !self.done[first] {
+            return Some(first);
+        }
+        let open = || (0..self.done.len()).filter(|&t| !self.done[t]);
+        let best = open().max_by(|&a, &b| self.waiting[a].cmp(&self.waiting[b]).then(b.cmp(&a)))?;
+        if self.waiting[best] > 0 {
+            return Some(best);
+        }
+        open().max_by(|&a, &b| {
+            let z = |t: usize| plan.tiles()[t].core.max.z;
+            z(a).total_cmp(&z(b)).then(b.cmp(&a))
+        })
+    }
+}
 
 /// What the tiles' projection added up to.
 #[derive(Default)]
@@ -675,10 +716,20 @@ fn run_tile(
             continue;
         }
         spill.plan.tiles_near(p, &mut near);
-        if near.len() > 1 {
-            seams.insert(data.indices[i], (positions[k], normals[k]));
+        let mut seam = false;
+        for &u in &near {
+            if !seams.done[u] && u != tile {
+                seams.waiting[u] += 1;
+                seam = true;
+            }
+        }
+        if seam {
+            seams
+                .points
+                .insert(data.indices[i], (positions[k], normals[k]));
         }
     }
+    seams.done[tile] = true;
     write_results(
         spill,
         tile,
@@ -710,7 +761,7 @@ fn orient_across_seams(
         if data.core[i] {
             continue;
         }
-        if let Some((p, n)) = seams.get(&index) {
+        if let Some((p, n)) = seams.points.get(&index) {
             nodes.push(*p);
             unoriented.push(Some(*n));
             fixed.push(true);
@@ -979,7 +1030,7 @@ pub fn project(
     }
     let read_seconds = clock.elapsed().as_secs_f64();
     let given_h = args.h.map(mls_params::checked_h).transpose()?;
-    let max_points = (budget / TILE_BYTES_PER_POINT).max(1);
+    let max_points = (budget / TILE_BYTES_PER_POINT).clamp(1, MAX_TILE_POINTS);
     let mut halo = mls_params::support_radius(
         args,
         match given_h {
@@ -1026,8 +1077,8 @@ pub fn project(
             spill.plan.halo()
         );
     }
-    let order = spill.plan.order(spill.plan.tile_of(&survey.top));
-    let mut seams = Seams::new();
+    let first = spill.plan.tile_of(&survey.top);
+    let mut seams = Seams::new(spill.plan.tiles().len());
     let mut totals = Totals::default();
     let run = Run {
         spill: &spill,
@@ -1036,10 +1087,12 @@ pub fn project(
         job,
         given_normals: survey.normals,
     };
-    let bar = mls_params::Bar::new(order.len(), "tiles", quiet);
-    for (done, &tile) in order.iter().enumerate() {
+    let bar = mls_params::Bar::new(spill.plan.tiles().len(), "tiles", quiet);
+    let mut done = 0;
+    while let Some(tile) = seams.next(&spill.plan, first) {
         run_tile(&run, tile, &mut seams, &mut totals)?;
-        bar.set(done + 1);
+        done += 1;
+        bar.set(done);
     }
     bar.finish();
     mls_params::require_share(
