@@ -29,6 +29,7 @@ mod layout;
 pub mod metrics;
 pub mod mls;
 pub mod noise;
+pub mod normal_filter;
 mod parallel;
 mod params;
 pub mod smoother;
@@ -43,7 +44,11 @@ pub use cloud::{CloudDenoiser, CloudParams};
 pub use error::DenoiseError;
 pub use kernel::BilateralKernel;
 pub use laplacian::{Taubin, UniformLaplacian};
-pub use metrics::{DistanceStats, Metrics, SurfaceDistance, compare};
+pub use metrics::{DistanceStats, Metrics, SharpEdgeError, SurfaceDistance, compare};
 pub use mls::{MlsDomain, MlsProjection};
 pub use noise::{NoiseDirection, NoiseParams, add_noise};
+pub use normal_filter::{
+    BilateralNormals, FaceField, FaceGraph, GuidedNormals, NormalFilter, NormalFilteringDenoiser,
+    NormalFilteringParams,
+};
 pub use smoother::Smoother;

@@ -4,9 +4,14 @@
 //!   connectivity ([`normal_error`]);
 //! - the mean and the largest distance from the denoised vertices to the ground-truth
 //!   *surface*, point to triangle, not vertex to vertex ([`SurfaceDistance`]);
-//! - the change of enclosed volume, in percent ([`volume_change_percent`]).
+//! - the change of enclosed volume, in percent ([`volume_change_percent`]);
+//! - the symmetric Hausdorff distance between the two surfaces, vertices to surface both
+//!   ways ([`hausdorff`]);
+//! - the mean error of the dihedral angles on the ground truth's sharp edges, between two
+//!   meshes of the same connectivity ([`sharp_edge_error`]), where a smoother that blurs
+//!   creases loses even when its mean normal error is small.
 //!
-//! [`compare`] gathers all three in one [`Metrics`] value, as `pss compare` prints it.
+//! [`compare`] gathers them in one [`Metrics`] value, as `pss compare` prints it.
 
 use pss_core::{Point3, Polygons, Real, Vector3};
 use rayon::prelude::*;
@@ -185,6 +190,105 @@ pub struct Metrics {
     /// Enclosed volume change from the ground truth to the denoised mesh, percent; `None`
     /// when either is not closed, or the ground truth encloses no volume to divide by.
     pub volume_change_percent: Option<f64>,
+    /// The symmetric Hausdorff distance between the two surfaces ([`hausdorff`]).
+    pub hausdorff: f64,
+    /// The dihedral-angle error on the ground truth's sharp edges ([`sharp_edge_error`]);
+    /// `None` without shared connectivity or without a sharp edge.
+    pub sharp_edges: Option<SharpEdgeError>,
+}
+
+/// The dihedral angle, in degrees, above which [`compare`] counts an edge of the ground
+/// truth as sharp: 30°, the crease threshold of `BENCHMARKS.md` (fandisk's creases are
+/// 40–90°; the facets of a smooth mesh at a typical resolution stay under 20°).
+pub const SHARP_EDGE_DEG: f64 = 30.0;
+
+/// The error of the dihedral angles on the sharp edges of a ground truth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SharpEdgeError {
+    /// The mean of `|θ_denoised − θ_truth|` over the sharp edges, degrees; θ is the angle
+    /// between the normals of the edge's two faces (0 for a flat edge).
+    pub mean_deg: f64,
+    /// The number of sharp edges of the ground truth.
+    pub edges: usize,
+}
+
+/// The mean of `|θ_denoised − θ_truth|` over the edges of `faces` (fanned into triangles)
+/// with exactly two triangles whose dihedral angle θ in `truth` is above `sharp_deg`
+/// degrees, θ being the angle between the two triangles' normals. `None` when there is no
+/// such edge, or an edge has a degenerate triangle in either mesh (it is skipped).
+pub fn sharp_edge_error<S: Real>(
+    denoised: &[Point3<S>],
+    truth: &[Point3<S>],
+    faces: &Polygons,
+    sharp_deg: f64,
+) -> Result<Option<SharpEdgeError>, DenoiseError> {
+    if denoised.len() != truth.len() {
+        return Err(DenoiseError::ConnectivityMismatch {
+            what: "vertices".into(),
+            expected: truth.len(),
+            found: denoised.len(),
+        });
+    }
+    let tris = surface::triangles(faces);
+    if let Some(bad) = tris.iter().flatten().find(|&&c| c as usize >= truth.len()) {
+        return Err(DenoiseError::VertexOutOfRange {
+            vertex: *bad as usize,
+            count: truth.len(),
+        });
+    }
+    // The edges with their triangles: sorted (lower corner, upper corner, triangle).
+    let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(3 * tris.len());
+    for (t, tri) in tris.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            edges.push((a.min(b), a.max(b), t as u32));
+        }
+    }
+    edges.sort_unstable();
+    let normal = |p: &[Point3<S>], t: u32| {
+        let [a, b, c] = tris[t as usize].map(|i| p[i as usize].coords.map(|x| x.as_f64()));
+        (b - a).cross(&(c - a))
+    };
+    let angle = |p: &[Point3<S>], s: u32, t: u32| {
+        let (m, n) = (normal(p, s), normal(p, t));
+        (m.norm() > 0.0 && n.norm() > 0.0).then(|| m.cross(&n).norm().atan2(m.dot(&n)).to_degrees())
+    };
+    let (mut sum, mut count) = (0.0, 0usize);
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
+            j += 1;
+        }
+        if j == i + 2 {
+            let (s, t) = (edges[i].2, edges[i + 1].2);
+            if let (Some(before), Some(after)) = (angle(truth, s, t), angle(denoised, s, t))
+                && before > sharp_deg
+            {
+                sum += (after - before).abs();
+                count += 1;
+            }
+        }
+        i = j;
+    }
+    Ok((count > 0).then(|| SharpEdgeError {
+        mean_deg: sum / count as f64,
+        edges: count,
+    }))
+}
+
+/// The symmetric Hausdorff distance between two surfaces, measured from the vertices:
+/// the larger of the largest distance from `a`'s vertices to `b`'s surface and from `b`'s
+/// vertices to `a`'s surface (point to triangle, exact). On meshes of about the same
+/// resolution this is within a fraction of an edge of the distance between the continuous
+/// surfaces.
+pub fn hausdorff<S: Real>(
+    a: (&[Point3<S>], &Polygons),
+    b: (&[Point3<S>], &Polygons),
+) -> Result<f64, DenoiseError> {
+    let ab = SurfaceDistance::new(b.0, b.1)?.stats(a.0)?.max;
+    let ba = SurfaceDistance::new(a.0, a.1)?.stats(b.0)?.max;
+    Ok(ab.max(ba))
 }
 
 /// Measures `denoised` against `truth` (see [`Metrics`]). The face normal error needs the
@@ -194,12 +298,16 @@ pub fn compare<S: Real>(
     truth: (&[Point3<S>], &Polygons),
 ) -> Result<Metrics, DenoiseError> {
     let same_connectivity = denoised.0.len() == truth.0.len() && denoised.1 == truth.1;
-    let normal_error_deg = if same_connectivity {
-        Some(normal_error(denoised.0, truth.0, truth.1)?)
+    let (normal_error_deg, sharp_edges) = if same_connectivity {
+        (
+            Some(normal_error(denoised.0, truth.0, truth.1)?),
+            sharp_edge_error(denoised.0, truth.0, truth.1, SHARP_EDGE_DEG)?,
+        )
     } else {
-        None
+        (None, None)
     };
     let distance = SurfaceDistance::new(truth.0, truth.1)?.stats(denoised.0)?;
+    let back = SurfaceDistance::new(denoised.0, denoised.1)?.stats(truth.0)?;
     let volume_change_percent = match (
         enclosed_volume(truth.0, truth.1),
         enclosed_volume(denoised.0, denoised.1),
@@ -214,6 +322,8 @@ pub fn compare<S: Real>(
         distance,
         truth_diagonal: diagonal(truth.0),
         volume_change_percent,
+        hausdorff: distance.max.max(back.max),
+        sharp_edges,
     })
 }
 
@@ -273,6 +383,47 @@ mod tests {
         assert!((st.mean - 0.2).abs() < 1e-12 && (st.max - 0.3).abs() < 1e-12);
         assert!(SurfaceDistance::new(&p, &Polygons::new()).is_err());
         assert!(SurfaceDistance::new(&p[..2], &f).is_err());
+    }
+
+    #[test]
+    fn hausdorff_is_the_larger_way() {
+        let (p, f) = square();
+        // The same square lifted by 0.25: every vertex is 0.25 from the other surface.
+        let q: Vec<_> = p.iter().map(|x| Point3::new(x.x, x.y, 0.25)).collect();
+        assert!((hausdorff((&q, &f), (&p, &f)).unwrap() - 0.25).abs() < 1e-12);
+        // A square of half the size inside the first: its vertices lie on the big one
+        // (0 that way), but the big one's far corner is √2/2 from the small one.
+        let small: Vec<_> = p
+            .iter()
+            .map(|x| Point3::new(x.x / 2.0, x.y / 2.0, 0.0))
+            .collect();
+        let d = hausdorff((&small, &f), (&p, &f)).unwrap();
+        assert!((d - 0.5f64.hypot(0.5)).abs() < 1e-12, "{d}");
+    }
+
+    #[test]
+    fn sharp_edges_of_a_folded_square() {
+        let (p, f) = square();
+        // Flat: no sharp edge.
+        assert_eq!(sharp_edge_error(&p, &p, &f, 30.0).unwrap(), None);
+        // Fold along the diagonal (0, 2): lifting corner 3 by 1 turns its triangle by
+        // atan(√2) = 54.74°, a sharp edge in the truth; the flat square misses all of it.
+        let mut folded = p.clone();
+        folded[3].z = 1.0;
+        let e = sharp_edge_error(&p, &folded, &f, 30.0).unwrap().unwrap();
+        assert_eq!(e.edges, 1);
+        assert!(
+            (e.mean_deg - 2f64.sqrt().atan().to_degrees()).abs() < 1e-9,
+            "{e:?}"
+        );
+        assert_eq!(
+            sharp_edge_error(&folded, &folded, &f, 30.0)
+                .unwrap()
+                .unwrap()
+                .mean_deg,
+            0.0
+        );
+        assert!(sharp_edge_error(&p[..3], &folded, &f, 30.0).is_err());
     }
 
     #[test]

@@ -1,0 +1,898 @@
+//! Normal filtering: the descendants of the thesis's filter (section 4.2), which filter the
+//! *face normals* first and then move the vertices to fit them.
+//!
+//! The thesis's filter has three parts: a normal field (the vertex normals of section 4.2.2),
+//! a filter over it (the bilateral weights of Eq. 4.2 over the offsets to the tangent plane)
+//! and a vertex update (Eq. 4.1, a move along the normal). The two filters here keep that
+//! shape, with the field over the faces:
+//!
+//! - the normal field: the unit face normals `n_f`, the face areas `A_f` and the face
+//!   centroids `c_f` of the current positions ([`FaceField`]);
+//! - a filter over it ([`NormalFilter`]): [`BilateralNormals`], the bilateral normal filter
+//!   of Zheng, Fu, Au and Tai 2011 (*Bilateral normal filtering for mesh denoising*, IEEE
+//!   TVCG 17(10), Eq. 6, the local iterative scheme), and [`GuidedNormals`], the guided
+//!   normal filter of Zhang, Deng, Zhang, Bouaziz and Liu 2015 (*Guided mesh normal
+//!   filtering*, Pacific Graphics, Eqs. 2–4);
+//! - a vertex update ([`NormalFilteringDenoiser`]): the iterative least-squares fit of the
+//!   vertices to the filtered normals of Sun, Rosin, Martin and Langbein 2007 (*Fast and
+//!   effective feature-preserving mesh denoising*, Eq. 10, also Zheng et al.'s Eq. 11),
+//!   followed, on a closed mesh, by the thesis's volume restoration (section 4.2.3,
+//!   [`crate::volume`]).
+//!
+//! A face's neighbourhood is the faces that share a vertex with it, the face itself among
+//! them ([`FaceGraph`]); Zheng et al. use the same, Zhang et al. a geometric radius of about
+//! two centroid spacings, which on a regular mesh is the same set.
+//!
+//! Every per-face and per-vertex step is a Jacobi map over the previous step's values, and
+//! every sum runs in a fixed order (the faces in ascending index), so the result is the same
+//! bits at any thread count.
+
+use pss_core::mesh::{FaceId, HalfEdgeMesh};
+use pss_core::{Point3, Real, Vector3};
+use rayon::prelude::*;
+
+use crate::error::{DenoiseError, positive};
+use crate::params::greater;
+use crate::smoother::{Smoother, check_finite};
+use crate::volume::restore_volume;
+
+/// The face connectivity the normal filters need, built once per mesh: each face's corners,
+/// the faces that share a vertex with it (itself included, ascending), the faces across its
+/// three edges, and the faces around each vertex.
+#[derive(Clone, Debug)]
+pub struct FaceGraph {
+    triangles: Vec<[u32; 3]>,
+    ring_start: Vec<u32>,
+    ring: Vec<u32>,
+    /// The face across each edge `(c_k, c_{k+1})`, or [`NO_FACE`] on a border.
+    across: Vec<[u32; 3]>,
+    vertex_start: Vec<u32>,
+    vertex_faces: Vec<u32>,
+}
+
+/// [`FaceGraph`]'s marker for "no face across this edge".
+const NO_FACE: u32 = u32::MAX;
+
+impl FaceGraph {
+    /// The graph of `mesh`'s faces.
+    pub fn new<S: Real>(mesh: &HalfEdgeMesh<S>) -> Self {
+        let triangles: Vec<[u32; 3]> = mesh
+            .faces()
+            .map(|f| mesh.face_vertices(f).map(|v| v.0))
+            .collect();
+        let mut vertex_start = Vec::with_capacity(mesh.vertex_count() + 1);
+        let mut vertex_faces = Vec::with_capacity(3 * triangles.len());
+        vertex_start.push(0);
+        for v in mesh.vertices() {
+            vertex_faces.extend(mesh.vertex_faces(v).map(|f| f.0));
+            vertex_start.push(vertex_faces.len() as u32);
+        }
+        let rows: Vec<Vec<u32>> = (0..triangles.len())
+            .into_par_iter()
+            .map(|f| {
+                let mut row: Vec<u32> = triangles[f]
+                    .iter()
+                    .flat_map(|&v| {
+                        let v = v as usize;
+                        vertex_faces[vertex_start[v] as usize..vertex_start[v + 1] as usize]
+                            .iter()
+                            .copied()
+                    })
+                    .collect();
+                row.sort_unstable();
+                row.dedup();
+                row
+            })
+            .collect();
+        let mut ring_start = Vec::with_capacity(triangles.len() + 1);
+        let mut ring = Vec::with_capacity(rows.iter().map(Vec::len).sum());
+        ring_start.push(0);
+        for row in &rows {
+            ring.extend_from_slice(row);
+            ring_start.push(ring.len() as u32);
+        }
+        let across = (0..triangles.len())
+            .map(|f| {
+                mesh.face_half_edges(FaceId(f as u32))
+                    .map(|h| mesh.face(mesh.twin(h)).map_or(NO_FACE, |g| g.0))
+            })
+            .collect();
+        FaceGraph {
+            triangles,
+            ring_start,
+            ring,
+            across,
+            vertex_start,
+            vertex_faces,
+        }
+    }
+
+    /// The number of faces.
+    pub fn face_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// The faces that share a vertex with face `f`, `f` included, in ascending order.
+    pub fn ring(&self, f: usize) -> &[u32] {
+        &self.ring[self.ring_start[f] as usize..self.ring_start[f + 1] as usize]
+    }
+
+    /// The faces across the edges of face `f` ([`NO_FACE`] where the edge is a border).
+    fn across(&self, f: usize) -> &[u32; 3] {
+        &self.across[f]
+    }
+
+    /// The faces around vertex `v`.
+    fn faces_of(&self, v: usize) -> &[u32] {
+        &self.vertex_faces[self.vertex_start[v] as usize..self.vertex_start[v + 1] as usize]
+    }
+}
+
+/// The normal field of a mesh's positions (the first part of a normal-filtering pass): per
+/// face its unit normal `n_f`, area `A_f` and centroid `c_f`, and the mean distance between
+/// the centroids of faces that share an edge (the spatial scale of both filters).
+#[derive(Clone, Debug)]
+pub struct FaceField<S: Real> {
+    /// Unit face normals (zero for a degenerate face).
+    pub normals: Vec<Vector3<S>>,
+    /// Face areas.
+    pub areas: Vec<S>,
+    /// Face centroids.
+    pub centroids: Vec<Point3<S>>,
+    /// The mean centroid distance over the pairs of faces across an edge (zero when no face
+    /// has a neighbour).
+    pub spacing: S,
+}
+
+impl<S: Real> FaceField<S> {
+    /// The field of `positions` over `graph`'s faces.
+    pub fn new(graph: &FaceGraph, positions: &[Point3<S>]) -> Self {
+        let per_face: Vec<(Vector3<S>, S, Point3<S>)> = graph
+            .triangles
+            .par_iter()
+            .map(|t| {
+                let [p, q, r] = t.map(|i| positions[i as usize]);
+                let a = (q - p).cross(&(r - p));
+                let len = a.norm();
+                let n = if greater(len, S::zero()) {
+                    a / len
+                } else {
+                    Vector3::zeros()
+                };
+                let c = Point3::from((p.coords + q.coords + r.coords) / S::of_f64(3.0));
+                (n, len * S::of_f64(0.5), c)
+            })
+            .collect();
+        let (mut sum, mut count) = (0.0f64, 0usize);
+        for (f, across) in graph.across.iter().enumerate() {
+            for &g in across {
+                if g != NO_FACE && (g as usize) > f {
+                    sum += (per_face[f].2 - per_face[g as usize].2).norm().as_f64();
+                    count += 1;
+                }
+            }
+        }
+        let mut field = FaceField {
+            normals: Vec::with_capacity(per_face.len()),
+            areas: Vec::with_capacity(per_face.len()),
+            centroids: Vec::with_capacity(per_face.len()),
+            spacing: S::of_f64(if count > 0 { sum / count as f64 } else { 0.0 }),
+        };
+        for (n, a, c) in per_face {
+            field.normals.push(n);
+            field.areas.push(a);
+            field.centroids.push(c);
+        }
+        field
+    }
+}
+
+/// A filter over the face normals (the second part of a normal-filtering pass).
+pub trait NormalFilter<S: Real>: Send + Sync {
+    /// A short name with the parameters, for reports.
+    fn name(&self) -> String;
+
+    /// Checks the parameters (finite, in range).
+    fn validate(&self) -> Result<(), DenoiseError>;
+
+    /// One filtering step: the new unit normal of every face from `normals` (the current
+    /// ones, one per face), with the areas, centroids and spacing of `field` (the geometry
+    /// the step works on, fixed over the steps of a round) and `noise`, the
+    /// [`median_normal_difference`] of `normals`. A face whose weights all vanish keeps its
+    /// normal.
+    fn step(
+        &self,
+        graph: &FaceGraph,
+        field: &FaceField<S>,
+        normals: &[Vector3<S>],
+        noise: S,
+    ) -> Vec<Vector3<S>>;
+}
+
+/// `v / ‖v‖`, or `fallback` where `v` has no length.
+fn unit_or<S: Real>(v: Vector3<S>, fallback: Vector3<S>) -> Vector3<S> {
+    let len = v.norm();
+    if greater(len, S::zero()) {
+        v / len
+    } else {
+        fallback
+    }
+}
+
+/// The bilateral-weighted mean of the normals `n_j` of the ring of face `i`, with range
+/// differences measured between `range[i]` and `range[j]` (Eq. 6 of Zheng et al. when
+/// `range` is `normals`, Eq. 4 of Zhang et al. when it is the guidance):
+/// `Σ_j A_j exp(−‖c_i − c_j‖²/2σ_s²) exp(−‖r_i − r_j‖²/2σ_r²) n_j`, normalised.
+#[allow(clippy::too_many_arguments)]
+fn bilateral_mean<S: Real>(
+    graph: &FaceGraph,
+    field: &FaceField<S>,
+    normals: &[Vector3<S>],
+    range: &[Vector3<S>],
+    i: usize,
+    spatial: S,
+    similarity: S,
+) -> Vector3<S> {
+    let (c, r) = (field.centroids[i], range[i]);
+    let sum = graph.ring(i).iter().fold(Vector3::zeros(), |s, &j| {
+        let j = j as usize;
+        let d2 = (field.centroids[j] - c).norm_squared();
+        let r2 = (range[j] - r).norm_squared();
+        let w = field.areas[j] * S::of_f64((-(d2 * spatial + r2 * similarity).as_f64()).exp());
+        s + normals[j] * w
+    });
+    unit_or(sum, normals[i])
+}
+
+/// The median, over the inner edges, of the difference `‖n_f − n_g‖` of the normals of the
+/// edge's two faces (zero without an inner edge): the size of the normal noise that is left,
+/// on a noisy mesh, where most edges are not features. Deterministic (a selection over the
+/// edges in face order).
+pub fn median_normal_difference<S: Real>(graph: &FaceGraph, normals: &[Vector3<S>]) -> S {
+    let mut d: Vec<f64> = graph
+        .across
+        .par_iter()
+        .enumerate()
+        .flat_map_iter(|(f, across)| {
+            across
+                .iter()
+                .filter(move |&&g| g != NO_FACE && g as usize > f)
+                .map(move |&g| (normals[g as usize] - normals[f]).norm().as_f64())
+        })
+        .collect();
+    if d.is_empty() {
+        return S::zero();
+    }
+    let m = d.len() / 2;
+    let (_, median, _) = d.select_nth_unstable_by(m, f64::total_cmp);
+    S::of_f64(*median)
+}
+
+/// The σ_r of a step: `sigma_r`, or with `follow = Some(k)` the larger of it and `k` ×
+/// `noise`, the [`median_normal_difference`] of the step's normals — the range scale follows the noise that is
+/// left, as the thesis's σ_s follows the offsets' spread (section 4.2.5): wide while the
+/// normals are noisy, so that they are averaged, and down to `sigma_r` once they are clean,
+/// so that creases stay.
+fn range_sigma<S: Real>(sigma_r: S, follow: Option<S>, noise: S) -> S {
+    match follow {
+        Some(k) if k * noise > sigma_r => k * noise,
+        _ => sigma_r,
+    }
+}
+
+/// `1/2σ²` for `σ = scale · base`, or an error naming `name` when it is not positive.
+fn inverse_two_sigma2<S: Real>(name: &'static str, scale: S, base: S) -> Result<S, DenoiseError> {
+    let sigma = positive(name, scale * base)?;
+    Ok(S::one() / (S::of_f64(2.0) * sigma * sigma))
+}
+
+/// The bilateral normal filter of Zheng et al. 2011 (Eq. 6, the local scheme):
+/// `n_i ← normalise(Σ_{j ∈ N(i)} A_j W_s(‖c_i − c_j‖) W_r(‖n_i − n_j‖) n_j)`, Gaussian
+/// `W_s` of σ_s = `spatial` × the mean centroid spacing and `W_r` of σ_r = `sigma_r`, over
+/// the faces `N(i)` that share a vertex with face `i`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BilateralNormals<S: Real> {
+    /// σ_r, the scale of the normal differences (Zheng et al. use 0.2–0.6; a pair at 45°
+    /// differs by 0.77): the smallest σ_r with [`follow`](Self::follow).
+    pub sigma_r: S,
+    /// σ_s as a multiple of the mean centroid spacing (Zheng et al.: 1; default
+    /// [`SPATIAL`]).
+    pub spatial: S,
+    /// With `Some(k)`, each step's σ_r is the larger of `sigma_r` and `k` × the median
+    /// normal difference across the edges ([`median_normal_difference`]); `None` keeps
+    /// `sigma_r` (Zheng et al.'s fixed scale).
+    pub follow: Option<S>,
+}
+
+impl<S: Real> Default for BilateralNormals<S> {
+    /// σ_r = [`BNF_SIGMA_R`], σ_s = the centroid spacing.
+    fn default() -> Self {
+        BilateralNormals {
+            sigma_r: S::of_f64(BNF_SIGMA_R),
+            spatial: S::of_f64(SPATIAL),
+            follow: Some(S::of_f64(BNF_FOLLOW)),
+        }
+    }
+}
+
+/// The σ_r of [`BilateralNormals::default`]: Zheng et al.'s typical value, 0.35, the floor
+/// under the noise-following scale (0.25 was worse on the tuning set).
+pub const BNF_SIGMA_R: f64 = 0.35;
+
+impl<S: Real> NormalFilter<S> for BilateralNormals<S> {
+    fn name(&self) -> String {
+        format!(
+            "bilateral normals (σr={:.2}{}, σs={:.2}×spacing)",
+            self.sigma_r.as_f64(),
+            self.follow.map_or(String::new(), |k| format!(
+                " or {:.2}× the noise",
+                k.as_f64()
+            )),
+            self.spatial.as_f64()
+        )
+    }
+
+    fn validate(&self) -> Result<(), DenoiseError> {
+        positive("sigma-r", self.sigma_r)?;
+        positive("spatial", self.spatial)?;
+        if let Some(k) = self.follow {
+            positive("follow", k)?;
+        }
+        Ok(())
+    }
+
+    fn step(
+        &self,
+        graph: &FaceGraph,
+        field: &FaceField<S>,
+        normals: &[Vector3<S>],
+        noise: S,
+    ) -> Vec<Vector3<S>> {
+        let spatial = inverse_two_sigma2("spatial", self.spatial, field.spacing);
+        let sigma_r = range_sigma(self.sigma_r, self.follow, noise);
+        let similarity = inverse_two_sigma2("sigma-r", sigma_r, S::one());
+        let (Ok(spatial), Ok(similarity)) = (spatial, similarity) else {
+            // No spacing (no two faces share an edge): nothing to average over.
+            return normals.to_vec();
+        };
+        (0..graph.face_count())
+            .into_par_iter()
+            .map(|i| bilateral_mean(graph, field, normals, normals, i, spatial, similarity))
+            .collect()
+    }
+}
+
+/// The guided normal filter of Zhang et al. 2015: the range kernel compares *guidance*
+/// normals `g_i`, not the noisy normals themselves (Eq. 4),
+/// `n_i ← normalise(Σ_{j ∈ N(i)} A_j K_s(‖c_i − c_j‖) K_r(‖g_i − g_j‖) n_j)`.
+///
+/// The guidance of face `i` is the area-weighted mean normal of the most consistent patch
+/// that contains it (section 4.1): among the patches `P_j` (the faces sharing a vertex with
+/// `j`) for the faces `j` of `N(i)`, the one of least `H(P) = Φ(P) · R(P)` (Eq. 2), with
+/// `Φ(P) = max_{f,g ∈ P} ‖n_f − n_g‖` the largest normal difference in the patch and
+/// `R(P) = max_e φ(e) / (ε + Σ_e φ(e))` over the patch's inner edges `e` between faces `f`,
+/// `g`, `φ(e) = ‖n_f − n_g‖` (Eq. 3): a patch on one side of a crease has a small Φ, a
+/// patch of noise a small R, and a patch that straddles a crease both large. Ties go to the
+/// lowest face index.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GuidedNormals<S: Real> {
+    /// σ_r, the scale of the guidance differences (Zhang et al.: 0.2–0.6): the smallest
+    /// σ_r with [`follow`](Self::follow).
+    pub sigma_r: S,
+    /// σ_s as a multiple of the mean centroid spacing (default [`SPATIAL`]).
+    pub spatial: S,
+    /// As [`BilateralNormals::follow`], with the median taken over the noisy normals (the
+    /// guidance is smoother than they are, so its differences would understate the noise).
+    pub follow: Option<S>,
+}
+
+/// The `k` of the default [`GuidedNormals::follow`], chosen on the tuning set of
+/// `BENCHMARKS.md` among 0.7, 1 and 1.5 (1.5 best on its mean, by 0.1°; no following was
+/// 0.4° worse than 1).
+pub const GUIDED_FOLLOW: f64 = 1.5;
+
+/// The `k` of the default [`BilateralNormals::follow`], chosen on the tuning set: 1.5 (at 1
+/// the bilateral filter, whose range kernel sees the noisy normals themselves, still
+/// barely smooths at noise 0.6; without following it does not smooth at all there).
+pub const BNF_FOLLOW: f64 = 1.5;
+
+/// The default σ_s of both filters as a multiple of the mean centroid spacing, chosen on the
+/// tuning set among 0.7, 1, 1.5 and 2 (1.5 best on its mean; 0.7 left noise, 2 blurred
+/// the fine-detail mesh).
+pub const SPATIAL: f64 = 1.5;
+
+/// The ε of `R(P)` (Zhang et al.'s Eq. 3): it only keeps a flat patch (Σφ = 0) from dividing
+/// by zero, and is far below the normal differences of any noisy patch.
+pub const GUIDED_EPSILON: f64 = 1e-3;
+
+/// The σ_r of [`GuidedNormals::default`]: Zhang et al.'s typical value 0.35, the floor
+/// under the noise-following scale (on the tuning set 0.25 was 0.4° worse on the mean, 0.5
+/// within 0.03°: better on the smooth bunny, worse on the CAD meshes).
+pub const GUIDED_SIGMA_R: f64 = 0.35;
+
+impl<S: Real> Default for GuidedNormals<S> {
+    /// σ_r = [`GUIDED_SIGMA_R`], σ_s = the centroid spacing.
+    fn default() -> Self {
+        GuidedNormals {
+            sigma_r: S::of_f64(GUIDED_SIGMA_R),
+            spatial: S::of_f64(SPATIAL),
+            follow: Some(S::of_f64(GUIDED_FOLLOW)),
+        }
+    }
+}
+
+impl<S: Real> GuidedNormals<S> {
+    /// `H(P_j)` and the patch's area-weighted mean normal, for the patch of face `j`.
+    fn patch(
+        graph: &FaceGraph,
+        field: &FaceField<S>,
+        normals: &[Vector3<S>],
+        j: usize,
+    ) -> (S, Vector3<S>) {
+        let patch = graph.ring(j);
+        let mut widest = S::zero();
+        let mut mean = Vector3::zeros();
+        for (k, &f) in patch.iter().enumerate() {
+            let nf = normals[f as usize];
+            mean += nf * field.areas[f as usize];
+            for &g in &patch[k + 1..] {
+                let d = (normals[g as usize] - nf).norm();
+                if d > widest {
+                    widest = d;
+                }
+            }
+        }
+        let (mut largest, mut total) = (S::zero(), S::zero());
+        for &f in patch {
+            for &g in graph.across(f as usize) {
+                // Each inner edge once: from its lower face, to a face of the patch.
+                if g != NO_FACE && g > f && patch.binary_search(&g).is_ok() {
+                    let d = (normals[g as usize] - normals[f as usize]).norm();
+                    total += d;
+                    if d > largest {
+                        largest = d;
+                    }
+                }
+            }
+        }
+        let relative = largest / (S::of_f64(GUIDED_EPSILON) + total);
+        (widest * relative, unit_or(mean, normals[j]))
+    }
+}
+
+impl<S: Real> NormalFilter<S> for GuidedNormals<S> {
+    fn name(&self) -> String {
+        format!(
+            "guided normals (σr={:.2}{}, σs={:.2}×spacing)",
+            self.sigma_r.as_f64(),
+            self.follow.map_or(String::new(), |k| format!(
+                " or {:.2}× the noise",
+                k.as_f64()
+            )),
+            self.spatial.as_f64()
+        )
+    }
+
+    fn validate(&self) -> Result<(), DenoiseError> {
+        positive("sigma-r", self.sigma_r)?;
+        positive("spatial", self.spatial)?;
+        if let Some(k) = self.follow {
+            positive("follow", k)?;
+        }
+        Ok(())
+    }
+
+    fn step(
+        &self,
+        graph: &FaceGraph,
+        field: &FaceField<S>,
+        normals: &[Vector3<S>],
+        noise: S,
+    ) -> Vec<Vector3<S>> {
+        let spatial = inverse_two_sigma2("spatial", self.spatial, field.spacing);
+        let sigma_r = range_sigma(self.sigma_r, self.follow, noise);
+        let similarity = inverse_two_sigma2("sigma-r", sigma_r, S::one());
+        let (Ok(spatial), Ok(similarity)) = (spatial, similarity) else {
+            return normals.to_vec();
+        };
+        let patches: Vec<(S, Vector3<S>)> = (0..graph.face_count())
+            .into_par_iter()
+            .map(|j| Self::patch(graph, field, normals, j))
+            .collect();
+        let guidance: Vec<Vector3<S>> = (0..graph.face_count())
+            .into_par_iter()
+            .map(|i| {
+                let mut best = (patches[i].0, i);
+                for &j in graph.ring(i) {
+                    if patches[j as usize].0 < best.0 {
+                        best = (patches[j as usize].0, j as usize);
+                    }
+                }
+                patches[best.1].1
+            })
+            .collect();
+        (0..graph.face_count())
+            .into_par_iter()
+            .map(|i| bilateral_mean(graph, field, normals, &guidance, i, spatial, similarity))
+            .collect()
+    }
+}
+
+/// The counts of a [`NormalFilteringDenoiser`] and its volume restoration.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NormalFilteringParams {
+    /// Rounds of (normal filtering, vertex update); each round measures the field again.
+    pub rounds: usize,
+    /// Filter steps per round (the most, with [`stop`](Self::stop)).
+    pub normal_iterations: usize,
+    /// With `Some(r)`, a round's filtering stops before step `t ≥ 2` when the
+    /// [`median_normal_difference`] is above `r` × its value before step `t − 1`: the last
+    /// step removed less than `1 − r` of the normal noise that was left, so what the next
+    /// steps would remove is mostly detail. `None` runs every step.
+    pub stop: Option<f64>,
+    /// Vertex-update steps per round.
+    pub vertex_iterations: usize,
+    /// Restore the enclosed volume after each round of a closed mesh (section 4.2.3).
+    pub preserve_volume: bool,
+}
+
+/// The filter steps of [`NormalFilteringParams::default`], chosen on the tuning set of
+/// `BENCHMARKS.md` among 5, 10, 15 and 20 (Zheng et al. and Zhang et al. use a
+/// noise-dependent count): more steps helped the CAD meshes and blurred the fine-detail one.
+pub const DEFAULT_NORMAL_ITERATIONS: usize = 10;
+
+/// The vertex-update steps per round of [`NormalFilteringParams::default`] (Sun et al.
+/// and Zheng et al. use 10–20; 20 was no better on the tuning set's mean).
+pub const DEFAULT_VERTEX_ITERATIONS: usize = 10;
+
+impl Default for NormalFilteringParams {
+    /// One round of [`DEFAULT_NORMAL_ITERATIONS`] filter steps and
+    /// [`DEFAULT_VERTEX_ITERATIONS`] vertex steps, no early stop, volume kept (two rounds
+    /// were worse on the tuning set).
+    fn default() -> Self {
+        NormalFilteringParams {
+            rounds: 1,
+            normal_iterations: DEFAULT_NORMAL_ITERATIONS,
+            stop: None,
+            vertex_iterations: DEFAULT_VERTEX_ITERATIONS,
+            preserve_volume: true,
+        }
+    }
+}
+
+/// A mesh smoother from a [`NormalFilter`]: per round, the face normals are filtered
+/// `normal_iterations` times over the current geometry, then the vertices are fitted to them
+/// by `vertex_iterations` steps of Sun et al.'s update (Eq. 10 there),
+/// `x_i ← x_i + (1/|F_i|) Σ_{f ∈ F_i} n_f ⟨n_f, c_f − x_i⟩`, the centroids `c_f` taken
+/// from the previous step: each vertex moves, for each face around it, towards that face's
+/// plane through its centroid, with the filtered normal. Then the volume is restored (closed
+/// meshes, when asked).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NormalFilteringDenoiser<F> {
+    /// The filter over the face normals.
+    pub filter: F,
+    /// The counts.
+    pub params: NormalFilteringParams,
+}
+
+impl<F> NormalFilteringDenoiser<F> {
+    /// `filter` with `params`.
+    pub fn new(filter: F, params: NormalFilteringParams) -> Self {
+        NormalFilteringDenoiser { filter, params }
+    }
+
+    /// True when smoothing `mesh` restores its volume: preservation is on and the mesh is
+    /// closed.
+    pub fn preserves_volume_of<S: Real>(&self, mesh: &HalfEdgeMesh<S>) -> bool {
+        self.params.preserve_volume && mesh.is_closed()
+    }
+}
+
+/// One step of Sun et al.'s vertex update towards the planes of `normals` (see
+/// [`NormalFilteringDenoiser`]).
+fn vertex_step<S: Real>(
+    graph: &FaceGraph,
+    positions: &[Point3<S>],
+    normals: &[Vector3<S>],
+) -> Vec<Point3<S>> {
+    let third = S::of_f64(1.0 / 3.0);
+    (0..positions.len())
+        .into_par_iter()
+        .map(|v| {
+            let p = positions[v];
+            let faces = graph.faces_of(v);
+            if faces.is_empty() {
+                return p;
+            }
+            let sum = faces.iter().fold(Vector3::zeros(), |s, &f| {
+                let [a, b, c] = graph.triangles[f as usize].map(|i| positions[i as usize].coords);
+                let centroid = (a + b + c) * third;
+                let n = normals[f as usize];
+                s + n * n.dot(&(centroid - p.coords))
+            });
+            p + sum / S::of_usize(faces.len())
+        })
+        .collect()
+}
+
+impl<S: Real, F: NormalFilter<S>> Smoother<S> for NormalFilteringDenoiser<F> {
+    fn name(&self) -> String {
+        format!(
+            "{}, {} round{} of {} normal + {} vertex steps{}",
+            self.filter.name(),
+            self.params.rounds,
+            if self.params.rounds == 1 { "" } else { "s" },
+            self.params.normal_iterations,
+            self.params.vertex_iterations,
+            if self.params.preserve_volume {
+                ", volume kept"
+            } else {
+                ""
+            }
+        )
+    }
+
+    fn smooth(&self, mesh: &HalfEdgeMesh<S>) -> Result<Vec<Point3<S>>, DenoiseError> {
+        self.filter.validate()?;
+        let graph = FaceGraph::new(mesh);
+        let mut positions = mesh.positions().to_vec();
+        let restore = self.preserves_volume_of(mesh);
+        let target =
+            restore.then(|| crate::surface::volume_and_centroid(&positions, &graph.triangles).0);
+        for round in 1..=self.params.rounds {
+            let field = FaceField::new(&graph, &positions);
+            let mut normals = field.normals.clone();
+            let mut last: Option<S> = None;
+            for _ in 0..self.params.normal_iterations {
+                let noise = median_normal_difference(&graph, &normals);
+                if let (Some(r), Some(before)) = (self.params.stop, last)
+                    && noise.as_f64() > r * before.as_f64()
+                {
+                    break;
+                }
+                last = Some(noise);
+                normals = self.filter.step(&graph, &field, &normals, noise);
+            }
+            for _ in 0..self.params.vertex_iterations {
+                positions = vertex_step(&graph, &positions, &normals);
+            }
+            check_finite(&positions, round)?;
+            if let Some(target) = target {
+                restore_volume(&mut positions, &graph.triangles, target)?;
+            }
+        }
+        Ok(positions)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::normal_error;
+    use crate::noise::{NoiseParams, add_noise};
+    use pss_core::Polygons;
+
+    /// A closed cube of side 2 with `n × n` quads (two triangles each) per side: six flat
+    /// faces meeting at 90° creases.
+    fn cube<S: Real>(n: usize) -> HalfEdgeMesh<S> {
+        let mut positions = Vec::new();
+        let mut triangles = Vec::new();
+        let mut index = std::collections::HashMap::new();
+        let mut vertex = |p: [i64; 3], positions: &mut Vec<Point3<S>>| -> u32 {
+            *index.entry(p).or_insert_with(|| {
+                let s = |c: i64| S::of_f64(2.0 * c as f64 / n as f64 - 1.0);
+                positions.push(Point3::new(s(p[0]), s(p[1]), s(p[2])));
+                (positions.len() - 1) as u32
+            })
+        };
+        let n = n as i64;
+        for axis in 0..3 {
+            for side in [0, n] {
+                for i in 0..n {
+                    for j in 0..n {
+                        let corner = |di: i64, dj: i64| {
+                            let mut p = [0; 3];
+                            p[axis] = side;
+                            p[(axis + 1) % 3] = i + di;
+                            p[(axis + 2) % 3] = j + dj;
+                            p
+                        };
+                        let mut q = [corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)]
+                            .map(|c| vertex(c, &mut positions));
+                        if side == 0 {
+                            q.reverse();
+                        }
+                        triangles.push([q[0], q[1], q[2]]);
+                        triangles.push([q[0], q[2], q[3]]);
+                    }
+                }
+            }
+        }
+        HalfEdgeMesh::from_triangles(positions, &triangles).unwrap()
+    }
+
+    fn faces_of<S: Real>(mesh: &HalfEdgeMesh<S>) -> Polygons {
+        let t: Vec<[u32; 3]> = mesh
+            .faces()
+            .map(|f| mesh.face_vertices(f).map(|v| v.0))
+            .collect();
+        Polygons::from_triangles(&t)
+    }
+
+    fn noisy<S: Real>(clean: &HalfEdgeMesh<S>, sigma: f64) -> HalfEdgeMesh<S> {
+        let p = add_noise(
+            clean.positions(),
+            &clean.vertex_normals(),
+            clean.mean_edge_length(),
+            &NoiseParams {
+                sigma,
+                seed: 3,
+                ..NoiseParams::default()
+            },
+        )
+        .unwrap();
+        let mut m = clean.clone();
+        m.set_positions(p).unwrap();
+        m
+    }
+
+    /// Normal error before and after `smoother` on the noisy cube.
+    fn errors<S: Real>(smoother: &dyn Smoother<S>, sigma: f64) -> (f64, f64, f64) {
+        let clean = cube::<S>(12);
+        assert!(clean.is_closed());
+        let faces = faces_of(&clean);
+        let noisy = noisy(&clean, sigma);
+        let out = smoother.smooth(&noisy).unwrap();
+        let v0 = clean.signed_volume().as_f64();
+        let mut after = clean.clone();
+        after.set_positions(out.clone()).unwrap();
+        let v1 = after.signed_volume().as_f64();
+        (
+            normal_error(noisy.positions(), clean.positions(), &faces).unwrap(),
+            normal_error(&out, clean.positions(), &faces).unwrap(),
+            100.0 * (v1 - v0) / v0,
+        )
+    }
+
+    #[test]
+    fn both_filters_recover_the_cube_faces() {
+        // Noise 0.3 × the edge along the normals tilts the cube's faces by 27.6° on average.
+        // A filter that keeps the creases and flattens the sides leaves a few degrees; one
+        // that blurs the creases, as Taubin's does, leaves several times more on the faces
+        // beside them. Measured with seed 3: 3.20° (bilateral normals), 3.19° (guided), the
+        // same to 0.01° in f32, against Taubin's (60 pairs) 9.9°. The bounds: under 4°, a
+        // sixth of the input at most, and under half of Taubin's.
+        let params = NormalFilteringParams::default();
+        let taubin = errors::<f64>(&crate::Taubin::new(60), 0.3).1;
+        let runs = [
+            (
+                "bnf f64",
+                errors::<f64>(
+                    &NormalFilteringDenoiser::new(BilateralNormals::default(), params),
+                    0.3,
+                ),
+            ),
+            (
+                "gnf f64",
+                errors::<f64>(
+                    &NormalFilteringDenoiser::new(GuidedNormals::default(), params),
+                    0.3,
+                ),
+            ),
+            (
+                "bnf f32",
+                errors::<f32>(
+                    &NormalFilteringDenoiser::new(BilateralNormals::default(), params),
+                    0.3,
+                ),
+            ),
+            (
+                "gnf f32",
+                errors::<f32>(
+                    &NormalFilteringDenoiser::new(GuidedNormals::default(), params),
+                    0.3,
+                ),
+            ),
+        ];
+        println!("taubin: {taubin:.3}");
+        for (name, (input, output, volume)) in runs {
+            println!("{name}: {input:.3} -> {output:.3}, volume {volume:+.5}%");
+            assert!(input > 15.0, "{name}: noisy input {input}");
+            assert!(
+                output < input / 6.0 && output < 4.0 && output < 0.5 * taubin,
+                "{name}: {input} -> {output} (Taubin {taubin})"
+            );
+            // The volume is restored to the noisy input's, which is within 0.01% of the
+            // clean cube's here (the noise has mean zero over 1,500 vertices).
+            assert!(volume.abs() < 1e-2, "{name}: volume {volume}%");
+        }
+    }
+
+    #[test]
+    fn a_clean_cube_stays_and_bad_parameters_fail() {
+        // On a clean cube the weights across a crease are small but not zero (exp(−8) at
+        // 90° for σ_r = 0.35), so the bilateral filter rounds the corners a little: its
+        // normals stay within a tenth of a degree (measured 0.014°) and its vertices within
+        // a hundredth of an edge (3e-4 of the side). The guided filter rounds the corners
+        // more: at a corner every patch straddles a crease, so the guidance is a blend of
+        // the sides (a limit of Zhang et al.'s patch choice); measured 0.53° and 0.51 edge
+        // at the worst corner vertex, bounded at 1° and 0.75 edge.
+        let clean = cube::<f64>(12);
+        let faces = faces_of(&clean);
+        let edge = 2.0 / 12.0;
+        for (denoiser, degrees, edges) in [
+            (
+                &NormalFilteringDenoiser::new(
+                    BilateralNormals::default(),
+                    NormalFilteringParams::default(),
+                ) as &dyn Smoother<f64>,
+                0.1,
+                0.01,
+            ),
+            (
+                &NormalFilteringDenoiser::new(
+                    GuidedNormals::default(),
+                    NormalFilteringParams::default(),
+                ),
+                1.0,
+                0.75,
+            ),
+        ] {
+            let out = denoiser.smooth(&clean).unwrap();
+            let e = normal_error(&out, clean.positions(), &faces).unwrap();
+            let moved = out
+                .iter()
+                .zip(clean.positions())
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0, f64::max);
+            println!("{}: {e:.4}°, moved {moved:.2e}", denoiser.name());
+            assert!(e < degrees && moved < edges * edge, "{e}, {moved}");
+        }
+        let bad = NormalFilteringDenoiser::new(
+            GuidedNormals {
+                sigma_r: -1.0,
+                spatial: 1.0,
+                follow: None,
+            },
+            NormalFilteringParams::default(),
+        );
+        assert!(bad.smooth(&clean).is_err());
+    }
+
+    #[test]
+    fn the_same_bits_at_any_thread_count() {
+        let noisy = noisy(&cube::<f64>(10), 0.4);
+        let denoiser = NormalFilteringDenoiser::new(
+            GuidedNormals::default(),
+            NormalFilteringParams::default(),
+        );
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| denoiser.smooth(&noisy).unwrap())
+        };
+        assert_eq!(run(1), run(3));
+    }
+
+    #[test]
+    fn graph_rings_and_across() {
+        let mesh = cube::<f64>(2);
+        let graph = FaceGraph::new(&mesh);
+        for f in 0..graph.face_count() {
+            let ring = graph.ring(f);
+            assert!(ring.binary_search(&(f as u32)).is_ok());
+            assert!(ring.windows(2).all(|w| w[0] < w[1]));
+            for &g in graph.across(f) {
+                // Closed: every edge has a face across it, sharing two corners.
+                assert_ne!(g, NO_FACE);
+                let shared = graph.triangles[f]
+                    .iter()
+                    .filter(|c| graph.triangles[g as usize].contains(c))
+                    .count();
+                assert_eq!(shared, 2);
+            }
+        }
+    }
+}
