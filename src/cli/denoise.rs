@@ -1,5 +1,6 @@
-//! `pss denoise IN -o OUT`: bilateral mesh denoising (thesis chapter 4), or a baseline, and
-//! the point-cloud variant for files without faces. Also the demo's denoising stage.
+//! `pss denoise IN -o OUT`: mesh denoising — guided normal filtering by default, the
+//! thesis's bilateral filter (chapter 4), bilateral normal filtering, or a baseline — and the
+//! point-cloud variant for files without faces. Also the demo's denoising stage.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -7,7 +8,8 @@ use std::time::Instant;
 use pss_core::PointCloud;
 use pss_core::mesh::HalfEdgeMesh;
 use pss_denoise::{
-    BilateralDenoiser, BilateralParams, CloudDenoiser, CloudParams, MlsProjection, NoiseParams,
+    BilateralDenoiser, BilateralNormals, BilateralParams, CloudDenoiser, CloudParams,
+    GuidedNormals, MlsProjection, NoiseParams, NormalFilteringDenoiser, NormalFilteringParams,
     Smoother, Taubin, UniformLaplacian, VertexNormals, add_noise, metrics, pick_parameters,
 };
 use pss_io::{Model, WriteOptions};
@@ -19,7 +21,16 @@ use super::progress;
 /// Which smoother `pss denoise` runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Method {
-    /// The bilateral filter of section 4.2 (the default).
+    /// Guided normal filtering (Zhang et al. 2015), then Sun et al.'s vertex update and the
+    /// thesis's volume restoration: the default (the best on the tuning set of
+    /// BENCHMARKS.md), unless an option of the bilateral filter is given.
+    Guided,
+    /// Bilateral normal filtering (Zheng et al. 2011), with the same vertex update and
+    /// volume restoration.
+    BilateralNormals,
+    /// The thesis's bilateral filter of section 4.2 (the default when one of its options,
+    /// --sigma-c, --sigma-s, --pick, --adaptive, --normals-ring, --normal-sigma or --relax,
+    /// is given).
     Bilateral,
     /// The uniform Laplacian baseline (λ = 0.5, boundary fixed).
     Laplacian,
@@ -44,8 +55,9 @@ pub struct DenoiseArgs {
     /// σ_s, the offset scale (default: from the data, or from --pick/--radius).
     #[arg(long, allow_negative_numbers = true)]
     pub sigma_s: Option<f64>,
-    /// Filtering passes (for the baselines: steps, or λ|μ pairs). Default: 3, or 10 at most
-    /// with --adaptive. At most 1000.
+    /// Filtering passes (for the normal filters: normal-filtering steps; for the baselines:
+    /// steps, or λ|μ pairs). Default: 10 for the normal filters, 3 for bilateral (10 at most
+    /// with --adaptive). At most 1000.
     #[arg(long)]
     pub iterations: Option<usize>,
     /// Pick σ_c and σ_s at this vertex (section 4.2.5): σ_c = --radius, σ_s = the deviation
@@ -77,9 +89,32 @@ pub struct DenoiseArgs {
     /// Do not restore the enclosed volume after each pass of a closed mesh.
     #[arg(long)]
     pub no_volume: bool,
-    /// The smoother to run.
-    #[arg(long, value_enum, default_value_t = Method::Bilateral)]
-    pub method: Method,
+    /// The smoother to run (default: guided, or bilateral when one of its options is
+    /// given).
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
+}
+
+impl DenoiseArgs {
+    /// True when an option of the thesis's bilateral filter is given.
+    fn bilateral_options(&self) -> bool {
+        self.sigma_c.is_some()
+            || self.sigma_s.is_some()
+            || self.pick.is_some()
+            || self.adaptive
+            || self.normals_ring.is_some()
+            || self.normal_sigma.is_some()
+            || self.relax
+    }
+
+    /// The method to run: `--method`, or the default.
+    pub fn method(&self) -> Method {
+        self.method.unwrap_or(if self.bilateral_options() {
+            Method::Bilateral
+        } else {
+            Method::Guided
+        })
+    }
 }
 
 /// Builds the half-edge mesh of a model, through pss-core's documented repair step when the
@@ -203,11 +238,41 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
         return run_cloud(args, model, quiet);
     }
     let mesh = mesh_of(&model, quiet)?;
+    let method = args.method();
+    if args.bilateral_options() && method != Method::Bilateral {
+        return Err(format!(
+            "--sigma-c, --sigma-s, --pick, --adaptive, --normals-ring, --normal-sigma and --relax are options of --method bilateral, not of {}",
+            clap::ValueEnum::to_possible_value(&method)
+                .map_or(String::new(), |v| v.get_name().to_string())
+        ));
+    }
     let iterations = args
         .iterations
         .unwrap_or(pss_denoise::bilateral::DEFAULT_ITERATIONS);
+    let counts = NormalFilteringParams {
+        normal_iterations: args
+            .iterations
+            .unwrap_or(pss_denoise::normal_filter::DEFAULT_NORMAL_ITERATIONS),
+        preserve_volume: !args.no_volume,
+        ..NormalFilteringParams::default()
+    };
+    if !quiet
+        && !args.no_volume
+        && matches!(method, Method::Guided | Method::BilateralNormals)
+        && !mesh.is_closed()
+    {
+        eprintln!("note: the mesh has a boundary, so there is no volume to preserve");
+    }
     let mut bilateral = None;
-    let smoother: Box<dyn Smoother<f64>> = match args.method {
+    let smoother: Box<dyn Smoother<f64>> = match method {
+        Method::Guided => Box::new(NormalFilteringDenoiser::new(
+            GuidedNormals::default(),
+            counts,
+        )),
+        Method::BilateralNormals => Box::new(NormalFilteringDenoiser::new(
+            BilateralNormals::default(),
+            counts,
+        )),
         Method::Bilateral => {
             let denoiser = BilateralDenoiser::new(bilateral_params(args, &mesh, quiet)?)
                 .map_err(|e| e.to_string())?;
@@ -241,7 +306,7 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
             }
             (p, passes.count())
         }
-        None if args.method == Method::Mls => {
+        None if method == Method::Mls => {
             let mls = MlsProjection {
                 iterations,
                 ..MlsProjection::default()
@@ -261,7 +326,10 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
         }
         None => (
             smoother.smooth(&mesh).map_err(|e| e.to_string())?,
-            iterations,
+            match method {
+                Method::Guided | Method::BilateralNormals => counts.normal_iterations,
+                _ => iterations,
+            },
         ),
     };
     let seconds = start.elapsed().as_secs_f64();
@@ -287,7 +355,7 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
 
 /// `pss denoise` on a file without faces: the point-cloud variant.
 fn run_cloud(args: &DenoiseArgs, model: Model<f64>, quiet: bool) -> Result<(), String> {
-    if args.method != Method::Bilateral || args.pick.is_some() {
+    if !matches!(args.method, None | Some(Method::Bilateral)) || args.pick.is_some() {
         return Err(
             "a point cloud (no faces) supports only the bilateral method, without --pick".into(),
         );
@@ -341,8 +409,8 @@ pub struct DemoStage {
 }
 
 /// The demo's denoising stage: adds the protocol's noise (0.4 × mean edge along the
-/// normals, seed 1) to the mesh in `input`, denoises it with the noise rule
-/// ([`BilateralParams::adaptive_from_mesh`], the setting for noise this large), writes
+/// normals, seed 1) to the mesh in `input`, denoises it with `pss denoise`'s default (guided
+/// normal filtering with its defaults), writes
 /// `noisy.ply` and `denoised.ply` into `output_dir`, and measures both against the input.
 pub fn demo_stage(input: &Path, output_dir: &Path, quiet: bool) -> Result<DemoStage, String> {
     let loaded = progress::read::<f64>(input, quiet).map_err(|e| e.to_string())?;
@@ -363,8 +431,8 @@ pub fn demo_stage(input: &Path, output_dir: &Path, quiet: bool) -> Result<DemoSt
     noisy
         .set_positions(noisy_positions)
         .map_err(|e| e.to_string())?;
-    let params = BilateralParams::adaptive_from_mesh(&noisy).map_err(|e| e.to_string())?;
-    let denoiser = BilateralDenoiser::new(params).map_err(|e| e.to_string())?;
+    let denoiser =
+        NormalFilteringDenoiser::new(GuidedNormals::default(), NormalFilteringParams::default());
     let start = Instant::now();
     let denoised = denoiser.smooth(&noisy).map_err(|e| e.to_string())?;
     let seconds = start.elapsed().as_secs_f64();

@@ -211,6 +211,13 @@ fn smoother(method: &str, noisy: &HalfEdgeMesh<f64>) -> Result<Box<dyn Smoother<
             let mut p = BilateralParams::from_mesh(noisy).map_err(e)?;
             p.iterations = get(&kv, "it", p.iterations as f64) as usize;
             p.normal_rings = get(&kv, "nr", 1.0) as usize;
+            if let Some(steps) = kv
+                .iter()
+                .find(|(k, _)| *k == "fs")
+                .map(|(_, v)| *v as usize)
+            {
+                p.normals = pss_denoise::VertexNormals::Filtered { steps };
+            }
             p.sigma_s *= get(&kv, "ks", 1.0);
             p.sigma_c *= get(&kv, "kc", 1.0);
             Box::new(BilateralDenoiser::new(p).map_err(e)?)

@@ -8,6 +8,9 @@ use rayon::prelude::*;
 use crate::error::{DenoiseError, positive};
 use crate::kernel::{Accumulator, BATCH, Batch, BilateralKernel, offset_statistics};
 use crate::layout::{BLOCK, Layout, Neighbours, Rows32, Visits, k_ring_faces};
+use crate::normal_filter::{
+    BilateralNormals, FaceField, FaceGraph, NormalFilter, median_normal_difference,
+};
 use crate::parallel::Scratch;
 use crate::params::{greater, median};
 use crate::smoother::{Smoother, check_finite};
@@ -178,6 +181,14 @@ pub enum VertexNormals<S: Real> {
     MeanShift {
         /// σ_n.
         sigma: S,
+    },
+    /// The thesis's area-weighted mean, over face normals that were first filtered by
+    /// `steps` steps of bilateral normal filtering ([`crate::BilateralNormals`] with its
+    /// defaults, Zheng et al. 2011) over the pass's positions: the vertex then moves along
+    /// a normal that the noise no longer tilts.
+    Filtered {
+        /// The bilateral normal-filtering steps (0 gives the area-weighted normal).
+        steps: usize,
     },
 }
 
@@ -378,6 +389,8 @@ impl<S: Real> BilateralDenoiser<S> {
         };
         let target = crate::surface::volume_and_centroid(&work, triangles).0;
         let mut buffers = PassBuffers {
+            graph: matches!(self.params.normals, VertexNormals::Filtered { .. })
+                .then(|| FaceGraph::new(mesh)),
             area: vec![FaceArea::new(Vector3::zeros()); layout.triangles().len()],
             normals: vec![Vector3::zeros(); layout.vertex_count()],
             visits: Scratch::new(Visits::default),
@@ -453,6 +466,22 @@ impl<S: Real> BilateralDenoiser<S> {
                 let [p, q, r] = t.map(|i| positions[i as usize]);
                 *a = FaceArea::new((q - p).cross(&(r - p)));
             });
+        if let (VertexNormals::Filtered { steps }, Some(graph)) = (self.params.normals, &work.graph)
+        {
+            // The face normals filtered over the mesh's numbering (the faces keep theirs in
+            // the layout), each then weighted by its face's current area.
+            let field = FaceField::new(graph, &layout.scatter(positions));
+            let filter = BilateralNormals::<S>::default();
+            let mut normals = field.normals.clone();
+            for _ in 0..steps {
+                let noise = median_normal_difference(graph, &normals);
+                normals = filter.step(graph, &field, &normals, noise);
+            }
+            work.area
+                .par_iter_mut()
+                .zip(normals.par_iter())
+                .for_each(|(a, n)| *a = FaceArea::new(n * a.length));
+        }
         // The vertex normals from the faces of their k-rings (zero where there is none).
         let (rings, how, area) = (self.params.normal_rings, self.params.normals, &work.area);
         work.visits.fill(&mut work.normals, |i, visits| {
@@ -633,6 +662,8 @@ impl<S: Real> FaceArea<S> {
 
 /// The flat arrays of a pass, made once per [`Smoother::smooth`] call.
 struct PassBuffers<S: Real> {
+    /// The face graph, for [`VertexNormals::Filtered`].
+    graph: Option<FaceGraph>,
     /// Twice the area-weighted normal of every face, with its length.
     area: Vec<FaceArea<S>>,
     /// The unit normal of every internal vertex (zero where it has none).
@@ -662,6 +693,8 @@ impl<S: Real> Smoother<S> for BilateralDenoiser<S> {
                 VertexNormals::AreaWeighted => "area-weighted".to_string(),
                 VertexNormals::MeanShift { sigma } =>
                     format!("mean-shift σn={:.2}", sigma.as_f64()),
+                VertexNormals::Filtered { steps } =>
+                    format!("bilateral-filtered ({steps} steps) area-weighted"),
             },
             if self.params.tangential_relaxation {
                 ", tangential relaxation"

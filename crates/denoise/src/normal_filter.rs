@@ -27,6 +27,9 @@
 //! every sum runs in a fixed order (the faces in ascending index), so the result is the same
 //! bits at any thread count.
 
+use pss_core::batch_exp::exp_neg_in_place;
+
+use crate::kernel::BATCH;
 use pss_core::mesh::{FaceId, HalfEdgeMesh};
 use pss_core::{Point3, Real, Vector3};
 use rayon::prelude::*;
@@ -48,55 +51,151 @@ pub struct FaceGraph {
     across: Vec<[u32; 3]>,
     vertex_start: Vec<u32>,
     vertex_faces: Vec<u32>,
+    /// The inner edges of every ring, as pairs of positions within the ring (the faces on
+    /// either side, lower face first), for the guided filter's `R(P)`; rows by `inner_start`.
+    inner_start: Vec<u32>,
+    inner: Vec<[u16; 2]>,
 }
+
+/// The rings of a chunk of faces, as [`FaceGraph::new`] builds them: the ring entries, the
+/// end of each face's row, the inner-edge pairs and the end of each face's pairs.
+type RingRows = (Vec<u32>, Vec<u32>, Vec<[u16; 2]>, Vec<u32>);
 
 /// [`FaceGraph`]'s marker for "no face across this edge".
 const NO_FACE: u32 = u32::MAX;
 
 impl FaceGraph {
     /// The graph of `mesh`'s faces.
+    ///
+    /// The faces are renumbered in breadth-first order over their edges (per connected
+    /// component, each started at its lowest-numbered face), so that the faces of a ring lie
+    /// close together in memory: on the closed bunny, whose file lists its faces far from
+    /// that order, a filter step over the mesh's own numbering spent most of its time
+    /// waiting on memory (60 ns per ring entry, against 5 ns on fandisk). The renumbering
+    /// depends on the connectivity only, so the sums, which run over each ring in ascending
+    /// (new) face order, are the same at any thread count.
     pub fn new<S: Real>(mesh: &HalfEdgeMesh<S>) -> Self {
-        let triangles: Vec<[u32; 3]> = mesh
+        let n = mesh.face_count();
+        let mesh_triangles: Vec<[u32; 3]> = mesh
             .faces()
             .map(|f| mesh.face_vertices(f).map(|v| v.0))
             .collect();
-        let mut vertex_start = Vec::with_capacity(mesh.vertex_count() + 1);
-        let mut vertex_faces = Vec::with_capacity(3 * triangles.len());
-        vertex_start.push(0);
-        for v in mesh.vertices() {
-            vertex_faces.extend(mesh.vertex_faces(v).map(|f| f.0));
-            vertex_start.push(vertex_faces.len() as u32);
-        }
-        let rows: Vec<Vec<u32>> = (0..triangles.len())
-            .into_par_iter()
-            .map(|f| {
-                let mut row: Vec<u32> = triangles[f]
-                    .iter()
-                    .flat_map(|&v| {
-                        let v = v as usize;
-                        vertex_faces[vertex_start[v] as usize..vertex_start[v + 1] as usize]
-                            .iter()
-                            .copied()
-                    })
-                    .collect();
-                row.sort_unstable();
-                row.dedup();
-                row
-            })
-            .collect();
-        let mut ring_start = Vec::with_capacity(triangles.len() + 1);
-        let mut ring = Vec::with_capacity(rows.iter().map(Vec::len).sum());
-        ring_start.push(0);
-        for row in &rows {
-            ring.extend_from_slice(row);
-            ring_start.push(ring.len() as u32);
-        }
-        let across = (0..triangles.len())
+        let mesh_across: Vec<[u32; 3]> = (0..n)
             .map(|f| {
                 mesh.face_half_edges(FaceId(f as u32))
                     .map(|h| mesh.face(mesh.twin(h)).map_or(NO_FACE, |g| g.0))
             })
             .collect();
+        // Breadth-first order over the edges, component by component.
+        let mut order: Vec<u32> = Vec::with_capacity(n);
+        let mut internal = vec![NO_FACE; n];
+        for root in 0..n {
+            if internal[root] != NO_FACE {
+                continue;
+            }
+            internal[root] = order.len() as u32;
+            order.push(root as u32);
+            let mut head = order.len() - 1;
+            while head < order.len() {
+                for &g in &mesh_across[order[head] as usize] {
+                    if g != NO_FACE && internal[g as usize] == NO_FACE {
+                        internal[g as usize] = order.len() as u32;
+                        order.push(g);
+                    }
+                }
+                head += 1;
+            }
+        }
+        let triangles: Vec<[u32; 3]> = order.iter().map(|&f| mesh_triangles[f as usize]).collect();
+        let across: Vec<[u32; 3]> = order
+            .iter()
+            .map(|&f| {
+                mesh_across[f as usize].map(|g| {
+                    if g == NO_FACE {
+                        NO_FACE
+                    } else {
+                        internal[g as usize]
+                    }
+                })
+            })
+            .collect();
+        // The faces around each vertex, ascending, by counting.
+        let mut vertex_start = vec![0u32; mesh.vertex_count() + 1];
+        for t in &triangles {
+            for &c in t {
+                vertex_start[c as usize + 1] += 1;
+            }
+        }
+        for v in 0..mesh.vertex_count() {
+            vertex_start[v + 1] += vertex_start[v];
+        }
+        let mut fill = vertex_start.clone();
+        let mut vertex_faces = vec![0u32; 3 * triangles.len()];
+        for (f, t) in triangles.iter().enumerate() {
+            for &c in t {
+                vertex_faces[fill[c as usize] as usize] = f as u32;
+                fill[c as usize] += 1;
+            }
+        }
+        // The rings (the faces around the three corners, each once, ascending) and their
+        // inner edges, in parallel chunks joined in order.
+        let chunks: Vec<RingRows> = (0..triangles.len())
+            .into_par_iter()
+            .chunks(1024)
+            .map(|faces| {
+                let (mut ring, mut ring_len) = (Vec::new(), Vec::with_capacity(faces.len()));
+                let (mut inner, mut inner_len) = (Vec::new(), Vec::with_capacity(faces.len()));
+                for f in faces {
+                    let start = ring.len();
+                    for &c in &triangles[f] {
+                        let c = c as usize;
+                        ring.extend_from_slice(
+                            &vertex_faces[vertex_start[c] as usize..vertex_start[c + 1] as usize],
+                        );
+                    }
+                    ring[start..].sort_unstable();
+                    let mut kept = start;
+                    for k in start..ring.len() {
+                        if kept == start || ring[k] != ring[kept - 1] {
+                            ring[kept] = ring[k];
+                            kept += 1;
+                        }
+                    }
+                    ring.truncate(kept);
+                    let row = &ring[start..];
+                    // A ring of more than 65,536 faces (around a vertex of that valence)
+                    // would not fit the pairs' 16 bits: it counts no inner edge.
+                    if row.len() <= usize::from(u16::MAX) + 1 {
+                        for (a, &g) in row.iter().enumerate() {
+                            for &h in &across[g as usize] {
+                                if h != NO_FACE
+                                    && h > g
+                                    && let Ok(b) = row.binary_search(&h)
+                                {
+                                    inner.push([a as u16, b as u16]);
+                                }
+                            }
+                        }
+                    }
+                    ring_len.push(ring.len() as u32);
+                    inner_len.push(inner.len() as u32);
+                }
+                (ring, ring_len, inner, inner_len)
+            })
+            .collect();
+        let mut ring_start = Vec::with_capacity(triangles.len() + 1);
+        let mut inner_start = Vec::with_capacity(triangles.len() + 1);
+        let mut ring = Vec::with_capacity(chunks.iter().map(|c| c.0.len()).sum());
+        let mut inner = Vec::with_capacity(chunks.iter().map(|c| c.2.len()).sum());
+        ring_start.push(0);
+        inner_start.push(0);
+        for (r, r_len, i, i_len) in &chunks {
+            let (r0, i0) = (ring.len() as u32, inner.len() as u32);
+            ring.extend_from_slice(r);
+            inner.extend_from_slice(i);
+            ring_start.extend(r_len.iter().map(|l| r0 + l));
+            inner_start.extend(i_len.iter().map(|l| i0 + l));
+        }
         FaceGraph {
             triangles,
             ring_start,
@@ -104,7 +203,14 @@ impl FaceGraph {
             across,
             vertex_start,
             vertex_faces,
+            inner_start,
+            inner,
         }
+    }
+
+    /// The inner edges of ring `f` (see [`FaceGraph::inner`]).
+    fn inner(&self, f: usize) -> &[[u16; 2]] {
+        &self.inner[self.inner_start[f] as usize..self.inner_start[f + 1] as usize]
     }
 
     /// The number of faces.
@@ -115,11 +221,6 @@ impl FaceGraph {
     /// The faces that share a vertex with face `f`, `f` included, in ascending order.
     pub fn ring(&self, f: usize) -> &[u32] {
         &self.ring[self.ring_start[f] as usize..self.ring_start[f + 1] as usize]
-    }
-
-    /// The faces across the edges of face `f` ([`NO_FACE`] where the edge is a border).
-    fn across(&self, f: usize) -> &[u32; 3] {
-        &self.across[f]
     }
 
     /// The faces around vertex `v`.
@@ -142,6 +243,10 @@ pub struct FaceField<S: Real> {
     /// The mean centroid distance over the pairs of faces across an edge (zero when no face
     /// has a neighbour).
     pub spacing: S,
+    /// `‖c_i − c_j‖²` for every entry `j` of every ring `i`, in the order of
+    /// [`FaceGraph::ring`]: the spatial kernel's argument, fixed over a round's steps, read
+    /// in sequence instead of from two scattered centroids at every step.
+    distance2: Vec<S>,
 }
 
 impl<S: Real> FaceField<S> {
@@ -172,11 +277,23 @@ impl<S: Real> FaceField<S> {
                 }
             }
         }
+        // Sequential: one pass over the rings, in memory order.
+        let mut distance2 = Vec::with_capacity(graph.ring.len());
+        for i in 0..graph.face_count() {
+            let c = per_face[i].2;
+            distance2.extend(
+                graph
+                    .ring(i)
+                    .iter()
+                    .map(|&j| (per_face[j as usize].2 - c).norm_squared()),
+            );
+        }
         let mut field = FaceField {
             normals: Vec::with_capacity(per_face.len()),
             areas: Vec::with_capacity(per_face.len()),
             centroids: Vec::with_capacity(per_face.len()),
             spacing: S::of_f64(if count > 0 { sum / count as f64 } else { 0.0 }),
+            distance2,
         };
         for (n, a, c) in per_face {
             field.normals.push(n);
@@ -233,14 +350,26 @@ fn bilateral_mean<S: Real>(
     spatial: S,
     similarity: S,
 ) -> Vector3<S> {
-    let (c, r) = (field.centroids[i], range[i]);
-    let sum = graph.ring(i).iter().fold(Vector3::zeros(), |s, &j| {
-        let j = j as usize;
-        let d2 = (field.centroids[j] - c).norm_squared();
-        let r2 = (range[j] - r).norm_squared();
-        let w = field.areas[j] * S::of_f64((-(d2 * spatial + r2 * similarity).as_f64()).exp());
-        s + normals[j] * w
-    });
+    let r = range[i];
+    let start = graph.ring_start[i] as usize;
+    let ring = graph.ring(i);
+    let distance2 = &field.distance2[start..start + ring.len()];
+    // The exponents of a chunk first, then their exponentials in one branch-free loop
+    // (vectorised, as in the thesis's kernel), then the sums in ring order.
+    let mut weights = [0.0f64; BATCH];
+    let mut sum = Vector3::zeros();
+    for (faces, d2) in ring.chunks(BATCH).zip(distance2.chunks(BATCH)) {
+        let weights = &mut weights[..faces.len()];
+        for ((w, &j), &d2) in weights.iter_mut().zip(faces).zip(d2) {
+            let r2 = (range[j as usize] - r).norm_squared();
+            *w = (d2 * spatial + r2 * similarity).as_f64();
+        }
+        exp_neg_in_place(weights);
+        for (&w, &j) in weights.iter().zip(faces) {
+            let j = j as usize;
+            sum += normals[j] * (field.areas[j] * S::of_f64(w));
+        }
+    }
     unit_or(sum, normals[i])
 }
 
@@ -249,17 +378,14 @@ fn bilateral_mean<S: Real>(
 /// on a noisy mesh, where most edges are not features. Deterministic (a selection over the
 /// edges in face order).
 pub fn median_normal_difference<S: Real>(graph: &FaceGraph, normals: &[Vector3<S>]) -> S {
-    let mut d: Vec<f64> = graph
-        .across
-        .par_iter()
-        .enumerate()
-        .flat_map_iter(|(f, across)| {
-            across
-                .iter()
-                .filter(move |&&g| g != NO_FACE && g as usize > f)
-                .map(move |&g| (normals[g as usize] - normals[f]).norm().as_f64())
-        })
-        .collect();
+    let mut d: Vec<f64> = Vec::with_capacity(3 * graph.face_count() / 2);
+    for (f, across) in graph.across.iter().enumerate() {
+        for &g in across {
+            if g != NO_FACE && g as usize > f {
+                d.push((normals[g as usize] - normals[f]).norm().as_f64());
+            }
+        }
+    }
     if d.is_empty() {
         return S::zero();
     }
@@ -429,34 +555,46 @@ impl<S: Real> GuidedNormals<S> {
         normals: &[Vector3<S>],
         j: usize,
     ) -> (S, Vector3<S>) {
+        /// Rings up to this size are copied to the stack first (a typical ring has 13).
+        const LOCAL: usize = 48;
         let patch = graph.ring(j);
-        let mut widest = S::zero();
+        let mut local = [Vector3::zeros(); LOCAL];
         let mut mean = Vector3::zeros();
         for (k, &f) in patch.iter().enumerate() {
             let nf = normals[f as usize];
             mean += nf * field.areas[f as usize];
-            for &g in &patch[k + 1..] {
-                let d = (normals[g as usize] - nf).norm();
-                if d > widest {
-                    widest = d;
+            if k < LOCAL {
+                local[k] = nf;
+            }
+        }
+        let n = |k: usize| {
+            if patch.len() <= LOCAL {
+                local[k]
+            } else {
+                normals[patch[k] as usize]
+            }
+        };
+        // Φ² first: the largest squared difference, one square root at the end.
+        let mut widest2 = S::zero();
+        for a in 0..patch.len() {
+            let na = n(a);
+            for b in a + 1..patch.len() {
+                let d2 = (n(b) - na).norm_squared();
+                if d2 > widest2 {
+                    widest2 = d2;
                 }
             }
         }
         let (mut largest, mut total) = (S::zero(), S::zero());
-        for &f in patch {
-            for &g in graph.across(f as usize) {
-                // Each inner edge once: from its lower face, to a face of the patch.
-                if g != NO_FACE && g > f && patch.binary_search(&g).is_ok() {
-                    let d = (normals[g as usize] - normals[f as usize]).norm();
-                    total += d;
-                    if d > largest {
-                        largest = d;
-                    }
-                }
+        for &[a, b] in graph.inner(j) {
+            let d = (n(usize::from(b)) - n(usize::from(a))).norm();
+            total += d;
+            if d > largest {
+                largest = d;
             }
         }
         let relative = largest / (S::of_f64(GUIDED_EPSILON) + total);
-        (widest * relative, unit_or(mean, normals[j]))
+        (widest2.sqrt() * relative, unit_or(mean, normals[j]))
     }
 }
 
@@ -596,6 +734,14 @@ fn vertex_step<S: Real>(
     normals: &[Vector3<S>],
 ) -> Vec<Point3<S>> {
     let third = S::of_f64(1.0 / 3.0);
+    let centroids: Vec<Vector3<S>> = graph
+        .triangles
+        .par_iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| positions[i as usize].coords);
+            (a + b + c) * third
+        })
+        .collect();
     (0..positions.len())
         .into_par_iter()
         .map(|v| {
@@ -605,10 +751,8 @@ fn vertex_step<S: Real>(
                 return p;
             }
             let sum = faces.iter().fold(Vector3::zeros(), |s, &f| {
-                let [a, b, c] = graph.triangles[f as usize].map(|i| positions[i as usize].coords);
-                let centroid = (a + b + c) * third;
                 let n = normals[f as usize];
-                s + n * n.dot(&(centroid - p.coords))
+                s + n * n.dot(&(centroids[f as usize] - p.coords))
             });
             p + sum / S::of_usize(faces.len())
         })
@@ -884,7 +1028,7 @@ mod tests {
             let ring = graph.ring(f);
             assert!(ring.binary_search(&(f as u32)).is_ok());
             assert!(ring.windows(2).all(|w| w[0] < w[1]));
-            for &g in graph.across(f) {
+            for &g in &graph.across[f] {
                 // Closed: every edge has a face across it, sharing two corners.
                 assert_ne!(g, NO_FACE);
                 let shared = graph.triangles[f]
