@@ -143,5 +143,17 @@ fn bad_denoise_parameters_are_one_line_errors() {
         let line = fails_with_one_line(&["denoise", input, "-o", output, sigma, "--quiet"]);
         assert!(line.contains("normal-sigma"), "{line}");
     }
+    let line = fails_with_one_line(&[
+        "denoise",
+        input,
+        "-o",
+        output,
+        "--filtered-normals",
+        "5",
+        "--normal-sigma",
+        "0.5",
+        "--quiet",
+    ]);
+    assert!(line.contains("--filtered-normals"), "{line}");
     assert!(!out.exists(), "a failed run writes nothing");
 }

@@ -29,8 +29,8 @@ pub enum Method {
     /// volume restoration.
     BilateralNormals,
     /// The thesis's bilateral filter of section 4.2 (the default when one of its options,
-    /// --sigma-c, --sigma-s, --pick, --adaptive, --normals-ring, --normal-sigma or --relax,
-    /// is given).
+    /// --sigma-c, --sigma-s, --pick, --adaptive, --normals-ring, --normal-sigma,
+    /// --filtered-normals or --relax, is given).
     Bilateral,
     /// The uniform Laplacian baseline (λ = 0.5, boundary fixed).
     Laplacian,
@@ -76,6 +76,10 @@ pub struct DenoiseArgs {
     /// instead of their area-weighted mean.
     #[arg(long, allow_negative_numbers = true)]
     pub normal_sigma: Option<f64>,
+    /// Take the vertex normals from face normals first filtered by this many steps of
+    /// bilateral normal filtering (VertexNormals::Filtered; helps at high noise).
+    #[arg(long)]
+    pub filtered_normals: Option<usize>,
     /// Also relax each interior vertex within its tangent plane towards its 1-ring's
     /// centroid after its move along the normal (on with --adaptive).
     #[arg(long)]
@@ -104,6 +108,7 @@ impl DenoiseArgs {
             || self.adaptive
             || self.normals_ring.is_some()
             || self.normal_sigma.is_some()
+            || self.filtered_normals.is_some()
             || self.relax
     }
 
@@ -204,6 +209,17 @@ fn bilateral_params(
     if let Some(sigma) = args.normal_sigma {
         params.normals = VertexNormals::MeanShift { sigma };
     }
+    if let Some(steps) = args.filtered_normals {
+        if args.normal_sigma.is_some() {
+            return Err("--filtered-normals and --normal-sigma are two ways to take the vertex normals: give one".into());
+        }
+        if steps > MAX_ITERATIONS {
+            return Err(format!(
+                "--filtered-normals {steps}: at most {MAX_ITERATIONS}"
+            ));
+        }
+        params.normals = VertexNormals::Filtered { steps };
+    }
     if args.relax {
         params.tangential_relaxation = true;
     }
@@ -241,7 +257,7 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
     let method = args.method();
     if args.bilateral_options() && method != Method::Bilateral {
         return Err(format!(
-            "--sigma-c, --sigma-s, --pick, --adaptive, --normals-ring, --normal-sigma and --relax are options of --method bilateral, not of {}",
+            "--sigma-c, --sigma-s, --pick, --adaptive, --normals-ring, --normal-sigma, --filtered-normals and --relax are options of --method bilateral, not of {}",
             clap::ValueEnum::to_possible_value(&method)
                 .map_or(String::new(), |v| v.get_name().to_string())
         ));

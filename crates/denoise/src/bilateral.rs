@@ -467,9 +467,10 @@ impl<S: Real> BilateralDenoiser<S> {
                 *a = FaceArea::new((q - p).cross(&(r - p)));
             });
         if let (VertexNormals::Filtered { steps }, Some(graph)) = (self.params.normals, &work.graph)
+            && steps > 0
         {
-            // The face normals filtered over the mesh's numbering (the faces keep theirs in
-            // the layout), each then weighted by its face's current area.
+            // The face normals filtered over the graph's own face numbering (the layout keeps
+            // the mesh's), each then weighted by its face's current area.
             let field = FaceField::new(graph, &layout.scatter(positions));
             let filter = BilateralNormals::<S>::default();
             let mut normals = field.normals.clone();
@@ -477,10 +478,10 @@ impl<S: Real> BilateralDenoiser<S> {
                 let noise = median_normal_difference(graph, &normals);
                 normals = filter.step(graph, &field, &normals, noise);
             }
-            work.area
-                .par_iter_mut()
-                .zip(normals.par_iter())
-                .for_each(|(a, n)| *a = FaceArea::new(n * a.length));
+            for (k, n) in normals.iter().enumerate() {
+                let a = &mut work.area[graph.mesh_face(k)];
+                *a = FaceArea::new(n * a.length);
+            }
         }
         // The vertex normals from the faces of their k-rings (zero where there is none).
         let (rings, how, area) = (self.params.normal_rings, self.params.normals, &work.area);
@@ -720,6 +721,43 @@ mod tests {
 
     fn tilt(n: Vector3<f64>) -> f64 {
         n.z.clamp(-1.0, 1.0).acos().to_degrees()
+    }
+
+    #[test]
+    fn filtered_normals_help_the_thesis_filter_at_high_noise() {
+        // At noise 0.6 × the edge the 1-ring normals are tilted by about 40°, and each
+        // pass moves the vertices along them; normals from bilaterally filtered faces are
+        // tilted far less. Measured with seed 3 on the 12 × 12 cube: the thesis defaults
+        // 23.86°, with 10 filtered steps 19.28° (the tuning set of BENCHMARKS.md: fandisk at
+        // 0.6 19.7° → 15.5°, the closed bunny 20.1° → 11.0°); the bound asks 0.9 of the
+        // defaults' error.
+        use crate::normal_filter::tests::{cube, faces_of, noisy};
+        let clean = cube::<f64>(12);
+        let faces = faces_of(&clean);
+        let noisy = noisy(&clean, 0.6);
+        let defaults = BilateralParams::from_mesh(&noisy).unwrap();
+        let run = |params: BilateralParams<f64>| {
+            let out = BilateralDenoiser::new(params)
+                .unwrap()
+                .smooth(&noisy)
+                .unwrap();
+            crate::metrics::normal_error(&out, clean.positions(), &faces).unwrap()
+        };
+        let plain = run(defaults);
+        let filtered = run(BilateralParams {
+            normals: VertexNormals::Filtered { steps: 10 },
+            ..defaults
+        });
+        println!("area-weighted {plain:.3}°, filtered {filtered:.3}°");
+        assert!(filtered < 0.9 * plain, "{plain} -> {filtered}");
+        // No steps is the area-weighted normal, to the bit.
+        assert_eq!(
+            run(BilateralParams {
+                normals: VertexNormals::Filtered { steps: 0 },
+                ..defaults
+            }),
+            plain
+        );
     }
 
     #[test]

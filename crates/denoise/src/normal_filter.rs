@@ -44,6 +44,8 @@ use crate::volume::restore_volume;
 /// three edges, and the faces around each vertex.
 #[derive(Clone, Debug)]
 pub struct FaceGraph {
+    /// `order[k]` is the mesh face stored at index `k`.
+    order: Vec<u32>,
     triangles: Vec<[u32; 3]>,
     ring_start: Vec<u32>,
     ring: Vec<u32>,
@@ -197,6 +199,7 @@ impl FaceGraph {
             inner_start.extend(i_len.iter().map(|l| i0 + l));
         }
         FaceGraph {
+            order,
             triangles,
             ring_start,
             ring,
@@ -211,6 +214,11 @@ impl FaceGraph {
     /// The inner edges of ring `f` (see [`FaceGraph::inner`]).
     fn inner(&self, f: usize) -> &[[u16; 2]] {
         &self.inner[self.inner_start[f] as usize..self.inner_start[f + 1] as usize]
+    }
+
+    /// The mesh's index of the face at index `k` of the graph (the graph renumbers them).
+    pub fn mesh_face(&self, k: usize) -> usize {
+        self.order[k] as usize
     }
 
     /// The number of faces.
@@ -810,7 +818,7 @@ impl<S: Real, F: NormalFilter<S>> Smoother<S> for NormalFilteringDenoiser<F> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::metrics::normal_error;
     use crate::noise::{NoiseParams, add_noise};
@@ -818,7 +826,7 @@ mod tests {
 
     /// A closed cube of side 2 with `n × n` quads (two triangles each) per side: six flat
     /// faces meeting at 90° creases.
-    fn cube<S: Real>(n: usize) -> HalfEdgeMesh<S> {
+    pub(crate) fn cube<S: Real>(n: usize) -> HalfEdgeMesh<S> {
         let mut positions = Vec::new();
         let mut triangles = Vec::new();
         let mut index = std::collections::HashMap::new();
@@ -855,7 +863,7 @@ mod tests {
         HalfEdgeMesh::from_triangles(positions, &triangles).unwrap()
     }
 
-    fn faces_of<S: Real>(mesh: &HalfEdgeMesh<S>) -> Polygons {
+    pub(crate) fn faces_of<S: Real>(mesh: &HalfEdgeMesh<S>) -> Polygons {
         let t: Vec<[u32; 3]> = mesh
             .faces()
             .map(|f| mesh.face_vertices(f).map(|v| v.0))
@@ -863,7 +871,7 @@ mod tests {
         Polygons::from_triangles(&t)
     }
 
-    fn noisy<S: Real>(clean: &HalfEdgeMesh<S>, sigma: f64) -> HalfEdgeMesh<S> {
+    pub(crate) fn noisy<S: Real>(clean: &HalfEdgeMesh<S>, sigma: f64) -> HalfEdgeMesh<S> {
         let p = add_noise(
             clean.positions(),
             &clean.vertex_normals(),
