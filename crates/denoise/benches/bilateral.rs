@@ -1,6 +1,8 @@
 //! Vertex-iterations per second of the bilateral denoiser (1-ring normals, default σ_c and
-//! σ_s, volume preservation on) and of the Laplacian baseline, on the closed bunny and on
-//! fandisk with the protocol's noise (0.4 × mean edge, seed 1).
+//! σ_s, volume preservation on), of the Laplacian baseline, and of the two normal filters
+//! with their defaults (an iteration there is one normal-filtering step, with its share of
+//! the vertex update: 10 steps and 10 vertex steps a run), on the closed bunny and on fandisk
+//! with the protocol's noise (0.4 × mean edge, seed 1).
 //!
 //! Run: `cargo bench -p pss-denoise --bench bilateral -- --warm-up-time 1 --measurement-time 5`.
 //! Models are read from `../shared/data/`; a missing one is skipped with a note. Criterion's
@@ -12,7 +14,8 @@ use std::path::PathBuf;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use pss_core::mesh::HalfEdgeMesh;
 use pss_denoise::{
-    BilateralDenoiser, BilateralParams, NoiseParams, Smoother, UniformLaplacian, add_noise,
+    BilateralDenoiser, BilateralNormals, BilateralParams, GuidedNormals, NoiseParams,
+    NormalFilteringDenoiser, NormalFilteringParams, Smoother, UniformLaplacian, add_noise,
 };
 
 const ITERATIONS: usize = 3;
@@ -67,6 +70,20 @@ fn bench(c: &mut Criterion) {
         });
         group.bench_with_input(BenchmarkId::new("laplacian", name), &mesh, |b, m| {
             b.iter(|| black_box(laplacian.smooth(m).unwrap()))
+        });
+        let counts = NormalFilteringParams::default();
+        group.throughput(Throughput::Elements(
+            (mesh.vertex_count() * counts.normal_iterations) as u64,
+        ));
+        let bnf = NormalFilteringDenoiser::new(BilateralNormals::default(), counts);
+        let gnf = NormalFilteringDenoiser::new(GuidedNormals::default(), counts);
+        group.bench_with_input(
+            BenchmarkId::new("bilateral-normals", name),
+            &mesh,
+            |b, m| b.iter(|| black_box(bnf.smooth(m).unwrap())),
+        );
+        group.bench_with_input(BenchmarkId::new("guided", name), &mesh, |b, m| {
+            b.iter(|| black_box(gnf.smooth(m).unwrap()))
         });
     }
     group.finish();

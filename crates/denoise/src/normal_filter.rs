@@ -531,9 +531,11 @@ pub const GUIDED_FOLLOW: f64 = 1.5;
 pub const BNF_FOLLOW: f64 = 1.5;
 
 /// The default σ_s of both filters as a multiple of the mean centroid spacing, chosen on the
-/// tuning set among 0.7, 1, 1.5 and 2 (1.5 best on its mean; 0.7 left noise, 2 blurred
-/// the fine-detail mesh).
-pub const SPATIAL: f64 = 1.5;
+/// tuning set among 0.7, 1, 1.5, 2 and 2.5: 2 (with the stop of
+/// [`NormalFilteringParams::default`]; the guided filter's mean over the set 6.56°, against
+/// 6.54° at 2.5 and 6.68° at 1.5 — within 0.05° of the best, and of those the least
+/// sharp-edge error and Hausdorff distance; 0.7 and 1 left noise).
+pub const SPATIAL: f64 = 2.0;
 
 /// The ε of `R(P)` (Zhang et al.'s Eq. 3): it only keeps a flat patch (Σφ = 0) from dividing
 /// by zero, and is far below the normal differences of any noisy patch.
@@ -674,7 +676,8 @@ pub struct NormalFilteringParams {
     /// With `Some(r)`, a round's filtering stops before step `t ≥ 2` when the
     /// [`median_normal_difference`] is above `r` × its value before step `t − 1`: the last
     /// step removed less than `1 − r` of the normal noise that was left, so what the next
-    /// steps would remove is mostly detail. `None` runs every step.
+    /// steps would remove is mostly detail. `None` runs every step; the default is
+    /// [`DEFAULT_STOP`].
     pub stop: Option<f64>,
     /// Vertex-update steps per round.
     pub vertex_iterations: usize,
@@ -687,19 +690,27 @@ pub struct NormalFilteringParams {
 /// noise-dependent count): more steps helped the CAD meshes and blurred the fine-detail one.
 pub const DEFAULT_NORMAL_ITERATIONS: usize = 10;
 
+/// The `stop` of [`NormalFilteringParams::default`]: 0.9, chosen on the tuning set among
+/// 0.7, 0.85, 0.9, 0.95 and none. At σ_s = 2 spacings the guided filter's mean was 6.56°
+/// with 0.9 or 0.95 and 6.57° without; 0.9 kept the creases best (sharp-edge error 19.7°
+/// against 21.3° without) and the fine-detail mesh (11.1° against 11.6°), and halves the
+/// time. (At σ_s = 1.5 spacings 0.7 and 0.85 were worse on the mean: they stop at high
+/// noise before the noise is gone.) The bilateral-normals filter: 7.15° with it, 7.25°
+/// without (at 1.5 spacings).
+pub const DEFAULT_STOP: f64 = 0.9;
+
 /// The vertex-update steps per round of [`NormalFilteringParams::default`] (Sun et al.
 /// and Zheng et al. use 10–20; 20 was no better on the tuning set's mean).
 pub const DEFAULT_VERTEX_ITERATIONS: usize = 10;
 
 impl Default for NormalFilteringParams {
-    /// One round of [`DEFAULT_NORMAL_ITERATIONS`] filter steps and
-    /// [`DEFAULT_VERTEX_ITERATIONS`] vertex steps, no early stop, volume kept (two rounds
-    /// were worse on the tuning set).
+    /// One round of at most [`DEFAULT_NORMAL_ITERATIONS`] filter steps, stopping at
+    /// [`DEFAULT_STOP`], and [`DEFAULT_VERTEX_ITERATIONS`] vertex steps, volume kept.
     fn default() -> Self {
         NormalFilteringParams {
             rounds: 1,
             normal_iterations: DEFAULT_NORMAL_ITERATIONS,
-            stop: None,
+            stop: Some(DEFAULT_STOP),
             vertex_iterations: DEFAULT_VERTEX_ITERATIONS,
             preserve_volume: true,
         }
@@ -770,11 +781,19 @@ fn vertex_step<S: Real>(
 impl<S: Real, F: NormalFilter<S>> Smoother<S> for NormalFilteringDenoiser<F> {
     fn name(&self) -> String {
         format!(
-            "{}, {} round{} of {} normal + {} vertex steps{}",
+            "{}, {} round{} of {}{} normal{} + {} vertex steps{}",
             self.filter.name(),
             self.params.rounds,
             if self.params.rounds == 1 { "" } else { "s" },
+            if self.params.stop.is_some() {
+                "at most "
+            } else {
+                ""
+            },
             self.params.normal_iterations,
+            self.params
+                .stop
+                .map_or(String::new(), |r| format!(" (stopping at {r:.2})")),
             self.params.vertex_iterations,
             if self.params.preserve_volume {
                 ", volume kept"
@@ -911,8 +930,8 @@ pub(crate) mod tests {
         // Noise 0.3 × the edge along the normals tilts the cube's faces by 27.6° on average.
         // A filter that keeps the creases and flattens the sides leaves a few degrees; one
         // that blurs the creases, as Taubin's does, leaves several times more on the faces
-        // beside them. Measured with seed 3: 3.20° (bilateral normals), 3.19° (guided), the
-        // same to 0.01° in f32, against Taubin's (60 pairs) 9.9°. The bounds: under 4°, a
+        // beside them. Measured with seed 3: 3.03° (bilateral normals), 3.14° (guided), the
+        // same to 0.01° in f32, against Taubin's (60 pairs) 11.08°. The bounds: under 4°, a
         // sixth of the input at most, and under half of Taubin's.
         let params = NormalFilteringParams::default();
         let taubin = errors::<f64>(&crate::Taubin::new(60), 0.3).1;
@@ -964,10 +983,10 @@ pub(crate) mod tests {
     fn a_clean_cube_stays_and_bad_parameters_fail() {
         // On a clean cube the weights across a crease are small but not zero (exp(−8) at
         // 90° for σ_r = 0.35), so the bilateral filter rounds the corners a little: its
-        // normals stay within a tenth of a degree (measured 0.014°) and its vertices within
-        // a hundredth of an edge (3e-4 of the side). The guided filter rounds the corners
+        // normals stay within a tenth of a degree (measured 0.0044°) and its vertices within
+        // a hundredth of an edge (measured 6.5e-4 edge). The guided filter rounds the corners
         // more: at a corner every patch straddles a crease, so the guidance is a blend of
-        // the sides (a limit of Zhang et al.'s patch choice); measured 0.53° and 0.51 edge
+        // the sides (a limit of Zhang et al.'s patch choice); measured 0.45° and 0.52 edge
         // at the worst corner vertex, bounded at 1° and 0.75 edge.
         let clean = cube::<f64>(12);
         let faces = faces_of(&clean);
