@@ -80,7 +80,7 @@ echo "--- | --- | --- | --- | --- | --- | ---"
 for model in cad/fandisk.off bunny/bunny_closed.off; do
     name="$(basename "$model" .off)"
     clean="$data/$model"
-    edge="$("$pss" denoise "$clean" -o "$work/probe.off" --iterations 1 2>&1 |
+    edge="$("$pss" denoise "$clean" -o "$work/probe.off" --method bilateral --iterations 1 2>&1 |
         sed -n 's/.*sigma-c = \([0-9.e-]*\) (mean edge length).*/\1/p')"
     cgal_time="$(awk -v e="$edge" 'BEGIN { printf "%.3e", 0.25 * e * e }')"
     seed=0

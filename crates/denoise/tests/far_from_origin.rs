@@ -194,3 +194,46 @@ proptest! {
         prop_assert!(d <= b, "{d:e} from the moved reference, bound {b:e}");
     }
 }
+
+/// The normal filters (guided, the CLI's default, and bilateral normals) with their defaults:
+/// the moved mesh denoises to the moved result. Each of their vertex steps rereads the
+/// positions, so the bound counts one pass per vertex step.
+#[test]
+fn the_normal_filters_denoise_the_same_far_from_the_origin() {
+    use pss_denoise::{
+        BilateralNormals, GuidedNormals, NormalFilteringDenoiser, NormalFilteringParams,
+    };
+    let mesh = noisy_fandisk();
+    let diag = diagonal(mesh.positions());
+    let params = NormalFilteringParams::default();
+    let guided = NormalFilteringDenoiser::new(GuidedNormals::default(), params);
+    let bilateral = NormalFilteringDenoiser::new(BilateralNormals::default(), params);
+    for iso in [
+        Isometry3::translation(1e7, 1e7, 1e7),
+        Isometry3::from_parts(
+            Translation3::new(4.3e6, 5.5e6, 2.1e2),
+            UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -1.1, 0.7)),
+        ),
+    ] {
+        let far_mesh = moved(&mesh, &iso);
+        let b = bound(far_mesh.positions(), params.vertex_iterations, diag);
+        for (name, filter) in [
+            ("guided", &guided as &dyn Smoother<f64>),
+            ("bilateral normals", &bilateral),
+        ] {
+            let d = deviation(
+                &filter.smooth(&mesh).unwrap(),
+                &filter.smooth(&far_mesh).unwrap(),
+                &iso,
+            );
+            eprintln!(
+                "{name}, moved by {:?}: deviation {d:.3e}, bound {b:.3e}",
+                iso.translation.vector.as_slice()
+            );
+            // Measured at 10⁷ on every axis: 1.26e-8 (guided) and 4.60e-8 (bilateral
+            // normals); the bound, 16 ε·10⁷ per vertex step, is 3.55e-7. With the rotation
+            // (4.3e6, 5.5e6): 6.3e-9 and 2.7e-8, bound 1.95e-7.
+            assert!(d <= b, "{name}: {d:e} from the moved result (bound {b:e})");
+        }
+    }
+}
