@@ -76,8 +76,8 @@ fn the_noise_rule_and_the_default_beat_the_thesis_defaults_and_taubin_on_noisy_f
     assert!(rule < 0.3 * input, "{input} -> {rule}");
     assert_eq!(rule, spelled);
     assert!(said.contains("mean-shift normals"), "{said}");
-    // The command's default, guided normal filtering, beats them all here: measured 5.00°
-    // (bilateral normals 5.20°), 3.9° below the noise rule; the bound asks 0.8 of the
+    // The command's default, guided normal filtering, beats them all here: measured 4.91°
+    // (bilateral normals 5.20°), 4.0° below the noise rule; the bound asks 0.8 of the
     // rule's error (7.10°).
     let (default, said) = run("default.off", &[]);
     let (bnf, _) = run("bnf.off", &["--method", "bilateral-normals"]);

@@ -531,10 +531,9 @@ pub const GUIDED_FOLLOW: f64 = 1.5;
 pub const BNF_FOLLOW: f64 = 1.5;
 
 /// The default σ_s of both filters as a multiple of the mean centroid spacing, chosen on the
-/// tuning set among 0.7, 1, 1.5, 2 and 2.5: 2 (with the stop of
-/// [`NormalFilteringParams::default`]; the guided filter's mean over the set 6.56°, against
-/// 6.54° at 2.5 and 6.68° at 1.5 — within 0.05° of the best, and of those the least
-/// sharp-edge error and Hausdorff distance; 0.7 and 1 left noise).
+/// tuning set among 0.7, 1, 1.5, 2 and 2.5: 2 (the guided filter's mean over the set 6.57°,
+/// against 6.54° at 2.5 and 6.68° at 1.5; the bilateral-normals filter 6.91°, against 7.25° at
+/// 1.5; 0.7 and 1 left noise).
 pub const SPATIAL: f64 = 2.0;
 
 /// The ε of `R(P)` (Zhang et al.'s Eq. 3): it only keeps a flat patch (Σφ = 0) from dividing
@@ -671,13 +670,18 @@ impl<S: Real> NormalFilter<S> for GuidedNormals<S> {
 pub struct NormalFilteringParams {
     /// Rounds of (normal filtering, vertex update); each round measures the field again.
     pub rounds: usize,
-    /// Filter steps per round (the most, with [`stop`](Self::stop)).
+    /// Filter steps per round (the most, with [`stop`](Self::stop); a round also stops once
+    /// the normals are [`CLEAN`]).
     pub normal_iterations: usize,
     /// With `Some(r)`, a round's filtering stops before step `t ≥ 2` when the
     /// [`median_normal_difference`] is above `r` × its value before step `t − 1`: the last
     /// step removed less than `1 − r` of the normal noise that was left, so what the next
-    /// steps would remove is mostly detail. `None` runs every step; the default is
-    /// [`DEFAULT_STOP`].
+    /// steps would remove is mostly detail. `None` (the default) runs every step. On the
+    /// tuning set of `BENCHMARKS.md` (σ_s = 2 spacings) a stop at 0.9 gave the guided filter
+    /// 6.56° against 6.57° without, and the bilateral-normals filter 7.15° against 6.91°;
+    /// it is off by default because a threshold on a ratio makes the result jump where the
+    /// ratio meets it: the clean fandisk moved by 10⁷ stopped one step apart from the
+    /// original, 1.6·10⁻⁶ away (4.4·10⁻⁸ without the stop).
     pub stop: Option<f64>,
     /// Vertex-update steps per round.
     pub vertex_iterations: usize,
@@ -690,27 +694,26 @@ pub struct NormalFilteringParams {
 /// noise-dependent count): more steps helped the CAD meshes and blurred the fine-detail one.
 pub const DEFAULT_NORMAL_ITERATIONS: usize = 10;
 
-/// The `stop` of [`NormalFilteringParams::default`]: 0.9, chosen on the tuning set among
-/// 0.7, 0.85, 0.9, 0.95 and none. At σ_s = 2 spacings the guided filter's mean was 6.56°
-/// with 0.9 or 0.95 and 6.57° without; 0.9 kept the creases best (sharp-edge error 19.7°
-/// against 21.3° without) and the fine-detail mesh (11.1° against 11.6°), and halves the
-/// time. (At σ_s = 1.5 spacings 0.7 and 0.85 were worse on the mean: they stop at high
-/// noise before the noise is gone.) The bilateral-normals filter: 7.15° with it, 7.25°
-/// without (at 1.5 spacings).
-pub const DEFAULT_STOP: f64 = 0.9;
+/// The [`median_normal_difference`] (about radians) below which a round filters no more: the
+/// normals are clean. 10⁻⁵ is far below any noise worth filtering (the protocol's lowest
+/// noise, 0.1 × the edge, gives about 0.1) and far above the rounding of a normal (at 10⁷
+/// from the origin, f64 coordinates are rounded to 1.9·10⁻⁹, which tilts a face of edge
+/// 0.02 by 10⁻⁷). Without it a clean mesh far from the origin stopped after a different
+/// number of steps than at the origin: the stop's ratio compared rounding errors.
+pub const CLEAN: f64 = 1e-5;
 
 /// The vertex-update steps per round of [`NormalFilteringParams::default`] (Sun et al.
 /// and Zheng et al. use 10–20; 20 was no better on the tuning set's mean).
 pub const DEFAULT_VERTEX_ITERATIONS: usize = 10;
 
 impl Default for NormalFilteringParams {
-    /// One round of at most [`DEFAULT_NORMAL_ITERATIONS`] filter steps, stopping at
-    /// [`DEFAULT_STOP`], and [`DEFAULT_VERTEX_ITERATIONS`] vertex steps, volume kept.
+    /// One round of [`DEFAULT_NORMAL_ITERATIONS`] filter steps (fewer only once the normals
+    /// are [`CLEAN`]) and [`DEFAULT_VERTEX_ITERATIONS`] vertex steps, no stop, volume kept.
     fn default() -> Self {
         NormalFilteringParams {
             rounds: 1,
             normal_iterations: DEFAULT_NORMAL_ITERATIONS,
-            stop: Some(DEFAULT_STOP),
+            stop: None,
             vertex_iterations: DEFAULT_VERTEX_ITERATIONS,
             preserve_volume: true,
         }
@@ -816,6 +819,11 @@ impl<S: Real, F: NormalFilter<S>> Smoother<S> for NormalFilteringDenoiser<F> {
             let mut last: Option<S> = None;
             for _ in 0..self.params.normal_iterations {
                 let noise = median_normal_difference(&graph, &normals);
+                // Normals that agree to CLEAN (most edges): nothing is left to filter, and
+                // the ratios of the stop would compare rounding errors.
+                if noise.as_f64() < CLEAN {
+                    break;
+                }
                 if let (Some(r), Some(before)) = (self.params.stop, last)
                     && noise.as_f64() > r * before.as_f64()
                 {
@@ -981,32 +989,22 @@ pub(crate) mod tests {
 
     #[test]
     fn a_clean_cube_stays_and_bad_parameters_fail() {
-        // On a clean cube the weights across a crease are small but not zero (exp(−8) at
-        // 90° for σ_r = 0.35), so the bilateral filter rounds the corners a little: its
-        // normals stay within a tenth of a degree (measured 0.0044°) and its vertices within
-        // a hundredth of an edge (measured 6.5e-4 edge). The guided filter rounds the corners
-        // more: at a corner every patch straddles a crease, so the guidance is a blend of
-        // the sides (a limit of Zhang et al.'s patch choice); measured 0.45° and 0.52 edge
-        // at the worst corner vertex, bounded at 1° and 0.75 edge.
+        // A clean cube has normals that agree across all but its crease edges, so the
+        // median normal difference is zero: both filters stop at once, and the vertex update
+        // towards the faces' own planes moves nothing (measured 5.6e-17; bounded at 1e-12).
+        // (Were they run, the guided filter would round the corners: at a corner every patch
+        // straddles a crease, so the guidance blends the sides, a limit of Zhang et al.'s
+        // patch choice; ten forced steps moved a corner of this cube by half an edge.)
         let clean = cube::<f64>(12);
         let faces = faces_of(&clean);
-        let edge = 2.0 / 12.0;
-        for (denoiser, degrees, edges) in [
-            (
-                &NormalFilteringDenoiser::new(
-                    BilateralNormals::default(),
-                    NormalFilteringParams::default(),
-                ) as &dyn Smoother<f64>,
-                0.1,
-                0.01,
-            ),
-            (
-                &NormalFilteringDenoiser::new(
-                    GuidedNormals::default(),
-                    NormalFilteringParams::default(),
-                ),
-                1.0,
-                0.75,
+        for denoiser in [
+            &NormalFilteringDenoiser::new(
+                BilateralNormals::default(),
+                NormalFilteringParams::default(),
+            ) as &dyn Smoother<f64>,
+            &NormalFilteringDenoiser::new(
+                GuidedNormals::default(),
+                NormalFilteringParams::default(),
             ),
         ] {
             let out = denoiser.smooth(&clean).unwrap();
@@ -1017,7 +1015,7 @@ pub(crate) mod tests {
                 .map(|(a, b)| (a - b).norm())
                 .fold(0.0, f64::max);
             println!("{}: {e:.4}°, moved {moved:.2e}", denoiser.name());
-            assert!(e < degrees && moved < edges * edge, "{e}, {moved}");
+            assert!(e < 1e-9 && moved < 1e-12, "{e}, {moved}");
         }
         let bad = NormalFilteringDenoiser::new(
             GuidedNormals {

@@ -230,9 +230,9 @@ fn the_normal_filters_denoise_the_same_far_from_the_origin() {
                 "{name}, moved by {:?}: deviation {d:.3e}, bound {b:.3e}",
                 iso.translation.vector.as_slice()
             );
-            // Measured at 10⁷ on every axis: 1.26e-8 (guided) and 4.60e-8 (bilateral
+            // Measured at 10⁷ on every axis: 1.21e-8 (guided) and 4.60e-8 (bilateral
             // normals); the bound, 16 ε·10⁷ per vertex step, is 3.55e-7. With the rotation
-            // (4.3e6, 5.5e6): 6.3e-9 and 2.7e-8, bound 1.95e-7.
+            // (4.3e6, 5.5e6): 5.8e-9 and 2.7e-8, bound 1.95e-7.
             assert!(d <= b, "{name}: {d:e} from the moved result (bound {b:e})");
         }
     }
