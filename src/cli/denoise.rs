@@ -248,12 +248,7 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
             pss_denoise::bilateral::DEFAULT_ITERATIONS
         ));
     }
-    let loaded = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
-    let model = loaded.model;
-    if model.faces.is_empty() {
-        return run_cloud(args, model, quiet);
-    }
-    let mesh = mesh_of(&model, quiet)?;
+    // Before any work: options of one filter given to another.
     let method = args.method();
     if args.bilateral_options() && method != Method::Bilateral {
         return Err(format!(
@@ -262,6 +257,12 @@ pub fn run(args: &DenoiseArgs, quiet: bool) -> Result<(), String> {
                 .map_or(String::new(), |v| v.get_name().to_string())
         ));
     }
+    let loaded = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
+    let model = loaded.model;
+    if model.faces.is_empty() {
+        return run_cloud(args, model, quiet);
+    }
+    let mesh = mesh_of(&model, quiet)?;
     let iterations = args
         .iterations
         .unwrap_or(pss_denoise::bilateral::DEFAULT_ITERATIONS);
