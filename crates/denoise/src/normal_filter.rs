@@ -10,12 +10,14 @@
 //!   centroids `c_f` of the current positions ([`FaceField`]);
 //! - a filter over it ([`NormalFilter`]): [`BilateralNormals`], the bilateral normal filter
 //!   of Zheng, Fu, Au and Tai 2011 (*Bilateral normal filtering for mesh denoising*, IEEE
-//!   TVCG 17(10), Eq. 6, the local iterative scheme), and [`GuidedNormals`], the guided
+//!   TVCG 17(10), its local iterative scheme), and [`GuidedNormals`], the guided
 //!   normal filter of Zhang, Deng, Zhang, Bouaziz and Liu 2015 (*Guided mesh normal
-//!   filtering*, Pacific Graphics, Eqs. 2–4);
+//!   filtering*, Pacific Graphics: the patch consistency, the guidance and the joint
+//!   bilateral filter);
 //! - a vertex update ([`NormalFilteringDenoiser`]): the iterative least-squares fit of the
 //!   vertices to the filtered normals of Sun, Rosin, Martin and Langbein 2007 (*Fast and
-//!   effective feature-preserving mesh denoising*, Eq. 10, also Zheng et al.'s Eq. 11),
+//!   effective feature-preserving mesh denoising*, its vertex update, which Zheng et al. also
+//!   use),
 //!   followed, on a closed mesh, by the thesis's volume restoration (section 4.2.3,
 //!   [`crate::volume`]).
 //!
@@ -23,9 +25,13 @@
 //! them ([`FaceGraph`]); Zheng et al. use the same, Zhang et al. a geometric radius of about
 //! two centroid spacings, which on a regular mesh is the same set.
 //!
+//! The paper's formulas are written out where they are implemented (equation numbers are not
+//! cited: they were not checked against the published versions here).
+//!
 //! Every per-face and per-vertex step is a Jacobi map over the previous step's values, and
-//! every sum runs in a fixed order (the faces in ascending index), so the result is the same
-//! bits at any thread count.
+//! every sum runs in a fixed order (a ring's faces in ascending index of the graph's
+//! renumbering, which depends on the connectivity only), so the result is the same bits at
+//! any thread count.
 
 use pss_core::batch_exp::exp_neg_in_place;
 
@@ -345,8 +351,8 @@ fn unit_or<S: Real>(v: Vector3<S>, fallback: Vector3<S>) -> Vector3<S> {
 }
 
 /// The bilateral-weighted mean of the normals `n_j` of the ring of face `i`, with range
-/// differences measured between `range[i]` and `range[j]` (Eq. 6 of Zheng et al. when
-/// `range` is `normals`, Eq. 4 of Zhang et al. when it is the guidance):
+/// differences measured between `range[i]` and `range[j]` (Zheng et al.'s filter when
+/// `range` is `normals`, Zhang et al.'s when it is the guidance):
 /// `Σ_j A_j exp(−‖c_i − c_j‖²/2σ_s²) exp(−‖r_i − r_j‖²/2σ_r²) n_j`, normalised.
 #[allow(clippy::too_many_arguments)]
 fn bilateral_mean<S: Real>(
@@ -420,7 +426,7 @@ fn inverse_two_sigma2<S: Real>(name: &'static str, scale: S, base: S) -> Result<
     Ok(S::one() / (S::of_f64(2.0) * sigma * sigma))
 }
 
-/// The bilateral normal filter of Zheng et al. 2011 (Eq. 6, the local scheme):
+/// The bilateral normal filter of Zheng et al. 2011 (the local scheme):
 /// `n_i ← normalise(Σ_{j ∈ N(i)} A_j W_s(‖c_i − c_j‖) W_r(‖n_i − n_j‖) n_j)`, Gaussian
 /// `W_s` of σ_s = `spatial` × the mean centroid spacing and `W_r` of σ_r = `sigma_r`, over
 /// the faces `N(i)` that share a vertex with face `i`.
@@ -497,17 +503,17 @@ impl<S: Real> NormalFilter<S> for BilateralNormals<S> {
 }
 
 /// The guided normal filter of Zhang et al. 2015: the range kernel compares *guidance*
-/// normals `g_i`, not the noisy normals themselves (Eq. 4),
+/// normals `g_i`, not the noisy normals themselves,
 /// `n_i ← normalise(Σ_{j ∈ N(i)} A_j K_s(‖c_i − c_j‖) K_r(‖g_i − g_j‖) n_j)`.
 ///
 /// The guidance of face `i` is the area-weighted mean normal of the most consistent patch
-/// that contains it (section 4.1): among the patches `P_j` (the faces sharing a vertex with
-/// `j`) for the faces `j` of `N(i)`, the one of least `H(P) = Φ(P) · R(P)` (Eq. 2), with
+/// that contains it: among the patches `P_j` (the faces sharing a vertex with
+/// `j`) for the faces `j` of `N(i)`, the one of least `H(P) = Φ(P) · R(P)`, with
 /// `Φ(P) = max_{f,g ∈ P} ‖n_f − n_g‖` the largest normal difference in the patch and
 /// `R(P) = max_e φ(e) / (ε + Σ_e φ(e))` over the patch's inner edges `e` between faces `f`,
-/// `g`, `φ(e) = ‖n_f − n_g‖` (Eq. 3): a patch on one side of a crease has a small Φ, a
+/// `g`, `φ(e) = ‖n_f − n_g‖`: a patch on one side of a crease has a small Φ, a
 /// patch of noise a small R, and a patch that straddles a crease both large. Ties go to the
-/// lowest face index.
+/// lowest index of the graph's numbering.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GuidedNormals<S: Real> {
     /// σ_r, the scale of the guidance differences (Zhang et al.: 0.2–0.6): the smallest
@@ -536,7 +542,7 @@ pub const BNF_FOLLOW: f64 = 1.5;
 /// 1.5; 0.7 and 1 left noise).
 pub const SPATIAL: f64 = 2.0;
 
-/// The ε of `R(P)` (Zhang et al.'s Eq. 3): it only keeps a flat patch (Σφ = 0) from dividing
+/// The ε of `R(P)`: it only keeps a flat patch (Σφ = 0) from dividing
 /// by zero, and is far below the normal differences of any noisy patch.
 pub const GUIDED_EPSILON: f64 = 1e-3;
 
@@ -722,7 +728,7 @@ impl Default for NormalFilteringParams {
 
 /// A mesh smoother from a [`NormalFilter`]: per round, the face normals are filtered
 /// `normal_iterations` times over the current geometry, then the vertices are fitted to them
-/// by `vertex_iterations` steps of Sun et al.'s update (Eq. 10 there),
+/// by `vertex_iterations` steps of Sun et al.'s update,
 /// `x_i ← x_i + (1/|F_i|) Σ_{f ∈ F_i} n_f ⟨n_f, c_f − x_i⟩`, the centroids `c_f` taken
 /// from the previous step: each vertex moves, for each face around it, towards that face's
 /// plane through its centroid, with the filtered normal. Then the volume is restored (closed
