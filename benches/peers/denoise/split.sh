@@ -71,7 +71,7 @@ for noisy in "$work"/noisy/*.off; do
         "$meshlab" "$here/meshlab_two_step.py" "$noisy" "$o.off" >"$o.time" || true
     fi
 done
-"$heldout" --sigmas "$sigmas" --seeds "$seeds" noisy thesis adaptive laplacian taubin bnf gnf \
+"$heldout" --sigmas "$sigmas" --seeds "$seeds" noisy thesis thesis:fs=10 adaptive laplacian taubin bnf gnf \
     --peer openmesh="$work/out/openmesh" --peer cgal="$work/out/cgal" \
     --peer sdfilter="$work/out/sdfilter" --peer meshlab="$work/out/meshlab" >"$work/rows.tsv"
 python3 "$here/tables.py" "$work/rows.tsv"
