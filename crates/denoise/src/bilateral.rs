@@ -8,6 +8,9 @@ use rayon::prelude::*;
 use crate::error::{DenoiseError, positive};
 use crate::kernel::{Accumulator, BATCH, Batch, BilateralKernel, offset_statistics};
 use crate::layout::{BLOCK, Layout, Neighbours, Rows32, Visits, k_ring_faces};
+use crate::normal_filter::{
+    BilateralNormals, FaceField, FaceGraph, NormalFilter, median_normal_difference,
+};
 use crate::parallel::Scratch;
 use crate::params::{greater, median};
 use crate::smoother::{Smoother, check_finite};
@@ -178,6 +181,14 @@ pub enum VertexNormals<S: Real> {
     MeanShift {
         /// σ_n.
         sigma: S,
+    },
+    /// The thesis's area-weighted mean, over face normals that were first filtered by
+    /// `steps` steps of bilateral normal filtering ([`crate::BilateralNormals`] with its
+    /// defaults, Zheng et al. 2011) over the pass's positions: the vertex then moves along
+    /// a normal that the noise no longer tilts.
+    Filtered {
+        /// The bilateral normal-filtering steps (0 gives the area-weighted normal).
+        steps: usize,
     },
 }
 
@@ -378,6 +389,8 @@ impl<S: Real> BilateralDenoiser<S> {
         };
         let target = crate::surface::volume_and_centroid(&work, triangles).0;
         let mut buffers = PassBuffers {
+            graph: matches!(self.params.normals, VertexNormals::Filtered { .. })
+                .then(|| FaceGraph::new(mesh)),
             area: vec![FaceArea::new(Vector3::zeros()); layout.triangles().len()],
             normals: vec![Vector3::zeros(); layout.vertex_count()],
             visits: Scratch::new(Visits::default),
@@ -453,6 +466,23 @@ impl<S: Real> BilateralDenoiser<S> {
                 let [p, q, r] = t.map(|i| positions[i as usize]);
                 *a = FaceArea::new((q - p).cross(&(r - p)));
             });
+        if let (VertexNormals::Filtered { steps }, Some(graph)) = (self.params.normals, &work.graph)
+            && steps > 0
+        {
+            // The face normals filtered over the graph's own face numbering (the layout keeps
+            // the mesh's), each then weighted by its face's current area.
+            let field = FaceField::new(graph, &layout.scatter(positions));
+            let filter = BilateralNormals::<S>::default();
+            let mut normals = field.normals.clone();
+            for _ in 0..steps {
+                let noise = median_normal_difference(graph, &normals);
+                normals = filter.step(graph, &field, &normals, noise);
+            }
+            for (k, n) in normals.iter().enumerate() {
+                let a = &mut work.area[graph.mesh_face(k)];
+                *a = FaceArea::new(n * a.length);
+            }
+        }
         // The vertex normals from the faces of their k-rings (zero where there is none).
         let (rings, how, area) = (self.params.normal_rings, self.params.normals, &work.area);
         work.visits.fill(&mut work.normals, |i, visits| {
@@ -633,6 +663,8 @@ impl<S: Real> FaceArea<S> {
 
 /// The flat arrays of a pass, made once per [`Smoother::smooth`] call.
 struct PassBuffers<S: Real> {
+    /// The face graph, for [`VertexNormals::Filtered`].
+    graph: Option<FaceGraph>,
     /// Twice the area-weighted normal of every face, with its length.
     area: Vec<FaceArea<S>>,
     /// The unit normal of every internal vertex (zero where it has none).
@@ -662,6 +694,8 @@ impl<S: Real> Smoother<S> for BilateralDenoiser<S> {
                 VertexNormals::AreaWeighted => "area-weighted".to_string(),
                 VertexNormals::MeanShift { sigma } =>
                     format!("mean-shift σn={:.2}", sigma.as_f64()),
+                VertexNormals::Filtered { steps } =>
+                    format!("bilateral-filtered ({steps} steps) area-weighted"),
             },
             if self.params.tangential_relaxation {
                 ", tangential relaxation"
@@ -687,6 +721,43 @@ mod tests {
 
     fn tilt(n: Vector3<f64>) -> f64 {
         n.z.clamp(-1.0, 1.0).acos().to_degrees()
+    }
+
+    #[test]
+    fn filtered_normals_help_the_thesis_filter_at_high_noise() {
+        // At noise 0.6 × the edge the 1-ring normals are tilted by about 40°, and each
+        // pass moves the vertices along them; normals from bilaterally filtered faces are
+        // tilted far less. Measured with seed 3 on the 12 × 12 cube: the thesis defaults
+        // 23.86°, with 10 filtered steps 19.28° (the tuning set of BENCHMARKS.md: fandisk at
+        // 0.6 19.7° → 15.5°, the closed bunny 20.1° → 11.0°); the bound asks 0.9 of the
+        // defaults' error.
+        use crate::normal_filter::tests::{cube, faces_of, noisy};
+        let clean = cube::<f64>(12);
+        let faces = faces_of(&clean);
+        let noisy = noisy(&clean, 0.6);
+        let defaults = BilateralParams::from_mesh(&noisy).unwrap();
+        let run = |params: BilateralParams<f64>| {
+            let out = BilateralDenoiser::new(params)
+                .unwrap()
+                .smooth(&noisy)
+                .unwrap();
+            crate::metrics::normal_error(&out, clean.positions(), &faces).unwrap()
+        };
+        let plain = run(defaults);
+        let filtered = run(BilateralParams {
+            normals: VertexNormals::Filtered { steps: 10 },
+            ..defaults
+        });
+        println!("area-weighted {plain:.3}°, filtered {filtered:.3}°");
+        assert!(filtered < 0.9 * plain, "{plain} -> {filtered}");
+        // No steps is the area-weighted normal, to the bit.
+        assert_eq!(
+            run(BilateralParams {
+                normals: VertexNormals::Filtered { steps: 0 },
+                ..defaults
+            }),
+            plain
+        );
     }
 
     #[test]
