@@ -361,3 +361,58 @@ fn many_tiles_carry_the_outward_orientation_round_a_sphere() {
         );
     }
 }
+
+#[cfg(unix)]
+#[test]
+fn an_interrupted_streamed_run_removes_its_tiles() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("sphere.ply");
+    pss_io::write(&input, &sphere(200_000, false), &WriteOptions::default()).unwrap();
+    let out = dir.path().join("out.ply");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_pss"))
+        .args([
+            "project",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--memory",
+            "8M",
+            "-q",
+        ])
+        .spawn()
+        .unwrap();
+    // Interrupt once the tiles' folder has spill files in it.
+    let start = std::time::Instant::now();
+    let mut interrupted = false;
+    while start.elapsed() < std::time::Duration::from_secs(60) {
+        let spilling = std::fs::read_dir(dir.path()).unwrap().flatten().any(|e| {
+            e.file_name().to_string_lossy().starts_with(".pss-tiles-")
+                && std::fs::read_dir(e.path()).is_ok_and(|mut d| d.next().is_some())
+        });
+        if spilling {
+            // SAFETY: kill(2) on the child's pid, which is ours and not yet reaped.
+            unsafe {
+                libc::kill(child.id() as libc::pid_t, libc::SIGINT);
+            }
+            interrupted = true;
+            break;
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(1));
+    }
+    let status = child.wait().unwrap();
+    assert!(
+        interrupted,
+        "the run ended before its tiles were seen: {status:?}"
+    );
+    assert_eq!(status.code(), Some(128 + libc::SIGINT));
+    let left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}

@@ -306,10 +306,12 @@ fn guess_h(survey: &Survey, args: &MlsArgs) -> Result<f64, String> {
 /// One point of a tile's spill file: its index in the input, position and normal.
 const SPILL_RECORD: usize = 8 + 24 + 24;
 
-/// The spill files of the tiles, in a hidden folder that is removed when dropped.
+/// The spill files of the tiles, in a hidden folder that is removed when dropped, or by
+/// the signal handler ([`pss_io::remove_pending_temporaries`]).
 struct Spill {
     dir: tempfile::TempDir,
     plan: TilePlan,
+    _pending: pss_io::PendingTemporary,
 }
 
 impl Spill {
@@ -348,7 +350,12 @@ fn spill(
                 folder.display()
             )
         })?;
-    let spill = Spill { dir, plan };
+    let pending = pss_io::PendingTemporary::register(dir.path());
+    let spill = Spill {
+        dir,
+        plan,
+        _pending: pending,
+    };
     let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
     let mut files = Vec::with_capacity(spill.plan.tiles().len());
     for t in 0..spill.plan.tiles().len() {

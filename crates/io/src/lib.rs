@@ -235,7 +235,7 @@ pub fn check_folder(path: &Path) -> Result<(), IoError> {
         .prefix(".pss-io-")
         .tempfile_in(dir)
         .map_err(|e| IoError::io(path, e))?;
-    let _pending = Pending::register(probe.path());
+    let _pending = PendingTemporary::register(probe.path());
     probe.close().map_err(|e| IoError::io(path, e))?;
     Ok(())
 }
@@ -264,7 +264,7 @@ fn write_atomically(
 pub(crate) struct TempOutput {
     tmp: tempfile::NamedTempFile,
     target: std::path::PathBuf,
-    _pending: Pending,
+    _pending: PendingTemporary,
 }
 
 impl TempOutput {
@@ -279,7 +279,7 @@ impl TempOutput {
             builder.permissions(p);
         }
         let tmp = builder.tempfile_in(dir).map_err(|e| IoError::io(path, e))?;
-        let pending = Pending::register(tmp.path());
+        let pending = PendingTemporary::register(tmp.path());
         Ok(TempOutput {
             tmp,
             target: path.to_path_buf(),
@@ -305,25 +305,28 @@ impl TempOutput {
     }
 }
 
-/// The temporary files of the writes in progress, for [`remove_pending_temporaries`].
+/// The temporary files (and folders) in use, for [`remove_pending_temporaries`].
 static PENDING: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
 
-/// A temporary file's entry in [`PENDING`], removed from it when the write ends (the file
-/// itself is then renamed into place, or removed by `tempfile`).
-struct Pending(std::path::PathBuf);
+/// A temporary file or folder's entry for [`remove_pending_temporaries`], removed from the
+/// list when dropped (the file itself is then renamed into place, or removed by its owner).
+/// pss-io's writers register their temporary files; a program registers its own temporary
+/// folders (the spill files of a streamed run) so that a signal removes them too.
+pub struct PendingTemporary(std::path::PathBuf);
 
-impl Pending {
-    fn register(path: &Path) -> Self {
+impl PendingTemporary {
+    /// Registers `path` until the returned guard is dropped.
+    pub fn register(path: &Path) -> Self {
         let path = path.to_path_buf();
         PENDING
             .lock()
             .unwrap_or_else(|e| e.into_inner())
             .push(path.clone());
-        Pending(path)
+        PendingTemporary(path)
     }
 }
 
-impl Drop for Pending {
+impl Drop for PendingTemporary {
     fn drop(&mut self) {
         let mut pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(i) = pending.iter().position(|p| *p == self.0) {
@@ -333,7 +336,8 @@ impl Drop for Pending {
 }
 
 /// Removes the temporary files of the writes in progress (the hidden `.pss-io-XXXXXX`
-/// beside each target) and returns how many it removed. For a program that is about to
+/// beside each target) and the folders registered as [`PendingTemporary`], and returns how
+/// many it removed. For a program that is about to
 /// exit on a signal (SIGINT, SIGTERM), which skips the destructors that would remove them:
 /// call it from the signal's handler thread (such as the `ctrlc` crate's), not from a
 /// signal handler proper, since it takes a lock. The targets are left as they were.
@@ -341,7 +345,12 @@ pub fn remove_pending_temporaries() -> usize {
     let mut pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
     let mut removed = 0;
     for path in pending.drain(..) {
-        if std::fs::remove_file(&path).is_ok() {
+        let gone = if path.is_dir() {
+            std::fs::remove_dir_all(&path)
+        } else {
+            std::fs::remove_file(&path)
+        };
+        if gone.is_ok() {
             removed += 1;
         }
     }
