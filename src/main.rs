@@ -38,8 +38,7 @@ fn clean_up_on_signals() {
     };
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
-            pss::io::remove_pending_temporaries();
-            std::process::exit(128 + signal);
+            pss::io::exit_removing_temporaries(128 + signal);
         }
     });
 }

@@ -307,7 +307,7 @@ fn guess_h(survey: &Survey, args: &MlsArgs) -> Result<f64, String> {
 const SPILL_RECORD: usize = 8 + 24 + 24;
 
 /// The spill files of the tiles, in a hidden folder that is removed when dropped, or by
-/// the signal handler ([`pss_io::remove_pending_temporaries`]).
+/// the signal handler ([`pss_io::exit_removing_temporaries`]).
 struct Spill {
     dir: tempfile::TempDir,
     plan: TilePlan,

@@ -22,7 +22,7 @@
 //!
 //! Writers write to a temporary file beside the target and rename it into place, so a
 //! failed write never leaves a half-written file over a good one; [`lost_in`] says what a
-//! format would leave out of a model, and [`remove_pending_temporaries`] removes the
+//! format would leave out of a model, and [`exit_removing_temporaries`] removes the
 //! temporary files of writes cut short by a signal.
 //!
 //! ```no_run
@@ -178,7 +178,7 @@ pub struct WriteOptions {
 ///
 /// The model is checked first ([`Model::validate`]); the data goes to a temporary file in
 /// the same folder, which is renamed over `path` only once complete, so a failed write
-/// leaves any old file at `path` as it was (and [`remove_pending_temporaries`] removes the
+/// leaves any old file at `path` as it was (and [`exit_removing_temporaries`] removes the
 /// temporary file of a write cut short by a signal). Attributes the format cannot hold are
 /// left out: faces in XYZ and PCD; confidence and scalars in OFF, OBJ and XYZ; colours in
 /// XYZ. [`lost_in`] lists them, for a caller that would rather refuse.
@@ -337,16 +337,31 @@ impl Drop for PendingTemporary {
 
 /// Removes the temporary files of the writes in progress (the hidden `.pss-io-XXXXXX`
 /// beside each target) and the folders registered as [`PendingTemporary`], and returns how
-/// many it removed. For a program that is about to
-/// exit on a signal (SIGINT, SIGTERM), which skips the destructors that would remove them:
-/// call it from the signal's handler thread (such as the `ctrlc` crate's), not from a
-/// signal handler proper, since it takes a lock. The targets are left as they were.
+/// many it removed. The targets are left as they were. A program that exits on a signal
+/// wants [`exit_removing_temporaries`] instead.
 pub fn remove_pending_temporaries() -> usize {
     let mut pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
+    remove_all(&mut pending)
+}
+
+/// Removes the temporaries as [`remove_pending_temporaries`] does and exits the process
+/// with `code`, for a program that is about to exit on a signal (SIGINT, SIGTERM), which
+/// skips the destructors that would remove them. The list stays locked until the exit, so
+/// another thread that is still working cannot finish first and exit with its own status
+/// (its next temporary's guard waits on the lock). Call it from the signal's handler
+/// thread (such as `signal-hook`'s iterator), not from a signal handler proper, since it
+/// takes a lock.
+pub fn exit_removing_temporaries(code: i32) -> ! {
+    let mut pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
+    remove_all(&mut pending);
+    std::process::exit(code)
+}
+
+fn remove_all(pending: &mut Vec<std::path::PathBuf>) -> usize {
     let mut removed = 0;
     for path in pending.drain(..) {
         let gone = if path.is_dir() {
-            std::fs::remove_dir_all(&path)
+            remove_folder_in_use(&path)
         } else {
             std::fs::remove_file(&path)
         };
@@ -355,6 +370,21 @@ pub fn remove_pending_temporaries() -> usize {
         }
     }
     removed
+}
+
+/// Removes a folder that the program may still be writing into. The folder is first
+/// renamed (beside itself, with a `.removing` suffix), so that files created later under
+/// its old name fail instead of landing in it while it is emptied (that race made
+/// `remove_dir_all` fail with "directory not empty"); files already open are unlinked
+/// with the rest.
+fn remove_folder_in_use(path: &Path) -> std::io::Result<()> {
+    let mut moved = path.as_os_str().to_os_string();
+    moved.push(".removing");
+    let moved = std::path::PathBuf::from(moved);
+    match std::fs::rename(path, &moved) {
+        Ok(()) => std::fs::remove_dir_all(&moved),
+        Err(_) => std::fs::remove_dir_all(path),
+    }
 }
 
 /// What writing `model` as `format` would leave out, one entry per kind of data with its
