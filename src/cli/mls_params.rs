@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use pss_core::prelude::KdTreeIndex;
+use pss_core::spatial::UniformGrid;
 use pss_core::{Point3, PointCloud, Vector3, mean_spacing_with};
 use pss_mls::normals::{DEFAULT_ORIENTATION_NEIGHBOURS, orient_normals};
 use pss_mls::surface::SPACING_NEIGHBOURS;
@@ -445,7 +446,9 @@ pub fn orient(
     {
         return Err(format!("no point projects onto the MLS surface: {e}"));
     }
-    let index = KdTreeIndex::new(positions);
+    // A grid answers the k-nearest queries as a tree would, and faster.
+    let index = UniformGrid::for_knn(positions, DEFAULT_ORIENTATION_NEIGHBOURS + 1)
+        .map_err(|e| format!("cannot orient the normals: {e}"))?;
     let unoriented: Vec<Option<Vector3<f64>>> = projections
         .iter()
         .map(|p| p.as_ref().ok().map(|p| p.normal))

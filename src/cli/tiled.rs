@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use pss_core::prelude::KdTreeIndex;
+use pss_core::spatial::UniformGrid;
 use pss_core::tiles::TilePlan;
 use pss_core::{BoundingBox, ExactSum, Point3, PointCloud, SpatialIndex, Vector3};
 use pss_io::WriteOptions;
@@ -781,7 +782,9 @@ fn orient_across_seams(
         // Nothing in this tile projected: its points keep +z, as isolated failures would.
         return Ok(vec![Vector3::z(); core.len()]);
     }
-    let index = KdTreeIndex::new(&nodes);
+    // A grid answers the k-nearest queries as a tree would, and faster.
+    let index = UniformGrid::for_knn(&nodes, DEFAULT_ORIENTATION_NEIGHBOURS + 1)
+        .map_err(|e| format!("cannot orient the normals: {e}"))?;
     let oriented = orient_normals_from(
         &nodes,
         &index,

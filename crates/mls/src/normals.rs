@@ -509,65 +509,115 @@ fn spanning_forest<S: Real, I: SpatialIndex<S> + ?Sized>(
     k: usize,
 ) -> Forest {
     let n = points.len();
-    // The directed k-nearest edges as (smaller, larger) pairs, in parallel and in point
-    // order; each point's depend on it alone. The point count fits u32 (checked by the
-    // caller).
-    // Asked in locality order (the edges are sorted next, so the order does not show),
-    // which keeps the index's memory warm between consecutive queries.
-    let order = pss_core::spatial::locality_order(points);
-    let mut edges: Vec<(u32, u32)> = order
-        .par_iter()
-        .map_init(Vec::new, |buf: &mut Vec<Neighbour<S>>, &i| {
-            index.knn(&points[i], k + 1, buf);
-            let i = i as u32;
-            buf.iter()
-                .filter(|nb| nb.index as u32 != i)
-                .take(k)
-                .map(|nb| {
-                    let j = nb.index as u32;
-                    (i.min(j), i.max(j))
+    let nearest = NearestTable::new(points, index, k);
+    // Each undirected edge once: from the smaller end, or from the larger where the
+    // smaller does not list it. Packed as (cost bits, i, j) in one u128, whose integer
+    // order is the order (cost, i, j) since costs are finite and non-negative. The point
+    // count fits u32 (checked by the caller).
+    let mut edges: Vec<u128> = (0..n)
+        .into_par_iter()
+        .with_min_len(1024)
+        .flat_map_iter(|i| {
+            let nearest = &nearest;
+            nearest.of(i).iter().filter_map(move |&j| {
+                let j = j as usize;
+                (i < j || !nearest.of(j).contains(&(i as u32))).then(|| {
+                    let (a, b) = (i.min(j), i.max(j));
+                    let cost = match (unit[a], unit[b]) {
+                        (Some(p), Some(q)) => (1.0 - p.dot(&q).abs()).max(0.0),
+                        _ => 1.0,
+                    };
+                    (u128::from(cost.to_bits()) << 64) | ((a as u128) << 32) | b as u128
                 })
-                .collect::<Vec<_>>()
+            })
         })
-        .flatten_iter()
         .collect();
+    drop(nearest);
     edges.par_sort_unstable();
-    edges.dedup();
-    // Kruskal: the edges by (cost, i, j), a strict total order (the costs are finite and
-    // the pairs distinct), so the forest is unique; each edge joining two trees of a
-    // union-find joins the forest.
-    let mut weighted: Vec<(f64, u32, u32)> = edges
-        .par_iter()
-        .map(|&(i, j)| {
-            let cost = match (unit[i as usize], unit[j as usize]) {
-                (Some(a), Some(b)) => (1.0 - a.dot(&b).abs()).max(0.0),
-                _ => 1.0,
-            };
-            (cost, i, j)
-        })
-        .collect();
-    drop(edges);
-    weighted
-        .par_sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    // Kruskal: the edges in that strict total order, so the forest is unique; each edge
+    // joining two trees of a union-find joins the forest, until n − 1 have.
     let mut sets = DisjointSets::new(n);
-    let mut tree: Vec<(usize, usize)> = Vec::with_capacity(2 * n);
-    for (_, i, j) in weighted {
+    let mut tree: Vec<(u32, u32)> = Vec::with_capacity(n.saturating_sub(1));
+    for key in edges {
+        let (i, j) = ((key >> 32) as u32, key as u32);
         if sets.union(i, j) {
-            tree.push((i as usize, j as usize));
-            tree.push((j as usize, i as usize));
+            tree.push((i, j));
+            if tree.len() + 1 == n {
+                break;
+            }
         }
     }
-    tree.sort_unstable();
+    drop(sets);
+    // Compressed rows, each sorted.
     let mut offsets = vec![0usize; n + 1];
-    for &(a, _) in &tree {
-        offsets[a + 1] += 1;
+    for &(a, b) in &tree {
+        offsets[a as usize + 1] += 1;
+        offsets[b as usize + 1] += 1;
     }
     for v in 0..n {
         offsets[v + 1] += offsets[v];
     }
-    Forest {
-        offsets,
-        targets: tree.into_iter().map(|(_, b)| b).collect(),
+    let mut targets = vec![0usize; 2 * tree.len()];
+    let mut next = offsets.clone();
+    for &(a, b) in &tree {
+        for (from, to) in [(a, b), (b, a)] {
+            targets[next[from as usize]] = to as usize;
+            next[from as usize] += 1;
+        }
+    }
+    for v in 0..n {
+        targets[offsets[v]..offsets[v + 1]].sort_unstable();
+    }
+    Forest { offsets, targets }
+}
+
+/// Each point's k nearest other points (fewer where the set has fewer), as rows of a
+/// table padded with `u32::MAX`, the rows in locality order.
+struct NearestTable {
+    k: usize,
+    rows: Vec<u32>,
+    /// The row of each point.
+    row_of: Vec<u32>,
+}
+
+impl NearestTable {
+    /// Points per parallel task.
+    const CHUNK: usize = 2048;
+
+    fn new<S: Real, I: SpatialIndex<S> + ?Sized>(
+        points: &[Point3<S>],
+        index: &I,
+        k: usize,
+    ) -> Self {
+        // Asked in locality order, which keeps the index's memory warm between consecutive
+        // queries; each row depends on its point alone.
+        let order = pss_core::spatial::locality_order(points);
+        let mut rows = vec![u32::MAX; order.len() * k];
+        rows.par_chunks_mut(Self::CHUNK * k)
+            .zip(order.par_chunks(Self::CHUNK))
+            .for_each(|(rows, chunk)| {
+                let mut buf: Vec<Neighbour<S>> = Vec::new();
+                for (row, &i) in rows.chunks_mut(k).zip(chunk) {
+                    index.knn(&points[i], k + 1, &mut buf);
+                    let found = buf.iter().filter(|nb| nb.index != i).take(k);
+                    for (slot, nb) in row.iter_mut().zip(found) {
+                        *slot = nb.index as u32;
+                    }
+                }
+            });
+        let mut row_of = vec![0u32; order.len()];
+        for (r, &i) in order.iter().enumerate() {
+            row_of[i] = r as u32;
+        }
+        NearestTable { k, rows, row_of }
+    }
+
+    /// The listed neighbours of point `i`.
+    fn of(&self, i: usize) -> &[u32] {
+        let r = self.row_of[i] as usize;
+        let row = &self.rows[r * self.k..(r + 1) * self.k];
+        let len = row.iter().position(|&j| j == u32::MAX).unwrap_or(self.k);
+        &row[..len]
     }
 }
 

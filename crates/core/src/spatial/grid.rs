@@ -89,6 +89,19 @@ impl<S: Real> UniformGrid<S> {
         Self::new(points, neglect + neglect)
     }
 
+    /// A grid for k-nearest queries ([`SpatialIndex::knn`]) of about `k` neighbours, with
+    /// its cell size estimated from the points ([`knn_cell_size`]). The answers are those of
+    /// any index (the shared order); the cell size decides only how many cells a query
+    /// visits. Fails as [`Self::new`] does, or when no point is finite.
+    pub fn for_knn(points: &[Point3<S>], k: usize) -> Result<Self, CoreError> {
+        let size = knn_cell_size(points, k).ok_or(CoreError::InvalidParameter {
+            name: "points",
+            value: format!("{} points, none finite", points.len()),
+            reason: "a grid needs at least one finite point",
+        })?;
+        Self::new(points, S::of_f64(size))
+    }
+
     /// The side of a cell.
     pub fn cell_size(&self) -> S {
         self.cell_size
@@ -210,6 +223,64 @@ impl<S: Real> SpatialIndex<S> for UniformGrid<S> {
     fn knn(&self, query: &Point3<S>, k: usize, out: &mut Vec<Neighbour<S>>) {
         knn_query(self, query, k, out);
     }
+}
+
+/// A cell size for k-nearest queries of about `k` neighbours: one whose occupied cells
+/// hold about `0.75·k` points each, so that a query's 3×3×3 block of cells usually holds
+/// its `k` nearest. Estimated from at most 2^16 of the points (every n-th): the occupied
+/// cells are counted at halving sizes while the sample still fills them (at least 8
+/// sampled points a cell), the set's dimension `d` is read from how the count grows
+/// (clamped to 1..3: a curve, a surface, a volume), and the size is scaled by
+/// `(target·occupied / n)^(1/d)`. `None` when no point is finite; a set of one point, or of
+/// equal points, gets a size of 1.
+pub fn knn_cell_size<S: Real>(points: &[Point3<S>], k: usize) -> Option<f64> {
+    let finite: Vec<[f64; 3]> = points
+        .iter()
+        .filter(|p| valid_point(p))
+        .map(|p| [p.x.as_f64(), p.y.as_f64(), p.z.as_f64()])
+        .collect();
+    let n = finite.len();
+    if n == 0 {
+        return None;
+    }
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in &finite {
+        for a in 0..3 {
+            lo[a] = lo[a].min(p[a]);
+            hi[a] = hi[a].max(p[a]);
+        }
+    }
+    let extent = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max);
+    if !(extent > 0.0 && extent.is_finite()) {
+        return Some(1.0);
+    }
+    let step = n.div_ceil(1 << 16);
+    let sample: Vec<[f64; 3]> = finite.iter().step_by(step).copied().collect();
+    let occupied = |size: f64| {
+        let mut cells: Vec<[i64; 3]> = sample
+            .iter()
+            .map(|p| std::array::from_fn(|a| ((p[a] - lo[a]) / size).floor() as i64))
+            .collect();
+        cells.sort_unstable();
+        cells.dedup();
+        cells.len() as f64
+    };
+    let target = (0.75 * k.max(1) as f64).max(1.0);
+    let mut size = extent / 4.0;
+    let mut occ = occupied(size);
+    let mut dimension = 2.0;
+    // Halve while the sample still fills the finer cells and they still hold more points
+    // than the target.
+    while n as f64 / occ > target {
+        let finer = occupied(size / 2.0);
+        if (sample.len() as f64) < 8.0 * finer {
+            break;
+        }
+        dimension = (finer / occ).log2().clamp(1.0, 3.0);
+        size /= 2.0;
+        occ = finer;
+    }
+    Some(size * (target * occ / n as f64).powf(1.0 / dimension))
 }
 
 /// The widest block a [`GridCursor`] holds around a cell, in cells each way.
@@ -712,6 +783,48 @@ fn sort_by_cell(keyed: &mut Vec<(Cell, usize)>) -> Bounds {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Points per occupied cell of a grid of `size` over `points`.
+    fn fill(points: &[Point3<f64>], size: f64) -> f64 {
+        let grid = UniformGrid::new(points, size).unwrap();
+        points.len() as f64 / grid.occupied_cells() as f64
+    }
+
+    /// On a curve, a surface and a volume, sampled regularly and far more densely than the
+    /// estimate's sample, the estimated cells hold about the target of 0.75·k points
+    /// (within a factor of 2: the cells are not aligned with the samples); a set of one
+    /// point, of equal points or of no finite point gets a size anyway (or `None`).
+    #[test]
+    fn knn_cells_hold_about_the_target_whatever_the_dimension() {
+        let k = 12;
+        let target = 0.75 * k as f64;
+        let line: Vec<Point3<f64>> = (0..400_000)
+            .map(|i| Point3::new(i as f64 * 1e-3, 0.5 * (i as f64 * 1e-4).sin(), 0.0))
+            .collect();
+        let plane: Vec<Point3<f64>> = (0..600)
+            .flat_map(|i| (0..600).map(move |j| Point3::new(i as f64, j as f64, 0.1 * i as f64)))
+            .collect();
+        let volume: Vec<Point3<f64>> = (0..70)
+            .flat_map(|i| {
+                (0..70).flat_map(move |j| {
+                    (0..70).map(move |l| Point3::new(i as f64, j as f64, l as f64))
+                })
+            })
+            .collect();
+        for (name, points) in [("line", &line), ("plane", &plane), ("volume", &volume)] {
+            let size = knn_cell_size(points, k).unwrap();
+            let got = fill(points, size);
+            assert!(
+                got > target / 2.0 && got < target * 2.0,
+                "{name}: cells of {size} hold {got} points each, for a target of {target}"
+            );
+        }
+        let one = [Point3::new(1.0, 2.0, 3.0)];
+        assert_eq!(knn_cell_size(&one, k), Some(1.0));
+        assert_eq!(knn_cell_size(&[one[0]; 5], k), Some(1.0));
+        assert_eq!(knn_cell_size(&[Point3::new(f64::NAN, 0.0, 0.0)], k), None);
+        assert!(UniformGrid::for_knn(&[Point3::new(f64::NAN, 0.0, 0.0)], k).is_err());
+    }
 
     /// The four-at-a-time compaction keeps the positions a plain filter keeps, in order, for
     /// every length from empty to a few quads past the tail, on both sides of r² (ties, NaN

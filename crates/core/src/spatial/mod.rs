@@ -36,7 +36,7 @@ mod order;
 
 pub use brute::BruteForce;
 pub use dynamic::DynamicIndex;
-pub use grid::{CellOrder, GridCursor, RadiusView, UniformGrid};
+pub use grid::{CellOrder, GridCursor, RadiusView, UniformGrid, knn_cell_size};
 pub use kdtree::KdTreeIndex;
 pub use order::locality_order;
 
