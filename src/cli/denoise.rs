@@ -234,8 +234,8 @@ fn bilateral_params(
 }
 
 /// The most passes `--iterations` may ask for: far beyond any useful smoothing (the noise
-/// rule stops by itself within 10), and about 10 s a thousand passes on fandisk, so that a
-/// mistyped count fails at once rather than running for hours.
+/// rule stops by itself within 10), and low enough that a mistyped count fails at once
+/// rather than running for hours.
 pub const MAX_ITERATIONS: usize = 1000;
 
 /// `pss denoise`.

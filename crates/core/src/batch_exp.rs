@@ -1,14 +1,13 @@
 //! `exp(−x)` over a slice, in a form the compiler vectorises: the Gaussian weights of a
 //! neighbourhood (the bilateral filter's `W_c · W_s`, Eq. 4.2 of the thesis) are a few dozen
-//! independent exponentials, and calling libm's scalar `exp` for each was the largest single
-//! cost of a filter pass (about a third of its cycles on the closed bunny).
+//! independent exponentials, and calling libm's scalar `exp` for each is the largest single
+//! cost of a filter pass.
 //!
 //! Use it over a batch, not one value at a time: its polynomial is a chain of 26 dependent
 //! operations without fused multiply–adds, longer in latency than libm's table-driven `exp`,
-//! so it pays only where a loop runs several lanes at once. (Called one weight at a time in the
-//! MLS solvers, it made the thesis solver about 15% slower on the bunny despite 14% fewer
-//! instructions; pss-mls's Gaussian uses [`exp_neg_estrin`], the same series with a chain
-//! less than half as long, in one value and in batches alike.)
+//! so it pays only where a loop runs several lanes at once. (One value at a time, as the MLS
+//! solvers call it, it is slower than libm's; pss-mls's Gaussian uses [`exp_neg_estrin`], the
+//! same series with a chain less than half as long, in one value and in batches alike.)
 //!
 //! The method is the textbook one (Cody and Waite's reduction):
 //!

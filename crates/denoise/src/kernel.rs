@@ -100,8 +100,8 @@ impl<S: Real> BilateralKernel<S> {
     }
 }
 
-/// Neighbours a [`Batch`] holds: more than a typical neighbourhood within ρ = 2σ_c (about 26
-/// on the closed bunny), so that most vertices take one batch.
+/// Neighbours a [`Batch`] holds: more than a typical neighbourhood within ρ = 2σ_c at the
+/// defaults, so that most vertices take one batch.
 pub const BATCH: usize = 32;
 
 /// The offsets and weight exponents of up to [`BATCH`] neighbours of a vertex, waiting for

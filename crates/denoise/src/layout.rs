@@ -3,8 +3,8 @@
 //!
 //! The filter visits, for every vertex and every pass, the vertices within ρ = 2σ_c (about
 //! twenty on a typical scan) through the mesh's edges. Walking half-edges for that, and
-//! keeping the visited set in a list searched linearly, cost about 16 000 instructions per
-//! vertex-iteration (callgrind, the closed bunny). Here:
+//! keeping the visited set in a list searched linearly, made the search most of the
+//! filter's cost. Here:
 //!
 //! - the vertices are renumbered in breadth-first order over the edges (per connected
 //!   component, each started at its lowest-numbered vertex), so that a vertex's neighbours
@@ -12,8 +12,8 @@
 //! - the 1-rings and the faces around each vertex are stored as compressed sparse rows in
 //!   that numbering, in the mesh's own counter-clockwise order;
 //! - the faces keep the mesh's numbering (renumbering them in the order first met, tried
-//!   for locality, cost a sequential pass over every face entry, about a twentieth of a
-//!   three-pass run on the closed bunny, for no measurable gain in the passes).
+//!   for locality, costs a sequential pass over every face entry for no gain in the
+//!   passes).
 //!
 //! Nothing the filter sums changes order: a vertex's ring and faces keep the mesh's order,
 //! so a breadth-first search from a vertex meets the same vertices in the same order under
@@ -331,9 +331,9 @@ impl Visits {
     /// vertices within that distance, in breadth-first order, `i` itself left out (the
     /// search of [`HalfEdgeMesh::radius_neighbourhood`]). Every vertex met is taken at most once;
     /// the queue grows without a data-dependent branch (a candidate is written past the end
-    /// and kept by advancing the end), which halved the time of the search; marking every ring
-    /// entry and measuring its distance whether or not it was seen (rather than branching on
-    /// the mark, a branch the predictor misses about half the time) took a further ~12% off.
+    /// and kept by advancing the end), and every ring entry is marked and its distance
+    /// measured whether or not it was seen, rather than branching on the mark, a branch the
+    /// predictor would miss about half the time.
     pub(crate) fn radius_search<S: Real>(
         &mut self,
         layout: &Layout,

@@ -77,9 +77,9 @@ impl FaceGraph {
     ///
     /// The faces are renumbered in breadth-first order over their edges (per connected
     /// component, each started at its lowest-numbered face), so that the faces of a ring lie
-    /// close together in memory: on the closed bunny, whose file lists its faces far from
-    /// that order, a filter step over the mesh's own numbering spent most of its time
-    /// waiting on memory (60 ns per ring entry, against 5 ns on fandisk). The renumbering
+    /// close together in memory: where a file lists its faces far from that order, a filter
+    /// step over the mesh's own numbering spends most of its time waiting on memory. The
+    /// renumbering
     /// depends on the connectivity only, so the sums, which run over each ring in ascending
     /// (new) face order, are the same at any thread count.
     pub fn new<S: Real>(mesh: &HalfEdgeMesh<S>) -> Self {
@@ -527,8 +527,7 @@ pub struct GuidedNormals<S: Real> {
 }
 
 /// The `k` of the default [`GuidedNormals::follow`], chosen on the tuning set of
-/// `BENCHMARKS.md` among 0.7, 1 and 1.5 (1.5 best on its mean, by 0.1°; no following was
-/// 0.4° worse than 1).
+/// `BENCHMARKS.md` among 0.7, 1 and 1.5, and against no following.
 pub const GUIDED_FOLLOW: f64 = 1.5;
 
 /// The `k` of the default [`BilateralNormals::follow`], chosen on the tuning set: 1.5 (at 1
@@ -537,9 +536,8 @@ pub const GUIDED_FOLLOW: f64 = 1.5;
 pub const BNF_FOLLOW: f64 = 1.5;
 
 /// The default σ_s of both filters as a multiple of the mean centroid spacing, chosen on the
-/// tuning set among 0.7, 1, 1.5, 2 and 2.5: 2 (the guided filter's mean over the set 6.57°,
-/// against 6.54° at 2.5 and 6.68° at 1.5; the bilateral-normals filter 6.91°, against 7.25° at
-/// 1.5; 0.7 and 1 left noise).
+/// tuning set of `BENCHMARKS.md` among 0.7, 1, 1.5, 2 and 2.5: 2 (2.5 was within the seeds'
+/// spread of it; 0.7 and 1 left noise).
 pub const SPATIAL: f64 = 2.0;
 
 /// The ε of `R(P)`: it only keeps a flat patch (Σφ = 0) from dividing
@@ -547,8 +545,8 @@ pub const SPATIAL: f64 = 2.0;
 pub const GUIDED_EPSILON: f64 = 1e-3;
 
 /// The σ_r of [`GuidedNormals::default`]: Zhang et al.'s typical value 0.35, the floor
-/// under the noise-following scale (on the tuning set 0.25 was 0.4° worse on the mean, 0.5
-/// within 0.03°: better on the smooth bunny, worse on the CAD meshes).
+/// under the noise-following scale (on the tuning set 0.25 was worse on the mean, 0.5 about
+/// the same: better on the smooth meshes, worse on the CAD meshes).
 pub const GUIDED_SIGMA_R: f64 = 0.35;
 
 impl<S: Real> Default for GuidedNormals<S> {
@@ -683,11 +681,9 @@ pub struct NormalFilteringParams {
     /// [`median_normal_difference`] is above `r` × its value before step `t − 1`: the last
     /// step removed less than `1 − r` of the normal noise that was left, so what the next
     /// steps would remove is mostly detail. `None` (the default) runs every step. On the
-    /// tuning set of `BENCHMARKS.md` (σ_s = 2 spacings) a stop at 0.9 gave the guided filter
-    /// 6.56° against 6.57° without, and the bilateral-normals filter 7.15° against 6.91°;
-    /// it is off by default because a threshold on a ratio makes the result jump where the
-    /// ratio meets it: the clean fandisk moved by 10⁷ stopped one step apart from the
-    /// original, 1.6·10⁻⁶ away (4.4·10⁻⁸ without the stop).
+    /// tuning set of `BENCHMARKS.md` a stop at 0.9 gained nothing; it is off by default
+    /// because a threshold on a ratio makes the result jump where the ratio meets it: a
+    /// clean mesh moved far from the origin can stop one step apart from the original.
     pub stop: Option<f64>,
     /// Vertex-update steps per round.
     pub vertex_iterations: usize,

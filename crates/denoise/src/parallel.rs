@@ -2,9 +2,8 @@
 //!
 //! The mesh's neighbourhood queries keep a visit mark per vertex of the mesh in their
 //! buffer; rayon's `map_init` makes a fresh buffer each time it splits a job, which on a
-//! 37K-vertex mesh cost more than the filter itself (the `bilateral` bench measured 0.1 M
-//! vertex-iterations per second). Here each worker thread takes its own slot, so a buffer
-//! is made once per thread and call.
+//! mesh of tens of thousands of vertices costs more than the filter itself. Here each
+//! worker thread takes its own slot, so a buffer is made once per thread and call.
 
 use std::sync::Mutex;
 

@@ -483,9 +483,8 @@ where
     /// The cell side of the batch's grid ([`Self::batch`]) and of its [`CellOrder`]: the
     /// radius of the first gather ([`ReferenceDomain::first_reach`]), the one nearly every
     /// query takes, so that its block of 3 × 3 × 3 cells holds as few candidates as it can
-    /// (the full reach of the thesis solver would make the cells 1.6 times as wide, and the
-    /// candidates 2.5 times as many); a query gathered again at the full reach takes a
-    /// larger block.
+    /// (cells of the thesis solver's full reach would be wider, and hold many more
+    /// candidates); a query gathered again at the full reach takes a larger block.
     fn batch_cell_size(&self) -> f64 {
         self.gather_radius(self.domain.first_reach().min(self.domain.reach()))
     }

@@ -228,7 +228,7 @@ impl<S: Real> Gaussian<S> {
     /// [`exp_neg_estrin`] (within 4·10⁻¹⁶ relative of libm's, and of a short enough chain of
     /// operations to cost about as much as libm's one value at a time). In `f32` it stays
     /// libm's `expf`, which takes fewer instructions than the `f64` polynomial with its
-    /// conversions (measured: 3.5% more for the whole thesis projection of the bunny).
+    /// conversions.
     #[inline(always)]
     fn at(&self, d2: S) -> (S, S) {
         let x = d2 * self.inv_h2;

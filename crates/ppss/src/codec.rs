@@ -47,15 +47,14 @@ const MAX_STEPS: i64 = 1 << 30;
 /// The neglect radius of the levels' surfaces S_P, in mean spacings of P: 2.5 (about 20
 /// neighbours), smaller than pss's default of 3.6 for an input's surface, because the coarse
 /// levels are sparse where the shape is thin (ears, fins): at 3.6 their surfaces blend the
-/// two sides. Chosen on the tuning set (kitten: mean error 5.4e-5 against 7.8e-5 at 3.6, at
-/// fewer bits), see BENCHMARKS.md.
+/// two sides. Chosen on the tuning set (the kitten), see BENCHMARKS.md.
 pub const LEVEL_RADIUS_FACTOR: f64 = 2.5;
 /// Fixed-point steps of the last level's compensation ([`compensate_last_level`]); see
 /// [`SNAP_STEPS`].
 const COMPENSATION_STEPS: usize = 3;
 /// Newton steps of the encoder's displacement toward S_R (see [`displacements`]): one, and
-/// three steps of the compensation, chosen on the tuning set (kitten at 1e-6: mean error
-/// 1.41e-5, as with two and four; 1.65e-5 with two and two).
+/// three steps of the compensation, chosen on the tuning set (the kitten, against two and
+/// four, and two and two).
 const SNAP_STEPS: usize = 1;
 /// The encoder vetoes a sample whose displacement exceeds this many ρ of its level: S_P is
 /// wrong there (two sheets blended, a thin part), and a point so far from its sample would

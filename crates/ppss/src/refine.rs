@@ -89,8 +89,8 @@ fn grid_offsets() -> Vec<(i32, i32)> {
 
 /// Points hashed into cubes of side ρ, for the spacing test: any point closer than ρ to x
 /// lies in the 27 cubes around x's. Each cube holds the head of a list threaded through
-/// the points (32 bytes a point and one map entry a cube, where a vector a cube took
-/// about 150 bytes a point). Keys are hashed with rustc's Fx hash: the test runs for every
+/// the points (32 bytes a point and one map entry a cube, several times less than a vector
+/// a cube). Keys are hashed with rustc's Fx hash: the test runs for every
 /// grid sample, and SipHash's cost showed in the profile.
 struct SpacingGrid {
     cell: f64,

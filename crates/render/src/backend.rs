@@ -20,8 +20,8 @@ pub struct Frame<'f, 'a> {
 }
 
 /// A renderer back-end: draws one [`Frame`], z-buffered, into an RGB image (8-bit sRGB).
-/// [`crate::SoftwareRasteriser`] is the one implementation here; a GPU back-end would take
-/// the same frames.
+/// [`crate::SoftwareRasteriser`] is the default implementation; with the cargo feature
+/// `gpu`, `gpu::GpuRasteriser` (wgpu) draws the same frames.
 pub trait Backend {
     /// Draws `frame`.
     fn draw(&mut self, frame: &Frame<'_, '_>) -> Result<RgbImage, RenderError>;

@@ -45,7 +45,7 @@ const INITIAL_STEP: f64 = 0.05;
 ///    covariance is degenerate. B's own eigenvector is tangential where r lies farther from
 ///    the surface than about half the tangential reach of its weights (queries 0.6·h off
 ///    with PCL's weight, e^{−d²/R²} cut at R = h), and along a tangential normal E(t) has no
-///    minimum: from it, 144 of 20,000 points of a sphere with noise σ = 0.2·h found none.
+///    minimum, so that start finds none there.
 /// 2. With n fixed, t is minimised by descending from the current t (0 at first) to the
 ///    nearest local minimum of E(t) in [−h/2, h/2]: a Newton step on ∂E/∂t (Eq. 2.7, here
 ///    for any weight and normalised by Σ θ_i) with ∂²E/∂t² ≈ 2 (exact for constant
@@ -57,8 +57,7 @@ const INITIAL_STEP: f64 = 0.05;
 ///    smallest |t| taken. Where ±h/2 holds no minimum, the same descent and scan (at the same
 ///    spacing h/8) are repeated in the extended bracket ±h ([`EXTENDED_BRACKET`]): the
 ///    thesis assumes r within h/2 of its projection, which fails for data points of a
-///    surface thicker than h, as where overlapping range scans are slightly misregistered
-///    (1.8% of the merged bunny scans at the default h, 0.02% with the extension). No
+///    surface thicker than h, as where overlapping range scans are slightly misregistered. No
 ///    minimum in ±h is [`MlsError::NoMinimum`]. Since the thesis finds a single minimum in
 ///    ±h/2 in practice (section 2.2.3), the descent and the scan agree there; where there
 ///    are several, the descent takes the one downhill of t.
@@ -79,8 +78,8 @@ const INITIAL_STEP: f64 = 0.05;
 ///      t = 0. It is not an exact projection: the stationarity it reaches depends on r
 ///      through the chart (q moves with the normal by t·δn), so the plane found from P(r)
 ///      differs slightly from the one found from r (as Amenta and Kil, "Defining point-set
-///      surfaces", 2004, observed of this definition); the tests measure
-///      ‖P(P(r)) − P(r)‖ up to 2.1·10⁻⁶·h on a sphere. With a compact weight (the cubic
+///      surfaces", 2004, observed of this definition); the tests assert
+///      ‖P(P(r)) − P(r)‖ ≤ 10⁻⁵·h where it converges. With a compact weight (the cubic
 ///      of Eq. 2.8) the conjugate gradients can also leave the reach where few points carry
 ///      weight (queries 0.2–0.3·h off the surface), which is reported as
 ///      [`MlsError::OutOfReach`](crate::MlsError::OutOfReach).
@@ -93,10 +92,11 @@ const INITIAL_STEP: f64 = 0.05;
 ///    [`ReferencePlane::converged`].
 ///
 /// For [`NormalStep::AtQ`], steps 2–4 are first tried by the fast path [`fast_at_q`], which
-/// reaches the same fixed point with one pass over the neighbourhood per iteration (3 to 5
-/// passes on scanned data, where the alternation above takes about 20), starting from the
-/// foot of r on the PCA plane at r; the alternation runs only where that path gives up (a
-/// step out of the bracket, a degenerate covariance, no convergence in 16 passes).
+/// reaches the same fixed point with one pass over the neighbourhood per iteration (a few
+/// passes on scanned data, where the alternation above takes several times as many),
+/// starting from the foot of r on the PCA plane at r; the alternation runs only where that
+/// path gives up (a step out of the bracket, a degenerate covariance, no convergence in 16
+/// passes).
 ///
 /// Every step sums over the neighbourhood as given, in its order, and allocates nothing.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -128,7 +128,7 @@ pub enum NormalStep {
     AtQ,
     /// q moves on the current plane H = (t, n) and the normal follows it,
     /// n = (q − r)/‖q − r‖ (section 2.2.3, literally), by conjugate gradients. Not exactly
-    /// idempotent (measured up to 2.1·10⁻⁶·h).
+    /// idempotent (the tests ask 10⁻⁵·h where it converges).
     OnPlane,
 }
 
@@ -296,8 +296,7 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
 }
 
 /// Neighbours whose weights one [`Weight::eval_many`] call evaluates: one or two calls a
-/// pass with ~50 neighbours within the radius (64 took 0.4% fewer instructions than 32 on
-/// the bunny, the same bits).
+/// pass with ~50 neighbours within the radius. The batch size does not change the bits.
 const BATCH: usize = 64;
 
 /// Buffers for [`Batch::for_each`], on the stack and reused from pass to pass.
@@ -525,11 +524,9 @@ const SECANT_MIN: f64 = 1e-6;
 const CURVATURE_RANGE: (f64, f64) = (0.05, 8.0);
 
 /// How far q goes from r, in units of h, in most queries of the fast path (the first
-/// gather, [`ReferenceDomain::first_reach`]): on the zippered bunny with PCL's weight
-/// (h = R, ~50 neighbours) about 98% of the points stay within it (measured: 618 of 35,947
-/// go farther; 2,162 at 0.15, where the larger gather of the 6% costs more than the 36%
-/// more candidates of 0.25 over 0.15 for all); the others are gathered again with the full
-/// reach.
+/// gather, [`ReferenceDomain::first_reach`]): chosen so that nearly every query of a
+/// scanned surface stays within it, while the first gather stays small; the others are
+/// gathered again with the full reach, with the same result.
 const FIRST_REACH: f64 = 0.25;
 
 /// The largest contraction ρ of the Newton steps of [`fast_at_q`] (the ratio of one step

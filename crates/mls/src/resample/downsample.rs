@@ -554,9 +554,9 @@ fn disc_bound(disc: &[Option<V3>]) -> f64 {
 }
 
 /// `f` of every item, in parallel over one chunk per scratch of `pool`, whose buffers are
-/// kept from one call to the next (a down-sampling makes some 26,000 calls of about 35
-/// items each, and fresh buffers per call would be regrown every time). Each value depends
-/// on its item only, so the result is the same for any pool size.
+/// kept from one call to the next (a down-sampling makes tens of thousands of calls of a
+/// few dozen items each, and fresh buffers per call would be regrown every time). Each
+/// value depends on its item only, so the result is the same for any pool size.
 fn evaluate<T: Sync, R: Send + Default + Clone, S: Real>(
     items: &[T],
     pool: &mut [Scratch<S>],

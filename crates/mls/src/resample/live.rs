@@ -17,7 +17,7 @@ use rayon::prelude::*;
 /// once: a memo of [`SpatialIndex::radius`].
 ///
 /// A down-sampling projects the same positions (its points) onto a shrinking set again and
-/// again (about 35 times each for the bunny); only the set changes, so the neighbours within
+/// again (dozens of times each); only the set changes, so the neighbours within
 /// the gather radius, in the index's (squared distance, index) order, can be looked up instead
 /// of searched. A query is recognised as one of the cache's positions by its address: a
 /// reference into the borrowed slice of queries is that element (a lookup by value, hashing

@@ -52,9 +52,8 @@ pub struct UpsampleOptions {
 /// An inserted point is one whose own projection was computed and moved it by at most
 /// this, so projecting it again moves it by at most 10⁻⁵·h, up to the rounding by which a
 /// batch projection differs from a single one: under the 10⁻⁶ of the diagonal that the
-/// tests ask for wherever h is under a tenth of the diagonal (on the benchmark's sparse
-/// bunny 10⁻⁵·h is 1.8·10⁻⁷ of it). A tenth of this costs about 10% more
-/// projections there and moves nothing that matters.
+/// tests ask for wherever h is under a tenth of the diagonal. A smaller tolerance costs
+/// more projections and moves nothing that matters.
 pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-5;
 
 /// Picks handled together: their circles, refinements and projections are computed in
@@ -918,12 +917,12 @@ fn packing_bound(
 /// unless `patient`, from the third projection on a move is over half the one before
 /// (where the operator jumps, its iterates can cycle).
 ///
-/// The iterates converge linearly: each move is about ρ times the one before (|ρ| ≈ 0.002
-/// to 0.02 typically on the bunny, up to about 0.5 where the weights change fast; on about
-/// a quarter of the bunny's centres ρ ≈ −0.06 to −0.3: the iterates alternate about the
-/// fixed point along the normal). The first move, from the lifted start, follows no such
-/// rate. Where two later plain moves in a row show a slow ρ along one line, the next
-/// projection starts from the fixed point that ρ predicts (see [`MIN_EXTRAPOLATED_RATIO`]).
+/// The iterates converge linearly: each move is about ρ times the one before (|ρ| small
+/// typically, larger where the weights change fast; ρ < 0 on many centres: the iterates
+/// alternate about the fixed point along the normal). The first move, from the lifted
+/// start, follows no such rate. Where two later plain moves in a row show a slow ρ along
+/// one line, the next projection starts from the fixed point that ρ predicts (see
+/// [`MIN_EXTRAPOLATED_RATIO`]).
 /// Whichever way a point was reached, it is accepted only once its own projection has been
 /// computed and moves it by at most `tolerance`: where the operator jumps (at the weight's
 /// neglect radius, say) neither a prediction nor a projection's result can be trusted

@@ -182,8 +182,8 @@ const GATHER_MAX_BYTES: usize = 128;
 
 /// `results` (in the batch's order, `results[k]` being query `order[k]`'s, or in the
 /// queries' own order where `order` is `None`) in query order, with their errors unboxed,
-/// gathered in parallel: the serial cycle-following of [`unpermute`] had cost a tenth of
-/// the lean batch's time at two threads.
+/// gathered in parallel, where the serial cycle-following of [`unpermute`] would hold up
+/// the other threads.
 fn gather_in_query_order<T: Send + Sync + Clone>(
     results: Vec<Result<T, Box<MlsError>>>,
     order: Option<Vec<usize>>,
