@@ -69,7 +69,7 @@ const INITIAL_STEP: f64 = 0.05;
 ///      eigenvector of the smallest eigenvalue, found directly. The next t-step moves q
 ///      along the new normal. Its fixed points depend on q alone, so P(P(r)) = P(r) to the
 ///      solver tolerance: an exact projection, as section 2.2.2 requires (the tests
-///      measure ≤ 10⁻¹³·h).
+///      assert 10⁻¹¹·h).
 ///    - [`NormalStep::OnPlane`] is the thesis's literal scheme: q is moved on the current
 ///      plane H = (t, n) by Polak–Ribière conjugate gradients, and the new q gives the new
 ///      pair (t, n) = (±‖q − r‖, (q − r)/t). The plane is charted as
