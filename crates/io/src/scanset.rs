@@ -6,9 +6,9 @@
 //!
 //! About the rotation: q = (qx, qy, qz, qw) is a quaternion with the scalar last, and
 //! scanalyze, which wrote these files, stores the rotation of the *frame* (a passive
-//! rotation), so the points turn by its inverse, R(q)ᵀ = R(q̄). This was measured on the
-//! bunny: with R(q)ᵀ the points of `bun045` lie a mean 0.8 mm from those of `bun000`
-//! (the scanner's noise), with R(q) 28 mm. The test `scan_set_scans_coincide` keeps it so.
+//! rotation), so the points turn by its inverse, R(q)ᵀ = R(q̄): with R(q)ᵀ the overlapping
+//! scans of the bunny coincide to the scanner's noise, with R(q) they do not. The test
+//! `scan_set_scans_coincide` keeps it so.
 
 use std::path::Path;
 

@@ -24,7 +24,7 @@ use crate::error::{MlsError, QueryPoint};
 
 /// Default largest condition number accepted: 10¹⁰. The solve is in `f64`, so an accepted
 /// fit keeps at least ~6 significant digits in its scaled coefficients; well-spread
-/// neighbourhoods give 10¹ to 10⁶ (printed by the tests).
+/// neighbourhoods stay far below it (the tests print theirs).
 pub const DEFAULT_MAX_CONDITION: f64 = 1e10;
 
 /// One data point in the local frame: tangent coordinates (x, y), height f over H, and its

@@ -79,9 +79,9 @@ const MIN_ALIGNMENT: f64 = 0.99;
 const MAX_SETTLE_STEPS: usize = 12;
 
 /// The focus of a refinement's settling projections (see [`Set::settle_centres`]) reaches
-/// this fraction of the gather radius beyond the farthest start: the iterates move by far
-/// less from their starts (about 10⁻³·h typically), and a query beyond the focus is answered
-/// by the index, only slower.
+/// this fraction of the gather radius beyond the farthest start: the iterates typically move
+/// far less than that from their starts, and a query beyond the focus is answered by the
+/// index, only slower.
 const FOCUS_SLACK: f64 = 0.05;
 
 /// An inserted point must lie at least this fraction of the bound from every point already
