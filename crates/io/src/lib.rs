@@ -376,15 +376,28 @@ fn remove_all(pending: &mut Vec<std::path::PathBuf>) -> usize {
 /// renamed (beside itself, with a `.removing` suffix), so that files created later under
 /// its old name fail instead of landing in it while it is emptied (that race made
 /// `remove_dir_all` fail with "directory not empty"); files already open are unlinked
-/// with the rest.
+/// with the rest, and a creation already under way when the name changed is caught by
+/// trying again.
 fn remove_folder_in_use(path: &Path) -> std::io::Result<()> {
     let mut moved = path.as_os_str().to_os_string();
     moved.push(".removing");
     let moved = std::path::PathBuf::from(moved);
-    match std::fs::rename(path, &moved) {
-        Ok(()) => std::fs::remove_dir_all(&moved),
-        Err(_) => std::fs::remove_dir_all(path),
+    let target = match std::fs::rename(path, &moved) {
+        Ok(()) => moved.as_path(),
+        Err(_) => path,
+    };
+    // A creation that looked the old name up before the rename may still land in the
+    // folder while it is emptied; no later one can, so a few more tries see it empty.
+    let mut result = std::fs::remove_dir_all(target);
+    // Up to 0.2 s, for a creating thread that was descheduled under load.
+    for _ in 0..100 {
+        if result.is_ok() || !target.exists() {
+            return Ok(());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+        result = std::fs::remove_dir_all(target);
     }
+    result
 }
 
 /// What writing `model` as `format` would leave out, one entry per kind of data with its

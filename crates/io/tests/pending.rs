@@ -5,7 +5,7 @@
 
 #[test]
 fn a_folder_being_written_into_is_removed_whole() {
-    for round in 0..20 {
+    for round in 0..200 {
         let parent = tempfile::tempdir().unwrap();
         let folder = parent.path().join(format!(".spill-{round}"));
         std::fs::create_dir(&folder).unwrap();
