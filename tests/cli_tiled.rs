@@ -68,7 +68,19 @@ fn same_in_tiles_of(
         a.extend_from_slice(args);
         stderr_of(&a)
     };
-    let said = run(&whole, "1T");
+    let said = if command == "project" {
+        let mut a = vec![
+            command,
+            input.to_str().unwrap(),
+            "-o",
+            whole.to_str().unwrap(),
+            "--whole",
+        ];
+        a.extend_from_slice(args);
+        stderr_of(&a)
+    } else {
+        run(&whole, "1T")
+    };
     assert!(!said.contains("streaming"), "{said}");
     let said = run(&tiled, budget);
     let tiles: usize = said
@@ -78,8 +90,30 @@ fn same_in_tiles_of(
         .and_then(|s| s.parse().ok())
         .unwrap_or_else(|| panic!("no tile count in: {said}"));
     assert!(tiles >= 4, "only {tiles} tiles: {said}");
-    let a = pss_io::read::<f64>(&whole).unwrap().model.points;
-    let b = pss_io::read::<f64>(&tiled).unwrap().model.points;
+    same_up_to_orientation(
+        input,
+        &whole,
+        &tiled,
+        command == "curvature",
+        args,
+        agreement,
+    );
+}
+
+/// The outputs `whole` and `tiled` of `input` have the same positions and scalars, the
+/// same normals up to sign, and orientations agreeing on at least `agreement` of the
+/// points; nothing is left beside them.
+fn same_up_to_orientation(
+    input: &Path,
+    whole: &Path,
+    tiled: &Path,
+    in_place: bool,
+    args: &[&str],
+    agreement: f64,
+) {
+    let dir = input.parent().unwrap();
+    let a = pss_io::read::<f64>(whole).unwrap().model.points;
+    let b = pss_io::read::<f64>(tiled).unwrap().model.points;
     assert_eq!(a.positions(), b.positions(), "positions differ ({args:?})");
     // A point whose projection failed keeps its input position and takes its neighbour's
     // normal over the orientation's tree, which differs between the runs; every other
@@ -87,7 +121,6 @@ fn same_in_tiles_of(
     let source = pss_io::read::<f64>(input).unwrap().model.points;
     let (na, nb) = (a.normals().unwrap(), b.normals().unwrap());
     let (mut agree, mut failed) = (0, 0);
-    let in_place = command == "curvature";
     for (i, (x, y)) in na.iter().zip(nb).enumerate() {
         let k1 = a.scalar("k1").map(|k| k[i]);
         let failure = if in_place {
@@ -127,6 +160,54 @@ fn same_in_tiles_of(
         .filter(|n| n.starts_with('.'))
         .collect();
     assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+/// An input of more points than one tile holds (2^18) runs in memory through the tiles
+/// of a streamed run: the same bytes as the streamed run, and against the whole set in
+/// one piece (`--whole`) the same positions and normals up to orientation.
+#[test]
+fn an_input_larger_than_a_tile_runs_in_tiles_in_memory_as_it_streams() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("sphere.ply");
+    pss_io::write(&input, &sphere(300_000, false), &WriteOptions::default()).unwrap();
+    let path = |name: &str| dir.path().join(name);
+    let run = |out: &str, extra: &[&str]| {
+        let mut a = vec![
+            "project",
+            input.to_str().unwrap(),
+            "-o",
+            out,
+            "--frame",
+            "fixed",
+        ];
+        a.extend_from_slice(extra);
+        stderr_of(&a)
+    };
+    let said = run(path("memory.ply").to_str().unwrap(), &["--memory", "1T"]);
+    assert!(
+        said.contains("(2 tiles)") && !said.contains("streaming"),
+        "{said}"
+    );
+    // Over 180 MB in memory (600 bytes a point) streams; 170 MiB still plans tiles of 2^18.
+    let said = run(path("streamed.ply").to_str().unwrap(), &["--memory", "170M"]);
+    assert!(
+        said.contains("streaming 300000 points in 2 tiles"),
+        "{said}"
+    );
+    assert!(
+        std::fs::read(path("memory.ply")).unwrap() == std::fs::read(path("streamed.ply")).unwrap(),
+        "the in-memory tiles wrote other bytes than the streamed run"
+    );
+    let said = run(path("whole.ply").to_str().unwrap(), &["--whole"]);
+    assert!(!said.contains("tiles"), "{said}");
+    same_up_to_orientation(
+        &input,
+        &path("whole.ply"),
+        &path("memory.ply"),
+        false,
+        &[],
+        0.999,
+    );
 }
 
 #[test]

@@ -34,6 +34,11 @@ pub struct ProjectArgs {
     pub curvature: bool,
     #[command(flatten)]
     pub memory: tiled::MemoryArgs,
+    /// Work on the whole set at once where it fits the budget, not tile by tile: the
+    /// normals are then oriented over one graph of every point (more memory and time;
+    /// the positions and unoriented normals are the same either way).
+    #[arg(long)]
+    pub whole: bool,
     #[command(flatten)]
     pub mls: MlsArgs,
 }
@@ -200,6 +205,66 @@ fn run_tiled(args: &ProjectArgs, budget: u64, quiet: bool) -> Result<(), String>
     Ok(())
 }
 
+/// `pss project` on an input in memory, larger than one tile: through the tiles of a
+/// streamed run ([`tiled::project_in_memory`]), which hold one tile's working memory at a
+/// time and give the streamed run's output.
+fn run_in_memory_tiles(
+    args: &ProjectArgs,
+    input: &Model<f64>,
+    read_seconds: f64,
+    quiet: bool,
+) -> Result<(), String> {
+    let job = tiled::Job {
+        curvature: args.curvature,
+        in_place: false,
+    };
+    let tiled = mls_params::with_threads(args.mls.threads, || {
+        tiled::project_in_memory(&input.points, &args.input, &args.mls, job, quiet)
+    })?;
+    let mut points = input.points.clone();
+    points
+        .set_positions(tiled.positions)
+        .map_err(|e| e.to_string())?;
+    points
+        .set_normals(Some(tiled.normals))
+        .map_err(|e| e.to_string())?;
+    if let Some(curvature) = tiled.curvature {
+        for (a, scalar) in CurvatureScalar::ALL.iter().enumerate() {
+            points
+                .set_scalar(scalar.name(), curvature.iter().map(|c| c[a]).collect())
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    let model = Model {
+        points,
+        faces: input.faces.clone(),
+    };
+    let start = Instant::now();
+    output::write(
+        &args.output,
+        &model,
+        Precision::of(input),
+        &WriteOptions::default(),
+    )?;
+    let write_seconds = start.elapsed().as_secs_f64();
+    let outcome = tiled.outcome;
+    if !quiet {
+        eprintln!(
+            "projected {} of {} points in {:.2} s (mean displacement {:.3e}); wrote {}",
+            outcome.count - outcome.failures,
+            outcome.count,
+            outcome.project_seconds,
+            outcome.mean_displacement,
+            args.output.display()
+        );
+        eprintln!(
+            "stages: read {read_seconds:.2} s, {}, write {write_seconds:.2} s",
+            outcome.stages
+        );
+    }
+    Ok(())
+}
+
 /// `pss project`.
 pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
     let budget = args.memory.budget();
@@ -225,6 +290,9 @@ pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
     let names: Vec<&str> = scalars.iter().map(|s| s.name()).collect();
     output::check_loss_before(&args.output, &input.model, &names, false)?;
     let read_seconds = start.elapsed().as_secs_f64();
+    if reference.is_none() && tiled::tiles_in_memory(&input.model.points, &args.mls, args.whole) {
+        return run_in_memory_tiles(args, &input.model, read_seconds, quiet);
+    }
     let outcome = mls_params::with_threads(args.mls.threads, || {
         project_model(&input.model, reference.as_ref(), &args.mls, scalars, quiet)
     })?;
