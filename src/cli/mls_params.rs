@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use pss_core::prelude::KdTreeIndex;
 use pss_core::spatial::UniformGrid;
-use pss_core::{Point3, PointCloud, Vector3, mean_spacing_with};
+use pss_core::{Point3, PointCloud, SpatialIndex, Vector3, mean_spacing_with};
 use pss_mls::normals::{DEFAULT_ORIENTATION_NEIGHBOURS, orient_normals};
 use pss_mls::surface::SPACING_NEIGHBOURS;
 use pss_mls::weight::DEFAULT_NEGLECT_THRESHOLD;
@@ -319,9 +319,9 @@ impl Projected {
 /// ([`MlsSurface::project_many`], monomorphised for each weight and domain), with a
 /// progress bar; the curvature only where `with_curvature`. Each failure is the operator's
 /// error, naming the query's index.
-pub fn project_points(
+pub fn project_points<I: SpatialIndex<f64>>(
     data: &PointCloud<f64>,
-    index: &KdTreeIndex<f64>,
+    index: &I,
     args: &MlsArgs,
     h: f64,
     queries: &[Point3<f64>],
@@ -356,16 +356,16 @@ pub fn project_points(
 }
 
 /// One batch of [`project_points`], before its weight and domain are chosen.
-struct Batch<'a> {
+struct Batch<'a, I: SpatialIndex<f64>> {
     points: &'a [Point3<f64>],
-    index: &'a KdTreeIndex<f64>,
+    index: &'a I,
     degree: Degree,
     queries: &'a [Point3<f64>],
     with_curvature: bool,
     quiet: bool,
 }
 
-impl Batch<'_> {
+impl<I: SpatialIndex<f64>> Batch<'_, I> {
     fn run<W: Weight<f64>>(
         &self,
         weight: W,

@@ -1,7 +1,7 @@
 //! The exact default h of a tiled run: the same exact sum of the same per-point spacings
 //! as the whole set's ([`pss_core::mean_spacing_with`]), taken tile by tile.
 
-use pss_core::prelude::KdTreeIndex;
+use pss_core::spatial::UniformGrid;
 use pss_core::{BoundingBox, ExactSum, Point3, SpatialIndex};
 use pss_mls::surface::SPACING_NEIGHBOURS;
 use rayon::prelude::*;
@@ -21,10 +21,13 @@ pub(super) fn exact_spacing<T: TileStore>(store: &T, count: usize) -> Result<f64
     let mut uncertain: Vec<(u64, Point3<f64>, f64)> = Vec::new();
     for tile in 0..plan.tiles().len() {
         let data = store.load(tile)?;
-        let index = KdTreeIndex::new(&data.positions);
-        let found: Vec<Option<(f64, Option<f64>)>> = (0..data.positions.len())
-            .into_par_iter()
-            .map_init(Vec::new, |buf, i| {
+        let index = UniformGrid::for_knn(&data.positions, k + 1).map_err(|e| e.to_string())?;
+        // Asked cell by cell (the grid's order of its points), which keeps the cells in
+        // cache; the sum is exact, so the order does not show.
+        let order = index.ids();
+        let found: Vec<Option<(f64, Option<f64>)>> = order
+            .par_iter()
+            .map_init(Vec::new, |buf, &i| {
                 if !data.core[i] {
                     return None;
                 }
@@ -43,7 +46,7 @@ pub(super) fn exact_spacing<T: TileStore>(store: &T, count: usize) -> Result<f64
                 ))
             })
             .collect();
-        for (i, f) in found.into_iter().enumerate() {
+        for (&i, f) in order.iter().zip(found) {
             match f {
                 Some((_, Some(mean))) => {
                     total.add(mean);

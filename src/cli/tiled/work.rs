@@ -5,8 +5,7 @@
 use std::collections::HashMap;
 use std::time::Instant;
 
-use pss_core::prelude::KdTreeIndex;
-use pss_core::spatial::UniformGrid;
+use pss_core::spatial::{LazyKdTree, UniformGrid};
 use pss_core::tiles::TilePlan;
 use pss_core::{Point3, PointCloud, Vector3};
 use pss_mls::normals::{DEFAULT_ORIENTATION_NEIGHBOURS, orient_normals_from};
@@ -158,7 +157,8 @@ fn run_tile<T: TileStore>(
         .filter(|&i| data.core[i])
         .collect();
     let queries: Vec<Point3<f64>> = core.iter().map(|&i| data.positions[i]).collect();
-    let index = KdTreeIndex::new(cloud.positions());
+    // The batch path answers from its own grid; the tree is built only should it not.
+    let index = LazyKdTree::new(cloud.positions());
     let mut projections =
         mls_params::project_points(&cloud, &index, args, h, &queries, job.curvature, true)?;
     drop(index);

@@ -32,12 +32,14 @@ mod cells;
 mod dynamic;
 mod grid;
 mod kdtree;
+mod lazy;
 mod order;
 
 pub use brute::BruteForce;
 pub use dynamic::DynamicIndex;
 pub use grid::{CellOrder, GridCursor, RadiusView, UniformGrid, knn_cell_size};
 pub use kdtree::KdTreeIndex;
+pub use lazy::LazyKdTree;
 pub use order::locality_order;
 
 use crate::{Point3, Real};
