@@ -68,18 +68,11 @@ fn same_in_tiles_of(
         a.extend_from_slice(args);
         stderr_of(&a)
     };
-    let said = if command == "project" {
-        let mut a = vec![
-            command,
-            input.to_str().unwrap(),
-            "-o",
-            whole.to_str().unwrap(),
-            "--whole",
-        ];
+    let said = {
+        let out = whole.to_str().unwrap();
+        let mut a = vec![command, input.to_str().unwrap(), "-o", out, "--whole"];
         a.extend_from_slice(args);
         stderr_of(&a)
-    } else {
-        run(&whole, "1T")
     };
     assert!(!said.contains("streaming"), "{said}");
     let said = run(&tiled, budget);
@@ -189,7 +182,10 @@ fn an_input_larger_than_a_tile_runs_in_tiles_in_memory_as_it_streams() {
         "{said}"
     );
     // Over 180 MB in memory (600 bytes a point) streams; 170 MiB still plans tiles of 2^18.
-    let said = run(path("streamed.ply").to_str().unwrap(), &["--memory", "170M"]);
+    let said = run(
+        path("streamed.ply").to_str().unwrap(),
+        &["--memory", "170M"],
+    );
     assert!(
         said.contains("streaming 300000 points in 2 tiles"),
         "{said}"
@@ -207,6 +203,57 @@ fn an_input_larger_than_a_tile_runs_in_tiles_in_memory_as_it_streams() {
         false,
         &[],
         0.999,
+    );
+    // `pss curvature` likewise; its colours (which need every point's curvature at once)
+    // come from the tiles' results as from the whole set's.
+    let curvature = |out: &str, extra: &[&str]| {
+        let mut a = vec![
+            "curvature",
+            input.to_str().unwrap(),
+            "-o",
+            out,
+            "--frame",
+            "fixed",
+        ];
+        a.extend_from_slice(extra);
+        stderr_of(&a)
+    };
+    let said = curvature(path("c-memory.ply").to_str().unwrap(), &["--memory", "1T"]);
+    assert!(said.contains("(2 tiles)"), "{said}");
+    curvature(
+        path("c-streamed.ply").to_str().unwrap(),
+        &["--memory", "170M"],
+    );
+    assert!(
+        std::fs::read(path("c-memory.ply")).unwrap()
+            == std::fs::read(path("c-streamed.ply")).unwrap(),
+        "pss curvature: the in-memory tiles wrote other bytes than the streamed run"
+    );
+    curvature(path("c-colours.ply").to_str().unwrap(), &["--colors"]);
+    curvature(
+        path("c-whole.ply").to_str().unwrap(),
+        &["--colors", "--whole"],
+    );
+    let a = pss_io::read::<f64>(&path("c-colours.ply"))
+        .unwrap()
+        .model
+        .points;
+    let b = pss_io::read::<f64>(&path("c-whole.ply"))
+        .unwrap()
+        .model
+        .points;
+    let (ca, cb) = (a.colors().unwrap(), b.colors().unwrap());
+    let (na, nb) = (a.normals().unwrap(), b.normals().unwrap());
+    // The colours follow the mean curvature, whose sign follows the normal: alike where
+    // the orientations agree, which is nearly everywhere. The map's range is a percentile
+    // of the signed values, which the few points oriented otherwise may move by a rank:
+    // a shade of 2 in 255 allows for it.
+    let agree: Vec<usize> = (0..ca.len()).filter(|&i| na[i] == nb[i]).collect();
+    assert!(agree.len() as f64 >= 0.999 * ca.len() as f64);
+    let alike = |i: usize| (0..3).all(|c| ca[i][c].abs_diff(cb[i][c]) <= 2);
+    assert!(
+        agree.iter().all(|&i| alike(i)),
+        "the colours differ where the normals agree"
     );
 }
 

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Streaming `pss project` through tiles against the in-memory run (issue 17):
-#   1. a 4M-point noisy sphere, in memory and streamed within 2 GiB: wall time, peak
-#      memory, and the outputs compared (positions and unoriented normals bit for bit,
-#      the share of orientations that agree);
+#   1. a 4M-point noisy sphere in memory (by default through the tiles of a streamed run;
+#      with --whole in one piece) and streamed within 2 GiB and 300 MiB: wall time, peak
+#      memory, and the outputs compared against the whole set's (positions and unoriented
+#      normals bit for bit, the share of orientations that agree);
 #   2. a 40M-point sphere streamed within 2 GiB: wall time, peak memory, throughput
 #      against the in-memory throughput of run 1.
 # Usage: benches/tiles/run.sh WORKDIR [FRAME]   (FRAME: fixed (default), pca or full)
@@ -34,21 +35,24 @@ timed() { # LABEL ARGS...: runs pss, prints wall seconds and peak MB, keeps stde
   grep -h '^streaming' "$work/$label.err" || true
   echo "$wall" >"$work/$label.wall"
 }
-run() { # LABEL INPUT MEMORY
-  timed "$1" project "$work/$2.ply" -o "$work/$1.ply" --frame "$frame" --threads 2 --memory "$3"
+run() { # LABEL INPUT MEMORY [ARGS...]
+  local label=$1 input=$2 memory=$3; shift 3
+  timed "$label" project "$work/$input.ply" -o "$work/$label.ply" --frame "$frame" --threads 2 --memory "$memory" "$@"
 }
 
 echo "machine: $(nproc) cores, $(awk '/MemTotal/ {printf "%.0f GiB", $2/1048576}' /proc/meminfo); frame $frame, two threads"
 # The in-memory reference before and after the 40M run, so that a change in the machine's
 # load shows.
 run mem4m sphere4m 1T
+run whole4m sphere4m 1T --whole
+python3 "$here/compare.py" "$work/whole4m.ply" "$work/mem4m.ply"
 run tiles4m sphere4m 2G
-python3 "$here/compare.py" "$work/mem4m.ply" "$work/tiles4m.ply"
+cmp -s "$work/mem4m.ply" "$work/tiles4m.ply" && echo "tiles4m: the same bytes as mem4m"
 run tiles4m-16 sphere4m 300M
-python3 "$here/compare.py" "$work/mem4m.ply" "$work/tiles4m-16.ply"
-run mem4mq sphere4m-q 1T
+python3 "$here/compare.py" "$work/whole4m.ply" "$work/tiles4m-16.ply"
+run wholeq sphere4m-q 1T --whole
 run tiles4mq-16 sphere4m-q 300M
-python3 "$here/compare.py" "$work/mem4mq.ply" "$work/tiles4mq-16.ply"
+python3 "$here/compare.py" "$work/wholeq.ply" "$work/tiles4mq-16.ply"
 run tiles40m sphere40m 2G
 run mem4m-after sphere4m 1T
 python3 - "$work" <<'EOF2'

@@ -3,15 +3,14 @@
 
 use std::path::PathBuf;
 
-use pss_core::Rgb;
 use pss_core::prelude::KdTreeIndex;
+use pss_core::{PointCloud, Rgb, Vector3};
 use pss_io::{Model, WriteOptions};
-use pss_mls::MlsError;
 
-use super::mls_params::{self, MlsArgs, Projected};
+use super::mls_params::{self, MlsArgs};
 use super::output::{self, Precision};
 use super::progress;
-use super::project::{CurvatureScalar, set_curvature};
+use super::project::CurvatureScalar;
 use super::tiled;
 
 /// Arguments of `pss curvature`.
@@ -32,6 +31,11 @@ pub struct CurvatureArgs {
     pub colors: bool,
     #[command(flatten)]
     pub memory: tiled::MemoryArgs,
+    /// Work on the whole set at once where it fits the budget, not tile by tile: the
+    /// normals are then oriented over one graph of every point (more memory and time;
+    /// the curvatures and unoriented normals are the same either way).
+    #[arg(long)]
+    pub whole: bool,
     #[command(flatten)]
     pub mls: MlsArgs,
 }
@@ -68,18 +72,12 @@ pub fn robust_range(values: &[f64]) -> f64 {
     rank(0.02).abs().max(rank(0.98).abs())
 }
 
-/// The colours of the projections' mean curvature, grey where a projection failed; and
-/// the range v of the map.
-fn colours(projections: &[Result<Projected, MlsError>]) -> (Vec<Rgb>, f64) {
-    let means: Vec<f64> = projections
-        .iter()
-        .filter_map(|p| p.as_ref().ok().map(Projected::mean))
-        .collect();
-    let range = robust_range(&means);
-    let colours = projections
-        .iter()
-        .map(|p| diverging(p.as_ref().map_or(0.0, Projected::mean), range))
-        .collect();
+/// The colours of the mean curvatures, grey where a projection failed (`None`); and the
+/// range v of the map.
+fn colours(means: impl Iterator<Item = Option<f64>> + Clone) -> (Vec<Rgb>, f64) {
+    let found: Vec<f64> = means.clone().flatten().collect();
+    let range = robust_range(&found);
+    let colours = means.map(|m| diverging(m.unwrap_or(0.0), range)).collect();
     (colours, range)
 }
 
@@ -121,50 +119,48 @@ pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
     let input = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
     let names: Vec<&str> = CurvatureScalar::ALL.iter().map(|s| s.name()).collect();
     output::check_loss_before(&args.output, &input.model, &names, args.colors)?;
-    let model = mls_params::with_threads(args.mls.threads, || {
-        let cloud = &input.model.points;
-        let index = KdTreeIndex::new(cloud.positions());
-        let h = mls_params::resolve_h(
-            args.mls.h,
-            args.mls.weight,
-            cloud.positions(),
-            &index,
-            quiet,
-        )?;
-        let mut projections = mls_params::project_points(
-            cloud,
-            &index,
-            &args.mls,
-            h,
-            cloud.positions(),
-            true,
-            quiet,
-        )?;
-        mls_params::report_failures(&projections)?;
-        let normals = mls_params::orient(cloud.positions(), &mut projections, cloud.normals())?;
-        let mut points = cloud.clone();
-        if points.normals().is_none() {
-            points
-                .set_normals(Some(normals))
-                .map_err(|e| e.to_string())?;
+    let cloud = &input.model.points;
+    let found = mls_params::with_threads(args.mls.threads, || {
+        if tiled::tiles_in_memory(cloud, &args.mls, args.whole) {
+            in_tiles(args, cloud, quiet)
+        } else {
+            whole(args, cloud, quiet)
         }
-        set_curvature(&mut points, &projections, &CurvatureScalar::ALL)?;
-        if args.colors {
-            let (colours, range) = colours(&projections);
-            if !quiet {
-                eprintln!(
-                    "colours: mean curvature over ±{range:.6} (2nd–98th percentile), blue < 0 < red"
-                );
-            }
-            points
-                .set_colors(Some(colours))
-                .map_err(|e| e.to_string())?;
-        }
-        Ok(Model {
-            points,
-            faces: input.model.faces.clone(),
-        })
     })?;
+    let mut points = cloud.clone();
+    if points.normals().is_none() {
+        points
+            .set_normals(Some(found.normals))
+            .map_err(|e| e.to_string())?;
+    }
+    for (a, scalar) in CurvatureScalar::ALL.iter().enumerate() {
+        points
+            .set_scalar(
+                scalar.name(),
+                found.curvature.iter().map(|c| c[a]).collect(),
+            )
+            .map_err(|e| e.to_string())?;
+    }
+    if args.colors {
+        let means = found
+            .curvature
+            .iter()
+            .zip(&found.failed)
+            .map(|(c, &failed)| (!failed).then_some(c[0]));
+        let (colours, range) = colours(means);
+        if !quiet {
+            eprintln!(
+                "colours: mean curvature over ±{range:.6} (2nd–98th percentile), blue < 0 < red"
+            );
+        }
+        points
+            .set_colors(Some(colours))
+            .map_err(|e| e.to_string())?;
+    }
+    let model = Model {
+        points,
+        faces: input.model.faces.clone(),
+    };
     output::write(
         &args.output,
         &model,
@@ -175,6 +171,60 @@ pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
         eprintln!("wrote {}", args.output.display());
     }
     Ok(())
+}
+
+/// The curvature at every point: the four values ([`CurvatureScalar::ALL`]'s order, 0
+/// where the projection failed), the oriented normals, and which projections failed.
+struct Found {
+    curvature: Vec<[f64; 4]>,
+    normals: Vec<Vector3<f64>>,
+    failed: Vec<bool>,
+}
+
+/// [`Found`] over the whole set at once.
+fn whole(args: &CurvatureArgs, cloud: &PointCloud<f64>, quiet: bool) -> Result<Found, String> {
+    let index = KdTreeIndex::new(cloud.positions());
+    let h = mls_params::resolve_h(
+        args.mls.h,
+        args.mls.weight,
+        cloud.positions(),
+        &index,
+        quiet,
+    )?;
+    let mut projections =
+        mls_params::project_points(cloud, &index, &args.mls, h, cloud.positions(), true, quiet)?;
+    mls_params::report_failures(&projections)?;
+    let normals = mls_params::orient(cloud.positions(), &mut projections, cloud.normals())?;
+    Ok(Found {
+        curvature: projections
+            .iter()
+            .map(|p| p.as_ref().map_or([0.0; 4], |p| p.curvature))
+            .collect(),
+        failed: projections.iter().map(Result::is_err).collect(),
+        normals,
+    })
+}
+
+/// [`Found`] through the tiles of a streamed run ([`tiled::project_in_memory`]).
+fn in_tiles(args: &CurvatureArgs, cloud: &PointCloud<f64>, quiet: bool) -> Result<Found, String> {
+    let job = tiled::Job {
+        curvature: true,
+        in_place: true,
+    };
+    let tiled = tiled::project_in_memory(cloud, &args.input, &args.mls, job, quiet)?;
+    if !quiet {
+        eprintln!(
+            "curvature at {} of {} points ({})",
+            tiled.outcome.count - tiled.outcome.failures,
+            tiled.outcome.count,
+            tiled.outcome.stages
+        );
+    }
+    Ok(Found {
+        curvature: tiled.curvature.unwrap_or_default(),
+        normals: tiled.normals,
+        failed: tiled.failed,
+    })
 }
 
 #[cfg(test)]

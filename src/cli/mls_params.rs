@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use pss_core::prelude::KdTreeIndex;
-use pss_core::spatial::UniformGrid;
+use pss_core::spatial::LazyKdTree;
 use pss_core::{Point3, PointCloud, SpatialIndex, Vector3, mean_spacing_with};
 use pss_mls::normals::{DEFAULT_ORIENTATION_NEIGHBOURS, orient_normals};
 use pss_mls::surface::SPACING_NEIGHBOURS;
@@ -307,13 +307,6 @@ pub struct Projected {
     pub curvature: [f64; 4],
 }
 
-impl Projected {
-    /// The mean curvature.
-    pub fn mean(&self) -> f64 {
-        self.curvature[0]
-    }
-}
-
 /// Projects `queries` onto the MLS surface of `data` (whose kd-tree is `index`) with the
 /// weight, degree and frame of `args` and scale `h`, through the library's batch path
 /// ([`MlsSurface::project_many`], monomorphised for each weight and domain), with a
@@ -446,9 +439,8 @@ pub fn orient(
     {
         return Err(format!("no point projects onto the MLS surface: {e}"));
     }
-    // A grid answers the k-nearest queries as a tree would, and faster.
-    let index = UniformGrid::for_knn(positions, DEFAULT_ORIENTATION_NEIGHBOURS + 1)
-        .map_err(|e| format!("cannot orient the normals: {e}"))?;
+    // The orientation asks its own grid, cell by cell; the tree is built only should it not.
+    let index = LazyKdTree::new(positions);
     let unoriented: Vec<Option<Vector3<f64>>> = projections
         .iter()
         .map(|p| p.as_ref().ok().map(|p| p.normal))

@@ -328,7 +328,7 @@ impl<S: Real> PointCloud<S> {
 
 /// The mean distance from each point to its `k` nearest other points, averaged over the
 /// points, through any index built over `points`. `None` when `k == 0` or there are fewer
-/// than two points. Deterministic: the sum runs in point order.
+/// than two points. Deterministic: the sum is exact ([`crate::ExactSum`]), rounded once.
 pub fn mean_spacing_with<S: Real, I: SpatialIndex<S> + ?Sized>(
     points: &[Point3<S>],
     index: &I,
@@ -338,26 +338,38 @@ pub fn mean_spacing_with<S: Real, I: SpatialIndex<S> + ?Sized>(
         return None;
     }
     // Each point's mean distance in parallel, summed exactly (ExactSum) and rounded once:
-    // the same bits at any thread count and over any split of the points into tiles.
-    // Asked in locality order (the sum does not depend on it), which keeps the index's
-    // memory warm between consecutive queries.
-    let order = crate::spatial::locality_order(points);
-    let means: Vec<f64> = order
-        .par_iter()
-        .map_init(
-            || Vec::with_capacity(k + 1),
-            |buf: &mut Vec<Neighbour<S>>, &i| {
-                let p = &points[i];
-                index.knn(p, k + 1, buf);
-                let (mut sum, mut n) = (0.0f64, 0usize);
-                for nb in buf.iter().filter(|nb| nb.index != i).take(k) {
-                    sum += nb.dist2.as_f64().sqrt();
-                    n += 1;
-                }
-                if n > 0 { sum / n as f64 } else { 0.0 }
-            },
-        )
-        .collect();
+    // the same bits at any thread count, in any order and over any split of the points
+    // into tiles. A complete index answers as any index over the points would, so a grid
+    // of its own, asked cell by cell, serves instead (a point it leaves out, not finite,
+    // has no neighbours and adds 0 either way); another index is asked in locality order,
+    // which keeps its memory warm between consecutive queries.
+    let mean_of = |i: usize, found: &[Neighbour<S>]| {
+        let (mut sum, mut n) = (0.0f64, 0usize);
+        for nb in found.iter().filter(|nb| nb.index != i).take(k) {
+            sum += nb.dist2.as_f64().sqrt();
+            n += 1;
+        }
+        if n > 0 { sum / n as f64 } else { 0.0 }
+    };
+    let grid = index
+        .is_complete()
+        .then(|| crate::spatial::UniformGrid::for_knn(points, k + 1).ok())
+        .flatten();
+    let means: Vec<f64> = match grid {
+        Some(grid) => grid.knn_of_own_points(k + 1, 1, |i, found, out: &mut [f64]| {
+            out[0] = mean_of(i, found);
+        }),
+        None => crate::spatial::locality_order(points)
+            .par_iter()
+            .map_init(
+                || Vec::with_capacity(k + 1),
+                |buf: &mut Vec<Neighbour<S>>, &i| {
+                    index.knn(&points[i], k + 1, buf);
+                    mean_of(i, buf)
+                },
+            )
+            .collect(),
+    };
     let mut total = crate::ExactSum::new();
     for m in means {
         total.add(m);

@@ -40,6 +40,7 @@
 //! ```
 
 use nalgebra::Vector3 as V3;
+use pss_core::spatial::UniformGrid;
 use pss_core::{Neighbour, Point3, Real, SpatialIndex, Vector3};
 use rayon::prelude::*;
 
@@ -589,6 +590,13 @@ impl NearestTable {
         index: &I,
         k: usize,
     ) -> Self {
+        // A complete index answers as any index over the points would: a grid of the
+        // table's own, asked cell by cell, answers the same faster.
+        if index.is_complete()
+            && let Ok(grid) = UniformGrid::for_knn(points, k + 1)
+        {
+            return Self::from_grid(points.len(), &grid, k);
+        }
         // Asked in locality order, which keeps the index's memory warm between consecutive
         // queries; each row depends on its point alone.
         let order = pss_core::spatial::locality_order(points);
@@ -607,6 +615,26 @@ impl NearestTable {
             });
         let mut row_of = vec![0u32; order.len()];
         for (r, &i) in order.iter().enumerate() {
+            row_of[i] = r as u32;
+        }
+        NearestTable { k, rows, row_of }
+    }
+
+    /// The table from the grid's batch of k-nearest queries
+    /// ([`UniformGrid::knn_of_own_points`]), the rows in the grid's order; the points the
+    /// grid leaves out (not finite) share one empty row at the end.
+    fn from_grid<S: Real>(n: usize, grid: &UniformGrid<S>, k: usize) -> Self {
+        let mut rows = grid.knn_of_own_points(k + 1, k, |i, found, row: &mut [u32]| {
+            row.fill(u32::MAX);
+            let found = found.iter().filter(|nb| nb.index != i).take(k);
+            for (slot, nb) in row.iter_mut().zip(found) {
+                *slot = nb.index as u32;
+            }
+        });
+        let empty = grid.ids().len() as u32;
+        rows.extend(std::iter::repeat_n(u32::MAX, k));
+        let mut row_of = vec![empty; n];
+        for (r, &i) in grid.ids().iter().enumerate() {
             row_of[i] = r as u32;
         }
         NearestTable { k, rows, row_of }

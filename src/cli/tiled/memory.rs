@@ -18,6 +18,8 @@ pub(super) struct InMemory<'a> {
     pub normals: Vec<Vector3<f64>>,
     /// The four curvatures of each point, where asked for (0 where its projection failed).
     pub curvature: Option<Vec<[f64; 4]>>,
+    /// Whether each point's projection failed.
+    pub failed: Vec<bool>,
 }
 
 impl<'a> InMemory<'a> {
@@ -39,6 +41,7 @@ impl<'a> InMemory<'a> {
             positions: cloud.positions().to_vec(),
             normals: vec![Vector3::z(); n],
             curvature: curvature.then(|| vec![[0.0; 4]; n]),
+            failed: vec![false; n],
         }
     }
 }
@@ -74,6 +77,7 @@ impl TileStore for InMemory<'_> {
             let i = index as usize;
             self.positions[i] = results.positions[k];
             self.normals[i] = results.normals[k];
+            self.failed[i] = results.projections[k].is_err();
             if let Some(c) = &mut self.curvature {
                 c[i] = results.projections[k]
                     .as_ref()

@@ -354,6 +354,8 @@ pub struct InMemoryOutput {
     pub normals: Vec<Vector3<f64>>,
     /// The four curvatures ([`CurvatureScalar::ALL`]'s order), where asked for.
     pub curvature: Option<Vec<[f64; 4]>>,
+    /// Whether each point's projection failed (it keeps its input position).
+    pub failed: Vec<bool>,
     pub outcome: TiledOutcome,
 }
 
@@ -400,5 +402,6 @@ pub fn project_in_memory(
         positions: store.positions,
         normals: store.normals,
         curvature: store.curvature,
+        failed: store.failed,
     })
 }

@@ -2,9 +2,8 @@
 //! as the whole set's ([`pss_core::mean_spacing_with`]), taken tile by tile.
 
 use pss_core::spatial::UniformGrid;
-use pss_core::{BoundingBox, ExactSum, Point3, SpatialIndex};
+use pss_core::{BoundingBox, ExactSum, Point3};
 use pss_mls::surface::SPACING_NEIGHBOURS;
-use rayon::prelude::*;
 
 use super::work::TileStore;
 
@@ -22,31 +21,31 @@ pub(super) fn exact_spacing<T: TileStore>(store: &T, count: usize) -> Result<f64
     for tile in 0..plan.tiles().len() {
         let data = store.load(tile)?;
         let index = UniformGrid::for_knn(&data.positions, k + 1).map_err(|e| e.to_string())?;
-        // Asked cell by cell (the grid's order of its points), which keeps the cells in
-        // cache; the sum is exact, so the order does not show.
-        let order = index.ids();
-        let found: Vec<Option<(f64, Option<f64>)>> = order
-            .par_iter()
-            .map_init(Vec::new, |buf, &i| {
+        // Asked cell by cell, in the grid's order of its points; the sum is exact, so the
+        // order does not show. Per core point: the squared distance of its (k+1)-th nearest
+        // (infinite where it has fewer) and its mean where that is certain.
+        let found: Vec<Option<(f64, Option<f64>)>> = index.knn_of_own_points(
+            k + 1,
+            1,
+            |i, buf, out: &mut [Option<(f64, Option<f64>)>]| {
                 if !data.core[i] {
-                    return None;
+                    return;
                 }
-                index.knn(&data.positions[i], k + 1, buf);
                 let bound = buf.last().map_or(f64::INFINITY, |nb| nb.dist2);
                 let certain = buf.len() == k + 1 && bound <= halo2;
                 let mean =
                     certain.then(|| mean_distance(buf.iter().map(|nb| (nb.index, nb.dist2)), i, k));
-                Some((
+                out[0] = Some((
                     if buf.len() == k + 1 {
                         bound
                     } else {
                         f64::INFINITY
                     },
                     mean,
-                ))
-            })
-            .collect();
-        for (&i, f) in order.iter().zip(found) {
+                ));
+            },
+        );
+        for (&i, f) in index.ids().iter().zip(found) {
             match f {
                 Some((_, Some(mean))) => {
                     total.add(mean);

@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::time::Instant;
 
-use pss_core::spatial::{LazyKdTree, UniformGrid};
+use pss_core::spatial::LazyKdTree;
 use pss_core::tiles::TilePlan;
 use pss_core::{Point3, PointCloud, Vector3};
 use pss_mls::normals::{DEFAULT_ORIENTATION_NEIGHBOURS, orient_normals_from};
@@ -267,9 +267,8 @@ fn orient_across_seams(
         // Nothing in this tile projected: its points keep +z, as isolated failures would.
         return Ok(vec![Vector3::z(); core.len()]);
     }
-    // A grid answers the k-nearest queries as a tree would, and faster.
-    let index = UniformGrid::for_knn(&nodes, DEFAULT_ORIENTATION_NEIGHBOURS + 1)
-        .map_err(|e| format!("cannot orient the normals: {e}"))?;
+    // The orientation asks its own grid, cell by cell; the tree is built only should it not.
+    let index = LazyKdTree::new(&nodes);
     let oriented = orient_normals_from(
         &nodes,
         &index,

@@ -102,6 +102,52 @@ impl<S: Real> UniformGrid<S> {
         Self::new(points, S::of_f64(size))
     }
 
+    /// Calls `f` with each of the grid's own points (its index), its `k` nearest points
+    /// (itself among them) as [`SpatialIndex::knn`] answers them (the same points in the
+    /// same order, to the bit), and the point's `width` slots of the output, which holds
+    /// the points in the grid's order ([`Self::ids`]). The points are taken cell by cell
+    /// through a [`GridCursor`] per worker (rayon): a radius query of one cell side, which
+    /// on a grid sized by [`Self::for_knn`] usually holds the `k` nearest, serves from the
+    /// block the cursor holds; where it holds fewer, the point falls back to
+    /// [`SpatialIndex::knn`]. Where the radius query holds at least `k` points, its first
+    /// `k` (sorted by squared distance, then index) are the `k` nearest, since every other
+    /// point lies farther than all of them.
+    pub fn knn_of_own_points<O: Clone + Default + Send>(
+        &self,
+        k: usize,
+        width: usize,
+        f: impl Fn(usize, &[Neighbour<S>], &mut [O]) + Sync,
+    ) -> Vec<O> {
+        use rayon::prelude::*;
+        const CHUNK: usize = 4096;
+        let mut out = vec![O::default(); self.points.len() * width];
+        if width == 0 {
+            return out;
+        }
+        let reach = self.cell_size;
+        out.par_chunks_mut(CHUNK * width)
+            .zip(
+                self.points
+                    .par_chunks(CHUNK)
+                    .zip(self.ids.par_chunks(CHUNK)),
+            )
+            .for_each_init(
+                || (self.cursor(), Vec::new()),
+                |(cursor, buf), (slots, (points, ids))| {
+                    for ((p, &id), slots) in points.iter().zip(ids).zip(slots.chunks_mut(width)) {
+                        cursor.radius(p, reach, buf);
+                        if buf.len() >= k {
+                            buf.truncate(k);
+                        } else {
+                            self.knn(p, k, buf);
+                        }
+                        f(id, buf, slots);
+                    }
+                },
+            );
+        out
+    }
+
     /// The side of a cell.
     pub fn cell_size(&self) -> S {
         self.cell_size
@@ -783,6 +829,62 @@ fn sort_by_cell(keyed: &mut Vec<(Cell, usize)>) -> Bounds {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The batch of every point's k nearest answers as one query at a time does, for
+    /// cells that hold the k nearest and cells that do not (falling back), in both
+    /// precisions, on points with exact ties (a lattice).
+    #[test]
+    fn own_points_knn_answers_as_single_queries() {
+        fn check<S: Real>(points: &[Point3<S>], cell: f64, k: usize) {
+            let grid = UniformGrid::new(points, S::of_f64(cell)).unwrap();
+            // Each point's slots: its index, then its neighbours' (usize::MAX past them).
+            let got = grid.knn_of_own_points(k, k + 1, |i, nbs, slots: &mut [usize]| {
+                slots[0] = i;
+                for (s, nb) in slots[1..].iter_mut().zip(nbs) {
+                    *s = nb.index;
+                }
+                for s in &mut slots[1 + nbs.len()..] {
+                    *s = usize::MAX;
+                }
+            });
+            assert_eq!(got.len(), grid.len() * (k + 1));
+            let mut want = Vec::new();
+            for (row, &id) in got.chunks(k + 1).zip(grid.ids()) {
+                assert_eq!(row[0], id);
+                grid.knn(&points[id], k, &mut want);
+                let found: Vec<usize> = row[1..]
+                    .iter()
+                    .copied()
+                    .filter(|&j| j != usize::MAX)
+                    .collect();
+                let wanted: Vec<usize> = want.iter().map(|n| n.index).collect();
+                assert_eq!(found, wanted, "point {id}, cell {cell}, k {k}");
+            }
+        }
+        let lattice: Vec<Point3<f64>> = (0..20)
+            .flat_map(|i| (0..20).map(move |j| Point3::new(i as f64, j as f64, 0.0)))
+            .collect();
+        let mut rng = 7u64;
+        let mut next = || {
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let random: Vec<Point3<f64>> = (0..3000)
+            .map(|_| Point3::new(next(), next(), 0.1 * next()))
+            .collect();
+        for k in [1, 7, 11, 40] {
+            for cell in [0.5, 1.0, 3.0] {
+                check(&lattice, cell, k);
+            }
+            for cell in [0.01, 0.05, 0.2] {
+                check(&random, cell, k);
+                let single: Vec<Point3<f32>> = random.iter().map(|p| p.cast::<f32>()).collect();
+                check(&single, cell, k);
+            }
+        }
+    }
 
     /// Points per occupied cell of a grid of `size` over `points`.
     fn fill(points: &[Point3<f64>], size: f64) -> f64 {
