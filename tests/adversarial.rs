@@ -1088,6 +1088,17 @@ fn printed_figures_say_zero_and_missing_in_words() {
     ]);
     assert!(out.contains("mean 0 (0% of the diagonal)"), "{out}");
     assert!(out.contains("volume change:  0%"), "{out}");
+    assert!(
+        out.contains("hausdorff:      0 (0% of the diagonal)"),
+        "{out}"
+    );
+    // A tetrahedron's six edges are all sharp (its faces' normals meet at 109.5°).
+    assert!(
+        out.contains(
+            "sharp edges:    0 degrees of dihedral-angle error (mean over the 6 edges above 30°)"
+        ),
+        "{out}"
+    );
 }
 
 #[test]

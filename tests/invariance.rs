@@ -666,6 +666,10 @@ fn compare_is_invariant() {
             ("max_distance", 10.0 * ULP_T),
             ("normal_error_deg", 1e-5),
             ("volume_change_percent", 1e-6),
+            // A maximum distance as the three above; dihedral angles from the same face
+            // normals as the normal error.
+            ("hausdorff", 10.0 * ULP_T),
+            ("sharp_edge_error_deg", 1e-5),
         ] {
             let (x, y) = (figure(&reference, name), figure(&moved, name));
             assert!(

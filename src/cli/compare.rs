@@ -1,5 +1,6 @@
 //! `pss compare DENOISED GROUND_TRUTH`: the quality metrics of chapter 4's benchmarks —
-//! face-normal error, vertex-to-surface distance, volume change.
+//! face-normal error, vertex-to-surface distance, volume change — and the feature metrics
+//! beside them: the Hausdorff distance and the dihedral-angle error on sharp edges.
 
 use std::path::PathBuf;
 
@@ -36,6 +37,14 @@ struct Report {
     truth_diagonal: f64,
     /// Enclosed volume change from the ground truth, percent (closed meshes only).
     volume_change_percent: Option<f64>,
+    /// The symmetric Hausdorff distance between the two surfaces (from the vertices of
+    /// each to the other's triangles).
+    hausdorff: f64,
+    /// The mean dihedral-angle error on the ground truth's sharp edges (dihedral angle over
+    /// 30°), degrees (same connectivity and at least one sharp edge only).
+    sharp_edge_error_deg: Option<f64>,
+    /// The number of those sharp edges.
+    sharp_edges: Option<usize>,
 }
 
 /// `pss compare`.
@@ -60,6 +69,9 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<(), String> {
         max_distance: m.distance.max,
         truth_diagonal: m.truth_diagonal,
         volume_change_percent: m.volume_change_percent,
+        hausdorff: m.hausdorff,
+        sharp_edge_error_deg: m.sharp_edges.map(|e| e.mean_deg),
+        sharp_edges: m.sharp_edges.map(|e| e.edges),
     };
     if args.json {
         println!(
@@ -81,6 +93,22 @@ pub fn run(args: &CompareArgs, quiet: bool) -> Result<(), String> {
         sci(report.max_distance, 6),
         fixed(rel(report.max_distance), 4)
     );
+    println!(
+        "hausdorff:      {} ({}% of the diagonal)",
+        sci(report.hausdorff, 6),
+        fixed(rel(report.hausdorff), 4)
+    );
+    match (report.sharp_edge_error_deg, report.sharp_edges) {
+        (Some(e), Some(n)) => println!(
+            "sharp edges:    {} degrees of dihedral-angle error (mean over the {n} edges above {}°)",
+            fixed(e, 4),
+            metrics::SHARP_EDGE_DEG
+        ),
+        _ => println!(
+            "sharp edges:    n/a (the meshes do not share their faces, or the ground truth has no edge above {}°)",
+            metrics::SHARP_EDGE_DEG
+        ),
+    }
     match report.volume_change_percent {
         Some(v) if fixed(v, 4) == "0" || fixed(v, 4) == "0.0000" => {
             println!("volume change:  0%")

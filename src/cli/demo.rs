@@ -88,7 +88,7 @@ pub fn run(output: &Path, data: Option<&Path>, quiet: bool) -> Result<(), String
 
     stage(
         quiet,
-        "stage 4: bilateral denoising of a noisy fandisk (4.2)",
+        "stage 4: denoising a noisy fandisk (chapter 4; the default guided normal filter)",
     );
     let denoising = denoise::demo_stage(&fandisk, output, quiet)?;
     println!(
