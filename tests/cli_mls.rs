@@ -421,3 +421,24 @@ fn curvature_of_a_sphere_and_a_cylinder_is_the_analytic_one() {
         );
     }
 }
+
+/// `--domain` is the one spelling of the reference domain; the old `--frame`, with `full`
+/// for `thesis`, still runs and writes the same bytes.
+#[test]
+fn the_old_frame_spelling_is_the_domain() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(input) = subsample(dir.path(), "in.ply", STRIDE, 0) else {
+        return;
+    };
+    for (old, new) in [("full", "thesis"), ("fixed", "fixed"), ("pca", "pca")] {
+        let (a, b) = (dir.path().join("old.ply"), dir.path().join("new.ply"));
+        stderr_of(&["project", s(&input), "-o", s(&a), "--frame", old, "-q"]);
+        stderr_of(&["project", s(&input), "-o", s(&b), "--domain", new, "-q"]);
+        assert!(
+            std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
+            "--frame {old} and --domain {new} differ"
+        );
+    }
+    let help = stdout_of(&["project", "--help"]);
+    assert!(help.contains("--domain") && help.contains("old spelling"), "{help}");
+}

@@ -6,7 +6,7 @@
 #      normals bit for bit, the share of orientations that agree);
 #   2. a 40M-point sphere streamed within 2 GiB: wall time, peak memory, throughput
 #      against the in-memory throughput of run 1.
-# Usage: benches/tiles/run.sh WORKDIR [FRAME]   (FRAME: fixed (default), pca or full)
+# Usage: benches/tiles/run.sh WORKDIR [DOMAIN]   (DOMAIN: fixed (default), pca or thesis)
 # Needs about 3 GB of disk in WORKDIR (the 40M input, its output and the tiles' spill).
 set -euo pipefail
 work=${1:?usage: run.sh WORKDIR [FRAME]}
@@ -37,10 +37,10 @@ timed() { # LABEL ARGS...: runs pss, prints wall seconds and peak MB, keeps stde
 }
 run() { # LABEL INPUT MEMORY [ARGS...]
   local label=$1 input=$2 memory=$3; shift 3
-  timed "$label" project "$work/$input.ply" -o "$work/$label.ply" --frame "$frame" --threads 2 --memory "$memory" "$@"
+  timed "$label" project "$work/$input.ply" -o "$work/$label.ply" --domain "$frame" --threads 2 --memory "$memory" "$@"
 }
 
-echo "machine: $(nproc) cores, $(awk '/MemTotal/ {printf "%.0f GiB", $2/1048576}' /proc/meminfo); frame $frame, two threads"
+echo "machine: $(nproc) cores, $(awk '/MemTotal/ {printf "%.0f GiB", $2/1048576}' /proc/meminfo); domain $frame, two threads"
 # The in-memory reference before and after the 40M run, so that a change in the machine's
 # load shows.
 run mem4m sphere4m 1T

@@ -9,19 +9,9 @@ use pss_mls::resample::{DistanceOptions, SurfaceDistance, Uniformity, sample_err
 use pss_mls::{Degree, Gaussian, default_radius};
 use serde_json::json;
 
+pub use super::mls_params::Domain;
 use super::output::{fixed, sci};
 use super::progress;
-
-/// Which reference domain the resampling commands use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum DomainChoice {
-    /// The thesis's solver in its exact-projection mode (Eqs. 2.2, 2.5–2.7).
-    Thesis,
-    /// One weighted-PCA plane at r (PCL's MLS): fast.
-    Pca,
-    /// The plane through r (section 2.2.4's speed trade-off): fastest.
-    Fixed,
-}
 
 /// The MLS surface options of the resampling commands.
 #[derive(clap::Args, Debug, Clone, Copy)]
@@ -38,15 +28,15 @@ pub struct SurfaceArgs {
 macro_rules! with_domain {
     ($choice:expr, |$d:ident| $body:expr) => {
         match $choice {
-            $crate::cli::distance::DomainChoice::Thesis => {
+            $crate::cli::mls_params::Domain::Thesis => {
                 let $d = pss_mls::ThesisSolver::exact_projection();
                 $body
             }
-            $crate::cli::distance::DomainChoice::Pca => {
+            $crate::cli::mls_params::Domain::Pca => {
                 let $d = pss_mls::PcaPlane;
                 $body
             }
-            $crate::cli::distance::DomainChoice::Fixed => {
+            $crate::cli::mls_params::Domain::Fixed => {
                 let $d = pss_mls::FixedPlane;
                 $body
             }
@@ -143,7 +133,7 @@ pub(crate) fn surface_distance(
     b: &[Point3<f64>],
     common: &[&[Point3<f64>]],
     surface: SurfaceArgs,
-    domain: DomainChoice,
+    domain: Domain,
     options: &DistanceOptions,
     quiet: bool,
 ) -> Result<SurfaceDistance, String> {
@@ -198,8 +188,8 @@ pub struct DistanceArgs {
     #[arg(long)]
     pub json: bool,
     /// The reference domain of both surfaces.
-    #[arg(long, value_enum, default_value_t = DomainChoice::Thesis)]
-    pub domain: DomainChoice,
+    #[arg(long, value_enum, default_value_t = Domain::Thesis)]
+    pub domain: Domain,
     #[command(flatten)]
     pub surface: SurfaceArgs,
     /// Samples to draw (default: every point of A).

@@ -12,7 +12,7 @@ use pss_mls::resample::{
 use serde_json::json;
 
 use super::distance::{
-    DomainChoice, SurfaceArgs, degree, distance_json, measure, read_points, surface_distance,
+    Domain, SurfaceArgs, degree, distance_json, measure, read_points, surface_distance,
     uniformity_json, uniformity_line, weight_for, with_domain,
 };
 use super::output;
@@ -46,8 +46,8 @@ pub struct DownsampleArgs {
     #[arg(long)]
     pub colors: bool,
     /// The reference domain of the contributions.
-    #[arg(long, value_enum, default_value_t = DomainChoice::Pca)]
-    pub domain: DomainChoice,
+    #[arg(long, value_enum, default_value_t = Domain::Pca)]
+    pub domain: Domain,
     #[command(flatten)]
     pub surface: SurfaceArgs,
 }
@@ -194,7 +194,7 @@ pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_jso
         &down.points,
         &[],
         surface,
-        DomainChoice::Pca,
+        Domain::Pca,
         &options,
         true,
     )?;
@@ -222,7 +222,7 @@ pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_jso
         &up.points,
         &[],
         surface,
-        DomainChoice::Pca,
+        Domain::Pca,
         &options,
         true,
     )?;

@@ -28,14 +28,17 @@ pub enum WeightKind {
     Interpolating,
 }
 
-/// The reference domains: how the local plane H is found.
+/// The reference domains of every command that works on an MLS surface (`--domain`):
+/// how the local plane H is found.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum FrameKind {
-    /// The thesis's non-linear minimisation of Eq. 2.2 (section 2.2.3): a true projection.
-    Full,
-    /// The plane through the point itself (the fast trade-off of section 2.2.4).
+pub enum Domain {
+    /// The thesis's non-linear minimisation of Eq. 2.2 (section 2.2.3) in its
+    /// exact-projection mode (Eqs. 2.5–2.7): a true projection. (`--frame full`, the old spelling, means this.)
+    #[value(alias = "full")]
+    Thesis,
+    /// The plane through the point itself (the fast trade-off of section 2.2.4): fastest.
     Fixed,
-    /// One weighted-PCA plane at the point (as PCL's MLS).
+    /// One weighted-PCA plane at the point (as PCL's MLS): fast.
     Pca,
 }
 
@@ -64,9 +67,10 @@ pub struct MlsArgs {
     /// Total degree of the local polynomial (Eq. 2.3), 0 to 4.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(0..=4))]
     pub degree: u8,
-    /// How the local reference plane is found.
-    #[arg(long, value_enum, default_value_t = FrameKind::Full)]
-    pub frame: FrameKind,
+    /// How the local reference plane is found. (`--frame`, with `full` for `thesis`, is
+    /// the old spelling, kept for one release.)
+    #[arg(long, alias = "frame", value_enum, default_value_t = Domain::Thesis)]
+    pub domain: Domain,
     /// Worker threads (default: one per core). The output is the same at any count.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -141,21 +145,21 @@ pub fn h_from_spacing(
 /// The radius around a query beyond which no point changes its projection under the
 /// weight and domain of `args` at scale `h` ([`pss_mls::surface::support_radius`]).
 pub fn support_radius(args: &MlsArgs, h: f64) -> Result<f64, String> {
-    fn of<W: Weight<f64>>(weight: W, frame: FrameKind) -> f64 {
+    fn of<W: Weight<f64>>(weight: W, domain: Domain) -> f64 {
         use pss_mls::surface::support_radius as radius;
-        match frame {
-            FrameKind::Full => radius(&weight, &ThesisSolver::default()),
-            FrameKind::Fixed => radius(&weight, &FixedPlane),
-            FrameKind::Pca => radius(&weight, &PcaPlane),
+        match domain {
+            Domain::Thesis => radius(&weight, &ThesisSolver::default()),
+            Domain::Fixed => radius(&weight, &FixedPlane),
+            Domain::Pca => radius(&weight, &PcaPlane),
         }
     }
     let e = |e: MlsError| e.to_string();
     Ok(match args.weight {
-        WeightKind::Gaussian => of(Gaussian::new(h).map_err(e)?, args.frame),
-        WeightKind::Cubic => of(CompactCubic::new(h).map_err(e)?, args.frame),
+        WeightKind::Gaussian => of(Gaussian::new(h).map_err(e)?, args.domain),
+        WeightKind::Cubic => of(CompactCubic::new(h).map_err(e)?, args.domain),
         WeightKind::Interpolating => of(
             Interpolating::new(h, Epsilon::Constant(args.epsilon)).map_err(e)?,
-            args.frame,
+            args.domain,
         ),
     })
 }
@@ -333,8 +337,8 @@ pub fn project_points<I: SpatialIndex<f64>>(
     };
     let e = |e: MlsError| e.to_string();
     match args.weight {
-        WeightKind::Gaussian => batch.run(Gaussian::new(h).map_err(e)?, args.frame),
-        WeightKind::Cubic => batch.run(CompactCubic::new(h).map_err(e)?, args.frame),
+        WeightKind::Gaussian => batch.run(Gaussian::new(h).map_err(e)?, args.domain),
+        WeightKind::Cubic => batch.run(CompactCubic::new(h).map_err(e)?, args.domain),
         WeightKind::Interpolating => {
             let weight = match data.confidence() {
                 Some(c) if c.iter().all(|&c| c > 0.0 && c.is_finite()) => {
@@ -343,7 +347,7 @@ pub fn project_points<I: SpatialIndex<f64>>(
                 _ => Interpolating::new(h, Epsilon::Constant(args.epsilon)),
             }
             .map_err(e)?;
-            batch.run(weight, args.frame)
+            batch.run(weight, args.domain)
         }
     }
 }
@@ -362,12 +366,12 @@ impl<I: SpatialIndex<f64>> Batch<'_, I> {
     fn run<W: Weight<f64>>(
         &self,
         weight: W,
-        frame: FrameKind,
+        domain: Domain,
     ) -> Result<Vec<Result<Projected, MlsError>>, String> {
-        match frame {
-            FrameKind::Full => self.with(weight, ThesisSolver::default()),
-            FrameKind::Fixed => self.with(weight, FixedPlane),
-            FrameKind::Pca => self.with(weight, PcaPlane),
+        match domain {
+            Domain::Thesis => self.with(weight, ThesisSolver::default()),
+            Domain::Fixed => self.with(weight, FixedPlane),
+            Domain::Pca => self.with(weight, PcaPlane),
         }
     }
 

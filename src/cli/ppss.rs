@@ -8,7 +8,7 @@ use pss_io::{Model, WriteOptions};
 use pss_ppss::{DomainKind, EncodeOptions, LevelReport, decode, encode, read_info};
 use serde::Serialize;
 
-use super::distance::{DomainChoice, read_points};
+use super::distance::{Domain, read_points};
 use super::mls_params::with_threads;
 use super::output;
 
@@ -40,8 +40,8 @@ pub struct EncodeArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// The reference domain of every plane.
-    #[arg(long, value_enum, default_value_t = DomainChoice::Thesis)]
-    pub domain: DomainChoice,
+    #[arg(long, value_enum, default_value_t = Domain::Thesis)]
+    pub domain: Domain,
     /// The polynomial degree.
     #[arg(long, default_value_t = 2)]
     pub degree: usize,
@@ -91,11 +91,11 @@ pub fn run(command: &PpssCommand, quiet: bool) -> Result<(), String> {
     }
 }
 
-fn domain_kind(d: DomainChoice) -> DomainKind {
+fn domain_kind(d: Domain) -> DomainKind {
     match d {
-        DomainChoice::Thesis => DomainKind::Thesis,
-        DomainChoice::Pca => DomainKind::Pca,
-        DomainChoice::Fixed => DomainKind::Fixed,
+        Domain::Thesis => DomainKind::Thesis,
+        Domain::Pca => DomainKind::Pca,
+        Domain::Fixed => DomainKind::Fixed,
     }
 }
 
@@ -387,7 +387,7 @@ pub fn demo_stage(input: &Path, output: &Path, quiet: bool) -> Result<serde_json
                 radius: None,
                 degree: 2,
             },
-            DomainChoice::Thesis,
+            Domain::Thesis,
             &pss_mls::resample::DistanceOptions::default(),
             true,
         )?;

@@ -333,7 +333,7 @@ pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_jso
         weight: WeightKind::Gaussian,
         epsilon: 0.5,
         degree: 2,
-        frame: mls_params::FrameKind::Full,
+        domain: mls_params::Domain::Thesis,
         threads: None,
     };
     let outcome = project_model(&loaded.model, None, &args, &[CurvatureScalar::Mean], quiet)?;

@@ -9,7 +9,7 @@ use pss_io::{Model, WriteOptions};
 use pss_mls::resample::{MAX_UPSAMPLE_NEIGHBOURS, Mls, UpsampleOptions, upsample};
 
 use super::distance::{
-    DomainChoice, SurfaceArgs, degree, read_points, uniformity_line, weight_for, with_domain,
+    Domain, SurfaceArgs, degree, read_points, uniformity_line, weight_for, with_domain,
 };
 use super::mls_params;
 use super::output;
@@ -33,8 +33,8 @@ pub struct UpsampleArgs {
     #[arg(long, default_value_t = pss_mls::resample::DEFAULT_UPSAMPLE_NEIGHBOURS)]
     pub neighbours: usize,
     /// The reference domain of the projections.
-    #[arg(long, value_enum, default_value_t = DomainChoice::Pca)]
-    pub domain: DomainChoice,
+    #[arg(long, value_enum, default_value_t = Domain::Pca)]
+    pub domain: Domain,
     #[command(flatten)]
     pub surface: SurfaceArgs,
 }

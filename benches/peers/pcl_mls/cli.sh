@@ -57,8 +57,8 @@ for data in scans milk; do
         timed "$work/pcl_mls" "$work/$data.pcd" "$work/pcl.ply" "$radius" "$radius" "$threads" simple 1 2>/dev/null \
             | rate >> "$work/s/pcl.rate"
         cat "$work/time" >> "$work/s/pcl.proc"
-        for frame in fixed pca full; do
-            timed "$pss" project "$work/$data.xyz" -o "$work/pss-$frame.ply" --h "$h" --frame $frame --threads "$threads" >/dev/null 2>"$work/err"
+        for frame in fixed pca thesis; do
+            timed "$pss" project "$work/$data.xyz" -o "$work/pss-$frame.ply" --h "$h" --domain $frame --threads "$threads" >/dev/null 2>"$work/err"
             sed -n 's/^projected \([0-9]*\) of [0-9]* points in \([0-9.]*\) s.*/\1 \2/p' "$work/err" \
                 | awk '{printf "%d\n", $1/$2}' >> "$work/s/$frame.rate"
             cat "$work/time" >> "$work/s/$frame.proc"
@@ -67,13 +67,13 @@ for data in scans milk; do
     done
     base_rate=$(median < "$work/s/pcl.rate")
     base_proc=$(awk '{print $1}' "$work/s/pcl.proc" | median)
-    for m in pcl fixed pca full; do
+    for m in pcl fixed pca thesis; do
         r=$(median < "$work/s/$m.rate")
         p=$(awk '{print $1}' "$work/s/$m.proc" | median)
         mem=$(awk '{print $2}' "$work/s/$m.proc" | median)
-        label="PCL SIMPLE"; [ $m != pcl ] && label="pss project --frame $m"
+        label="PCL SIMPLE"; [ $m != pcl ] && label="pss project --domain $m"
         awk -v l="$label" -v r="$r" -v br="$base_rate" -v p="$p" -v bp="$base_proc" -v m="$mem" \
             'BEGIN { printf "%-24s %14d %13.2fx %12.2f %9.2fx %10.0f\n", l, r, r / br, p, bp / p, m / 1024 }'
     done
-    for frame in fixed pca full; do echo "  $frame: $(tail -1 "$work/s/$frame.stages")"; done
+    for frame in fixed pca thesis; do echo "  $frame: $(tail -1 "$work/s/$frame.stages")"; done
 done
