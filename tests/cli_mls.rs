@@ -440,5 +440,8 @@ fn the_old_frame_spelling_is_the_domain() {
         );
     }
     let help = stdout_of(&["project", "--help"]);
-    assert!(help.contains("--domain") && help.contains("old spelling"), "{help}");
+    assert!(
+        help.contains("--domain") && help.contains("old spelling"),
+        "{help}"
+    );
 }

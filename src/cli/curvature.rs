@@ -106,7 +106,7 @@ fn run_tiled(args: &CurvatureArgs, budget: u64, quiet: bool) -> Result<(), Strin
 /// `pss curvature`.
 pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
     let budget = args.memory.budget();
-    if tiled::streams(&args.input, budget, quiet) {
+    if tiled::streams(&args.input, budget, args.whole, quiet) {
         if args.colors {
             return Err(format!(
                 "{}: --colors needs every point's curvature at once (for the colour map's percentiles), and the input is larger than the --memory budget of {} MiB: give a larger budget or leave out --colors",

@@ -166,8 +166,8 @@ pub fn support_radius(args: &MlsArgs, h: f64) -> Result<f64, String> {
 
 /// The most worker threads `--threads` may ask for: 4 × the cores available, at least 64
 /// (so that a run's thread count can be reproduced on a smaller machine) and at most 1024.
-/// More only adds busy threads that compete for the same cores (100,000 of them spun for
-/// minutes before any work began); the output is the same at any count.
+/// More only adds busy threads that compete for the same cores (a pool of many thousands
+/// spends minutes starting before any work begins); the output is the same at any count.
 pub fn max_threads() -> usize {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     (4 * cores).clamp(64, 1024)

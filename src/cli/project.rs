@@ -268,7 +268,7 @@ fn run_in_memory_tiles(
 /// `pss project`.
 pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
     let budget = args.memory.budget();
-    if args.onto.is_none() && tiled::streams(&args.input, budget, quiet) {
+    if args.onto.is_none() && tiled::streams(&args.input, budget, args.whole, quiet) {
         return run_tiled(args, budget, quiet);
     }
     let start = Instant::now();

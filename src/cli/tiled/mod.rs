@@ -45,22 +45,24 @@ use work::{Run, TileStore, Totals};
 /// Points read from the input at a time.
 pub const CHUNK: usize = 1 << 18;
 
-/// The most points a tile's data hold, whatever the budget: a tile's index and grid then
-/// stay near the processor's caches. On the 4M-point sphere (`benches/tiles/run.sh`),
-/// tiles of 265K points ran the whole program in 23.8 s where tiles of 2M took 27.8 s and
-/// the in-memory run 27.5 s; the halos of tiles this size add about 5% of points.
+/// The most points a tile's data hold, whatever the budget: a tile's grids and orientation
+/// graph then stay near the processor's caches, and its halo adds a few percent of points
+/// (the choice and its measurements are in BENCHMARKS.md, "Streaming through tiles").
 pub const MAX_TILE_POINTS: u64 = 1 << 18;
 
-/// Bytes a point of a tile's data takes while the tile is worked on: its position and
-/// normal, the kd-tree, the batch's grid, the kept projections, the orientation's graph.
-/// Measured on the 4M-point sphere at `--frame fixed` (peak resident set over the points
-/// in memory) as about 550; rounded up for the thesis solver's larger gathers.
+/// Bytes a point of a tile's data may take while the tile is worked on (its position and
+/// normal, the batch's grid, the kept projections, the orientation's graph), with room for
+/// the thesis solver's larger gathers: a tile holds at most the budget over this.
 pub const TILE_BYTES_PER_POINT: u64 = 640;
 
-/// Bytes a point takes in the in-memory run, its input model included (measured as above,
-/// 550 beyond a 48-byte input): the input is streamed when its points times this exceed
-/// the memory budget.
-pub const IN_MEMORY_BYTES_PER_POINT: u64 = 600;
+/// Bytes a point may take in an in-memory run through tiles, its input model, the output
+/// arrays and the output model included (about twice the peak that BENCHMARKS.md's 4M-point
+/// run measures): the input is streamed when its points times this exceed the budget.
+pub const IN_MEMORY_BYTES_PER_POINT: u64 = 300;
+
+/// Bytes a point may take in a `--whole` run, which holds the orientation graph of every
+/// point at once (about 1.5 times the measured peak).
+pub const WHOLE_BYTES_PER_POINT: u64 = 600;
 
 /// The memory option of the commands that stream.
 #[derive(clap::Args, Debug, Clone)]
@@ -129,9 +131,15 @@ pub struct Job {
 }
 
 /// Whether a command streams `input` through tiles: when its format streams and its points
-/// times [`IN_MEMORY_BYTES_PER_POINT`] exceed `budget`.
-pub fn streams(input: &Path, budget: u64, quiet: bool) -> bool {
-    streams_at(input, budget, IN_MEMORY_BYTES_PER_POINT, quiet)
+/// times [`IN_MEMORY_BYTES_PER_POINT`] (or, for a `whole` run, [`WHOLE_BYTES_PER_POINT`])
+/// exceed `budget`.
+pub fn streams(input: &Path, budget: u64, whole: bool, quiet: bool) -> bool {
+    let per_point = if whole {
+        WHOLE_BYTES_PER_POINT
+    } else {
+        IN_MEMORY_BYTES_PER_POINT
+    };
+    streams_at(input, budget, per_point, quiet)
 }
 
 /// Whether a command that takes `bytes_per_point` in memory streams `input` within

@@ -24,9 +24,8 @@ const MAX_CELL: f64 = (1u64 << 52) as f64;
 
 /// A cell key with a cheap hash. std's default SipHash is built against adversarial keys,
 /// which cell coordinates are not; one multiply–rotate round per coordinate (FxHash's
-/// scheme) is enough, and it has no random state. On the bunny (`benches/spatial_index.rs`)
-/// SipHash and this hash measured within the noise of a loaded 2-core machine: the grid
-/// makes one lookup per row, so hashing is a small part of a query either way.
+/// scheme) is enough, and it has no random state. The grid makes one lookup per row, so
+/// hashing is a small part of a query either way.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct CellKey<const N: usize>(pub(crate) [i64; N]);
 

@@ -3,12 +3,8 @@
 //!
 //! It is a hashed uniform grid: a hash map from each occupied cell to the ids of its points.
 //! Insertion and removal are O(1) (plus the few ids of one cell); queries are the grid's.
-//! An R-tree (rstar) was the other candidate; the hashed grid was chosen on measurement, on
-//! the bunny (35,947 points, radius 3× the mean spacing, cells of twice the radius, one run
-//! of criterion on a loaded 2-core Xeon): 3,595 radius queries took 22 ms against 44 ms for
-//! rstar's `locate_within_distance` (with the same sort); removing a tenth of the points,
-//! each followed by a radius query, 23 ms against 38 ms; inserting all the points one by
-//! one, 3.3 ms against 143 ms. Its one parameter, the cell size, is the caller's
+//! An R-tree (rstar) was the other candidate; the hashed grid was faster at queries, removal
+//! and insertion alike (BENCHMARKS.md, "Spatial indexes"). Its one parameter, the cell size, is the caller's
 //! (resampling knows its radius); ids are never reused, so they stay valid handles.
 
 use super::cells::{Bounds, CellGeometry, CellKey, CellMap, CellStore, knn_query, radius_query};
