@@ -6,14 +6,25 @@
 //! [`crate::write`] of the whole model: a program may stream where it would run out of
 //! memory and get the result it would have got in memory.
 //!
-//! | format | chunked read | chunked write |
-//! |---|---|---|
-//! | PLY, binary, vertices first with scalar properties | yes | yes (any encoding) |
-//! | XYZ | yes | yes |
+//! | format | chunked read | memory of a chunked read | chunked write |
+//! |---|---|---|---|
+//! | PLY, binary, vertices first with scalar properties | yes | a chunk | yes (any encoding) |
+//! | XYZ | yes | a chunk | yes |
+//! | PCD, `DATA ascii` or `binary` | yes | a chunk | no |
+//! | PCD, `DATA binary_compressed` | yes | its LZF block, then a chunk | no |
+//! | LAS and LAZ | yes | a chunk (and LAZ's chunk table) | no |
 //!
-//! Others are an [`IoError::Unsupported`] that says so. Chunks carry every vertex
-//! attribute (positions, normals, colours, confidence, scalars); [`PointChunks::left_out`]
-//! lists what a file holds beyond its vertices (faces).
+//! Others are an [`IoError::Unsupported`] that says so: OFF, OBJ, ascii PLY, a PLY whose
+//! vertices are not first or have list properties, a scan set. A chunk of `n` points
+//! takes the memory of its [`PointCloud`] and of its `n` records as stored, besides a
+//! reader's buffer of about a MiB. A PCD `binary_compressed` file is a single LZF block
+//! that cannot be decompressed in parts: it is decompressed whole, on the first chunk, and
+//! the block (POINTS times the record size: 12 bytes a point for `x y z` in `float`) is
+//! held until the last chunk is handed out.
+//!
+//! Chunks carry every vertex attribute a whole read gives (positions, normals, colours,
+//! confidence, scalars: a PCD's other fields, a LAS file's intensity);
+//! [`PointChunks::left_out`] lists what a file holds beyond its vertices (faces).
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -22,7 +33,9 @@ use pss_core::{PointCloud, Polygons, Real};
 
 use crate::error::IoError;
 use crate::format::{Format, detect_format};
+use crate::las::LasChunks;
 use crate::model::Model;
+use crate::pcd::PcdChunks;
 use crate::ply::{self, PlyChunks, PlyEncoding};
 use crate::xyz::XyzChunks;
 use crate::{HEAD, TempOutput, WriteOptions};
@@ -30,9 +43,11 @@ use crate::{HEAD, TempOutput, WriteOptions};
 enum Source<S: Real> {
     Ply(PlyChunks),
     Xyz(XyzChunks<S>),
+    Pcd(PcdChunks),
+    Las(LasChunks),
 }
 
-/// The points of a PLY or XYZ file, read a chunk at a time.
+/// The points of a PLY, XYZ, PCD or LAS/LAZ file, read a chunk at a time.
 pub struct PointChunks<S: Real> {
     source: Source<S>,
     path: PathBuf,
@@ -42,7 +57,9 @@ pub struct PointChunks<S: Real> {
 
 impl<S: Real> PointChunks<S> {
     /// Opens `path` for a chunked read. Fails where the format cannot be streamed (with
-    /// the reason), and on a malformed PLY header.
+    /// the reason), on a malformed header, and where a file's length is known to fall
+    /// short of the binary records its header declares (binary PCD, LAS), with the error
+    /// a whole read gives.
     pub fn open(path: &Path) -> Result<Self, IoError> {
         let mut head = Vec::with_capacity(HEAD);
         {
@@ -56,9 +73,11 @@ impl<S: Real> PointChunks<S> {
         let source = match format {
             Format::Ply => Source::Ply(PlyChunks::open(path)?),
             Format::Xyz => Source::Xyz(XyzChunks::open(path)?),
+            Format::Pcd => Source::Pcd(PcdChunks::open(path)?),
+            Format::Las => Source::Las(LasChunks::open(path)?),
             other => {
                 return Err(IoError::unsupported(format!(
-                    "{} files are not read in chunks (PLY binary and XYZ are)",
+                    "{} files are not read in chunks (binary PLY, XYZ, PCD and LAS/LAZ are)",
                     other
                 ))
                 .with_path(path));
@@ -77,11 +96,14 @@ impl<S: Real> PointChunks<S> {
         self.format
     }
 
-    /// The point count the file declares, where its header does (PLY).
+    /// The point count the file declares, where its header does (PLY, PCD, LAS): the
+    /// points the chunks hold in all, but for those dropped for a non-finite value.
     pub fn declared_points(&self) -> Option<u64> {
         match &self.source {
             Source::Ply(p) => Some(p.declared()),
             Source::Xyz(_) => None,
+            Source::Pcd(p) => Some(p.declared()),
+            Source::Las(l) => Some(l.declared()),
         }
     }
 
@@ -90,6 +112,8 @@ impl<S: Real> PointChunks<S> {
         match &self.source {
             Source::Ply(p) => p.has_normals(),
             Source::Xyz(x) => x.has_normals(),
+            Source::Pcd(p) => p.has_normals(),
+            Source::Las(_) => false,
         }
     }
 
@@ -105,17 +129,21 @@ impl<S: Real> PointChunks<S> {
                 .filter(|(name, n)| *n > 0 && name == "face")
                 .map(|(_, n)| format!("{n} faces"))
                 .collect(),
-            Source::Xyz(_) => Vec::new(),
+            // Point formats: nothing but points. (The fields a whole PCD read skips,
+            // padding and a second colour, are skipped by the chunks too.)
+            Source::Xyz(_) | Source::Pcd(_) | Source::Las(_) => Vec::new(),
         }
     }
 
-    /// The next chunk of about `max` points (exactly `max`, but for the last, in PLY),
-    /// `None` after the last. Points with a NaN or infinite value are dropped, as
+    /// The next chunk of about `max` points (exactly `max`, but for the last, in PLY, PCD
+    /// and LAS, less those dropped), `None` after the last. Points with a NaN or infinite value are dropped, as
     /// [`crate::read`] drops them, and counted in [`Self::dropped_non_finite`].
     pub fn next_chunk(&mut self, max: usize) -> Result<Option<PointCloud<S>>, IoError> {
         let next = match &mut self.source {
             Source::Ply(p) => p.next_chunk::<S>(max),
             Source::Xyz(x) => x.next_chunk(max),
+            Source::Pcd(p) => p.next_chunk::<S>(max),
+            Source::Las(l) => l.next_chunk::<S>(max),
         }
         .map_err(|e| e.with_path(&self.path))?;
         Ok(next.map(|(points, dropped)| {

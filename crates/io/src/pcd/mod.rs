@@ -11,8 +11,10 @@
 mod header;
 mod lzf;
 mod read;
+mod stream;
 mod write;
 
 pub use header::PcdEncoding;
 pub(crate) use read::read;
+pub(crate) use stream::PcdChunks;
 pub(crate) use write::write;
