@@ -11,16 +11,24 @@
 //! | PLY, binary, vertices first with scalar properties | yes | a chunk | yes (any encoding) |
 //! | XYZ | yes | a chunk | yes |
 //! | PCD, `DATA ascii` or `binary` | yes | a chunk | no |
-//! | PCD, `DATA binary_compressed` | yes | its LZF block, then a chunk | no |
-//! | LAS and LAZ | yes | a chunk (and LAZ's chunk table) | no |
+//! | PCD, `DATA binary_compressed` | yes | its decompressed block and a chunk | no |
+//! | LAS and LAZ (the point formats [`crate::read`] reads) | yes | a chunk | no |
 //!
 //! Others are an [`IoError::Unsupported`] that says so: OFF, OBJ, ascii PLY, a PLY whose
 //! vertices are not first or have list properties, a scan set. A chunk of `n` points
 //! takes the memory of its [`PointCloud`] and of its `n` records as stored, besides a
-//! reader's buffer of about a MiB. A PCD `binary_compressed` file is a single LZF block
-//! that cannot be decompressed in parts: it is decompressed whole, on the first chunk, and
-//! the block (POINTS times the record size: 12 bytes a point for `x y z` in `float`) is
-//! held until the last chunk is handed out.
+//! reader's buffer of about a MiB (and, for LAZ, the decompressor's chunk table).
+//!
+//! A PCD `binary_compressed` file is one LZF block, which cannot be decompressed in parts:
+//! the first chunk reads the compressed block and decompresses it whole, and the
+//! decompressed block (POINTS times the record size: 12 bytes a point for `x y z` in
+//! `float`) is held until the last chunk is handed out; while it decompresses, the
+//! compressed block is held too. Opening such a file reads its header only.
+//!
+//! Where a file's length shows, on opening, that it is too short for the binary records its
+//! header declares (binary PCD, LAS), [`PointChunks::open`] fails with the error of a whole
+//! read; other ends (ascii data, LAZ, a file cut while it is read) are errors of the chunk
+//! that meets them, with the line or byte where the data ends.
 //!
 //! Chunks carry every vertex attribute a whole read gives (positions, normals, colours,
 //! confidence, scalars: a PCD's other fields, a LAS file's intensity);

@@ -7,6 +7,10 @@
 //! A point with a NaN or infinite value (depth sensors emit NaN for pixels without depth)
 //! is dropped and counted. The `VIEWPOINT` is read and ignored: points stay in the frame
 //! they are stored in.
+//!
+//! [`crate::stream::PointChunks`] reads all three encodings a chunk at a time, with the
+//! points and errors of a whole read; `binary_compressed` data, one LZF block, is
+//! decompressed whole on the first chunk.
 
 mod header;
 mod lzf;

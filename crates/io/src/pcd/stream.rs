@@ -39,10 +39,10 @@ enum Data {
     },
 }
 
-/// Reads the points of a PCD file, as [`super::read`] would, in chunks: ascii and binary
+/// Reads the points of a PCD file, as [`super::read()`] would, in chunks: ascii and binary
 /// data a chunk of records at a time; binary_compressed data by decompressing its one LZF
 /// block on the first chunk and handing it out in chunks (the block, POINTS times the
-/// record size, stays in memory until the reader is dropped).
+/// record size, stays in memory until the last chunk is handed out).
 pub(crate) struct PcdChunks {
     header: Header,
     layout: Layout,
