@@ -1,7 +1,7 @@
 //! The points of a PCD file, a chunk at a time, for inputs larger than memory.
 
 use std::fs::File;
-use std::io::{BufReader, Read, Seek, SeekFrom};
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
 use pss_core::{PointCloud, Polygons, Real};
@@ -17,9 +17,6 @@ use crate::error::{IoError, Location};
 
 /// The most header bytes looked at for the `DATA` line.
 const MAX_HEADER: u64 = 1 << 20;
-
-/// Bytes of ascii data read at a time.
-const TEXT_BLOCK: usize = 1 << 18;
 
 /// How the records are read.
 enum Data {
@@ -219,105 +216,59 @@ fn fill(file: &mut impl Read, buffer: &mut [u8]) -> Result<usize, IoError> {
     Ok(filled)
 }
 
-/// The lines of ascii data, read a block at a time, numbered and checked as UTF-8 as
+/// The lines of ascii data, read through a buffer, numbered and checked as UTF-8 as
 /// [`crate::text::Lines`] over the whole text would number and check them.
 struct TextLines {
-    file: File,
-    buffer: Vec<u8>,
-    /// Where the unread lines start in `buffer`.
-    start: usize,
-    /// How far `buffer` is known to hold no line end after `start`.
-    scanned: usize,
-    end_of_file: bool,
-    /// The number of the line last returned.
+    file: BufReader<File>,
+    /// The line last read, without its `\n`.
+    text: String,
+    /// The number of the line last read.
     line: usize,
 }
 
 impl TextLines {
     fn new(file: File, first_line: usize) -> Self {
         TextLines {
-            file,
-            buffer: Vec::new(),
-            start: 0,
-            scanned: 0,
-            end_of_file: false,
+            file: BufReader::with_capacity(1 << 20, file),
+            text: String::new(),
             line: first_line - 1,
         }
     }
 
-    /// Where the line last returned is, for errors.
+    /// Where the line last read is, for errors.
     fn at(&self) -> Location {
         Location::Line(self.line.max(1))
     }
 
-    /// Reads the next block after the unread lines.
-    fn read_block(&mut self) -> Result<(), IoError> {
-        if self.start > 0 {
-            self.buffer.drain(..self.start);
-            self.scanned -= self.start;
-            self.start = 0;
+    /// Reads the next line into `text`, checking that it is text; false at the end.
+    fn next_line(&mut self) -> Result<bool, IoError> {
+        let mut bytes = std::mem::take(&mut self.text).into_bytes();
+        bytes.clear();
+        if self.file.read_until(b'\n', &mut bytes)? == 0 {
+            return Ok(false);
         }
-        let old = self.buffer.len();
-        self.buffer.resize(old + TEXT_BLOCK, 0);
-        let got = fill(&mut self.file, &mut self.buffer[old..])?;
-        self.buffer.truncate(old + got);
-        self.end_of_file = got < TEXT_BLOCK;
-        Ok(())
-    }
-
-    /// The bytes of the next line, without its `\n`; `None` at the end.
-    fn next_raw(&mut self) -> Result<Option<(usize, usize)>, IoError> {
-        loop {
-            if let Some(k) = self.buffer[self.scanned..].iter().position(|&b| b == b'\n') {
-                let (from, to) = (self.start, self.scanned + k);
-                self.start = to + 1;
-                self.scanned = self.start;
-                self.line += 1;
-                return Ok(Some((from, to)));
-            }
-            self.scanned = self.buffer.len();
-            if self.end_of_file {
-                if self.start == self.buffer.len() {
-                    return Ok(None);
-                }
-                let from = self.start;
-                self.start = self.buffer.len();
-                self.scanned = self.start;
-                self.line += 1;
-                return Ok(Some((from, self.buffer.len())));
-            }
-            self.read_block()?;
+        if bytes.last() == Some(&b'\n') {
+            bytes.pop();
         }
-    }
-
-    /// The text of the bytes `from..to`, or the error at the line last returned.
-    fn text(&self, from: usize, to: usize) -> Result<&str, IoError> {
-        std::str::from_utf8(&self.buffer[from..to])
-            .map_err(|_| IoError::parse(self.at(), "text is not valid UTF-8"))
+        self.line += 1;
+        self.text = String::from_utf8(bytes)
+            .map_err(|_| IoError::parse(self.at(), "text is not valid UTF-8"))?;
+        Ok(true)
     }
 
     /// The next line that is not blank, trimmed, and where it is; `None` at the end.
     fn next_data_line(&mut self) -> Result<Option<(&str, Location)>, IoError> {
-        loop {
-            let Some((from, to)) = self.next_raw()? else {
-                return Ok(None);
-            };
-            let line = self.text(from, to)?;
-            let trimmed = line.trim();
-            if !trimmed.is_empty() {
-                let a = from + (trimmed.as_ptr() as usize - line.as_ptr() as usize);
-                let b = a + trimmed.len();
-                let at = self.at();
-                return self.text(a, b).map(|t| Some((t, at)));
+        while self.next_line()? {
+            if !self.text.trim().is_empty() {
+                return Ok(Some((self.text.trim(), self.at())));
             }
         }
+        Ok(None)
     }
 
     /// Checks that the lines after the last point are text.
     fn check_rest(&mut self) -> Result<(), IoError> {
-        while let Some((from, to)) = self.next_raw()? {
-            self.text(from, to)?;
-        }
+        while self.next_line()? {}
         Ok(())
     }
 }
