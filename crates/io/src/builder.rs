@@ -5,6 +5,11 @@ use pss_core::{Point3, PointCloud, Polygons, Real, Rgb, Vector3};
 use crate::error::{IoError, Location};
 use crate::model::Model;
 
+/// The most points a chunked read reserves room for before it has read them: a chunk of
+/// more grows as it fills, so that a chunk asked for with a count a lying header allows
+/// takes no more than its points.
+pub(crate) const MAX_RESERVED: usize = 1 << 20;
+
 /// Which attributes the vertices of a file carry.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Layout {

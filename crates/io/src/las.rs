@@ -19,7 +19,7 @@ use las::{PointData, PointDataBuilder};
 use pss_core::{PointCloud, Polygons, Real};
 
 use crate::Format;
-use crate::builder::{CloudBuilder, Layout};
+use crate::builder::{CloudBuilder, Layout, MAX_RESERVED};
 use crate::error::{IoError, Location};
 use crate::model::{FileInfo, Loaded};
 use crate::progress::Progress;
@@ -314,8 +314,9 @@ fn decode<S: Real>(
     Ok(Loaded { model, info })
 }
 
-/// Reads the points of a LAS or LAZ file, as [`read`] would, in chunks: LAS records a
-/// chunk at a time from the file, LAZ through its decompressor, a chunk at a time.
+/// Reads the points of a LAS or LAZ file, as [`read`] would, in chunks: LAS records from
+/// the file, LAZ through its decompressor, in batches of at most [`BATCH_BYTES`] of
+/// records.
 pub(crate) struct LasChunks {
     /// `None` after a panic in the decoder.
     points: Option<LasPoints<BufReader<File>>>,
@@ -358,14 +359,26 @@ impl LasChunks {
         if n == 0 {
             return Ok(None);
         }
-        let mut builder = CloudBuilder::<S>::new(points.layout.clone(), n as usize);
-        match catch_unwind(AssertUnwindSafe(|| points.fill(n, &mut builder))) {
-            Ok(result) => result?,
-            Err(_) => {
-                self.points = None;
-                return Err(decoder_panicked());
+        let capacity = (n as usize).min(MAX_RESERVED);
+        let mut builder = CloudBuilder::<S>::new(points.layout.clone(), capacity);
+        // In batches, as the whole read decodes: the records of a chunk are never all in
+        // memory at once, whatever its size or the header's count.
+        let batch = (BATCH_BYTES / points.record).max(1);
+        let mut left = n;
+        while left > 0 {
+            match catch_unwind(AssertUnwindSafe(|| {
+                points.fill(batch.min(left), &mut builder)
+            })) {
+                Ok(result) => match result? {
+                    0 => break,
+                    got => left -= got,
+                },
+                Err(_) => {
+                    self.points = None;
+                    return Err(decoder_panicked());
+                }
             }
-        };
+        }
         let dropped = builder.dropped();
         let model = builder.finish(Polygons::new())?;
         Ok(Some((model.points, dropped)))

@@ -16,8 +16,9 @@
 //!
 //! Others are an [`IoError::Unsupported`] that says so: OFF, OBJ, ascii PLY, a PLY whose
 //! vertices are not first or have list properties, a scan set. A chunk of `n` points
-//! takes the memory of its [`PointCloud`] and of its `n` records as stored, besides a
-//! reader's buffer of about a MiB (and, for LAZ, the decompressor's chunk table).
+//! takes the memory of its [`PointCloud`] and of at most its `n` records as stored (LAS:
+//! at most 4 MiB of them), besides a reader's buffer of about a MiB (and, for LAZ, the
+//! decompressor's chunk table).
 //!
 //! A PCD `binary_compressed` file is one LZF block, which cannot be decompressed in parts:
 //! the first chunk reads the compressed block and decompresses it whole, and the

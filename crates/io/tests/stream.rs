@@ -625,3 +625,23 @@ fn a_binary_pcd_cut_while_it_is_read_in_chunks_fails_where_it_ends() {
         "{err}"
     );
 }
+
+#[test]
+fn a_chunked_reader_can_move_to_another_thread() {
+    fn send<T: Send>() {}
+    send::<PointChunks<f64>>();
+    send::<PointChunks<f32>>();
+}
+
+#[test]
+fn a_las_chunk_larger_than_a_decoding_batch_equals_the_whole_read() {
+    // 130 000 records of 34 bytes: more than the 4 MiB a batch decodes.
+    let dir = tempfile::tempdir().unwrap();
+    for compressed in [false, true] {
+        let path = dir
+            .path()
+            .join(if compressed { "big.laz" } else { "big.las" });
+        std::fs::write(&path, las_file(130_000, compressed, 3, 0.001)).unwrap();
+        assert_chunks_equal_whole::<f64>(&path, &[125_000, 1 << 20]);
+    }
+}

@@ -12,7 +12,7 @@ use super::read::{
     decompress, plan, record_components, short_records,
 };
 use crate::binary::ScalarType;
-use crate::builder::{CloudBuilder, Layout};
+use crate::builder::{CloudBuilder, Layout, MAX_RESERVED};
 use crate::error::{IoError, Location};
 
 /// The most header bytes looked at for the `DATA` line.
@@ -118,7 +118,7 @@ impl PcdChunks {
             return Ok(None);
         }
         let n = left.min(max.max(1) as u64) as usize;
-        let mut builder = CloudBuilder::<S>::new(self.layout.clone(), n);
+        let mut builder = CloudBuilder::<S>::new(self.layout.clone(), n.min(MAX_RESERVED));
         let mut v = builder.blank();
         match &mut self.data {
             Data::Ascii(text) => {
