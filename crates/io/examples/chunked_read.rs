@@ -9,7 +9,8 @@
 //!
 //! `make` writes a point set of `POINTS` points with normals (`f32`) on a wavy sphere, in
 //! the format of the extension (PCD: `binary` unless `ascii` or `binary_compressed` is
-//! given). `whole` reads it with `pss_io::read::<f64>`, `chunks` with `PointChunks::<f64>`
+//! given; LAS or LAZ, through the `las` crate: point format 3, positions to 1e-6, colours
+//! and intensity, no normals). `whole` reads it with `pss_io::read::<f64>`, `chunks` with `PointChunks::<f64>`
 //! in chunks of `MAX` points (default 262144); both print the count and a checksum of the
 //! positions' bits, which agree.
 
@@ -26,6 +27,35 @@ fn checksum(cloud: &PointCloud<f64>, sum: &mut u64) {
             *sum = sum.rotate_left(5) ^ v.to_bits();
         }
     }
+}
+
+/// Writes `positions` as LAS (or LAZ, by the extension) of point format 3.
+fn write_las(path: &Path, positions: &[Point3<f32>]) -> Result<(), Box<dyn std::error::Error>> {
+    let mut builder = las::Builder::from((1, 2));
+    builder.point_format = las::point::Format::new(3)?;
+    builder.point_format.is_compressed = path.extension().is_some_and(|e| e == "laz");
+    for t in [
+        &mut builder.transforms.x,
+        &mut builder.transforms.y,
+        &mut builder.transforms.z,
+    ] {
+        t.scale = 1e-6;
+    }
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut w = las::Writer::new(file, builder.into_header()?)?;
+    for (i, p) in positions.iter().enumerate() {
+        w.write_point(las::Point {
+            x: f64::from(p.x),
+            y: f64::from(p.y),
+            z: f64::from(p.z),
+            intensity: (i % 65536) as u16,
+            color: Some(las::Color::new(i as u16, 0x8000, 0xff00)),
+            gps_time: Some(i as f64),
+            ..Default::default()
+        })?;
+    }
+    w.close()?;
+    Ok(())
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -55,6 +85,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let radius = 1.0 + 0.05 * (7.0 * t).sin() * z;
                 positions.push(Point3::from(d * radius));
                 normals.push(d);
+            }
+            if matches!(
+                path.extension().and_then(|e| e.to_str()),
+                Some("las" | "laz")
+            ) {
+                write_las(path, &positions)?;
+                println!("wrote {n} points");
+                return Ok(());
             }
             let mut points = PointCloud::<f32>::new(positions)?;
             points.set_normals(Some(normals))?;
