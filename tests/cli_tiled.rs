@@ -162,7 +162,7 @@ fn same_up_to_orientation(
 fn an_input_larger_than_a_tile_runs_in_tiles_in_memory_as_it_streams() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("sphere.ply");
-    pss_io::write(&input, &sphere(300_000, false), &WriteOptions::default()).unwrap();
+    pss_io::write(&input, &sphere(600_000, false), &WriteOptions::default()).unwrap();
     let path = |name: &str| dir.path().join(name);
     let run = |out: &str, extra: &[&str]| {
         let mut a = vec![
@@ -178,16 +178,16 @@ fn an_input_larger_than_a_tile_runs_in_tiles_in_memory_as_it_streams() {
     };
     let said = run(path("memory.ply").to_str().unwrap(), &["--memory", "1T"]);
     assert!(
-        said.contains("(2 tiles)") && !said.contains("streaming"),
+        said.contains("(4 tiles)") && !said.contains("streaming"),
         "{said}"
     );
-    // Over 180 MB in memory (600 bytes a point) streams; 170 MiB still plans tiles of 2^18.
+    // Over 180 MB in memory (300 bytes a point) streams; 170 MiB still plans tiles of 2^18.
     let said = run(
         path("streamed.ply").to_str().unwrap(),
         &["--memory", "170M"],
     );
     assert!(
-        said.contains("streaming 300000 points in 2 tiles"),
+        said.contains("streaming 600000 points in 4 tiles"),
         "{said}"
     );
     assert!(
@@ -219,7 +219,7 @@ fn an_input_larger_than_a_tile_runs_in_tiles_in_memory_as_it_streams() {
         stderr_of(&a)
     };
     let said = curvature(path("c-memory.ply").to_str().unwrap(), &["--memory", "1T"]);
-    assert!(said.contains("(2 tiles)"), "{said}");
+    assert!(said.contains("(4 tiles)"), "{said}");
     curvature(
         path("c-streamed.ply").to_str().unwrap(),
         &["--memory", "170M"],

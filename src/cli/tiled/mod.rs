@@ -70,7 +70,7 @@ pub struct MemoryArgs {
     /// The memory budget, in bytes with an optional K, M, G or T (default: half the memory
     /// available). An input whose in-memory run would need more is streamed through
     /// spatial tiles that fit it, with the same positions and unoriented normals, bit for
-    /// bit (a binary PLY or XYZ of points with or without normals, written as PLY or XYZ).
+    /// bit (a binary PLY, XYZ, PCD or LAS/LAZ of points, written as PLY or XYZ).
     #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
     pub memory: Option<u64>,
 }
@@ -166,7 +166,8 @@ pub fn streams_at(input: &Path, budget: u64, bytes_per_point: u64, quiet: bool) 
 }
 
 /// Fails, before any work, where a streamed run of `args` cannot read `input` or write
-/// `output`: a folder or permission problem, a format other than PLY or XYZ, one that would
+/// `output`: a folder or permission problem, an output format other than PLY or XYZ (the
+/// formats written in chunks; the input may be any that reads in chunks), one that would
 /// lose attributes of the input or the curvatures (unless `--allow-loss`), or the
 /// interpolating weight over the input's confidences (not carried into the tiles).
 pub fn check_run(
