@@ -1,9 +1,11 @@
 //! The exact default h of a tiled run: the same exact sum of the same per-point spacings
 //! as the whole set's ([`pss_core::mean_spacing_with`]), taken tile by tile.
 
+use pss_core::prelude::KdTreeIndex;
 use pss_core::spatial::UniformGrid;
-use pss_core::{BoundingBox, ExactSum, Point3};
+use pss_core::{BoundingBox, ExactSum, Neighbour, Point3, SpatialIndex};
 use pss_mls::surface::SPACING_NEIGHBOURS;
+use rayon::prelude::*;
 
 use super::work::TileStore;
 
@@ -20,38 +22,58 @@ pub(super) fn exact_spacing<T: TileStore>(store: &T, count: usize) -> Result<f64
     let mut uncertain: Vec<(u64, Point3<f64>, f64)> = Vec::new();
     for tile in 0..plan.tiles().len() {
         let data = store.load(tile)?;
-        let index = UniformGrid::for_knn(&data.positions, k + 1).map_err(|e| e.to_string())?;
-        // Asked cell by cell, in the grid's order of its points; the sum is exact, so the
-        // order does not show. Per core point: the squared distance of its (k+1)-th nearest
-        // (infinite where it has fewer) and its mean where that is certain.
-        let found: Vec<Option<(f64, Option<f64>)>> = index.knn_of_own_points(
-            k + 1,
-            1,
-            |i, buf, out: &mut [Option<(f64, Option<f64>)>]| {
-                if !data.core[i] {
-                    return;
+        // Per core point: the squared distance of its (k+1)-th nearest (infinite where it
+        // has fewer) and its mean where that is certain.
+        let of = |i: usize, buf: &[Neighbour<f64>]| {
+            let bound = buf.last().map_or(f64::INFINITY, |nb| nb.dist2);
+            let certain = buf.len() == k + 1 && bound <= halo2;
+            let mean =
+                certain.then(|| mean_distance(buf.iter().map(|nb| (nb.index, nb.dist2)), i, k));
+            let bound = if buf.len() == k + 1 {
+                bound
+            } else {
+                f64::INFINITY
+            };
+            (bound, mean)
+        };
+        // Asked cell by cell through a grid where one can be built (the sum is exact, so
+        // the order does not show), else one at a time through a tree.
+        let found: Vec<(usize, (f64, Option<f64>))> =
+            match UniformGrid::for_knn(&data.positions, k + 1) {
+                Ok(grid) => {
+                    let found = grid.knn_of_own_points(
+                        k + 1,
+                        1,
+                        |i, buf, out: &mut [Option<(f64, Option<f64>)>]| {
+                            if data.core[i] {
+                                out[0] = Some(of(i, buf));
+                            }
+                        },
+                    );
+                    grid.ids()
+                        .iter()
+                        .zip(found)
+                        .filter_map(|(&i, f)| f.map(|f| (i, f)))
+                        .collect()
                 }
-                let bound = buf.last().map_or(f64::INFINITY, |nb| nb.dist2);
-                let certain = buf.len() == k + 1 && bound <= halo2;
-                let mean =
-                    certain.then(|| mean_distance(buf.iter().map(|nb| (nb.index, nb.dist2)), i, k));
-                out[0] = Some((
-                    if buf.len() == k + 1 {
-                        bound
-                    } else {
-                        f64::INFINITY
-                    },
-                    mean,
-                ));
-            },
-        );
-        for (&i, f) in index.ids().iter().zip(found) {
+                Err(_) => {
+                    let tree = KdTreeIndex::new(&data.positions);
+                    (0..data.positions.len())
+                        .into_par_iter()
+                        .filter(|&i| data.core[i])
+                        .map_init(Vec::new, |buf, i| {
+                            tree.knn(&data.positions[i], k + 1, buf);
+                            (i, of(i, buf))
+                        })
+                        .collect()
+                }
+            };
+        for (i, f) in found {
             match f {
-                Some((_, Some(mean))) => {
+                (_, Some(mean)) => {
                     total.add(mean);
                 }
-                Some((bound, None)) => uncertain.push((data.indices[i], data.positions[i], bound)),
-                None => {}
+                (bound, None) => uncertain.push((data.indices[i], data.positions[i], bound)),
             }
         }
     }

@@ -312,12 +312,20 @@ pub fn knn_cell_size<S: Real>(points: &[Point3<S>], k: usize) -> Option<f64> {
         cells.len() as f64
     };
     let target = (0.75 * k.max(1) as f64).max(1.0);
+    // The finest size considered: 2^-(MAX_HALVINGS + 2) of the extent, so that the grid's
+    // cell coordinates stay far below its limit of 2^52 (a set of many equal points and a
+    // few far ones fills no finer cell however small they get).
+    const MAX_HALVINGS: usize = 40;
+    let finest = extent / (4.0 * (1u64 << MAX_HALVINGS) as f64);
     let mut size = extent / 4.0;
     let mut occ = occupied(size);
     let mut dimension = 2.0;
     // Halve while the sample still fills the finer cells and they still hold more points
     // than the target.
-    while n as f64 / occ > target {
+    for _ in 0..MAX_HALVINGS {
+        if n as f64 / occ <= target {
+            break;
+        }
         let finer = occupied(size / 2.0);
         if (sample.len() as f64) < 8.0 * finer {
             break;
@@ -326,7 +334,8 @@ pub fn knn_cell_size<S: Real>(points: &[Point3<S>], k: usize) -> Option<f64> {
         size /= 2.0;
         occ = finer;
     }
-    Some(size * (target * occ / n as f64).powf(1.0 / dimension))
+    let size = size * (target * occ / n as f64).powf(1.0 / dimension);
+    Some(size.clamp(finest, extent))
 }
 
 /// The widest block a [`GridCursor`] holds around a cell, in cells each way.
@@ -921,6 +930,16 @@ mod tests {
                 "{name}: cells of {size} hold {got} points each, for a target of {target}"
             );
         }
+        // Many equal points and a few far ones: no finer cell fills, however small; the
+        // estimate ends, and a grid of its size can be built and answers.
+        let mut clumped = vec![Point3::new(0.5, 0.5, 0.5); 100_000];
+        clumped.extend([Point3::new(1e6, 0.0, 0.0), Point3::new(-1e6, 3.0, 0.0)]);
+        let size = knn_cell_size(&clumped, k).unwrap();
+        assert!(size > 0.0 && size <= 2e6, "{size}");
+        let grid = UniformGrid::for_knn(&clumped, k).unwrap();
+        let mut found = Vec::new();
+        grid.knn(&clumped[100_000], k, &mut found);
+        assert_eq!(found.len(), k);
         let one = [Point3::new(1.0, 2.0, 3.0)];
         assert_eq!(knn_cell_size(&one, k), Some(1.0));
         assert_eq!(knn_cell_size(&[one[0]; 5], k), Some(1.0));
