@@ -10,7 +10,7 @@ use pss_io::{Model, WriteOptions};
 use super::mls_params::{self, MlsArgs};
 use super::output::{self, Precision};
 use super::progress;
-use super::project::CurvatureScalar;
+use super::project::{CurvatureScalar, set_curvature_columns};
 use super::tiled;
 
 /// Arguments of `pss curvature`.
@@ -133,14 +133,7 @@ pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
             .set_normals(Some(found.normals))
             .map_err(|e| e.to_string())?;
     }
-    for (a, scalar) in CurvatureScalar::ALL.iter().enumerate() {
-        points
-            .set_scalar(
-                scalar.name(),
-                found.curvature.iter().map(|c| c[a]).collect(),
-            )
-            .map_err(|e| e.to_string())?;
-    }
+    set_curvature_columns(&mut points, &found.curvature)?;
     if args.colors {
         let means = found
             .curvature

@@ -156,6 +156,20 @@ fn project_model(
     })
 }
 
+/// Sets the four curvature scalars of `points` ([`CurvatureScalar::ALL`]) from one
+/// `[mean, gaussian, k1, k2]` per point.
+pub fn set_curvature_columns(
+    points: &mut PointCloud<f64>,
+    curvature: &[[f64; 4]],
+) -> Result<(), String> {
+    for (a, scalar) in CurvatureScalar::ALL.iter().enumerate() {
+        points
+            .set_scalar(scalar.name(), curvature.iter().map(|c| c[a]).collect())
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
 /// Sets the curvature `scalars` of `points` from the projections, 0 where one failed.
 pub fn set_curvature(
     points: &mut PointCloud<f64>,
@@ -229,11 +243,7 @@ fn run_in_memory_tiles(
         .set_normals(Some(tiled.normals))
         .map_err(|e| e.to_string())?;
     if let Some(curvature) = tiled.curvature {
-        for (a, scalar) in CurvatureScalar::ALL.iter().enumerate() {
-            points
-                .set_scalar(scalar.name(), curvature.iter().map(|c| c[a]).collect())
-                .map_err(|e| e.to_string())?;
-        }
+        set_curvature_columns(&mut points, &curvature)?;
     }
     let model = Model {
         points,
