@@ -165,6 +165,52 @@ fn fandisk_denoises_the_same_far_from_the_origin() {
     }
 }
 
+/// True when, before some pass of the default filter on `mesh`, two vertices that the
+/// first pass gathered as neighbours sit within `margin` of the kernel radius ρ = 2σ_c.
+///
+/// The filter's neighbourhood ends at ρ (section 4.2.1), and each pass counts a neighbour
+/// while it is within ρ: a pair that far apart is in or out by the last bits of the
+/// coordinates, and in or out it moves its vertex by up to e⁻² of a neighbour's weight
+/// (2·10⁻⁴ was seen on the sphere below, a pair 3·10⁻⁹ of ρ² inside the cutoff after one
+/// pass). Such a motion is a tie the thesis's cutoff decides either way, not a loss of
+/// invariance, so it is left out of the test. The margin is 4 times the deviation bound (each
+/// end of the pair may be off by the bound, times 2); on the noisy icospheres 124 of 3,124 cases
+/// were ties (`PROPTEST_CASES=3000`).
+fn ties_at_the_cutoff(mesh: &HalfEdgeMesh<f64>, margin: f64) -> bool {
+    use pss_core::mesh::{Neighbourhood, VertexId};
+    let params = BilateralParams::from_mesh(mesh).unwrap();
+    let rho = params.sigma_c * 2.0;
+    // Pairs within ρ + margin at the input, connected through the mesh: a superset of the
+    // first pass's neighbourhoods.
+    let mut buf = Neighbourhood::new();
+    let pairs: Vec<(usize, usize)> = (0..mesh.vertex_count())
+        .flat_map(|i| {
+            mesh.radius_neighbourhood(VertexId(i as u32), rho + margin, &mut buf);
+            buf.vertices()
+                .iter()
+                .map(|v| (i, v.0 as usize))
+                .filter(|&(i, j)| i < j)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    (0..params.iterations).any(|done| {
+        let before = if done == 0 {
+            mesh.positions().to_vec()
+        } else {
+            BilateralDenoiser::new(BilateralParams {
+                iterations: done,
+                ..params
+            })
+            .unwrap()
+            .smooth(mesh)
+            .unwrap()
+        };
+        pairs
+            .iter()
+            .any(|&(i, j)| ((before[i] - before[j]).norm() - rho).abs() <= margin)
+    })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(256),
@@ -188,9 +234,10 @@ proptest! {
         );
         let (reference, passes) = denoise(&mesh, defaults);
         let far_mesh = moved(&mesh, &iso);
+        let b = bound(far_mesh.positions(), passes, diag);
+        prop_assume!(!ties_at_the_cutoff(&mesh, 4.0 * b));
         let (far, _) = denoise(&far_mesh, defaults);
         let d = deviation(&reference, &far, &iso);
-        let b = bound(far_mesh.positions(), passes, diag);
         prop_assert!(d <= b, "{d:e} from the moved reference, bound {b:e}");
     }
 }
