@@ -33,23 +33,10 @@ pub trait Real:
     fn is_finite_value(self) -> bool {
         self.as_f64().is_finite()
     }
-    /// `out[k] = e^{−d[k]·scale}` for `k` below the shorter length, the kernel of a
-    /// Gaussian weight over a neighbourhood: in `f64` by
-    /// [`crate::batch_exp::exp_neg_estrin_scaled`] (the bits of
-    /// [`crate::batch_exp::exp_neg_estrin`] of each product), in `f32` by libm's `expf` of
-    /// each negated product.
-    fn exp_neg_scaled_many(d: &[Self], scale: Self, out: &mut [Self]);
-    /// [`Self::exp_neg_scaled_many`] of squared distances given in `f64`, cut at `limit`:
-    /// `out[k]` is e^{−S(d[k])·scale}, widened to `f64`, where `d[k] ≤ limit` and that value
-    /// is above zero, and 0 elsewhere (beyond the limit, NaN, underflowed); a neighbourhood's
-    /// Gaussian weights cut at its squared radius, in one pass. In `f64` by
-    /// [`crate::batch_exp::exp_neg_estrin_scaled_within`], in `f32` by libm's `expf` of each
-    /// negated product of the distance rounded to `f32`.
-    fn exp_neg_scaled_within(d: &[f64], scale: Self, limit: f64, out: &mut [f64]);
 }
 
 macro_rules! impl_real {
-    ($t:ty, $name:literal, $exp_neg_scaled_many:expr, $exp_neg_scaled_within:expr) => {
+    ($t:ty, $name:literal) => {
         impl Real for $t {
             const NAME: &'static str = $name;
             const EPSILON: Self = <$t>::EPSILON;
@@ -74,40 +61,12 @@ macro_rules! impl_real {
             fn is_finite_value(self) -> bool {
                 self.is_finite()
             }
-            #[inline]
-            fn exp_neg_scaled_many(d: &[Self], scale: Self, out: &mut [Self]) {
-                $exp_neg_scaled_many(d, scale, out)
-            }
-            #[inline]
-            fn exp_neg_scaled_within(d: &[f64], scale: Self, limit: f64, out: &mut [f64]) {
-                $exp_neg_scaled_within(d, scale, limit, out)
-            }
         }
     };
 }
 
-impl_real!(
-    f32,
-    "f32",
-    |d: &[f32], scale: f32, out: &mut [f32]| {
-        for (o, &x) in out.iter_mut().zip(d) {
-            *o = (-(x * scale)).exp();
-        }
-    },
-    |d: &[f64], scale: f32, limit: f64, out: &mut [f64]| {
-        for (o, &x) in out.iter_mut().zip(d) {
-            let inside = if x < limit { x } else { limit };
-            let v = f64::from((-(inside as f32 * scale)).exp());
-            *o = if x <= limit && v > 0.0 { v } else { 0.0 };
-        }
-    }
-);
-impl_real!(
-    f64,
-    "f64",
-    crate::batch_exp::exp_neg_estrin_scaled,
-    crate::batch_exp::exp_neg_estrin_scaled_within
-);
+impl_real!(f32, "f32");
+impl_real!(f64, "f64");
 
 #[cfg(test)]
 mod tests {

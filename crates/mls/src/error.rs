@@ -92,6 +92,19 @@ pub enum MlsError {
         /// The largest move accepted.
         limit: f64,
     },
+    /// q would leave the part of the neighbourhood gathered so far
+    /// ([`crate::domain::Neighbourhood::covered`]): the signal from a domain with a first
+    /// reach ([`crate::domain::SpeedPaths::first_reach`]) that asks [`crate::MlsSurface`]
+    /// to gather again at its full reach. The surface never returns it to a caller.
+    #[error("at {at}, q would move by {distance}, beyond the {covered} gathered so far")]
+    Uncovered {
+        /// The query.
+        at: QueryPoint,
+        /// How far q would move from r.
+        distance: f64,
+        /// How far the gather covers.
+        covered: f64,
+    },
     /// The weighted least-squares system of the polynomial fit (Eq. 2.3) is too badly
     /// conditioned to trust its solution.
     #[error(

@@ -48,7 +48,8 @@ pub mod weight;
 
 pub use basis::{Degree, Polynomial};
 pub use domain::{
-    FixedPlane, Neighbourhood, NormalStep, PcaPlane, ReferenceDomain, ReferencePlane, ThesisSolver,
+    DirectPlane, FixedPlane, Neighbourhood, NormalStep, PcaPlane, ReferenceDomain, ReferencePlane,
+    SpeedPaths, ThesisSolver, WeightedSums, find_direct,
 };
 pub use error::{MlsError, QueryPoint};
 pub use fit::FitOptions;
@@ -56,4 +57,4 @@ pub use frame::Frame;
 pub use surface::{
     Curvature, DEFAULT_RADIUS_FACTOR, Diagnostics, MlsSurface, Projection, Scratch, default_radius,
 };
-pub use weight::{CompactCubic, Epsilon, Gaussian, Interpolating, Weight};
+pub use weight::{CompactCubic, Epsilon, Gaussian, Interpolating, Weight, WeightInBulk};

@@ -8,13 +8,13 @@ use rayon::prelude::*;
 
 use crate::basis::{Degree, Polynomial};
 use crate::domain::{
-    Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, weight_lanes_with,
+    DirectPlane, Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, weight_lanes_with,
 };
 use crate::error::{MlsError, QueryPoint};
 use crate::fit::{Fit, FitOptions, SampleColumns, fit_columns};
 use crate::frame::Frame;
 use crate::hierarchy::{Exact, Gathered, NeighbourSource};
-use crate::weight::Weight;
+use crate::weight::{Weight, weights_within};
 
 mod many;
 pub use many::{LocalView, PROGRESS_STEP, Progress};
@@ -143,8 +143,6 @@ pub struct Scratch<S: Real> {
     /// 0, 1, 2, …: the term numbers the domain passes to [`Counted`] for a source other
     /// than the exact one.
     terms: Vec<usize>,
-    /// (squared distance in S, θ, dθ/d(d²)) of each gathered point at r, for [`Memo`].
-    memo: Vec<(S, S, S)>,
     /// The offsets of the gathered points and their θ at r (0 beyond the radius), in
     /// columns, and their data point indices, for a direct domain.
     at_r: OffsetColumns,
@@ -193,34 +191,6 @@ impl<S: Real, W: Weight<S>> Weight<S> for Counted<'_, W> {
     }
 }
 
-/// A weight evaluated ahead at r: the term's memoised value when asked at the squared
-/// distance it was computed for (the weight is a function of that distance and the point
-/// alone, so the value is the same bits), the weight itself otherwise. Its `index` is the
-/// term's number, mapped to the data point's index for the inner weight.
-struct Memo<'g, S: Real, W> {
-    weight: &'g W,
-    indices: &'g [usize],
-    memo: &'g [(S, S, S)],
-}
-
-impl<S: Real, W: Weight<S>> Weight<S> for Memo<'_, S, W> {
-    fn h(&self) -> S {
-        self.weight.h()
-    }
-    fn radius(&self) -> S {
-        self.weight.radius()
-    }
-    #[inline]
-    fn eval(&self, d2: S, term: usize) -> (S, S) {
-        let (key, w, dw) = self.memo[term];
-        if d2 == key {
-            (w, dw)
-        } else {
-            self.weight.eval(d2, self.indices[term])
-        }
-    }
-}
-
 /// What [`MlsSurface::model_in`] needs to evaluate the fit's weights in bulk: the data
 /// point index of each neighbour.
 type Batch<'b> = &'b [usize];
@@ -260,7 +230,7 @@ fn gather_radius<S: Real, W: Weight<S>>(weight: &W, reach: f64) -> f64 {
 /// ([`Exact`]), or from another source such as the hierarchical
 /// [`crate::hierarchy::Octree`] ([`MlsSurface::with_source`]). They are summed in the
 /// source's (distance, index) order, or, for a domain that sums over every neighbour
-/// ([`ReferenceDomain::needs_distance_order`] false: the direct ones), in the
+/// (a direct one, [`SpeedPaths::direct`](crate::domain::SpeedPaths::direct)), in the
 /// [`CellOrder`] of a grid of cells of the gather radius where the batch's grid gathers
 /// them (and the octree's gather is sorted into it, so that θ = 0 gives the batch's
 /// bits); a single query's exact gather takes the index's unordered answer
@@ -480,13 +450,24 @@ where
         gather_radius(&self.weight, reach)
     }
 
-    /// The cell side of the batch's grid ([`Self::batch`]) and of its [`CellOrder`]: the
-    /// radius of the first gather ([`ReferenceDomain::first_reach`]), the one nearly every
+    /// The cell side of the batch's grid ([`Self::batch_in_cell_order`]) and of its
+    /// [`CellOrder`]: the radius of the first gather ([`SpeedPaths::first_reach`](crate::domain::SpeedPaths::first_reach)), the one nearly every
     /// query takes, so that its block of 3 × 3 × 3 cells holds as few candidates as it can
     /// (cells of the thesis solver's full reach would be wider, and hold many more
     /// candidates); a query gathered again at the full reach takes a larger block.
     fn batch_cell_size(&self) -> f64 {
-        self.gather_radius(self.domain.first_reach().min(self.domain.reach()))
+        self.gather_radius(self.first_reach())
+    }
+
+    /// The reach of the first gather, in units of h: the domain's
+    /// [`SpeedPaths::first_reach`](crate::domain::SpeedPaths::first_reach) where it has one (at most its full reach), its full reach
+    /// otherwise.
+    fn first_reach(&self) -> f64 {
+        let full = self.domain.reach();
+        self.domain
+            .speed_paths()
+            .first_reach
+            .map_or(full, |first| first.min(full))
     }
 
     /// Steps 1 and 2 of section 2.2.1 for `r`: gathers its neighbourhood, finds the
@@ -523,25 +504,15 @@ where
             None => None,
         };
         // Gathered first within the domain's first reach, and again within its full reach
-        // where the domain reports that q went beyond the first (ReferenceDomain::first_reach).
-        let full = self.domain.reach();
-        let mut reach = self.domain.first_reach().min(full);
+        // where the domain reports that q would leave the first (SpeedPaths::first_reach).
+        let (first, full) = (self.first_reach(), self.domain.reach());
         let mut cursor = cursor;
-        loop {
-            let result = self.gather_and_model(
-                r,
-                r64,
-                at,
-                hint,
-                reach,
-                reach < full,
-                scratch,
-                cursor.as_deref_mut(),
-            );
-            match result {
-                Err(MlsError::OutOfReach { .. }) if reach < full => reach = full,
-                result => return result,
-            }
+        let mut gather = |reach: f64, cursor: Option<&mut GridCursor<'_, S>>| {
+            self.gather_and_model(r, r64, at, hint, reach, reach < full, scratch, cursor)
+        };
+        match gather(first, cursor.as_deref_mut()) {
+            Err(MlsError::Uncovered { .. }) if first < full => gather(full, cursor),
+            result => result,
         }
     }
 
@@ -563,18 +534,18 @@ where
         let radius = self.weight.radius().as_f64();
         let gather = self.gather_radius(reach);
         let covered = if partial { reach * h } else { f64::INFINITY };
-        // A domain that sums over every neighbour takes them in the grid's cell order where
-        // the cursor gives it without a sort, and from the octree sorted into it
-        // (ReferenceDomain::needs_distance_order); one exact query takes the index's
-        // unordered answer: a sort there would cost the per-point users (the resamplers)
-        // 15–25% for bits that only the batch's rounding would match.
-        let cell_order = !self.domain.needs_distance_order();
+        // A direct domain sums over every neighbour: it takes them in the grid's cell order
+        // where the cursor gives it without a sort, and from the octree sorted into it
+        // (SpeedPaths::direct); one exact query takes the index's unordered answer: a sort
+        // there would cost the per-point users (the resamplers) 15–25% for bits that only
+        // the batch's rounding would match.
+        let direct = self.domain.speed_paths().direct;
+        let cell_order = direct.is_some();
         let Scratch {
             gathered,
             spare,
             order,
             terms,
-            memo,
             at_r,
             ids,
             fit,
@@ -590,9 +561,8 @@ where
         };
         match self.source {
             None => {
-                // A direct domain weighs from r (reach 0): its neighbours go into columns
-                // for its sums; any other takes them as terms.
-                let direct = self.domain.reach() <= 0.0;
+                // A direct domain weighs from r: its neighbours go into columns for its sums;
+                // any other takes them as terms.
                 match cursor {
                     // The terms of the exact gather, from the grid's equal neighbours.
                     Some(cursor) => {
@@ -601,7 +571,7 @@ where
                         } else {
                             cursor.radius_view(r, S::of_f64(gather))
                         };
-                        if direct {
+                        if direct.is_some() {
                             at_r.set_gathered(found.order(), found.held_coordinates(), &r64);
                             let held = found.held_indices();
                             ids.clear();
@@ -620,67 +590,27 @@ where
                         } else {
                             Exact(self.index).gather(self.points, r, gather, gathered);
                         }
-                        if direct {
+                        if direct.is_some() {
                             at_r.set_offsets(gathered.offsets(), &V3::zeros());
                             ids.clear();
                             ids.extend_from_slice(gathered.indices());
                         }
                     }
                 }
-                if !direct {
+                let Some(direct) = direct else {
                     // Single points only: the weight as it is, indexed by data point, and
                     // the fit's weights at q in one call.
                     let hood = hood(gathered.offsets(), gathered.indices());
                     let batch = Some(gathered.indices());
                     return self.model_in(&hood, &self.weight, r64, batch, fit);
-                }
+                };
                 // A direct domain weighs from r: the weights there, computed once, serve
                 // every sum that asks for them (the plane's and, for q = r, the fit's).
-                let count = at_r.len();
                 let r2 = radius * radius;
                 let weigh = |d2: &[f64], out: &mut Vec<[f64; 2]>| {
                     weigh_in_bulk(&self.weight, d2, ids, r2, out);
                 };
-                if let Some(m) = self.direct_model(at_r, at, hint, r64, weigh, fit) {
-                    return m;
-                }
-                // A domain that needs the weight itself: its neighbours as terms, and the
-                // values at r memoised for it (Weight::eval's, the bits of weights_within's
-                // θ). Points beyond the radius, never asked for at r, get a NaN key, which
-                // matches nothing.
-                gathered.clear();
-                gathered.extend_singles((0..count).map(|k| at_r.offset(k)), ids.iter().copied());
-                if terms.len() < count {
-                    terms.extend(terms.len()..count);
-                }
-                memo.clear();
-                memo.extend(
-                    at_r.squared_norms()
-                        .iter()
-                        .zip(ids.iter())
-                        .map(|(&d2, &id)| {
-                            if d2 <= r2 {
-                                let key = S::of_f64(d2);
-                                let (w, dw) = self.weight.eval(key, id);
-                                (key, w, dw)
-                            } else {
-                                (S::of_f64(f64::NAN), S::zero(), S::zero())
-                            }
-                        }),
-                );
-                let weight = Memo {
-                    weight: &self.weight,
-                    indices: ids,
-                    memo,
-                };
-                let batch = Some(&ids[..]);
-                self.model_in(
-                    &hood(gathered.offsets(), &terms[..count]),
-                    &weight,
-                    r64,
-                    batch,
-                    fit,
-                )
+                self.direct_model(direct, at_r, at, hint, r64, weigh, fit)
             }
             Some(source) => {
                 source.gather(self.points, r, gather, gathered);
@@ -696,7 +626,7 @@ where
                     indices: gathered.indices(),
                     counts: gathered.counts(),
                 };
-                if self.domain.reach() <= 0.0 {
+                if let Some(direct) = direct {
                     // A direct domain: the terms in columns, weighed one by one, the same
                     // bits as the batch's bulk evaluation.
                     let r2 = radius * radius;
@@ -706,9 +636,7 @@ where
                         });
                     };
                     at_r.set_offsets(gathered.offsets(), &V3::zeros());
-                    if let Some(m) = self.direct_model(at_r, at, hint, r64, weigh, fit) {
-                        return m;
-                    }
+                    return self.direct_model(direct, at_r, at, hint, r64, weigh, fit);
                 }
                 self.model_in(
                     &hood(gathered.offsets(), &terms[..count]),
@@ -759,9 +687,8 @@ where
     /// with the domain's reach checked.
     ///
     /// `batch` carries the data point index of each neighbour where `weight` is the surface's
-    /// own weight at those points, memoised or not (the direct domains' [`Memo`]): the fit's
-    /// weights at a q other than r are then evaluated in one [`Weight::eval_many`] call, the
-    /// same bits as one by one.
+    /// own weight at those points: the fit's weights at a q other than r are then evaluated
+    /// in one bulk call ([`Weight::in_bulk`]), the same bits as one by one.
     fn model_in<V: Weight<S>>(
         &self,
         hood: &Neighbourhood<'_>,
@@ -801,25 +728,22 @@ where
         self.solve_model(plane, frame, columns, r64, hood.at, hood.radius)
     }
 
-    /// The model of a direct domain for the neighbours `at_r` of r (at `r64`), or `None`
-    /// where the domain is not one ([`ReferenceDomain::find_at_r`]): `weigh(d², out)` writes
-    /// the weights at the squared distances d² (one per neighbour, zero beyond the radius)
-    /// two a pair into `out`, for those at r and, where q ≠ r, at q.
+    /// The model of the direct domain `direct` for the neighbours `at_r` of r (at `r64`):
+    /// `weigh(d², out)` writes the weights at the squared distances d² (one per neighbour,
+    /// zero beyond the radius) two a pair into `out`, for those at r and, where q ≠ r, at q.
     #[allow(clippy::too_many_arguments)]
     fn direct_model(
         &self,
+        direct: &dyn DirectPlane,
         at_r: &mut OffsetColumns,
         at: QueryPoint,
         hint: Option<V3<f64>>,
         r64: V3<f64>,
         mut weigh: impl FnMut(&[f64], &mut Vec<[f64; 2]>),
         buffers: &mut FitBuffers,
-    ) -> Option<Result<LocalModel, MlsError>> {
+    ) -> Result<LocalModel, MlsError> {
         at_r.weigh(&mut weigh);
-        let plane = match self.domain.find_at_r(at, hint.as_ref(), at_r)? {
-            Ok(plane) => plane,
-            Err(e) => return Some(Err(e)),
-        };
+        let plane = direct.plane(at_r, hint.as_ref(), at)?;
         let FitBuffers {
             dist2: d2,
             weights,
@@ -836,7 +760,7 @@ where
             weigh(d2, weights);
             columns.fill(&frame, h, at_r, &offset, Some(weights));
         }
-        Some(self.solve_model(plane, frame, columns, r64, at, radius))
+        self.solve_model(plane, frame, columns, r64, at, radius)
     }
 
     /// The fit of `columns` on `plane` (frame `frame`), with the domain's reach checked.
@@ -880,7 +804,7 @@ where
 
 /// [`super::domain::Neighbourhood::weight_at`] in bulk: the weights θ of the data points
 /// `ids` at the squared distances `d2`, two a pair into `out`, in one
-/// [`Weight::weights_within`] call (a loop that vectorises for the Gaussian), zero beyond
+/// bulk call ([`Weight::in_bulk`]: a loop that vectorises for the Gaussian), zero beyond
 /// `r2`; an odd count gets a zero lane.
 fn weigh_in_bulk<S: Real, W: Weight<S>>(
     weight: &W,
@@ -894,7 +818,7 @@ fn weigh_in_bulk<S: Real, W: Weight<S>>(
     // odd count's last lane is set here.
     out.resize(n.div_ceil(2), [0.0; 2]);
     let flat = out.as_flattened_mut();
-    weight.weights_within(&d2[..n], &ids[..n], r2, &mut flat[..n]);
+    weights_within(weight, &d2[..n], &ids[..n], r2, &mut flat[..n]);
     if let Some(pad) = flat.get_mut(n) {
         *pad = 0.0;
     }

@@ -3,7 +3,7 @@
 //! implement outside the crate (see `examples/custom_weight.rs`).
 
 use pss_core::Real;
-use pss_core::batch_exp::exp_neg_estrin;
+use pss_core::batch_exp::{exp_neg_estrin, exp_neg_estrin_scaled, exp_neg_estrin_scaled_within};
 
 use crate::MlsError;
 
@@ -36,32 +36,6 @@ pub trait Weight<S: Real>: Send + Sync {
     /// indices below the point count that [`Weight::check`] accepted.
     fn eval(&self, d2: S, index: usize) -> (S, S);
 
-    /// [`Weight::eval`] of many points at once: `out[k] = self.eval(d2[k], indices[k])`, the
-    /// same bits, for `k` below the shortest of the three lengths. The default calls `eval`
-    /// for each; a weight may override it with a loop that vectorises.
-    fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
-        for ((o, &d), &i) in out.iter_mut().zip(d2).zip(indices) {
-            *o = self.eval(d, i);
-        }
-    }
-
-    /// The weights that a direct domain sums, many at once: `out[k]` is θ of the data point
-    /// `indices[k]` at the squared distance `d2[k]` (given in `f64`),
-    /// `self.eval(S::of_f64(d2[k]), indices[k]).0` widened to `f64`, where `d2[k] ≤ r2` and
-    /// that value is above zero, and 0 elsewhere (beyond `r2`, NaN, or not above zero), for
-    /// `k` below the shortest of the three lengths; no derivative. The default calls `eval`
-    /// for each one within `r2`; a weight may override it with a loop that vectorises.
-    fn weights_within(&self, d2: &[f64], indices: &[usize], r2: f64, out: &mut [f64]) {
-        for ((o, &d), &i) in out.iter_mut().zip(d2).zip(indices) {
-            *o = if d <= r2 {
-                let v = self.eval(S::of_f64(d), i).0.as_f64();
-                if v > 0.0 { v } else { 0.0 }
-            } else {
-                0.0
-            };
-        }
-    }
-
     /// Checks that the weight can be evaluated for every index below `points` (a per-point
     /// weight has one parameter per point). The default accepts any count.
     fn check(&self, points: usize) -> Result<(), MlsError> {
@@ -78,6 +52,69 @@ pub trait Weight<S: Real>: Send + Sync {
     fn theta_prime(&self, d: S, index: usize) -> S {
         (d + d) * self.eval(d * d, index).1
     }
+
+    /// The weight's evaluation of a whole neighbourhood at once, where it has one faster
+    /// than [`Weight::eval`] a point at a time ([`WeightInBulk`]). `None`, the default: the
+    /// operator calls `eval` for each neighbour. The trait's only speed hook; what the
+    /// operator computes is the same bits either way.
+    fn in_bulk(&self) -> Option<&dyn WeightInBulk<S>> {
+        None
+    }
+}
+
+/// A weight's evaluation of many points at once, for [`Weight::in_bulk`]: loops that
+/// vectorise, each giving, to the bit, what [`Weight::eval`] gives a point at a time.
+pub trait WeightInBulk<S: Real>: Send + Sync {
+    /// `out[k] = eval(d2[k], indices[k])` for `k` below the shortest of the three lengths.
+    fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]);
+
+    /// θ alone, from squared distances given in `f64`, cut at `r2`: `out[k]` is
+    /// `eval(S::of_f64(d2[k]), indices[k]).0` widened to `f64` where `d2[k] ≤ r2` and that
+    /// value is above zero, and 0 elsewhere (beyond `r2`, NaN, or not above zero), for `k`
+    /// below the shortest of the three lengths.
+    fn weights_within(&self, d2: &[f64], indices: &[usize], r2: f64, out: &mut [f64]);
+}
+
+/// [`WeightInBulk::eval_many`] through the weight's bulk evaluation, or [`Weight::eval`] a
+/// point at a time where it has none.
+pub(crate) fn eval_many<S: Real, W: Weight<S> + ?Sized>(
+    weight: &W,
+    d2: &[S],
+    indices: &[usize],
+    out: &mut [(S, S)],
+) {
+    match weight.in_bulk() {
+        Some(bulk) => bulk.eval_many(d2, indices, out),
+        None => {
+            for ((o, &d), &i) in out.iter_mut().zip(d2).zip(indices) {
+                *o = weight.eval(d, i);
+            }
+        }
+    }
+}
+
+/// [`WeightInBulk::weights_within`] through the weight's bulk evaluation, or
+/// [`Weight::eval`] a point at a time where it has none.
+pub(crate) fn weights_within<S: Real, W: Weight<S> + ?Sized>(
+    weight: &W,
+    d2: &[f64],
+    indices: &[usize],
+    r2: f64,
+    out: &mut [f64],
+) {
+    match weight.in_bulk() {
+        Some(bulk) => bulk.weights_within(d2, indices, r2, out),
+        None => {
+            for ((o, &d), &i) in out.iter_mut().zip(d2).zip(indices) {
+                *o = if d <= r2 {
+                    let v = weight.eval(S::of_f64(d), i).0.as_f64();
+                    if v > 0.0 { v } else { 0.0 }
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
 }
 
 impl<S: Real, W: Weight<S> + ?Sized> Weight<S> for &W {
@@ -90,11 +127,8 @@ impl<S: Real, W: Weight<S> + ?Sized> Weight<S> for &W {
     fn eval(&self, d2: S, index: usize) -> (S, S) {
         (**self).eval(d2, index)
     }
-    fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
-        (**self).eval_many(d2, indices, out)
-    }
-    fn weights_within(&self, d2: &[f64], indices: &[usize], r2: f64, out: &mut [f64]) {
-        (**self).weights_within(d2, indices, r2, out)
+    fn in_bulk(&self) -> Option<&dyn WeightInBulk<S>> {
+        (**self).in_bulk()
     }
     fn check(&self, points: usize) -> Result<(), MlsError> {
         (**self).check(points)
@@ -111,11 +145,8 @@ impl<S: Real, W: Weight<S> + ?Sized> Weight<S> for Box<W> {
     fn eval(&self, d2: S, index: usize) -> (S, S) {
         (**self).eval(d2, index)
     }
-    fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
-        (**self).eval_many(d2, indices, out)
-    }
-    fn weights_within(&self, d2: &[f64], indices: &[usize], r2: f64, out: &mut [f64]) {
-        (**self).weights_within(d2, indices, r2, out)
+    fn in_bulk(&self) -> Option<&dyn WeightInBulk<S>> {
+        (**self).in_bulk()
     }
     fn check(&self, points: usize) -> Result<(), MlsError> {
         (**self).check(points)
@@ -194,32 +225,69 @@ impl<S: Real> Weight<S> for Gaussian<S> {
         self.at(d2)
     }
 
+    fn in_bulk(&self) -> Option<&dyn WeightInBulk<S>> {
+        Some(self)
+    }
+}
+
+impl<S: Real> WeightInBulk<S> for Gaussian<S> {
     /// The same bits as [`Weight::eval`], in loops that vectorise in `f64`: the exponential
     /// is then [`exp_neg_estrin`]'s branch-free polynomial, which runs two lanes at a time
-    /// (SSE2), four on a CPU with AVX2 ([`Real::exp_neg_scaled_many`]).
+    /// (SSE2), four on a CPU with AVX2 ([`exp_neg_estrin_scaled`]).
     fn eval_many(&self, d2: &[S], indices: &[usize], out: &mut [(S, S)]) {
         let n = d2.len().min(indices.len()).min(out.len());
-        // θ in chunks through Real::exp_neg_scaled_many (AVX2 where the CPU has it), then
-        // the pairs.
-        let mut theta = [S::zero(); 64];
-        for (d, o) in d2[..n]
-            .chunks(theta.len())
-            .zip(out[..n].chunks_mut(theta.len()))
-        {
-            let theta = &mut theta[..d.len()];
-            S::exp_neg_scaled_many(d, self.inv_h2, theta);
-            for (o, &t) in o.iter_mut().zip(theta.iter()) {
-                *o = (t, -t * self.inv_h2);
+        let pair = |t: S| (t, -t * self.inv_h2);
+        if narrower::<S>() {
+            for (o, &d) in out[..n].iter_mut().zip(&d2[..n]) {
+                *o = pair((-(d * self.inv_h2)).exp());
+            }
+            return;
+        }
+        // θ in chunks through exp_neg_estrin_scaled (AVX2 where the CPU has it), then the
+        // pairs.
+        let (mut x, mut theta) = ([0.0f64; 64], [0.0f64; 64]);
+        for (d, o) in d2[..n].chunks(x.len()).zip(out[..n].chunks_mut(x.len())) {
+            let m = d.len();
+            for (x, d) in x.iter_mut().zip(d) {
+                *x = d.as_f64();
+            }
+            exp_neg_estrin_scaled(&x[..m], self.inv_h2.as_f64(), &mut theta[..m]);
+            for (o, &t) in o.iter_mut().zip(&theta[..m]) {
+                *o = pair(S::of_f64(t));
             }
         }
     }
 
     /// The same bits as [`Weight::eval`]'s θ within `r2`, cut there, in one
-    /// [`Real::exp_neg_scaled_within`] pass: a loop that vectorises without the
+    /// [`exp_neg_scaled_within`] pass: a loop that vectorises without the
     /// interleaving of (θ, dθ) pairs, four lanes wide on a CPU with AVX2.
     fn weights_within(&self, d2: &[f64], indices: &[usize], r2: f64, out: &mut [f64]) {
         let n = d2.len().min(indices.len()).min(out.len());
-        S::exp_neg_scaled_within(&d2[..n], self.inv_h2, r2, &mut out[..n]);
+        exp_neg_scaled_within(&d2[..n], self.inv_h2, r2, &mut out[..n]);
+    }
+}
+
+/// True where `S` is narrower than `f64` (a constant after monomorphisation): the Gaussian
+/// then takes `S`'s own exponential (libm's `expf`), which costs fewer instructions than
+/// [`exp_neg_estrin`] with its conversions.
+fn narrower<S: Real>() -> bool {
+    S::EPSILON.as_f64() > f64::EPSILON
+}
+
+/// The Gaussian's kernel over squared distances given in `f64`, cut at `limit`: `out[k]` is
+/// e^{−S(d[k])·scale}, widened to `f64`, where `d[k] ≤ limit` and that value is above zero,
+/// and 0 elsewhere (beyond the limit, NaN, underflowed). In `f64` by
+/// [`exp_neg_estrin_scaled_within`], in a narrower `S` by its own exponential of each
+/// negated product of the distance rounded to `S`.
+fn exp_neg_scaled_within<S: Real>(d: &[f64], scale: S, limit: f64, out: &mut [f64]) {
+    if !narrower::<S>() {
+        exp_neg_estrin_scaled_within(d, scale.as_f64(), limit, out);
+        return;
+    }
+    for (o, &x) in out.iter_mut().zip(d) {
+        let inside = if x < limit { x } else { limit };
+        let v = (-(S::of_f64(inside) * scale)).exp().as_f64();
+        *o = if x <= limit && v > 0.0 { v } else { 0.0 };
     }
 }
 
@@ -232,8 +300,7 @@ impl<S: Real> Gaussian<S> {
     #[inline(always)]
     fn at(&self, d2: S) -> (S, S) {
         let x = d2 * self.inv_h2;
-        // A constant after monomorphisation: is S narrower than f64?
-        let theta = if S::EPSILON.as_f64() > f64::EPSILON {
+        let theta = if narrower::<S>() {
             (-x).exp()
         } else {
             S::of_f64(exp_neg_estrin(x.as_f64()))
@@ -410,10 +477,10 @@ mod tests {
             let keys: Vec<S> = d2.iter().map(|&d| S::of_f64(d)).collect();
             let ids: Vec<usize> = (0..d2.len()).collect();
             let mut pairs = vec![(S::zero(), S::zero()); 37];
-            w.eval_many(&keys[..37], &ids, &mut pairs);
+            eval_many(w, &keys[..37], &ids, &mut pairs);
             let cut = 0.8 * r * r;
             let mut within = vec![f64::NAN; d2.len()];
-            (&w).weights_within(&d2, &ids, cut, &mut within);
+            weights_within(&w, &d2, &ids, cut, &mut within);
             for k in 0..d2.len() {
                 if k < 37 {
                     assert_eq!(pairs[k], w.eval(keys[k], k));

@@ -60,6 +60,7 @@ fn kind(e: &MlsError) -> &'static str {
         MlsError::DegenerateCovariance { .. } => "DegenerateCovariance",
         MlsError::NoMinimum { .. } => "NoMinimum",
         MlsError::OutOfReach { .. } => "OutOfReach",
+        MlsError::Uncovered { .. } => "Uncovered",
         MlsError::IllConditioned { .. } => "IllConditioned",
         MlsError::InvalidParameter { .. } => "InvalidParameter",
     }

@@ -5,8 +5,8 @@ use pss_core::Real;
 
 use super::pca::smallest_eigenvector_3;
 use super::{
-    Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, orient, plane_moments,
-    require_live, upper_matrix,
+    DirectPlane, Neighbourhood, ReferenceDomain, ReferencePlane, SpeedPaths, WeightedSums,
+    find_direct, orient, require_live,
 };
 use crate::error::{MlsError, QueryPoint};
 use crate::weight::Weight;
@@ -32,47 +32,35 @@ impl<S: Real> ReferenceDomain<S> for FixedPlane {
         hood: &Neighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError> {
-        plane(hood, |k, d| hood.weight_at(weight, k, d).1)
+        find_direct(self, hood, weight)
     }
 
-    /// False: the plane's sums and the fit run over every neighbour.
-    fn needs_distance_order(&self) -> bool {
-        false
-    }
-
-    fn find_at_r(
-        &self,
-        at: QueryPoint,
-        hint: Option<&Vector3<f64>>,
-        columns: &OffsetColumns,
-    ) -> Option<Result<ReferencePlane, MlsError>> {
-        let normal = || {
-            require_live(columns.live(), at)?;
-            match hint {
-                Some(n) => Ok(*n),
-                None => {
-                    let b = upper_matrix(&columns.covariance_about(&Vector3::zeros()));
-                    Ok(orient(smallest_eigenvector_3(&b, at)?, None))
-                }
-            }
-        };
-        Some(normal().map(through_r))
+    /// The direct path: the plane is made of the sums at r.
+    fn speed_paths(&self) -> SpeedPaths<'_> {
+        SpeedPaths {
+            first_reach: None,
+            direct: Some(self),
+        }
     }
 }
 
-/// The plane through r, with `weight(k, d)` the weight at r of the neighbour at offset d.
-#[inline(always)]
-fn plane(
-    hood: &Neighbourhood<'_>,
-    weight: impl Fn(usize, &Vector3<f64>) -> f64,
-) -> Result<ReferencePlane, MlsError> {
-    let m = plane_moments(hood.offsets, weight);
-    m.require_plane(hood.at)?;
-    let normal = match hood.hint {
-        Some(n) => n,
-        None => orient(smallest_eigenvector_3(&m.second(), hood.at)?, None),
-    };
-    Ok(through_r(normal))
+impl DirectPlane for FixedPlane {
+    fn plane(
+        &self,
+        sums: &dyn WeightedSums,
+        hint: Option<&Vector3<f64>>,
+        at: QueryPoint,
+    ) -> Result<ReferencePlane, MlsError> {
+        require_live(sums.live(), at)?;
+        let normal = match hint {
+            Some(n) => *n,
+            None => orient(
+                smallest_eigenvector_3(&sums.covariance_about(&Vector3::zeros()), at)?,
+                None,
+            ),
+        };
+        Ok(through_r(normal))
+    }
 }
 
 /// The plane through r of normal `normal`.

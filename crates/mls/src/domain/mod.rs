@@ -14,7 +14,7 @@ mod pca;
 mod thesis;
 
 pub use fixed::FixedPlane;
-pub use offsets::OffsetColumns;
+pub(crate) use offsets::OffsetColumns;
 pub(crate) use offsets::weight_lanes_with;
 pub use pca::PcaPlane;
 pub use thesis::{NormalStep, ThesisSolver};
@@ -38,7 +38,7 @@ pub struct Neighbourhood<'a> {
     /// The query, for error messages.
     pub at: QueryPoint,
     /// Offsets p_i − r of every gathered neighbour, sorted by (distance, index), or, for a
-    /// domain that does not need that ([`ReferenceDomain::needs_distance_order`]), in
+    /// direct domain, which sums over every neighbour ([`SpeedPaths::direct`]), in
     /// some deterministic order (the batch's grid's cell order, or the index's).
     pub offsets: &'a [Vector3<f64>],
     /// The index to pass to the weight for each offset: the data point's index for the
@@ -53,10 +53,10 @@ pub struct Neighbourhood<'a> {
     /// weight zero.
     pub radius: f64,
     /// How far q may move from r with every neighbour within `radius` of q gathered:
-    /// [`ReferenceDomain::first_reach`]·h for the first gather of [`crate::MlsSurface`],
-    /// `f64::INFINITY` once everything the domain's [`ReferenceDomain::reach`] needs is
-    /// there. A domain that needs q farther from r returns [`MlsError::OutOfReach`] with
-    /// this limit, and the surface gathers again with the full reach.
+    /// [`SpeedPaths::first_reach`]·h for the first gather of [`crate::MlsSurface`] where the
+    /// domain has one, `f64::INFINITY` once everything its [`ReferenceDomain::reach`] needs
+    /// is there. A domain that would take q farther says so with
+    /// [`Neighbourhood::check_covered`], and the surface gathers again with the full reach.
     pub covered: f64,
 }
 
@@ -89,6 +89,20 @@ impl Neighbourhood<'_> {
             .count()
     }
 
+    /// Fails with [`MlsError::Uncovered`] where q at `distance` from r would leave what was
+    /// gathered ([`Self::covered`]): the surface then gathers again at the domain's full
+    /// reach ([`SpeedPaths::first_reach`]). Never fails once the full reach is gathered.
+    pub fn check_covered(&self, distance: f64) -> Result<(), MlsError> {
+        if distance > self.covered {
+            return Err(MlsError::Uncovered {
+                at: self.at,
+                distance,
+                covered: self.covered,
+            });
+        }
+        Ok(())
+    }
+
     /// The length of the prefix of [`Neighbourhood::offsets`] that can have weight at
     /// q = r + `c`: the offsets are sorted by distance from r, and ‖p_i − q‖ ≤ radius needs
     /// ‖p_i − r‖ ≤ radius + ‖c‖. The bound is widened by a relative 10⁻⁵ (on the squared
@@ -117,23 +131,16 @@ pub struct ReferencePlane {
 
 /// Finds the local reference plane H = (q, n) for a query point r (section 2.2.1, step 1).
 ///
-/// Implement this to add a domain (APSS, RIMLS, …). `find` is generic over the weight so
-/// that weight evaluation is monomorphised on the hot path; the trait is therefore used
-/// through generics, not `dyn`.
+/// Implement this to add a domain (APSS, RIMLS, …): [`Self::reach`] and [`Self::find`] are
+/// what a domain must say; `examples/custom_domain.rs` writes one outside the crate. `find` is
+/// generic over the weight so that weight evaluation is monomorphised on the hot path; the
+/// trait is therefore used through generics, not `dyn`. [`Self::speed_paths`] is the one
+/// optional hook: a domain that opts into a faster path there answers the same, to the
+/// rounding its [`SpeedPaths`] field states, and a domain that does not is correct as it is.
 pub trait ReferenceDomain<S: Real>: Send + Sync {
     /// How far q can move from r (≥ 0), in units of h: neighbours are gathered within
     /// `radius + reach·h` of r, so that every point within `radius` of any q is seen.
     fn reach(&self) -> f64;
-
-    /// How far q moves from r in most queries, in units of h (at most [`Self::reach`], the
-    /// default): [`crate::MlsSurface`] first gathers within `radius + first_reach·h` only,
-    /// and again within the full reach where the domain reports [`MlsError::OutOfReach`]
-    /// against [`Neighbourhood::covered`]. A domain answers the same, bit for bit, from
-    /// either gather wherever it does not report that: the neighbours it sees with weight
-    /// are the same.
-    fn first_reach(&self) -> f64 {
-        self.reach()
-    }
 
     /// The largest ‖P(r) − r‖, in units of h, for which the domain's assumptions hold; a
     /// projection that moves r farther is [`MlsError::OutOfReach`]. `None` (the default)
@@ -150,32 +157,124 @@ pub trait ReferenceDomain<S: Real>: Send + Sync {
         weight: &W,
     ) -> Result<ReferencePlane, MlsError>;
 
-    /// Whether the domain needs [`Neighbourhood::offsets`] sorted by (distance, index), as
-    /// [`Neighbourhood::reachable`] does (the default, true). A domain that sums over every
-    /// neighbour answers false: the surface then hands the neighbours of its batch gather
-    /// over in the grid's [`pss_core::spatial::CellOrder`], which that gather gives
-    /// without a sort (and sorts an octree's gather into it); a single query's exact
-    /// gather keeps the index's order, so the two agree to rounding.
-    fn needs_distance_order(&self) -> bool {
-        true
+    /// The faster paths the domain opts into; none by default.
+    fn speed_paths(&self) -> SpeedPaths<'_> {
+        SpeedPaths::default()
+    }
+}
+
+/// The faster paths a [`ReferenceDomain`] may opt into ([`ReferenceDomain::speed_paths`]).
+/// Each changes how the surface computes a projection, never what it computes beyond the
+/// rounding stated.
+#[derive(Clone, Copy, Default)]
+pub struct SpeedPaths<'a> {
+    /// A first gather narrower than the full reach, in units of h (at most
+    /// [`ReferenceDomain::reach`]): [`crate::MlsSurface`] first gathers within
+    /// `radius + first_reach·h` of r only, and again within the full reach where the domain
+    /// returns [`MlsError::Uncovered`] (through [`Neighbourhood::check_covered`]) because q
+    /// would leave [`Neighbourhood::covered`]. The domain must answer the same, to the bit,
+    /// from either gather wherever it does not: the neighbours it sees with weight are the
+    /// same. `None`: every gather takes the full reach.
+    pub first_reach: Option<f64>,
+    /// The domain's plane from the sums of its neighbours weighed at r alone, for a domain of
+    /// reach 0 that needs nothing else ([`DirectPlane`]). The surface then evaluates the
+    /// weights of a neighbourhood once, in bulk, and sums over the neighbours in the order its
+    /// batch's grid holds them (no sort by distance); its answers agree with
+    /// [`ReferenceDomain::find`]'s to rounding (a few units of 10⁻¹⁶ relative), as
+    /// [`find_direct`] gives them. `None`: the surface calls `find`, with the neighbours in
+    /// (distance, index) order.
+    pub direct: Option<&'a dyn DirectPlane>,
+}
+
+/// A plane made from the weighted sums of a neighbourhood at r ([`WeightedSums`]), the
+/// whole of what a direct domain (one that weighs every neighbour from r alone, of reach 0)
+/// computes: see [`SpeedPaths::direct`]. Its [`ReferenceDomain::find`] is then
+/// [`find_direct`] of the same plane, so that both paths share one construction.
+pub trait DirectPlane: Send + Sync {
+    /// The plane, with `hint` a unit normal known at r and `at` the query for errors
+    /// (fewer than [`MIN_PLANE_NEIGHBOURS`] of weight, a degenerate covariance).
+    fn plane(
+        &self,
+        sums: &dyn WeightedSums,
+        hint: Option<&Vector3<f64>>,
+        at: QueryPoint,
+    ) -> Result<ReferencePlane, MlsError>;
+}
+
+/// The weighted sums of a neighbourhood at r, θ_i = θ(‖d_i‖) with d_i = p_i − r (zero beyond
+/// the weight's radius), that a [`DirectPlane`] is made of. The surface computes them, from
+/// the weight one neighbour at a time ([`find_direct`]) or from its bulk evaluation.
+pub trait WeightedSums {
+    /// The number of neighbours of non-zero weight.
+    fn live(&self) -> usize;
+    /// Σ θ_i and Σ θ_i d_i.
+    fn first_moments(&self) -> (f64, Vector3<f64>);
+    /// Σ θ_i (d_i − c)(d_i − c)ᵀ (Eq. 2.5 about r + c; B about r for c = 0).
+    fn covariance_about(&self, c: &Vector3<f64>) -> Matrix3<f64>;
+}
+
+/// [`ReferenceDomain::find`] of a direct domain: `plane` over the sums of `hood` weighed at r
+/// by `weight`, a neighbour at a time.
+pub fn find_direct<S: Real, W: Weight<S> + ?Sized>(
+    plane: &dyn DirectPlane,
+    hood: &Neighbourhood<'_>,
+    weight: &W,
+) -> Result<ReferencePlane, MlsError> {
+    let weight = |k: usize, d: &Vector3<f64>| hood.weight_at(weight, k, d).1;
+    let sums = HoodSums {
+        moments: plane_moments(hood.offsets, weight),
+        offsets: hood.offsets,
+        weight,
+    };
+    plane.plane(&sums, hood.hint.as_ref(), hood.at)
+}
+
+/// The [`WeightedSums`] of a [`Neighbourhood`], from its weight a neighbour at a time: the
+/// moments about r in one pass, a covariance about another point in another.
+struct HoodSums<'a, F> {
+    moments: PlaneMoments,
+    offsets: &'a [Vector3<f64>],
+    weight: F,
+}
+
+impl<F: Fn(usize, &Vector3<f64>) -> f64> WeightedSums for HoodSums<'_, F> {
+    fn live(&self) -> usize {
+        self.moments.live
     }
 
-    /// The plane for the neighbours in `columns` (their offsets p_i − r and weights
-    /// θ_i = θ(‖p_i − r‖) at r, 0 beyond the radius), for a domain that weighs from r alone,
-    /// with `hint` a unit normal known at r and `at` the query for errors: what
-    /// [`Self::find`] gives with a weight of those values at r, to rounding (the sums run
-    /// over the columns two neighbours at once, see [`OffsetColumns`]). The direct domains
-    /// answer from the weights the surface has evaluated in one [`Weight::eval_many`] call,
-    /// where `find` would look each up through the weight. `None` (the default) for a
-    /// domain that needs the weight elsewhere; the surface then calls `find`.
-    fn find_at_r(
-        &self,
-        at: QueryPoint,
-        hint: Option<&Vector3<f64>>,
-        columns: &OffsetColumns,
-    ) -> Option<Result<ReferencePlane, MlsError>> {
-        let _ = (at, hint, columns);
-        None
+    fn first_moments(&self) -> (f64, Vector3<f64>) {
+        (self.moments.sum, self.moments.first)
+    }
+
+    fn covariance_about(&self, c: &Vector3<f64>) -> Matrix3<f64> {
+        if *c == Vector3::zeros() {
+            return self.moments.second();
+        }
+        // A second pass, Σ θ_i (d_i − c)(d_i − c)ᵀ: B_r − (Σ θ_i) c cᵀ from the first would
+        // cancel, and the down-sampler's error bounds are sensitive to the last bits of a
+        // normal. Each entry rounded as nalgebra's rank-one update rounds it.
+        let mut b = [0.0f64; 6];
+        for (k, o) in self.offsets.iter().enumerate() {
+            let w = (self.weight)(k, o);
+            if w > 0.0 {
+                add_outer_upper(&mut b, w, &(o - c));
+            }
+        }
+        upper_matrix(&b)
+    }
+}
+
+impl WeightedSums for OffsetColumns {
+    fn live(&self) -> usize {
+        OffsetColumns::live(self)
+    }
+
+    fn first_moments(&self) -> (f64, Vector3<f64>) {
+        OffsetColumns::first_moments(self)
+    }
+
+    fn covariance_about(&self, c: &Vector3<f64>) -> Matrix3<f64> {
+        upper_matrix(&OffsetColumns::covariance_about(self, c))
     }
 }
 
@@ -292,11 +391,6 @@ impl PlaneMoments {
     /// B as a symmetric matrix (the lower triangle mirrored from the upper).
     pub(crate) fn second(&self) -> Matrix3<f64> {
         upper_matrix(&self.upper)
-    }
-
-    /// Fails unless at least [`MIN_PLANE_NEIGHBOURS`] neighbours have weight.
-    pub(crate) fn require_plane(&self, at: QueryPoint) -> Result<(), MlsError> {
-        require_live(self.live, at)
     }
 }
 

@@ -13,7 +13,7 @@ use crate::fit::Lanes;
 /// so that the sums need no test; an odd count is padded with a neighbour at r of weight
 /// zero, which counts for nothing in any sum.
 #[derive(Clone, Debug, Default)]
-pub struct OffsetColumns {
+pub(crate) struct OffsetColumns {
     d: Vec<[Lanes; 3]>,
     /// ‖d_i‖², as `Vector3::norm_squared` rounds it, two a pair.
     d2: Vec<[f64; 2]>,
@@ -23,24 +23,8 @@ pub struct OffsetColumns {
 
 impl OffsetColumns {
     /// The number of neighbours.
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.len
-    }
-
-    /// True when there are none.
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
-    /// The offset of neighbour `k` < [`Self::len`].
-    pub fn offset(&self, k: usize) -> Vector3<f64> {
-        let (p, l) = (k / 2, k % 2);
-        Vector3::new(self.d[p][0].0[l], self.d[p][1].0[l], self.d[p][2].0[l])
-    }
-
-    /// The weight at r of neighbour `k` < [`Self::len`].
-    pub fn weight(&self, k: usize) -> f64 {
-        self.w[k / 2][k % 2]
     }
 
     /// Replaces the offsets by `offsets` less `shift`, with zero weights.
@@ -140,11 +124,6 @@ impl OffsetColumns {
     pub(crate) fn weigh(&mut self, weigh: impl FnOnce(&[f64], &mut Vec<[f64; 2]>)) {
         let d2 = &self.d2.as_flattened()[..self.len];
         weigh(d2, &mut self.w);
-    }
-
-    /// ‖d_i‖² of every neighbour, as `Vector3::norm_squared` rounds it.
-    pub(crate) fn squared_norms(&self) -> &[f64] {
-        &self.d2.as_flattened()[..self.len]
     }
 
     /// The offsets' columns.

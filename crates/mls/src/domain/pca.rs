@@ -3,10 +3,12 @@
 use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
+#[cfg(test)]
+use super::upper_matrix;
 use super::{
-    DEGENERACY_GAP, Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, add_outer_upper,
-    adjugate, largest_column, orient, plane_moments, require_live, shifted_adjugate,
-    trace_normalised, upper_matrix,
+    DEGENERACY_GAP, DirectPlane, Neighbourhood, ReferenceDomain, ReferencePlane, SpeedPaths,
+    WeightedSums, adjugate, find_direct, largest_column, orient, require_live, shifted_adjugate,
+    trace_normalised,
 };
 use crate::error::{MlsError, QueryPoint};
 use crate::weight::Weight;
@@ -29,57 +31,32 @@ impl<S: Real> ReferenceDomain<S> for PcaPlane {
         hood: &Neighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError> {
-        plane(hood, |k, d| hood.weight_at(weight, k, d).1)
+        find_direct(self, hood, weight)
     }
 
-    /// False: the plane's sums and the fit run over every neighbour.
-    fn needs_distance_order(&self) -> bool {
-        false
-    }
-
-    fn find_at_r(
-        &self,
-        at: QueryPoint,
-        hint: Option<&Vector3<f64>>,
-        columns: &OffsetColumns,
-    ) -> Option<Result<ReferencePlane, MlsError>> {
-        let plane = || {
-            require_live(columns.live(), at)?;
-            let (sum, first) = columns.first_moments();
-            let centroid = first / sum;
-            let b = upper_matrix(&columns.covariance_about(&centroid));
-            let normal = orient(smallest_eigenvector_3(&b, at)?, hint);
-            Ok(through_centroid(normal, &centroid))
-        };
-        Some(plane())
+    /// The direct path: the plane is made of the sums at r.
+    fn speed_paths(&self) -> SpeedPaths<'_> {
+        SpeedPaths {
+            first_reach: None,
+            direct: Some(self),
+        }
     }
 }
 
-/// The weighted-PCA plane, with `weight(k, d)` the weight at r of the neighbour at offset d.
-#[inline(always)]
-fn plane(
-    hood: &Neighbourhood<'_>,
-    weight: impl Fn(usize, &Vector3<f64>) -> f64,
-) -> Result<ReferencePlane, MlsError> {
-    let m = plane_moments(hood.offsets, &weight);
-    m.require_plane(hood.at)?;
-    let centroid = m.first / m.sum;
-    // The covariance about the centroid in a second pass, Σ θ_i (p_i − c)(p_i − c)ᵀ:
-    // B_r − (Σ θ_i) c cᵀ from the first would cancel, and the down-sampler's error
-    // bounds are sensitive to the last bits of the normal.
-    // Each entry rounded as nalgebra's rank-one update rounds it (`add_outer_upper`).
-    let mut b = [0.0f64; 6];
-    for (k, o) in hood.offsets.iter().enumerate() {
-        let w = weight(k, o);
-        if w > 0.0 {
-            add_outer_upper(&mut b, w, &(o - centroid));
-        }
+impl DirectPlane for PcaPlane {
+    fn plane(
+        &self,
+        sums: &dyn WeightedSums,
+        hint: Option<&Vector3<f64>>,
+        at: QueryPoint,
+    ) -> Result<ReferencePlane, MlsError> {
+        require_live(sums.live(), at)?;
+        let (sum, first) = sums.first_moments();
+        let centroid = first / sum;
+        let b = sums.covariance_about(&centroid);
+        let normal = orient(smallest_eigenvector_3(&b, at)?, hint);
+        Ok(through_centroid(normal, &centroid))
     }
-    let normal = orient(
-        smallest_eigenvector_3(&upper_matrix(&b), hood.at)?,
-        hood.hint.as_ref(),
-    );
-    Ok(through_centroid(normal, &centroid))
 }
 
 /// The plane of normal `normal` through the centroid c (offset from r): q is the projection

@@ -4,12 +4,14 @@ use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
 use super::{
-    MIN_PLANE_NEIGHBOURS, Moments, Neighbourhood, ReferenceDomain, ReferencePlane, find_root,
-    moments, orient, require_plane_neighbours, smallest_eigenvector_near,
+    MIN_PLANE_NEIGHBOURS, Moments, Neighbourhood, ReferenceDomain, ReferencePlane, SpeedPaths,
+    find_root, moments, orient, require_plane_neighbours, smallest_eigenvector_near,
 };
 use crate::error::MlsError;
 use crate::frame::tangents;
-use crate::weight::Weight;
+#[cfg(doc)]
+use crate::weight::WeightInBulk;
+use crate::weight::{Weight, eval_many};
 
 /// The thesis's bracket for t, ±h/2 (section 2.2.3), in units of h.
 const BRACKET: f64 = 0.5;
@@ -158,12 +160,17 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
         }
     }
 
-    fn first_reach(&self) -> f64 {
-        match self.normal_step {
+    /// A first gather narrower than the full reach: most queries stay within it.
+    fn speed_paths(&self) -> SpeedPaths<'_> {
+        let first_reach = match self.normal_step {
             // Where the fast path stays: |t| ≤ FIRST_REACH·h.
             NormalStep::AtQ => FIRST_REACH,
             // The thesis's bracket ±h/2 with the chart's reach.
             NormalStep::OnPlane => BRACKET * (1.0 + CHART_MAX * CHART_MAX).sqrt(),
+        };
+        SpeedPaths {
+            first_reach: Some(first_reach),
+            direct: None,
         }
     }
 
@@ -225,17 +232,7 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
             NormalStep::AtQ => 1.0,
             NormalStep::OnPlane => (1.0 + CHART_MAX * CHART_MAX).sqrt(),
         };
-        let covers = |bracket: f64| -> Result<(), MlsError> {
-            let reach = bracket * chart * h;
-            if hood.covered < reach {
-                return Err(MlsError::OutOfReach {
-                    at: hood.at,
-                    distance: reach,
-                    limit: hood.covered,
-                });
-            }
-            Ok(())
-        };
+        let covers = |bracket: f64| hood.check_covered(bracket * chart * h);
         covers(BRACKET)?;
         let mut n = n0()?;
         let mut t = 0.0;
@@ -295,7 +292,7 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
     }
 }
 
-/// Neighbours whose weights one [`Weight::eval_many`] call evaluates: one or two calls a
+/// Neighbours whose weights one [`WeightInBulk::eval_many`] call evaluates: one or two calls a
 /// pass with ~50 neighbours within the radius. The batch size does not change the bits.
 const BATCH: usize = 64;
 
@@ -318,7 +315,7 @@ impl<S: Real> Batch<S> {
     /// Calls `f(d_i, θ_i, θ'_i)` for every offset that can reach q = r + `c`
     /// ([`Neighbourhood::reachable`]), in order, with d_i = p_i − q and the values of
     /// [`Neighbourhood::weight_at`] (zero beyond the radius), bit for bit: the weights of
-    /// [`BATCH`] neighbours at a time are evaluated by one [`Weight::eval_many`] call (a
+    /// [`BATCH`] neighbours at a time are evaluated by one [`WeightInBulk::eval_many`] call (a
     /// loop that vectorises for the Gaussian), those beyond the radius at the radius (to
     /// stay in the weight's domain) and then dropped.
     #[inline(always)]
@@ -341,7 +338,8 @@ impl<S: Real> Batch<S> {
                 *d2 = x;
                 *key = S::of_f64(x.min(r2));
             }
-            weight.eval_many(
+            eval_many(
+                weight,
                 &self.keys[..len],
                 &hood.indices[start..end],
                 &mut self.values[..len],
@@ -574,7 +572,7 @@ const FAST_PASSES: usize = 16;
 /// at r, it descends to the nearest local minimum of E(t) (each step is downhill, its
 /// curvature being positive).
 ///
-/// `Err(OutOfReach)` where q would go farther from r than [`Neighbourhood::covered`] (the
+/// `Err(Uncovered)` where q would go farther from r than [`Neighbourhood::covered`] (the
 /// surface then gathers again). `None` hands over to the robust alternation, which searches
 /// the whole bracket: where a step leaves ±h/2, B_q is degenerate, too few neighbours remain, or [`FAST_PASSES`] (at
 /// most `max`) passes did not meet `tol`.
@@ -611,14 +609,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
     let mut c_prev = c;
     let limit = max.min(FAST_PASSES);
     for passes in 1..=limit {
-        let distance = c.norm();
-        if distance > hood.covered {
-            return Err(MlsError::OutOfReach {
-                at: hood.at,
-                distance,
-                limit: hood.covered,
-            });
-        }
+        hood.check_covered(c.norm())?;
         let pass = pass_at(hood, weight, &c, batch);
         if pass.live < MIN_PLANE_NEIGHBOURS || pass.sum.is_nan() || pass.sum <= 0.0 {
             return Ok(None);
@@ -729,14 +720,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
         if let Some(((offset, normal), converged)) = done {
             // The plane at the last step's q, checked for neighbours with weight there
             // without another pass of moments.
-            let distance = offset.norm();
-            if distance > hood.covered {
-                return Err(MlsError::OutOfReach {
-                    at: hood.at,
-                    distance,
-                    limit: hood.covered,
-                });
-            }
+            hood.check_covered(offset.norm())?;
             return Ok(
                 has_plane_neighbours(hood, weight, &offset).then_some(ReferencePlane {
                     offset,
