@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Point3, PointCloud, Real, Vector3};
-use pss_mls::hierarchy::Octree;
+use pss_mls::octree::Octree;
 use pss_mls::surface::neighbour_radius;
 use pss_mls::{
     Degree, FixedPlane, Gaussian, MlsSurface, NormalStep, PcaPlane, ReferenceDomain, ThesisSolver,

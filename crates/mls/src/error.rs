@@ -93,7 +93,7 @@ pub enum MlsError {
         limit: f64,
     },
     /// q would leave the part of the neighbourhood gathered so far
-    /// ([`crate::domain::Neighbourhood::covered`]): the signal from a domain with a first
+    /// ([`crate::domain::QueryNeighbourhood::covered`]): the signal from a domain with a first
     /// reach ([`crate::domain::SpeedPaths::first_reach`]) that asks [`crate::MlsSurface`]
     /// to gather again at its full reach. The surface never returns it to a caller.
     #[error("at {at}, q would move by {distance}, beyond the {covered} gathered so far")]

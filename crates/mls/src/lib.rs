@@ -40,16 +40,17 @@ pub mod domain;
 pub mod error;
 pub mod fit;
 pub mod frame;
-pub mod hierarchy;
 pub mod normals;
+pub mod octree;
 pub mod resample;
+pub mod source;
 pub mod surface;
 pub mod weight;
 
 pub use basis::{Degree, Polynomial};
 pub use domain::{
-    DirectPlane, FixedPlane, Neighbourhood, NormalStep, PcaPlane, ReferenceDomain, ReferencePlane,
-    SpeedPaths, ThesisSolver, WeightedSums, find_direct,
+    DirectPlane, FixedPlane, NormalStep, PcaPlane, QueryNeighbourhood, ReferenceDomain,
+    ReferencePlane, SpeedPaths, ThesisSolver, WeightedSums, find_direct,
 };
 pub use error::{MlsError, QueryPoint};
 pub use fit::FitOptions;

@@ -44,7 +44,7 @@ use pss_core::spatial::UniformGrid;
 use pss_core::{Neighbour, Point3, Real, SpatialIndex, Vector3};
 use rayon::prelude::*;
 
-use crate::domain::{Neighbourhood, PcaPlane, ReferenceDomain};
+use crate::domain::{PcaPlane, QueryNeighbourhood, ReferenceDomain};
 use crate::error::{MlsError, QueryPoint};
 use crate::surface::default_radius;
 use crate::weight::{Gaussian, Weight};
@@ -235,7 +235,7 @@ impl<S: Real> PcaScratch<S> {
             self.offsets.push(to_f64(&points[nb.index].coords) - r);
             self.indices.push(nb.index);
         }
-        let hood = Neighbourhood {
+        let hood = QueryNeighbourhood {
             at: query(points, i),
             offsets: &self.offsets,
             indices: &self.indices,

@@ -8,12 +8,13 @@ use rayon::prelude::*;
 
 use crate::basis::{Degree, Polynomial};
 use crate::domain::{
-    DirectPlane, Neighbourhood, OffsetColumns, ReferenceDomain, ReferencePlane, weight_lanes_with,
+    DirectPlane, OffsetColumns, QueryNeighbourhood, ReferenceDomain, ReferencePlane,
+    weight_lanes_with,
 };
 use crate::error::{MlsError, QueryPoint};
 use crate::fit::{Fit, FitOptions, SampleColumns, fit_columns};
 use crate::frame::Frame;
-use crate::hierarchy::{Exact, Gathered, NeighbourSource};
+use crate::source::{Exact, Gathered, NeighbourSource};
 use crate::weight::{Weight, weights_within};
 
 mod many;
@@ -228,7 +229,7 @@ fn gather_radius<S: Real, W: Weight<S>>(weight: &W, reach: f64) -> f64 {
 /// Neighbours are gathered once per query, within the weight's radius plus the domain's
 /// reach of r, through a [`NeighbourSource`]: exactly from the index by default
 /// ([`Exact`]), or from another source such as the hierarchical
-/// [`crate::hierarchy::Octree`] ([`MlsSurface::with_source`]). They are summed in the
+/// [`crate::octree::Octree`] ([`MlsSurface::with_source`]). They are summed in the
 /// source's (distance, index) order, or, for a domain that sums over every neighbour
 /// (a direct one, [`SpeedPaths::direct`](crate::domain::SpeedPaths::direct)), in the
 /// [`CellOrder`] of a grid of cells of the gather radius where the batch's grid gathers
@@ -299,7 +300,7 @@ where
     }
 
     /// Gathers neighbourhoods from `source` instead of exactly from the index: the
-    /// hierarchical [`crate::hierarchy::Octree`] (section 2.2.4), say. Fails unless the
+    /// hierarchical [`crate::octree::Octree`] (section 2.2.4), say. Fails unless the
     /// source was built over as many points as the surface has.
     pub fn with_source(mut self, source: &'a dyn NeighbourSource<S>) -> Result<Self, MlsError> {
         if source.len() != self.points.len() {
@@ -550,7 +551,7 @@ where
             ids,
             fit,
         } = scratch;
-        let hood = |offsets, indices| Neighbourhood {
+        let hood = |offsets, indices| QueryNeighbourhood {
             at,
             offsets,
             indices,
@@ -691,7 +692,7 @@ where
     /// in one bulk call ([`Weight::in_bulk`]), the same bits as one by one.
     fn model_in<V: Weight<S>>(
         &self,
-        hood: &Neighbourhood<'_>,
+        hood: &QueryNeighbourhood<'_>,
         weight: &V,
         r64: V3<f64>,
         batch: Option<Batch<'_>>,
@@ -706,7 +707,7 @@ where
     /// samples' offsets from q and weights at q go into columns first.
     fn fit_model<V: Weight<S>>(
         &self,
-        hood: &Neighbourhood<'_>,
+        hood: &QueryNeighbourhood<'_>,
         plane: ReferencePlane,
         weight: &V,
         r64: V3<f64>,
@@ -802,7 +803,7 @@ where
     }
 }
 
-/// [`super::domain::Neighbourhood::weight_at`] in bulk: the weights θ of the data points
+/// [`super::domain::QueryNeighbourhood::weight_at`] in bulk: the weights θ of the data points
 /// `ids` at the squared distances `d2`, two a pair into `out`, in one
 /// bulk call ([`Weight::in_bulk`]: a loop that vectorises for the Gaussian), zero beyond
 /// `r2`; an odd count gets a zero lane.

@@ -15,7 +15,7 @@ use pss_core::tiles::TilePlan;
 use pss_core::{BoundingBox, Point3, Real, Vector3};
 use pss_mls::surface::support_radius;
 use pss_mls::{
-    Degree, DirectPlane, Gaussian, MlsError, MlsSurface, Neighbourhood, QueryPoint,
+    Degree, DirectPlane, Gaussian, MlsError, MlsSurface, QueryNeighbourhood, QueryPoint,
     ReferenceDomain, ReferencePlane, Scratch, SpeedPaths, Weight, WeightedSums, default_radius,
     find_direct,
 };
@@ -70,7 +70,7 @@ impl<S: Real> ReferenceDomain<S> for HintedCentroidPlane {
 
     fn find<W: Weight<S> + ?Sized>(
         &self,
-        hood: &Neighbourhood<'_>,
+        hood: &QueryNeighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError> {
         find_direct(self, hood, weight)

@@ -10,7 +10,7 @@
 
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Neighbour, Point3, SpatialIndex, Vector3};
-use pss_mls::domain::Neighbourhood;
+use pss_mls::domain::QueryNeighbourhood;
 use pss_mls::{Gaussian, QueryPoint, ReferenceDomain, Weight};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -133,7 +133,7 @@ fn eligible<D: ReferenceDomain<f64>>(
             b.offsets.push(points[nb.index] - r);
             b.indices.push(nb.index);
         }
-        let hood = Neighbourhood {
+        let hood = QueryNeighbourhood {
             at: QueryPoint {
                 index: Some(i),
                 position: r.coords.into(),

@@ -5,7 +5,7 @@ use pss_core::Real;
 
 use super::pca::smallest_eigenvector_3;
 use super::{
-    DirectPlane, Neighbourhood, ReferenceDomain, ReferencePlane, SpeedPaths, WeightedSums,
+    DirectPlane, QueryNeighbourhood, ReferenceDomain, ReferencePlane, SpeedPaths, WeightedSums,
     find_direct, orient, require_live,
 };
 use crate::error::{MlsError, QueryPoint};
@@ -29,7 +29,7 @@ impl<S: Real> ReferenceDomain<S> for FixedPlane {
 
     fn find<W: Weight<S> + ?Sized>(
         &self,
-        hood: &Neighbourhood<'_>,
+        hood: &QueryNeighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError> {
         find_direct(self, hood, weight)

@@ -34,7 +34,7 @@ pub const DEGENERACY_GAP: f64 = 1e-10;
 /// The neighbours of a query point r, as a reference domain sees them: offsets p_i − r in
 /// `f64`, the data points' indices (for per-point weights), and an optional unit normal hint.
 #[derive(Clone, Copy, Debug)]
-pub struct Neighbourhood<'a> {
+pub struct QueryNeighbourhood<'a> {
     /// The query, for error messages.
     pub at: QueryPoint,
     /// Offsets p_i − r of every gathered neighbour, sorted by (distance, index), or, for a
@@ -42,7 +42,7 @@ pub struct Neighbourhood<'a> {
     /// some deterministic order (the batch's grid's cell order, or the index's).
     pub offsets: &'a [Vector3<f64>],
     /// The index to pass to the weight for each offset: the data point's index for the
-    /// exact gather; the term's number for another [`crate::hierarchy::NeighbourSource`],
+    /// exact gather; the term's number for another [`crate::source::NeighbourSource`],
     /// whose weight then maps it to a data point and scales by the term's multiplicity.
     pub indices: &'a [usize],
     /// A unit normal known at r (from the input, say): a starting point or an orientation.
@@ -56,11 +56,11 @@ pub struct Neighbourhood<'a> {
     /// [`SpeedPaths::first_reach`]·h for the first gather of [`crate::MlsSurface`] where the
     /// domain has one, `f64::INFINITY` once everything its [`ReferenceDomain::reach`] needs
     /// is there. A domain that would take q farther says so with
-    /// [`Neighbourhood::check_covered`], and the surface gathers again with the full reach.
+    /// [`QueryNeighbourhood::check_covered`], and the surface gathers again with the full reach.
     pub covered: f64,
 }
 
-impl Neighbourhood<'_> {
+impl QueryNeighbourhood<'_> {
     /// θ and dθ/d(d²) for neighbour `k` at offset `c` = q − r from r, with the neglect
     /// radius applied: (0, 0) beyond it. Returns the squared distance too.
     #[inline(always)]
@@ -103,7 +103,7 @@ impl Neighbourhood<'_> {
         Ok(())
     }
 
-    /// The length of the prefix of [`Neighbourhood::offsets`] that can have weight at
+    /// The length of the prefix of [`QueryNeighbourhood::offsets`] that can have weight at
     /// q = r + `c`: the offsets are sorted by distance from r, and ‖p_i − q‖ ≤ radius needs
     /// ‖p_i − r‖ ≤ radius + ‖c‖. The bound is widened by a relative 10⁻⁵ (on the squared
     /// distance) so that an order computed in `f32` (relative error ~10⁻⁷) cannot put a
@@ -153,7 +153,7 @@ pub trait ReferenceDomain<S: Real>: Send + Sync {
     /// degenerate covariance, no minimum) and name `hood.at`.
     fn find<W: Weight<S> + ?Sized>(
         &self,
-        hood: &Neighbourhood<'_>,
+        hood: &QueryNeighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError>;
 
@@ -171,8 +171,8 @@ pub struct SpeedPaths<'a> {
     /// A first gather narrower than the full reach, in units of h (at most
     /// [`ReferenceDomain::reach`]): [`crate::MlsSurface`] first gathers within
     /// `radius + first_reach·h` of r only, and again within the full reach where the domain
-    /// returns [`MlsError::Uncovered`] (through [`Neighbourhood::check_covered`]) because q
-    /// would leave [`Neighbourhood::covered`]. The domain must answer the same, to the bit,
+    /// returns [`MlsError::Uncovered`] (through [`QueryNeighbourhood::check_covered`]) because q
+    /// would leave [`QueryNeighbourhood::covered`]. The domain must answer the same, to the bit,
     /// from either gather wherever it does not: the neighbours it sees with weight are the
     /// same. `None`: every gather takes the full reach.
     pub first_reach: Option<f64>,
@@ -217,7 +217,7 @@ pub trait WeightedSums {
 /// by `weight`, a neighbour at a time.
 pub fn find_direct<S: Real, W: Weight<S> + ?Sized>(
     plane: &dyn DirectPlane,
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
 ) -> Result<ReferencePlane, MlsError> {
     let weight = |k: usize, d: &Vector3<f64>| hood.weight_at(weight, k, d).1;
@@ -229,7 +229,7 @@ pub fn find_direct<S: Real, W: Weight<S> + ?Sized>(
     plane.plane(&sums, hood.hint.as_ref(), hood.at)
 }
 
-/// The [`WeightedSums`] of a [`Neighbourhood`], from its weight a neighbour at a time: the
+/// The [`WeightedSums`] of a [`QueryNeighbourhood`], from its weight a neighbour at a time: the
 /// moments about r in one pass, a covariance about another point in another.
 struct HoodSums<'a, F> {
     moments: PlaneMoments,
@@ -283,7 +283,7 @@ pub const MIN_PLANE_NEIGHBOURS: usize = 3;
 
 /// Fails unless at least [`MIN_PLANE_NEIGHBOURS`] neighbours have weight at q = r + `c`.
 fn require_plane_neighbours<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     c: &Vector3<f64>,
 ) -> Result<(), MlsError> {
@@ -310,7 +310,7 @@ struct Moments {
 }
 
 fn moments<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     c: &Vector3<f64>,
 ) -> Moments {

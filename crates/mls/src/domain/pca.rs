@@ -6,7 +6,7 @@ use pss_core::Real;
 #[cfg(test)]
 use super::upper_matrix;
 use super::{
-    DEGENERACY_GAP, DirectPlane, Neighbourhood, ReferenceDomain, ReferencePlane, SpeedPaths,
+    DEGENERACY_GAP, DirectPlane, QueryNeighbourhood, ReferenceDomain, ReferencePlane, SpeedPaths,
     WeightedSums, adjugate, find_direct, largest_column, orient, require_live, shifted_adjugate,
     trace_normalised,
 };
@@ -28,7 +28,7 @@ impl<S: Real> ReferenceDomain<S> for PcaPlane {
 
     fn find<W: Weight<S> + ?Sized>(
         &self,
-        hood: &Neighbourhood<'_>,
+        hood: &QueryNeighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError> {
         find_direct(self, hood, weight)

@@ -4,7 +4,7 @@ use nalgebra::{Matrix3, Vector3};
 use pss_core::Real;
 
 use super::{
-    MIN_PLANE_NEIGHBOURS, Moments, Neighbourhood, ReferenceDomain, ReferencePlane, SpeedPaths,
+    MIN_PLANE_NEIGHBOURS, Moments, QueryNeighbourhood, ReferenceDomain, ReferencePlane, SpeedPaths,
     find_root, moments, orient, require_plane_neighbours, smallest_eigenvector_near,
 };
 use crate::error::MlsError;
@@ -182,7 +182,7 @@ impl<S: Real> ReferenceDomain<S> for ThesisSolver {
 
     fn find<W: Weight<S> + ?Sized>(
         &self,
-        hood: &Neighbourhood<'_>,
+        hood: &QueryNeighbourhood<'_>,
         weight: &W,
     ) -> Result<ReferencePlane, MlsError> {
         let h = hood.h;
@@ -313,15 +313,15 @@ impl<S: Real> Batch<S> {
     }
 
     /// Calls `f(d_i, θ_i, θ'_i)` for every offset that can reach q = r + `c`
-    /// ([`Neighbourhood::reachable`]), in order, with d_i = p_i − q and the values of
-    /// [`Neighbourhood::weight_at`] (zero beyond the radius), bit for bit: the weights of
+    /// ([`QueryNeighbourhood::reachable`]), in order, with d_i = p_i − q and the values of
+    /// [`QueryNeighbourhood::weight_at`] (zero beyond the radius), bit for bit: the weights of
     /// [`BATCH`] neighbours at a time are evaluated by one [`WeightInBulk::eval_many`] call (a
     /// loop that vectorises for the Gaussian), those beyond the radius at the radius (to
     /// stay in the weight's domain) and then dropped.
     #[inline(always)]
     fn for_each<W: Weight<S> + ?Sized>(
         &mut self,
-        hood: &Neighbourhood<'_>,
+        hood: &QueryNeighbourhood<'_>,
         weight: &W,
         c: &Vector3<f64>,
         mut f: impl FnMut(&Vector3<f64>, f64, f64),
@@ -426,9 +426,9 @@ impl Pass {
 }
 
 /// The [`Pass`] at q = r + `c`, over the offsets that can reach q
-/// ([`Neighbourhood::reachable`]).
+/// ([`QueryNeighbourhood::reachable`]).
 fn pass_at<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     c: &Vector3<f64>,
     batch: &mut Batch<S>,
@@ -485,7 +485,7 @@ fn pass_at<S: Real, W: Weight<S> + ?Sized>(
 /// B_r = Σ θ_i d_i d_iᵀ (Eq. 2.5) with d_i = p_i − r, the covariance summed in its six
 /// distinct entries (as [`pass_at`] does) instead of by a rank-one update of all nine.
 fn moments_at_r<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     batch: &mut Batch<S>,
 ) -> Moments {
@@ -572,7 +572,7 @@ const FAST_PASSES: usize = 16;
 /// at r, it descends to the nearest local minimum of E(t) (each step is downhill, its
 /// curvature being positive).
 ///
-/// `Err(Uncovered)` where q would go farther from r than [`Neighbourhood::covered`] (the
+/// `Err(Uncovered)` where q would go farther from r than [`QueryNeighbourhood::covered`] (the
 /// surface then gathers again). `None` hands over to the robust alternation, which searches
 /// the whole bracket: where a step leaves ±h/2, B_q is degenerate, too few neighbours remain, or [`FAST_PASSES`] (at
 /// most `max`) passes did not meet `tol`.
@@ -585,7 +585,7 @@ const FAST_PASSES: usize = 16;
 /// the passes run out while that count changed in the last three, the plane is returned
 /// with `converged: false` (as the robust alternation returns it after `max_iterations`).
 fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     mut n: Vector3<f64>,
     t0: f64,
@@ -743,7 +743,7 @@ fn fast_at_q<S: Real, W: Weight<S> + ?Sized>(
 /// q near r, after about as many weight evaluations) instead of summing a whole pass of
 /// moments. A NaN weight met before that fails the check, as a NaN Σ θ_i fails a pass.
 fn has_plane_neighbours<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     c: &Vector3<f64>,
 ) -> bool {
@@ -764,7 +764,7 @@ fn has_plane_neighbours<S: Real, W: Weight<S> + ?Sized>(
 /// E(t) and ∂E/∂t of Eq. 2.2 (normalised by Σ θ_i) for a fixed normal; `None` when no
 /// neighbour has weight at q = r + t n.
 fn energy_t<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     n: &Vector3<f64>,
     t: f64,
@@ -785,7 +785,7 @@ fn energy_t<S: Real, W: Weight<S> + ?Sized>(
 
 /// The local minimum of E(t) in [−h/2, h/2] with the smallest |t|, to within `tol`.
 fn minimise_t<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     n: &Vector3<f64>,
     tol: f64,
@@ -830,7 +830,7 @@ fn minimise_t<S: Real, W: Weight<S> + ?Sized>(
 /// search leaves [−h/2, h/2] or meets a point without neighbours, for the caller to scan
 /// the whole bracket instead.
 fn track_t<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     n: &Vector3<f64>,
     t0: f64,
@@ -902,7 +902,7 @@ fn track_t<S: Real, W: Weight<S> + ?Sized>(
 /// Returns the new (n, t), t = ⟨q − r, n⟩ the signed distance from r to the new plane. A
 /// degenerate B_q (no single smallest eigenvalue) leaves n as it is.
 fn turn_about_q<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     n0: &Vector3<f64>,
     t0: f64,
@@ -919,7 +919,7 @@ fn turn_about_q<S: Real, W: Weight<S> + ?Sized>(
 fn turned_normal(
     b: &Matrix3<f64>,
     n0: &Vector3<f64>,
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
 ) -> Option<Vector3<f64>> {
     let mut n = smallest_eigenvector_near(b, Some(n0), hood.at).ok()?;
     let cos = n.dot(n0);
@@ -943,7 +943,7 @@ fn turned_normal(
 /// E and its gradient over the chart (a, b) of the plane H = (t0, n0) through r + t0·n0:
 /// the normal is n = m/‖m‖ and q = r + t0·m, with m = n0 + a u + b v.
 fn energy_plane<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     chart: &Chart,
     x: [f64; 2],
@@ -999,7 +999,7 @@ fn dot(a: [f64; 2], b: [f64; 2]) -> f64 {
 /// `step` (kept across calls), doubling until the directional derivative turns positive,
 /// and the root finder refines it. Returns the new (n, t), t = ‖q − r‖ signed along n.
 fn minimise_on_plane<S: Real, W: Weight<S> + ?Sized>(
-    hood: &Neighbourhood<'_>,
+    hood: &QueryNeighbourhood<'_>,
     weight: &W,
     n0: &Vector3<f64>,
     t0: f64,
@@ -1088,8 +1088,8 @@ mod tests {
         o: &'a [Vector3<f64>],
         idx: &'a [usize],
         w: &Gaussian<f64>,
-    ) -> Neighbourhood<'a> {
-        Neighbourhood {
+    ) -> QueryNeighbourhood<'a> {
+        QueryNeighbourhood {
             at: QueryPoint::new([0.0; 3]),
             offsets: o,
             indices: idx,
@@ -1179,7 +1179,7 @@ mod tests {
         }
         let idx: Vec<usize> = (0..o.len()).collect();
         let w = CompactCubic::new(0.8f64).unwrap();
-        let hood = Neighbourhood {
+        let hood = QueryNeighbourhood {
             at: QueryPoint::new([0.0; 3]),
             offsets: &o,
             indices: &idx,

@@ -1,167 +1,17 @@
-//! Where the MLS sums get their terms (section 2.2.4): a [`NeighbourSource`] lists, for a
-//! query r, the data within a radius of it as (position, multiplicity) pairs.
-//!
-//! - [`Exact`] over any [`SpatialIndex`] gives each data point within the radius, with
-//!   multiplicity 1 (the thesis's first device, neglecting points beyond d_n; its uniform
-//!   grid is [`pss_core::prelude::UniformGrid`]). It is what [`crate::MlsSurface`] uses
-//!   unless [`crate::MlsSurface::with_source`] gives it another source.
-//! - [`Octree`] is the thesis's second device, inspired by Barnes and Hut's N-body method: a
-//!   cluster of points far from r, relative to its size, stands in for all of them, as one
-//!   point at its centroid with multiplicity its point count, so that its weight is
-//!   count·θ(‖centroid − q‖). This is an approximation, opt-in, controlled by the opening
-//!   parameter; with the parameter 0 it is exact.
-//!
-//! [`crate::MlsSurface`] multiplies each term's weight by its multiplicity, in every sum of the
-//! reference domain (Eqs. 2.1–2.7) and of the fit (Eq. 2.3).
+//! The thesis's second device for the MLS sums (section 2.2.4), inspired by Barnes and Hut's
+//! N-body method: an [`Octree`] over the data, whose clusters far from r, relative to their
+//! size, stand in for all their points, as one point at the centroid with multiplicity its
+//! point count, so that its weight is count·θ(‖centroid − q‖). An approximation, opt-in
+//! ([`crate::MlsSurface::with_source`]), controlled by the opening parameter; at 0 it is
+//! exact.
 
 use nalgebra::Vector3 as V3;
-use pss_core::{Neighbour, Point3, Real, SpatialIndex};
+use pss_core::{Point3, Real};
 
 use crate::error::MlsError;
-
-/// The terms gathered for one query: offsets p − r in `f64`, the data point index of each
-/// (for per-point weights; a cluster gives one of its points), and multiplicities. Reused
-/// from one query to the next, so that gathering allocates nothing once it has grown.
-#[derive(Clone, Debug, Default)]
-pub struct Gathered<S: Real> {
-    neighbours: Vec<Neighbour<S>>,
-    items: Vec<Item>,
-    stack: Vec<u32>,
-    offsets: Vec<V3<f64>>,
-    indices: Vec<usize>,
-    counts: Vec<f64>,
-}
-
-/// One gathered term, with its sort key (squared distance to r).
-#[derive(Clone, Copy, Debug)]
-struct Item {
-    key: f64,
-    index: usize,
-    count: f64,
-    offset: V3<f64>,
-}
-
-impl<S: Real> Gathered<S> {
-    /// Empties the lists.
-    pub fn clear(&mut self) {
-        self.offsets.clear();
-        self.indices.clear();
-        self.counts.clear();
-    }
-
-    /// Appends a term: offset p − r, the data point index for the weight, multiplicity.
-    pub fn push(&mut self, offset: V3<f64>, index: usize, count: f64) {
-        self.offsets.push(offset);
-        self.indices.push(index);
-        self.counts.push(count);
-    }
-
-    /// Appends single points (multiplicity 1): their offsets p − r and, in the same order,
-    /// their data point indices (as many of each).
-    pub fn extend_singles(
-        &mut self,
-        offsets: impl Iterator<Item = V3<f64>>,
-        indices: impl Iterator<Item = usize>,
-    ) {
-        self.offsets.extend(offsets);
-        self.indices.extend(indices);
-        debug_assert_eq!(self.offsets.len(), self.indices.len());
-        self.counts.resize(self.offsets.len(), 1.0);
-    }
-
-    /// The number of terms.
-    pub fn len(&self) -> usize {
-        self.offsets.len()
-    }
-
-    /// True when there are no terms.
-    pub fn is_empty(&self) -> bool {
-        self.offsets.is_empty()
-    }
-
-    /// The offsets p − r.
-    pub fn offsets(&self) -> &[V3<f64>] {
-        &self.offsets
-    }
-
-    /// The data point index of each term.
-    pub fn indices(&self) -> &[usize] {
-        &self.indices
-    }
-
-    /// The multiplicity of each term (1 for a single point).
-    pub fn counts(&self) -> &[f64] {
-        &self.counts
-    }
-}
-
-/// A source of the terms of the MLS sums near a query point r (section 2.2.4).
-///
-/// Implemented by [`Exact`] over any [`SpatialIndex`] and by [`Octree`] (hierarchical);
-/// plugged into the operator by [`crate::MlsSurface::with_source`]. Results must be
-/// deterministic: the same query gives the same terms in the same order. Object safe: the
-/// operator calls it once per query, through `dyn`.
-pub trait NeighbourSource<S: Real>: Send + Sync {
-    /// The number of data points the source was built over.
-    fn len(&self) -> usize;
-
-    /// True when the source holds no points.
-    fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Writes into `out` (cleared first) terms standing for every data point within
-    /// `radius` of `r`, each exactly once, alone or in a cluster; `points` are the points
-    /// the source was built over.
-    fn gather(&self, points: &[Point3<S>], r: &Point3<S>, radius: f64, out: &mut Gathered<S>);
-}
-
-/// The exact source over a [`SpatialIndex`]: every data point within the radius, alone.
-/// [`crate::MlsSurface`] gathers through this over its index unless given another source.
-#[derive(Clone, Copy, Debug)]
-pub struct Exact<'a, I: ?Sized>(pub &'a I);
-
-impl<S: Real, I: SpatialIndex<S> + ?Sized> NeighbourSource<S> for Exact<'_, I> {
-    fn len(&self) -> usize {
-        self.0.len()
-    }
-
-    /// The points within `radius` (the index's predicate, in `S`), with multiplicity 1, in
-    /// the index's (squared distance, index) order.
-    fn gather(&self, points: &[Point3<S>], r: &Point3<S>, radius: f64, out: &mut Gathered<S>) {
-        self.0.radius(r, S::of_f64(radius), &mut out.neighbours);
-        Self::singles(points, r, out);
-    }
-}
-
-impl<I: ?Sized> Exact<'_, I> {
-    /// As [`NeighbourSource::gather`], in the index's unordered order
-    /// ([`SpatialIndex::radius_unordered`]): for a domain that sums over every neighbour,
-    /// where the order changes only the rounding.
-    pub(crate) fn gather_unordered<S: Real>(
-        &self,
-        points: &[Point3<S>],
-        r: &Point3<S>,
-        radius: f64,
-        out: &mut Gathered<S>,
-    ) where
-        I: SpatialIndex<S>,
-    {
-        self.0
-            .radius_unordered(r, S::of_f64(radius), &mut out.neighbours);
-        Self::singles(points, r, out);
-    }
-
-    /// The terms of the neighbours in `out.neighbours`, each alone, in their order.
-    fn singles<S: Real>(points: &[Point3<S>], r: &Point3<S>, out: &mut Gathered<S>) {
-        out.clear();
-        let r64 = to_f64(r);
-        for k in 0..out.neighbours.len() {
-            let i = out.neighbours[k].index;
-            out.push(to_f64(&points[i]) - r64, i, 1.0);
-        }
-    }
-}
+#[cfg(doc)]
+use crate::source::Exact;
+use crate::source::{Gathered, Item, NeighbourSource, to_f64};
 
 /// Most points in a leaf of the [`Octree`].
 pub const LEAF_POINTS: usize = 8;
@@ -207,19 +57,19 @@ struct Node {
 pub struct Octree<S: Real> {
     nodes: Vec<Node>,
     order: Vec<u32>,
-    theta: f64,
+    opening: f64,
     _scalar: std::marker::PhantomData<S>,
 }
 
 impl<S: Real> Octree<S> {
-    /// The octree of `points` with opening parameter `theta` (≥ 0; 0 is exact, 0.3 to 1 the
+    /// The octree of `points` with opening parameter `opening` (≥ 0; 0 is exact, 0.3 to 1 the
     /// useful approximations). Fails on a non-finite point or parameter, or more than
     /// 2³² − 1 points.
-    pub fn new(points: &[Point3<S>], theta: f64) -> Result<Self, MlsError> {
-        if !(theta >= 0.0 && theta.is_finite()) {
+    pub fn new(points: &[Point3<S>], opening: f64) -> Result<Self, MlsError> {
+        if !(opening >= 0.0 && opening.is_finite()) {
             return Err(MlsError::InvalidParameter {
                 name: "opening parameter",
-                value: theta.to_string(),
+                value: opening.to_string(),
                 reason: "must be finite and non-negative",
             });
         }
@@ -243,7 +93,7 @@ impl<S: Real> Octree<S> {
         let mut tree = Octree {
             nodes: Vec::new(),
             order: (0..points.len() as u32).collect(),
-            theta,
+            opening,
             _scalar: std::marker::PhantomData,
         };
         if points.is_empty() {
@@ -304,9 +154,10 @@ impl<S: Real> Octree<S> {
         Ok(tree)
     }
 
-    /// The opening parameter θ.
-    pub fn theta(&self) -> f64 {
-        self.theta
+    /// The opening parameter: a cluster of size s at distance d from q stands in for its
+    /// points where s < opening·d.
+    pub fn opening(&self) -> f64 {
+        self.opening
     }
 
     /// The number of nodes.
@@ -374,7 +225,7 @@ impl<S: Real> NeighbourSource<S> for Octree<S> {
             if d - node.spread > reach {
                 continue;
             }
-            if node.children > 0 && 2.0 * node.spread < self.theta * d {
+            if node.children > 0 && 2.0 * node.spread < self.opening * d {
                 out.items.push(Item {
                     key: d * d,
                     index: self.order[node.start as usize] as usize,
@@ -411,13 +262,10 @@ impl<S: Real> NeighbourSource<S> for Octree<S> {
     }
 }
 
-fn to_f64<S: Real>(p: &Point3<S>) -> V3<f64> {
-    V3::new(p.x.as_f64(), p.y.as_f64(), p.z.as_f64())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::source::Exact;
     use pss_core::prelude::KdTreeIndex;
 
     fn cloud() -> Vec<Point3<f64>> {

@@ -7,7 +7,7 @@ mod common;
 use common::{add_noise, cast, sphere};
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Point3, Real};
-use pss_mls::hierarchy::Octree;
+use pss_mls::octree::Octree;
 use pss_mls::{
     Degree, FixedPlane, Gaussian, MlsSurface, PcaPlane, ReferenceDomain, ThesisSolver, Weight,
     default_radius,
