@@ -7,13 +7,13 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use pss_core::spatial::GridCursor;
+use pss_core::spatial::{GridCursor, UniformGrid};
 use pss_core::{Point3, Real, SpatialIndex, Vector3};
 use rayon::prelude::*;
 
 use super::{
     Curvature, Diagnostics, LocalModel, MlsSurface, Projection, Scratch, check_normals, curvature,
-    of_f64, point_and_normal, unpermute,
+    of_f64, point_and_normal,
 };
 use crate::domain::ReferenceDomain;
 use crate::error::MlsError;
@@ -202,4 +202,102 @@ fn gather_in_query_order<T: Send + Sync + Clone>(
     }
     drop(order);
     at.par_iter().map(|&k| unbox(&results[k])).collect()
+}
+
+impl<S, I, W, D> MlsSurface<'_, S, I, W, D>
+where
+    S: Real,
+    I: SpatialIndex<S> + ?Sized,
+    W: Weight<S>,
+    D: ReferenceDomain<S>,
+{
+    /// `f(scratch, cursor, i)` for every query `i`, in parallel (rayon), in the order the
+    /// batch takes them, and that order (`results[k]` is query `order[k]`'s), or `None`
+    /// where it is the queries' own.
+    ///
+    /// With the exact gather from a complete index ([`SpatialIndex::is_complete`]: not a
+    /// view that hides points), the queries are taken cell by cell of a [`UniformGrid`] over
+    /// the points, with cells as large as the gather radius, through a [`GridCursor`] per
+    /// worker: the candidates of one block of 3 × 3 × 3 cells serve every query of its
+    /// middle cell (the thesis's grid, section 2.2.4), where a tree query per point costs a
+    /// descent each. The cursor returns the index's own neighbours, in its order to the bit
+    /// or, for a domain that does not need that order, in the grid's [`CellOrder`] (the
+    /// order it holds them in, with no sort); so the results are those of the per-query
+    /// path (to the bit, or for the direct domains to rounding), whatever the order or
+    /// thread count. Another source, or a grid that cannot be built (a radius far too
+    /// small for the points' extent), takes the queries one by one through the source, in
+    /// their order. The grid is dropped on return.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn batch_in_cell_order<T: Send>(
+        &self,
+        queries: &[Point3<S>],
+        f: impl Fn(&mut Scratch<S>, Option<&mut GridCursor<'_, S>>, usize) -> T + Sync,
+    ) -> (Vec<T>, Option<Vec<usize>>) {
+        let grid = match self.source {
+            None if self.index.is_complete() => {
+                UniformGrid::new(self.points, S::of_f64(self.batch_cell_size())).ok()
+            }
+            _ => None,
+        };
+        let Some(grid) = grid else {
+            let results = (0..queries.len())
+                .into_par_iter()
+                .map_init(Scratch::default, |scratch, i| f(scratch, None, i))
+                .collect();
+            return (results, None);
+        };
+        // The queries sorted by (cell, index): where they are the surface's own points (the
+        // same slice), the grid's order of its points is that order already.
+        let order: Vec<usize> = if std::ptr::eq(queries, self.points) {
+            grid.ids().to_vec()
+        } else {
+            let mut keyed: Vec<([i64; 3], usize)> = queries
+                .iter()
+                .enumerate()
+                .map(|(i, q)| (grid.cell_key(q).unwrap_or([i64::MAX; 3]), i))
+                .collect();
+            keyed.sort_unstable();
+            keyed.iter().map(|&(_, i)| i).collect()
+        };
+        let results = order
+            .par_iter()
+            .map_init(
+                || (Scratch::default(), grid.cursor()),
+                |(scratch, cursor), &i| f(scratch, Some(cursor), i),
+            )
+            .collect();
+        (results, Some(order))
+    }
+}
+
+/// `results[k]` belongs at `order[k]` (a permutation): moves each there, in place, one
+/// cycle of the permutation at a time. Each cycle's positions are listed first, walking
+/// `order` alone (8 bytes a step, where the results are 80 or more), and the results then move
+/// along it by swaps with its first position, whose addresses are all known before any
+/// moves, so the random accesses overlap instead of waiting on each other in turn.
+pub(super) fn unpermute<T>(mut results: Vec<T>, mut order: Vec<usize>) -> Vec<T> {
+    let mut cycle = Vec::new();
+    for start in 0..results.len() {
+        if order[start] == start {
+            continue;
+        }
+        cycle.clear();
+        let mut k = start;
+        loop {
+            cycle.push(k);
+            let next = order[k];
+            // Marks k as placed.
+            order[k] = k;
+            if next == start {
+                break;
+            }
+            k = next;
+        }
+        // The result at cycle[i] belongs at cycle[i + 1] (cycle[0] after the last): swapping
+        // each of them in turn with the first position leaves every one where it belongs.
+        for &at in &cycle[1..] {
+            results.swap(start, at);
+        }
+    }
+    results
 }
