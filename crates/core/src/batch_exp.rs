@@ -5,9 +5,10 @@
 //!
 //! Use it over a batch, not one value at a time: its polynomial is a chain of 26 dependent
 //! operations without fused multiply–adds, longer in latency than libm's table-driven `exp`,
-//! so it pays only where a loop runs several lanes at once. (One value at a time, as the MLS
-//! solvers call it, it is slower than libm's; pss-mls's Gaussian uses [`exp_neg_estrin`], the
-//! same series with a chain less than half as long, in one value and in batches alike.)
+//! so it pays only where a loop runs several lanes at once. (One value at a time it is slower
+//! than libm's; [`exp_neg_estrin`] evaluates the same series with a chain less than half as
+//! long, fit for one value and for batches alike: [`exp_neg_estrin_scaled`] and
+//! [`exp_neg_estrin_scaled_within`] take a neighbourhood's Gaussian weights in one call.)
 //!
 //! The method is the textbook one (Cody and Waite's reduction):
 //!

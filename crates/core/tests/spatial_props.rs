@@ -4,7 +4,8 @@
 //! as the grid's own radius query.
 
 use proptest::prelude::*;
-use pss_core::spatial::{BruteForce, CellOrder, DynamicIndex, KdTreeIndex, UniformGrid};
+use pss_core::spatial::batch::CellOrder;
+use pss_core::spatial::{BruteForce, DynamicIndex, KdTreeIndex, UniformGrid};
 use pss_core::{CoreError, Neighbour, Point3, Real, SpatialIndex};
 
 /// A result as comparable bits: (index, dist2 bits in f64, exact for f32 too).

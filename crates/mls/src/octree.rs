@@ -41,14 +41,14 @@ struct Node {
 ///
 /// For a query r and radius R, the tree is walked from the root: a node whose points all
 /// lie farther than R from r is skipped; a node whose size is small against its distance to
-/// r, 2ρ/‖c − r‖ < θ (c the centroid, ρ the largest distance from c to one of its points, θ
+/// r, 2ρ/‖c − r‖ < o (c the centroid, ρ the largest distance from c to one of its points, o
 /// the opening parameter), contributes one term, c with multiplicity its point count, so its
 /// weight in every sum is count·θ(‖c − q‖); any other node is opened, and a leaf gives its
 /// points within R exactly. The per-point index given to the weight for a cluster is its
 /// first point's (in tree order).
 ///
 /// The error is that of replacing Σ θ(‖p_i − q‖)·f(p_i) over a cluster by
-/// count·θ(‖c − q‖)·f(c): second order in ρ/d, so it falls roughly as θ². With θ = 0
+/// count·θ(‖c − q‖)·f(c): second order in ρ/d, so it falls roughly as o². With o = 0
 /// nothing is clustered and the terms are exactly those of [`Exact`], in the same order, so
 /// the projection is the same to the bit. One tree serves the
 /// whole set, rather than one per grid cell as in the thesis: the walk prunes as well, and
@@ -203,7 +203,8 @@ impl<S: Real> NeighbourSource<S> for Octree<S> {
     }
 
     /// The walk described at [`Octree`]; the terms are sorted by (squared distance to r,
-    /// index), single points' distances computed in `S` as a [`SpatialIndex`] does.
+    /// index), single points' distances computed in `S` as a
+    /// [`SpatialIndex`](pss_core::SpatialIndex) does.
     fn gather(&self, points: &[Point3<S>], r: &Point3<S>, radius: f64, out: &mut Gathered<S>) {
         out.clear();
         out.items.clear();

@@ -89,7 +89,7 @@ impl<S: Real> Gathered<S> {
 
 /// A source of the terms of the MLS sums near a query point r (section 2.2.4).
 ///
-/// Implemented by [`Exact`] over any [`SpatialIndex`] and by [`Octree`] (hierarchical);
+/// Implemented by [`Exact`] over any [`SpatialIndex`] and by [`crate::octree::Octree`] (hierarchical);
 /// plugged into the operator by [`crate::MlsSurface::with_source`]. Results must be
 /// deterministic: the same query gives the same terms in the same order. Object safe: the
 /// operator calls it once per query, through `dyn`.

@@ -259,7 +259,7 @@ impl<S: Real> WeightInBulk<S> for Gaussian<S> {
     }
 
     /// The same bits as [`Weight::eval`]'s θ within `r2`, cut there, in one
-    /// [`exp_neg_scaled_within`] pass: a loop that vectorises without the
+    /// pass of [`exp_neg_estrin_scaled_within`] (in `f64`): a loop that vectorises without the
     /// interleaving of (θ, dθ) pairs, four lanes wide on a CPU with AVX2.
     fn weights_within(&self, d2: &[f64], indices: &[usize], r2: f64, out: &mut [f64]) {
         let n = d2.len().min(indices.len()).min(out.len());

@@ -1,6 +1,6 @@
 //! A kd-tree built on its first query, for code that must hand an index to a consumer
-//! that may answer every query through its own structure (the MLS batch path builds a grid
-//! over the same slice once it sees a complete index) and never ask it.
+//! that may answer every query through its own structure (a grid over the same slice, once
+//! it sees a complete index: [`SpatialIndex::is_complete`]) and never ask it.
 
 use std::sync::OnceLock;
 

@@ -37,12 +37,27 @@ mod order;
 
 pub use brute::BruteForce;
 pub use dynamic::DynamicIndex;
-pub use grid::{CellOrder, GridCursor, RadiusView, UniformGrid, knn_cell_size};
+pub use grid::{UniformGrid, knn_cell_size};
 pub use kdtree::KdTreeIndex;
 pub use lazy::LazyKdTree;
 pub use order::locality_order;
 
 use crate::{Point3, Real};
+
+/// Advanced: batched radius queries over a [`UniformGrid`], for an operator that runs one
+/// query per point of a large set and wants the grid's block of cells to serve many queries
+/// in turn. Most code wants [`SpatialIndex`] alone.
+///
+/// - [`GridCursor`](batch::GridCursor): a per-thread cursor that holds one block of 3 × 3 × 3
+///   cells and answers [`SpatialIndex::radius`]'s sets from it, bit for bit, while the
+///   queries stay in the block's middle cell;
+/// - [`RadiusView`](batch::RadiusView): one answer, as a view into the block's columns of
+///   coordinates (no copy);
+/// - [`CellOrder`](batch::CellOrder): the grid's deterministic order of points, cell by cell,
+///   in which a cursor can hand its answers over without a sort.
+pub mod batch {
+    pub use super::grid::{CellOrder, GridCursor, RadiusView};
+}
 
 /// One query result: the index of a point and its squared distance to the query.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,7 +96,7 @@ pub trait SpatialIndex<S: Real>: Send + Sync {
     /// True when the index answers for every finite point of the slice it was built over,
     /// under its position in that slice, and nothing else: then any other index built over
     /// the same slice returns the same sets, and a caller holding the slice may answer a
-    /// batch of radius queries through its own structure (`pss_mls` does, with a grid).
+    /// batch of radius queries through its own structure (a [`batch::GridCursor`], say).
     /// True for the indexes of this module built from a slice ([`KdTreeIndex`],
     /// [`UniformGrid`], [`BruteForce`]); the default, false, is for views that filter or
     /// renumber points.

@@ -4,7 +4,7 @@
 //! model as a [`QueryNeighbourhood`] or, for a direct domain, as columns weighed at r.
 
 use nalgebra::Vector3 as V3;
-use pss_core::spatial::{CellOrder, GridCursor};
+use pss_core::spatial::batch::{CellOrder, GridCursor};
 use pss_core::{Point3, Real, SpatialIndex, Vector3};
 
 use super::model::{FitBuffers, LocalModel, weigh_in_bulk};
@@ -353,7 +353,7 @@ where
     /// batch's grid (cells of the gather radius, [`Self::batch`]), through `spare` and the
     /// key buffer `order`: the order in which its cursor finds them, so that a domain that
     /// does not need the distance order sums the same terms in the same order as the batch
-    /// (the octree at θ = 0 gives its bits). A cluster is keyed by the point whose index it
+    /// (the octree at an opening of 0 gives its bits). A cluster is keyed by the point whose index it
     /// carries. Where no grid of that size exists the terms stay as they are: no gather then
     /// uses one.
     pub(super) fn sort_into_cell_order(

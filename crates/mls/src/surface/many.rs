@@ -7,7 +7,8 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use pss_core::spatial::{GridCursor, UniformGrid};
+use pss_core::spatial::UniformGrid;
+use pss_core::spatial::batch::GridCursor;
 use pss_core::{Point3, Real, SpatialIndex, Vector3};
 use rayon::prelude::*;
 

@@ -147,12 +147,13 @@ pub fn support_radius<S: Real, W: Weight<S>, D: ReferenceDomain<S>>(weight: &W, 
 ///
 /// Neighbours are gathered once per query, within the weight's radius plus the domain's
 /// reach of r, through a [`NeighbourSource`]: exactly from the index by default
-/// ([`Exact`]), or from another source such as the hierarchical
+/// ([`crate::source::Exact`]), or from another source such as the hierarchical
 /// [`crate::octree::Octree`] ([`MlsSurface::with_source`]). They are summed in the
 /// source's (distance, index) order, or, for a domain that sums over every neighbour
 /// (a direct one, [`SpeedPaths::direct`](crate::domain::SpeedPaths::direct)), in the
-/// [`CellOrder`] of a grid of cells of the gather radius where the batch's grid gathers
-/// them (and the octree's gather is sorted into it, so that θ = 0 gives the batch's
+/// [`CellOrder`](pss_core::spatial::batch::CellOrder) of a grid of cells of the gather
+/// radius where the batch's grid gathers them (and the octree's gather is sorted into it,
+/// so that an opening of 0 gives the batch's
 /// bits); a single query's exact gather takes the index's unordered answer
 /// ([`SpatialIndex::radius_unordered`]: the kd-tree's visiting order, sorted for the other
 /// indexes). So results are deterministic and independent of the thread count; for the
