@@ -45,10 +45,11 @@ pub use error::DenoiseError;
 pub use kernel::BilateralKernel;
 pub use laplacian::{Taubin, UniformLaplacian};
 pub use metrics::{DistanceStats, Metrics, SharpEdgeError, SurfaceDistance, compare};
-pub use mls::{MlsDomain, MlsProjection};
+pub use mls::MlsProjection;
 pub use noise::{NoiseDirection, NoiseParams, add_noise};
 pub use normal_filter::{
     BilateralNormals, FaceField, FaceGraph, GuidedNormals, NormalFilter, NormalFilteringDenoiser,
     NormalFilteringParams,
 };
+pub use pss_mls::BuiltinDomain;
 pub use smoother::Smoother;

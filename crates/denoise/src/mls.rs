@@ -10,20 +10,13 @@
 use pss_core::mesh::HalfEdgeMesh;
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Point3, Real, Vector3};
-use pss_mls::{Degree, Gaussian, MlsSurface, PcaPlane, ReferenceDomain, ThesisSolver};
+use pss_mls::{
+    BuiltinDomain, Degree, FixedPlane, Gaussian, MlsSurface, PcaPlane, ReferenceDomain,
+    ThesisSolver,
+};
 
 use crate::error::{DenoiseError, positive};
 use crate::smoother::{Smoother, check_finite};
-
-/// Which reference domain (the local plane H of section 2.2.1) the projection uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum MlsDomain {
-    /// The thesis's non-linear minimisation (Eqs. 2.2, 2.5–2.7): [`ThesisSolver`].
-    #[default]
-    Thesis,
-    /// One weighted PCA plane (PCL's choice, fast): [`PcaPlane`].
-    Pca,
-}
 
 /// The MLS-projection smoother: `iterations` times, the MLS surface of the current vertex
 /// positions is built (a kd-tree over them, a Gaussian weight, a polynomial of `degree`
@@ -45,7 +38,7 @@ pub struct MlsProjection<S: Real> {
     /// Projection passes.
     pub iterations: usize,
     /// The reference domain.
-    pub domain: MlsDomain,
+    pub domain: BuiltinDomain,
 }
 
 impl<S: Real> Default for MlsProjection<S> {
@@ -55,7 +48,7 @@ impl<S: Real> Default for MlsProjection<S> {
             radius: None,
             degree: 2,
             iterations: 1,
-            domain: MlsDomain::Thesis,
+            domain: BuiltinDomain::Thesis,
         }
     }
 }
@@ -79,8 +72,9 @@ impl<S: Real> MlsProjection<S> {
         let mut failed = 0;
         for iteration in 1..=self.iterations {
             let (next, f) = match self.domain {
-                MlsDomain::Thesis => self.pass(&work, degree, ThesisSolver::default())?,
-                MlsDomain::Pca => self.pass(&work, degree, PcaPlane)?,
+                BuiltinDomain::Thesis => self.pass(&work, degree, ThesisSolver::default())?,
+                BuiltinDomain::Fixed => self.pass(&work, degree, FixedPlane)?,
+                BuiltinDomain::Pca => self.pass(&work, degree, PcaPlane)?,
             };
             failed += f;
             check_finite(&next, iteration)?;
@@ -138,8 +132,9 @@ impl<S: Real> Smoother<S> for MlsProjection<S> {
             self.degree,
             self.iterations,
             match self.domain {
-                MlsDomain::Thesis => "thesis solver",
-                MlsDomain::Pca => "pca plane",
+                BuiltinDomain::Thesis => "thesis solver",
+                BuiltinDomain::Fixed => "fixed plane",
+                BuiltinDomain::Pca => "pca plane",
             }
         )
     }
@@ -180,7 +175,7 @@ mod tests {
     #[test]
     fn flattens_a_noisy_plane_with_either_domain() {
         let mesh = bumpy_grid(16);
-        for domain in [MlsDomain::Thesis, MlsDomain::Pca] {
+        for domain in [BuiltinDomain::Thesis, BuiltinDomain::Pca] {
             let s = MlsProjection {
                 domain,
                 ..MlsProjection::default()

@@ -16,7 +16,7 @@ use pss_core::mesh::HalfEdgeMesh;
 use pss_core::prelude::KdTreeIndex;
 use pss_denoise::metrics::{enclosed_volume, normal_error, volume_change_percent};
 use pss_denoise::{
-    BilateralDenoiser, BilateralParams, MlsDomain, MlsProjection, Smoother, Taubin,
+    BilateralDenoiser, BilateralParams, BuiltinDomain, MlsProjection, Smoother, Taubin,
     UniformLaplacian,
 };
 
@@ -70,7 +70,7 @@ fn best_mls(clean: &HalfEdgeMesh<f64>, mesh: &HalfEdgeMesh<f64>, full: bool) -> 
     let index = KdTreeIndex::new(mesh.positions());
     let r0 = pss_mls::default_radius(mesh.positions(), &index).unwrap();
     let mut best = (f64::INFINITY, String::new());
-    for domain in [MlsDomain::Thesis, MlsDomain::Pca] {
+    for domain in [BuiltinDomain::Thesis, BuiltinDomain::Pca] {
         for degree in if full { vec![1, 2] } else { vec![2] } {
             for factor in [1.0, 1.5] {
                 for iterations in if full { vec![1, 2] } else { vec![1] } {

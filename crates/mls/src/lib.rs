@@ -49,8 +49,8 @@ pub mod weight;
 
 pub use basis::{Degree, Polynomial};
 pub use domain::{
-    DirectPlane, FixedPlane, NormalStep, PcaPlane, QueryNeighbourhood, ReferenceDomain,
-    ReferencePlane, SpeedPaths, ThesisSolver, WeightedSums, find_direct,
+    BuiltinDomain, DirectPlane, FixedPlane, NormalStep, PcaPlane, QueryNeighbourhood,
+    ReferenceDomain, ReferencePlane, SpeedPaths, ThesisSolver, WeightedSums, find_direct,
 };
 pub use error::{MlsError, QueryPoint};
 pub use fit::FitOptions;

@@ -11,14 +11,14 @@
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Neighbour, Point3, SpatialIndex, Vector3};
 use pss_mls::domain::QueryNeighbourhood;
-use pss_mls::{Gaussian, QueryPoint, ReferenceDomain, Weight};
+use pss_mls::{BuiltinDomain, Gaussian, QueryPoint, ReferenceDomain, Weight, with_builtin_domain};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::error::PpssError;
-use crate::surface::{DomainKind, line_angle, with_domain};
+use crate::surface::line_angle;
 
 /// Candidates whose eligibility is computed per parallel block.
 const BLOCK: usize = 2048;
@@ -34,7 +34,7 @@ pub struct BaseOptions {
     /// The seed of the visiting order.
     pub seed: u64,
     /// The reference domain of the planes.
-    pub domain: DomainKind,
+    pub domain: BuiltinDomain,
 }
 
 /// The indices into `points` of the base set, in visiting order.
@@ -44,7 +44,7 @@ pub fn select(
     options: &BaseOptions,
 ) -> Result<Vec<usize>, PpssError> {
     let weight = Gaussian::from_radius(options.radius)?;
-    with_domain!(options.domain, |d| select_with(
+    with_builtin_domain!(options.domain, |d| select_with(
         points, index, &weight, &d, options
     ))
 }

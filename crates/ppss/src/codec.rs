@@ -28,7 +28,7 @@ use std::time::Instant;
 
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{BoundingBox, Point3};
-use pss_mls::{DEFAULT_RADIUS_FACTOR, Degree, Weight};
+use pss_mls::{BuiltinDomain, DEFAULT_RADIUS_FACTOR, Degree, Weight};
 
 use crate::base::{self, BaseOptions};
 use crate::entropy::{BitModel, BitReader, BitWriter, IntegerModels, magnitude_class};
@@ -37,8 +37,8 @@ use crate::format::{Blocks, Fields, MAGIC, MAX_LEVELS, Payload, VERSION, write_b
 use crate::octree::{self, Grid, MAX_DEPTH};
 use crate::refine::{LevelParams, refine, spacing_slack};
 use crate::surface::{
-    BATCH, DomainKind, LocalModel, Recipe, local_models, mean_spacing, project_onto,
-    reference_heights,
+    BATCH, LocalModel, Recipe, domain_code, domain_of_code, local_models, mean_spacing,
+    project_onto, reference_heights,
 };
 
 /// The largest quantised displacement, in steps: larger ones are clamped (and the bound
@@ -77,7 +77,7 @@ pub struct EncodeOptions {
     /// The seed of the base set's visiting order.
     pub seed: u64,
     /// The reference domain of every plane.
-    pub domain: DomainKind,
+    pub domain: BuiltinDomain,
     /// The polynomial degree.
     pub degree: usize,
     /// The neglect radius of the input's own surface S_R (the reference fits g_R); `None`:
@@ -103,7 +103,7 @@ impl EncodeOptions {
             error,
             levels: None,
             seed: 0,
-            domain: DomainKind::Thesis,
+            domain: BuiltinDomain::Thesis,
             degree: 2,
             radius: None,
             base_scale: 2.0,
@@ -155,7 +155,7 @@ pub struct Encoded {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Header {
     /// The reference domain.
-    pub domain: DomainKind,
+    pub domain: BuiltinDomain,
     /// The polynomial degree.
     pub degree: Degree,
     /// Refinement levels the encoder wrote.
@@ -186,7 +186,7 @@ impl Header {
 
     fn write(&self) -> Vec<u8> {
         let mut p = Payload::default();
-        p.u8(self.domain.code())
+        p.u8(domain_code(self.domain))
             .u8(self.degree.get() as u8)
             .u8(self.levels as u8)
             .u64(self.input_count)
@@ -208,8 +208,8 @@ impl Header {
         let bad = |reason: String| PpssError::Corrupt { what, reason };
         let mut f = Fields::new(payload, what);
         let code = f.u8()?;
-        let domain = DomainKind::from_code(code)
-            .ok_or_else(|| bad(format!("unknown domain code {code}")))?;
+        let domain =
+            domain_of_code(code).ok_or_else(|| bad(format!("unknown domain code {code}")))?;
         let d = f.u8()?;
         let degree =
             Degree::new(d as usize).map_err(|_| bad(format!("degree {d} is not 0 to 4")))?;

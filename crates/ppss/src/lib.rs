@@ -69,4 +69,3 @@ pub use codec::{
     read_info,
 };
 pub use error::PpssError;
-pub use surface::DomainKind;

@@ -8,7 +8,10 @@
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Neighbour, Point3, SpatialIndex, Vector3};
 use pss_mls::fit::{LocalSample, fit_polynomial};
-use pss_mls::{Degree, FitOptions, Frame, Gaussian, MlsSurface, Polynomial, QueryPoint, Weight};
+use pss_mls::{
+    BuiltinDomain, Degree, FitOptions, Frame, Gaussian, MlsSurface, Polynomial, QueryPoint, Weight,
+    with_builtin_domain,
+};
 use rayon::prelude::*;
 
 use crate::error::PpssError;
@@ -17,75 +20,31 @@ use crate::error::PpssError;
 /// once (about 400 bytes each) without changing any result.
 pub const BATCH: usize = 1 << 14;
 
-/// How the local reference plane H is found (Eq. 3.1), as the file records it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum DomainKind {
-    /// The thesis's non-linear minimisation of Eq. 3.1: a true projection.
-    Thesis,
-    /// One weighted-PCA plane at the point (PCL's MLS).
-    Pca,
-    /// The plane through the point itself (the speed trade-off of section 2.2.4).
-    Fixed,
-}
-
-impl DomainKind {
-    /// The code of the domain in a `.ppss` header.
-    pub fn code(self) -> u8 {
-        match self {
-            DomainKind::Thesis => 0,
-            DomainKind::Pca => 1,
-            DomainKind::Fixed => 2,
-        }
-    }
-
-    /// The domain of a header code.
-    pub fn from_code(code: u8) -> Option<Self> {
-        match code {
-            0 => Some(DomainKind::Thesis),
-            1 => Some(DomainKind::Pca),
-            2 => Some(DomainKind::Fixed),
-            _ => None,
-        }
-    }
-
-    /// The domain's name, as the CLI spells it.
-    pub fn name(self) -> &'static str {
-        match self {
-            DomainKind::Thesis => "thesis",
-            DomainKind::Pca => "pca",
-            DomainKind::Fixed => "fixed",
-        }
+/// The code of a domain in a `.ppss` header.
+pub(crate) fn domain_code(domain: BuiltinDomain) -> u8 {
+    match domain {
+        BuiltinDomain::Thesis => 0,
+        BuiltinDomain::Pca => 1,
+        BuiltinDomain::Fixed => 2,
     }
 }
 
-/// Runs `$body` with `$d` bound to the reference domain of `$kind` (a [`DomainKind`]): the
-/// one place the file's domain code becomes a monomorphised `ReferenceDomain`.
-macro_rules! with_domain {
-    ($kind:expr, |$d:ident| $body:expr) => {
-        match $kind {
-            $crate::surface::DomainKind::Thesis => {
-                let $d = pss_mls::ThesisSolver::exact_projection();
-                $body
-            }
-            $crate::surface::DomainKind::Pca => {
-                let $d = pss_mls::PcaPlane;
-                $body
-            }
-            $crate::surface::DomainKind::Fixed => {
-                let $d = pss_mls::FixedPlane;
-                $body
-            }
-        }
-    };
+/// The domain of a header code.
+pub(crate) fn domain_of_code(code: u8) -> Option<BuiltinDomain> {
+    match code {
+        0 => Some(BuiltinDomain::Thesis),
+        1 => Some(BuiltinDomain::Pca),
+        2 => Some(BuiltinDomain::Fixed),
+        _ => None,
+    }
 }
-pub(crate) use with_domain;
 
 /// The MLS surface of a level: a Gaussian weight (Eq. 2.4) of neglect radius `radius`,
 /// the reference domain and the polynomial degree.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Recipe {
     /// The reference domain.
-    pub domain: DomainKind,
+    pub domain: BuiltinDomain,
     /// The polynomial's total degree (Eq. 3.2).
     pub degree: Degree,
 }
@@ -121,7 +80,7 @@ pub fn local_models(
     queries: &[Point3<f64>],
 ) -> Result<Vec<Option<LocalModel>>, PpssError> {
     let weight = Gaussian::from_radius(radius)?;
-    with_domain!(recipe.domain, |d| models_with(
+    with_builtin_domain!(recipe.domain, |d| models_with(
         points,
         index,
         weight,
@@ -168,7 +127,7 @@ pub fn project_onto(
     queries: &[Point3<f64>],
 ) -> Result<Vec<Option<OnSurface>>, PpssError> {
     let weight = Gaussian::from_radius(radius)?;
-    with_domain!(recipe.domain, |d| {
+    with_builtin_domain!(recipe.domain, |d| {
         let surface = MlsSurface::new(points, index, weight, d, recipe.degree)?;
         let mut out = Vec::with_capacity(queries.len());
         for chunk in queries.chunks(BATCH) {

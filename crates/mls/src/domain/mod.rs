@@ -278,6 +278,86 @@ impl WeightedSums for OffsetColumns {
     }
 }
 
+/// The built-in reference domains, by name: what a command line, a parameter set or a file
+/// records of the domain. [`with_builtin_domain!`](crate::with_builtin_domain) turns one into
+/// its domain, monomorphised.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum BuiltinDomain {
+    /// [`ThesisSolver`]: the thesis's non-linear minimisation of Eq. 2.2, a true projection.
+    #[default]
+    Thesis,
+    /// [`FixedPlane`]: the plane through the point itself (the speed trade-off of section
+    /// 2.2.4).
+    Fixed,
+    /// [`PcaPlane`]: one weighted-PCA plane at the point (PCL's MLS).
+    Pca,
+}
+
+impl BuiltinDomain {
+    /// Every built-in domain.
+    pub const ALL: [BuiltinDomain; 3] = [Self::Thesis, Self::Fixed, Self::Pca];
+
+    /// The domain's name: `thesis`, `fixed` or `pca`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Thesis => "thesis",
+            Self::Fixed => "fixed",
+            Self::Pca => "pca",
+        }
+    }
+}
+
+impl std::fmt::Display for BuiltinDomain {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for BuiltinDomain {
+    type Err = MlsError;
+
+    /// A domain by [`BuiltinDomain::name`].
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|d| d.name() == s)
+            .ok_or_else(|| MlsError::InvalidParameter {
+                name: "reference domain",
+                value: s.to_string(),
+                reason: "must be thesis, fixed or pca",
+            })
+    }
+}
+
+/// Binds `$d` to the domain of the [`BuiltinDomain`] `$domain` (the thesis solver with its
+/// defaults, the fixed plane or the PCA plane) and evaluates `$body` with it, once per
+/// domain type, so that the body is monomorphised for each.
+///
+/// ```
+/// use pss_mls::{BuiltinDomain, ReferenceDomain, with_builtin_domain};
+/// let reach = with_builtin_domain!(BuiltinDomain::Pca, |d| ReferenceDomain::<f64>::reach(&d));
+/// assert_eq!(reach, 0.0);
+/// ```
+#[macro_export]
+macro_rules! with_builtin_domain {
+    ($domain:expr, |$d:ident| $body:expr) => {
+        match $domain {
+            $crate::BuiltinDomain::Thesis => {
+                let $d = $crate::ThesisSolver::default();
+                $body
+            }
+            $crate::BuiltinDomain::Fixed => {
+                let $d = $crate::FixedPlane;
+                $body
+            }
+            $crate::BuiltinDomain::Pca => {
+                let $d = $crate::PcaPlane;
+                $body
+            }
+        }
+    };
+}
+
 /// The fewest neighbours with non-zero weight that define a plane.
 pub const MIN_PLANE_NEIGHBOURS: usize = 3;
 
