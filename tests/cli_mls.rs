@@ -86,7 +86,7 @@ fn project_writes_unit_normals_and_curvature() {
     let moved = max_move(&before, &after);
     println!("project: largest move {moved:.2e}");
     assert!(moved > 0.0 && moved < 0.03 * DIAGONAL, "{moved}");
-    // The fast frame gives the same bits at any thread count; the other weights run.
+    // The fixed plane gives the same bits at any thread count; the other weights run.
     let fixed = |threads: &str, name: &str| {
         let path = dir.path().join(name);
         stderr_of(&[
@@ -94,7 +94,7 @@ fn project_writes_unit_normals_and_curvature() {
             s(&input),
             "-o",
             s(&path),
-            "--frame",
+            "--domain",
             "fixed",
             "--threads",
             threads,
@@ -104,14 +104,14 @@ fn project_writes_unit_normals_and_curvature() {
     };
     assert_eq!(fixed("1", "one.ply"), fixed("3", "three.ply"));
     let other = dir.path().join("other.ply");
-    for (frame, weight) in [("fixed", "cubic"), ("pca", "interpolating")] {
+    for (domain, weight) in [("fixed", "cubic"), ("pca", "interpolating")] {
         let args = [
             "project",
             s(&input),
             "-o",
             s(&other),
-            "--frame",
-            frame,
+            "--domain",
+            domain,
             "--weight",
             weight,
             "--degree",
@@ -196,7 +196,7 @@ fn normals_are_estimated_and_oriented() {
         s(&input),
         "-o",
         s(&projected),
-        "--frame",
+        "--domain",
         "fixed",
         "-q",
     ]);

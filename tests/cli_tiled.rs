@@ -170,7 +170,7 @@ fn an_input_larger_than_a_tile_runs_in_tiles_in_memory_as_it_streams() {
             input.to_str().unwrap(),
             "-o",
             out,
-            "--frame",
+            "--domain",
             "fixed",
         ];
         a.extend_from_slice(extra);
@@ -212,7 +212,7 @@ fn an_input_larger_than_a_tile_runs_in_tiles_in_memory_as_it_streams() {
             input.to_str().unwrap(),
             "-o",
             out,
-            "--frame",
+            "--domain",
             "fixed",
         ];
         a.extend_from_slice(extra);
@@ -278,7 +278,7 @@ fn a_fixed_plane_with_a_given_h_and_curvature_streams_to_the_same_bits() {
         &input,
         "ply",
         &[
-            "--frame",
+            "--domain",
             "fixed",
             "--h",
             "0.03",
@@ -296,7 +296,7 @@ fn input_normals_and_xyz_stream_to_the_same_bits() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("sphere.xyz");
     pss_io::write(&input, &sphere(8_000, true), &WriteOptions::default()).unwrap();
-    same_in_tiles(&input, "xyz", &["--frame", "pca"], "1M", 1.0);
+    same_in_tiles(&input, "xyz", &["--domain", "pca"], "1M", 1.0);
 }
 
 /// The sphere with colours, a confidence and an intensity scalar, as a scan might have.
@@ -470,7 +470,7 @@ fn many_tiles_carry_the_outward_orientation_round_a_sphere() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("sphere.ply");
     pss_io::write(&input, &sphere(40_000, false), &WriteOptions::default()).unwrap();
-    same_in_tiles(&input, "ply", &["--frame", "fixed"], "1300K", 0.999);
+    same_in_tiles(&input, "ply", &["--domain", "fixed"], "1300K", 0.999);
     for name in ["whole.ply", "tiled.ply"] {
         let out = pss_io::read::<f64>(&dir.path().join(name))
             .unwrap()

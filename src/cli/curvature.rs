@@ -7,10 +7,11 @@ use pss_core::prelude::KdTreeIndex;
 use pss_core::{PointCloud, Rgb, Vector3};
 use pss_io::{Model, WriteOptions};
 
-use super::mls_params::{self, MlsArgs};
+use super::mls_params;
 use super::output::{self, Precision};
 use super::progress;
 use super::project::{CurvatureScalar, set_curvature_columns};
+use super::surface_args::SurfaceArgs;
 use super::tiled;
 
 /// Arguments of `pss curvature`.
@@ -37,7 +38,10 @@ pub struct CurvatureArgs {
     #[arg(long)]
     pub whole: bool,
     #[command(flatten)]
-    pub mls: MlsArgs,
+    pub surface: SurfaceArgs,
+    /// Worker threads (default: one per core). The output is the same at any count.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
 }
 
 /// The ends and the middle of the colour map: the endpoints of Moreland's "cool to warm"
@@ -83,13 +87,13 @@ fn colours(means: impl Iterator<Item = Option<f64>> + Clone) -> (Vec<Rgb>, f64) 
 
 /// `pss curvature` through tiles ([`tiled::project`] in place).
 fn run_tiled(args: &CurvatureArgs, budget: u64, quiet: bool) -> Result<(), String> {
-    tiled::check_run(&args.input, &args.output, &args.mls, true)?;
+    tiled::check_run(&args.input, &args.output, &args.surface, true)?;
     let job = tiled::Job {
         curvature: true,
         in_place: true,
     };
-    let outcome = mls_params::with_threads(args.mls.threads, || {
-        tiled::project(&args.input, &args.output, &args.mls, job, budget, quiet)
+    let outcome = mls_params::with_threads(args.threads, || {
+        tiled::project(&args.input, &args.output, &args.surface, job, budget, quiet)
     })?;
     if !quiet {
         eprintln!(
@@ -105,6 +109,7 @@ fn run_tiled(args: &CurvatureArgs, budget: u64, quiet: bool) -> Result<(), Strin
 
 /// `pss curvature`.
 pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
+    args.surface.check()?;
     let budget = args.memory.budget();
     if tiled::streams(&args.input, budget, args.whole, quiet) {
         if args.colors {
@@ -120,8 +125,8 @@ pub fn run(args: &CurvatureArgs, quiet: bool) -> Result<(), String> {
     let names: Vec<&str> = CurvatureScalar::ALL.iter().map(|s| s.name()).collect();
     output::check_loss_before(&args.output, &input.model, &names, args.colors)?;
     let cloud = &input.model.points;
-    let found = mls_params::with_threads(args.mls.threads, || {
-        if tiled::tiles_in_memory(cloud, &args.mls, args.whole) {
+    let found = mls_params::with_threads(args.threads, || {
+        if tiled::tiles_in_memory(cloud, &args.surface, args.whole) {
             in_tiles(args, cloud, quiet)
         } else {
             whole(args, cloud, quiet)
@@ -177,15 +182,19 @@ struct Found {
 /// [`Found`] over the whole set at once.
 fn whole(args: &CurvatureArgs, cloud: &PointCloud<f64>, quiet: bool) -> Result<Found, String> {
     let index = KdTreeIndex::new(cloud.positions());
-    let h = mls_params::resolve_h(
-        args.mls.h,
-        args.mls.weight,
-        cloud.positions(),
+    let h = args
+        .surface
+        .scale(cloud.positions(), &index, None, quiet)?
+        .h;
+    let mut projections = mls_params::project_points(
+        cloud,
         &index,
+        &args.surface,
+        h,
+        cloud.positions(),
+        true,
         quiet,
     )?;
-    let mut projections =
-        mls_params::project_points(cloud, &index, &args.mls, h, cloud.positions(), true, quiet)?;
     mls_params::report_failures(&projections)?;
     let normals = mls_params::orient(cloud.positions(), &mut projections, cloud.normals())?;
     Ok(Found {
@@ -204,7 +213,7 @@ fn in_tiles(args: &CurvatureArgs, cloud: &PointCloud<f64>, quiet: bool) -> Resul
         curvature: true,
         in_place: true,
     };
-    let tiled = tiled::project_in_memory(cloud, &args.input, &args.mls, job, quiet)?;
+    let tiled = tiled::project_in_memory(cloud, &args.input, &args.surface, job, quiet)?;
     if !quiet {
         eprintln!(
             "curvature at {} of {} points ({})",

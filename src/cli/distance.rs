@@ -1,49 +1,17 @@
 //! `pss distance A B`: the sampled distance between the MLS surfaces of two point sets
-//! (thesis sections 2.3 and 3.5), and the surface options shared by the resampling commands.
+//! (thesis sections 2.3 and 3.5), and what the resampling commands share: reading a point
+//! set, the uniformity report, the distance between two surfaces.
 
 use std::path::{Path, PathBuf};
 
 use pss_core::prelude::KdTreeIndex;
 use pss_core::{Point3, PointCloud};
 use pss_mls::resample::{DistanceOptions, SurfaceDistance, Uniformity, sample_errors, uniformity};
-use pss_mls::{Degree, Gaussian, default_radius};
 use serde_json::json;
 
-pub use super::mls_params::Domain;
 use super::output::{fixed, sci};
 use super::progress;
-
-/// The MLS surface options of the resampling commands.
-#[derive(clap::Args, Debug, Clone, Copy)]
-pub struct SurfaceArgs {
-    /// The weight's neglect radius (default: 3.6 mean 6-neighbour spacings of the input).
-    #[arg(long, allow_negative_numbers = true)]
-    pub radius: Option<f64>,
-    /// The degree of the local polynomial.
-    #[arg(long, default_value_t = 2)]
-    pub degree: usize,
-}
-
-/// Runs `$body` with `$d` bound to the chosen domain's value.
-macro_rules! with_domain {
-    ($choice:expr, |$d:ident| $body:expr) => {
-        match $choice {
-            $crate::cli::mls_params::Domain::Thesis => {
-                let $d = pss_mls::ThesisSolver::exact_projection();
-                $body
-            }
-            $crate::cli::mls_params::Domain::Pca => {
-                let $d = pss_mls::PcaPlane;
-                $body
-            }
-            $crate::cli::mls_params::Domain::Fixed => {
-                let $d = pss_mls::FixedPlane;
-                $body
-            }
-        }
-    };
-}
-pub(crate) use with_domain;
+use super::surface_args::{SurfaceArgs, with_weight_and_domain};
 
 /// Reads the positions of a point set.
 pub(crate) fn read_points(path: &Path, quiet: bool) -> Result<PointCloud<f64>, String> {
@@ -52,35 +20,6 @@ pub(crate) fn read_points(path: &Path, quiet: bool) -> Result<PointCloud<f64>, S
         return Err(format!("{}: no points", path.display()));
     }
     Ok(loaded.model.points)
-}
-
-/// The Gaussian weight for `points`: from `radius`, or the default, printed unless quiet.
-pub(crate) fn weight_for(
-    points: &[Point3<f64>],
-    radius: Option<f64>,
-    what: &str,
-    quiet: bool,
-) -> Result<Gaussian<f64>, String> {
-    let radius = match radius {
-        Some(r) => r,
-        None => {
-            let r = default_radius(points, &KdTreeIndex::new(points)).map_err(|e| e.to_string())?;
-            if !quiet {
-                eprintln!(
-                    "{what}: radius = {r:.6} (default: {} mean 6-neighbour spacings), h = {:.6}",
-                    pss_mls::DEFAULT_RADIUS_FACTOR,
-                    r / 2.63
-                );
-            }
-            r
-        }
-    };
-    Gaussian::from_radius(radius).map_err(|e| e.to_string())
-}
-
-/// The degree, checked.
-pub(crate) fn degree(d: usize) -> Result<Degree, String> {
-    Degree::new(d).map_err(|e| e.to_string())
 }
 
 /// Uniformity as JSON.
@@ -125,27 +64,28 @@ pub(crate) fn measure(points: &[Point3<f64>]) -> Result<Uniformity, String> {
     uniformity(points, pss_mls::resample::DEFAULT_UNIFORMITY_NEIGHBOURS).map_err(|e| e.to_string())
 }
 
-/// The distance between the surfaces of `a` and `b`, each with its own radius unless one
-/// is given, with `domain`; with sets in `common`, only over the samples that also project
-/// onto each of their surfaces (each with its own radius too).
+/// The distance between the surfaces of `a` and `b`, each with its own scale unless one
+/// is given, with the options of `surface`; with sets in `common`, only over the samples
+/// that also project onto each of their surfaces (each with its own scale too).
 pub(crate) fn surface_distance(
     a: &[Point3<f64>],
     b: &[Point3<f64>],
     common: &[&[Point3<f64>]],
-    surface: SurfaceArgs,
-    domain: Domain,
+    surface: &SurfaceArgs,
     options: &DistanceOptions,
     quiet: bool,
 ) -> Result<SurfaceDistance, String> {
-    let wa = weight_for(a, surface.radius, "surface A", quiet)?;
-    let degree = degree(surface.degree)?;
     let ia = KdTreeIndex::new(a);
-    with_domain!(domain, |d| {
-        let sa = pss_mls::MlsSurface::new(a, &ia, wa, d, degree).map_err(|e| e.to_string())?;
+    let ha = surface.scale(a, &ia, Some("surface A"), quiet)?.h;
+    let degree = surface.degree()?;
+    with_weight_and_domain!(surface, |weight, d| {
+        let sa =
+            pss_mls::MlsSurface::new(a, &ia, weight(ha)?, d, degree).map_err(|e| e.to_string())?;
         let errors_against = |b: &[Point3<f64>], what: &str| {
-            let wb = weight_for(b, surface.radius, what, quiet)?;
             let ib = KdTreeIndex::new(b);
-            let sb = pss_mls::MlsSurface::new(b, &ib, wb, d, degree).map_err(|e| e.to_string())?;
+            let hb = surface.scale(b, &ib, Some(what), quiet)?.h;
+            let sb = pss_mls::MlsSurface::new(b, &ib, weight(hb)?, d, degree)
+                .map_err(|e| e.to_string())?;
             sample_errors(a, &sa, &sb, options).map_err(|e| e.to_string())
         };
         let errors = errors_against(b, "surface B")?;
@@ -187,9 +127,7 @@ pub struct DistanceArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
-    /// The reference domain of both surfaces.
-    #[arg(long, value_enum, default_value_t = Domain::Thesis)]
-    pub domain: Domain,
+    // The options of both surfaces.
     #[command(flatten)]
     pub surface: SurfaceArgs,
     /// Samples to draw (default: every point of A).
@@ -202,6 +140,7 @@ pub struct DistanceArgs {
 
 /// `pss distance`.
 pub fn run(args: &DistanceArgs, quiet: bool) -> Result<(), String> {
+    args.surface.check()?;
     let a = read_points(&args.a, quiet)?;
     let b = read_points(&args.b, quiet)?;
     let common = args
@@ -219,8 +158,7 @@ pub fn run(args: &DistanceArgs, quiet: bool) -> Result<(), String> {
         a.positions(),
         b.positions(),
         &common,
-        args.surface,
-        args.domain,
+        &args.surface,
         &options,
         quiet,
     )?;

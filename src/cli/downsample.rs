@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use pss_io::{Model, WriteOptions};
+use pss_mls::Gaussian;
 use pss_mls::resample::{
     DistanceOptions, DownsampleOptions, Mls, StopReason, UpsampleOptions, contribution_colors,
     diagonal, downsample, upsample,
@@ -12,13 +13,14 @@ use pss_mls::resample::{
 use serde_json::json;
 
 use super::distance::{
-    Domain, SurfaceArgs, degree, distance_json, measure, read_points, surface_distance,
-    uniformity_json, uniformity_line, weight_for, with_domain,
+    distance_json, measure, read_points, surface_distance, uniformity_json, uniformity_line,
 };
 use super::output;
+use super::surface_args::{Domain, SurfaceArgs, with_weight_and_domain};
 
 /// Arguments of `pss downsample`.
 #[derive(clap::Args, Debug)]
+#[command(mut_arg("domain", |a| a.default_value("pca")))]
 pub struct DownsampleArgs {
     /// The point set to read.
     pub input: PathBuf,
@@ -45,9 +47,7 @@ pub struct DownsampleArgs {
     /// yellow → red from 0 to the error bound (or the 95th percentile of the contributions).
     #[arg(long)]
     pub colors: bool,
-    /// The reference domain of the contributions.
-    #[arg(long, value_enum, default_value_t = Domain::Pca)]
-    pub domain: Domain,
+    // The surface of the contributions; its domain is PCA's by default.
     #[command(flatten)]
     pub surface: SurfaceArgs,
 }
@@ -66,6 +66,7 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
     if let Some(e) = args.error.filter(|e| !(e.is_finite() && *e >= 0.0)) {
         return Err(format!("--error {e}: must be non-negative and finite"));
     }
+    args.surface.check()?;
     let cloud = read_points(&args.input, quiet)?;
     let points = cloud.positions();
     if let Some(c) = args.count.filter(|&c| c > points.len()) {
@@ -75,8 +76,8 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
         ));
     }
     let diag = diagonal(points).map_err(|e| e.to_string())?;
-    let weight = weight_for(points, args.surface.radius, "input surface", quiet)?;
-    let degree = degree(args.surface.degree)?;
+    let h = args.surface.scale_of(points, None, quiet)?.h;
+    let degree = args.surface.degree()?;
     let options = DownsampleOptions {
         count: args.count,
         error: args.error.map(|e| e * diag),
@@ -85,8 +86,8 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
     };
     if !quiet {
         eprintln!(
-            "defaults: domain {:?}, degree {}{}",
-            args.domain,
+            "defaults: domain {}, degree {}{}",
+            args.surface.domain.name(),
             args.surface.degree,
             options
                 .error
@@ -100,12 +101,12 @@ pub fn run(args: &DownsampleArgs, quiet: bool) -> Result<(), String> {
         eprintln!("{}", uniformity_line("before", points));
     }
     let start = Instant::now();
-    let result = with_domain!(args.domain, |d| downsample(
+    let result = with_weight_and_domain!(args.surface, |weight, d| downsample(
         points,
-        &Mls::new(weight, d, degree),
+        &Mls::new(weight(h)?, d, degree),
         &options
-    ))
-    .map_err(|e| e.to_string())?;
+    )
+    .map_err(|e| e.to_string()))?;
     let seconds = start.elapsed().as_secs_f64();
     if !quiet {
         eprintln!(
@@ -165,8 +166,13 @@ fn percentile(values: &[f64], q: f64) -> f64 {
 pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_json::Value, String> {
     let cloud = read_points(input, quiet)?;
     let points = cloud.positions();
-    let weight = weight_for(points, None, "bunny surface", quiet)?;
-    let degree = degree(2)?;
+    let surface = SurfaceArgs {
+        domain: Domain::Pca,
+        ..SurfaceArgs::default()
+    };
+    let weight = Gaussian::new(surface.scale_of(points, Some("bunny surface"), quiet)?.h)
+        .map_err(|e| e.to_string())?;
+    let degree = surface.degree()?;
     let mls = Mls::new(weight, pss_mls::PcaPlane, degree);
     let target = 10_000.min(points.len());
     let start = Instant::now();
@@ -184,24 +190,13 @@ pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_jso
         &WriteOptions::default(),
     )
     .map_err(|e| e.to_string())?;
-    let surface = SurfaceArgs {
-        radius: None,
-        degree: 2,
-    };
     let options = DistanceOptions::default();
-    let down_d = surface_distance(
-        points,
-        &down.points,
-        &[],
-        surface,
-        Domain::Pca,
-        &options,
-        true,
-    )?;
+    let down_d = surface_distance(points, &down.points, &[], &surface, &options, true)?;
     // Up-sampling: a sparse subset, filled back to the input's spacing.
     let sparse: Vec<_> = down.points.iter().step_by(5).copied().collect();
     let spacing = measure(points)?.mean;
-    let sparse_weight = weight_for(&sparse, None, "sparse surface", true)?;
+    let sparse_weight =
+        Gaussian::new(surface.scale_of(&sparse, None, true)?.h).map_err(|e| e.to_string())?;
     let start = Instant::now();
     let up = upsample(
         &sparse,
@@ -217,15 +212,7 @@ pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_jso
         &WriteOptions::default(),
     )
     .map_err(|e| e.to_string())?;
-    let up_d = surface_distance(
-        points,
-        &up.points,
-        &[],
-        surface,
-        Domain::Pca,
-        &options,
-        true,
-    )?;
+    let up_d = surface_distance(points, &up.points, &[], &surface, &options, true)?;
     let report = json!({
         "downsample": {
             "input": points.len(), "kept": down.kept.len(), "seconds": down_s,

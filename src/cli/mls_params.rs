@@ -1,168 +1,20 @@
-//! What `pss project`, `pss normals` and `pss curvature` share: the MLS options and their
-//! defaults from the data, the thread pool, batch projection with a progress bar, and the
-//! orientation of the projected normals.
+//! What `pss project`, `pss normals` and `pss curvature` share: the thread pool, batch
+//! projection with a progress bar, and the orientation of the projected normals (their
+//! surface options are [`super::surface_args`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use pss_core::prelude::KdTreeIndex;
 use pss_core::spatial::LazyKdTree;
-use pss_core::{Point3, PointCloud, SpatialIndex, Vector3, mean_spacing_with};
+use pss_core::{Point3, PointCloud, SpatialIndex, Vector3};
 use pss_mls::normals::{DEFAULT_ORIENTATION_NEIGHBOURS, orient_normals};
-use pss_mls::surface::SPACING_NEIGHBOURS;
-use pss_mls::weight::DEFAULT_NEGLECT_THRESHOLD;
 use pss_mls::{
-    CompactCubic, DEFAULT_RADIUS_FACTOR, Degree, Epsilon, FixedPlane, Gaussian, Interpolating,
-    MlsError, MlsSurface, PcaPlane, ReferenceDomain, ThesisSolver, Weight,
+    CompactCubic, Degree, Epsilon, FixedPlane, Gaussian, Interpolating, MlsError, MlsSurface,
+    PcaPlane, ReferenceDomain, ThesisSolver, Weight,
 };
 
-/// The weight functions θ of the MLS sums.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum WeightKind {
-    /// θ(d) = exp(−d²/h²) (Eq. 2.4), neglected beyond 2.63·h, where θ < 10⁻³.
-    Gaussian,
-    /// θ = 2x³ − 3x² + 1 with x = d/h (Eq. 2.8): zero beyond h.
-    Cubic,
-    /// θ = e^{−d²/h²}/(1 − e^{−d²/h²} + ε) (Eq. 2.9), neglected beyond 2.63·h.
-    Interpolating,
-}
-
-/// The reference domains of every command that works on an MLS surface (`--domain`):
-/// how the local plane H is found.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Domain {
-    /// The thesis's non-linear minimisation of Eq. 2.2 (section 2.2.3) in its
-    /// exact-projection mode (Eqs. 2.5–2.7): a true projection. (`--frame full`, the old spelling, means this.)
-    #[value(alias = "full")]
-    Thesis,
-    /// The plane through the point itself (the fast trade-off of section 2.2.4): fastest.
-    Fixed,
-    /// One weighted-PCA plane at the point (as PCL's MLS): fast.
-    Pca,
-}
-
-/// The MLS options of `pss project` and `pss curvature`.
-#[derive(clap::Args, Debug, Clone)]
-pub struct MlsArgs {
-    /// The weight's scale h, in the units of the input. For the Gaussian and the
-    /// interpolating weight θ = exp(−d²/h²)…, and points farther than 2.63·h (where
-    /// θ < 10⁻³) are neglected; for the cubic, h is the support radius. Default: from the
-    /// data, a neglect radius of 3.6 × the mean spacing (the mean distance to the 6 nearest
-    /// neighbours), about 40 neighbours; printed unless --quiet.
-    #[arg(long, allow_negative_numbers = true, value_name = "H")]
-    pub h: Option<f64>,
-    /// The weight function.
-    #[arg(long, value_enum, default_value_t = WeightKind::Gaussian)]
-    pub weight: WeightKind,
-    /// ε of the interpolating weight (Eq. 2.9): smaller interpolates more closely. Divided
-    /// by each point's confidence where the input has positive confidences.
-    #[arg(
-        long,
-        allow_negative_numbers = true,
-        default_value_t = 0.5,
-        value_name = "E"
-    )]
-    pub epsilon: f64,
-    /// Total degree of the local polynomial (Eq. 2.3), 0 to 4.
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(0..=4))]
-    pub degree: u8,
-    /// How the local reference plane is found. (`--frame`, with `full` for `thesis`, is
-    /// the old spelling, kept for one release.)
-    #[arg(long, alias = "frame", value_enum, default_value_t = Domain::Thesis)]
-    pub domain: Domain,
-    /// Worker threads (default: one per core). The output is the same at any count.
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
-}
-
-/// √ln(1/τ): the neglect radius of the Gaussian-tailed weights in units of h (≈ 2.63).
-fn neglect_factor() -> f64 {
-    (1.0 / DEFAULT_NEGLECT_THRESHOLD).ln().sqrt()
-}
-
-/// The radius at which `weight` neglects points, in units of its h.
-fn radius_per_h(weight: WeightKind) -> f64 {
-    match weight {
-        WeightKind::Cubic => 1.0,
-        WeightKind::Gaussian | WeightKind::Interpolating => neglect_factor(),
-    }
-}
-
-/// The h of `weight`: `given`, or the default from the data (3.6 mean spacings of neglect
-/// radius, [`pss_mls::default_radius`]), said on stderr unless `quiet`.
-pub fn resolve_h(
-    given: Option<f64>,
-    weight: WeightKind,
-    points: &[Point3<f64>],
-    index: &KdTreeIndex<f64>,
-    quiet: bool,
-) -> Result<f64, String> {
-    if let Some(h) = given {
-        return checked_h(h);
-    }
-    let spacing = mean_spacing_with(points, index, SPACING_NEIGHBOURS);
-    h_from_spacing(spacing, weight, points.len(), quiet)
-}
-
-/// A given h, checked.
-pub fn checked_h(h: f64) -> Result<f64, String> {
-    if !(h > 0.0 && h.is_finite()) {
-        return Err(format!("--h must be positive and finite, not {h}"));
-    }
-    Ok(h)
-}
-
-/// The default h of `weight` from the mean spacing of `count` points (the mean distance
-/// to their [`SPACING_NEIGHBOURS`] nearest), said on stderr unless `quiet`.
-pub fn h_from_spacing(
-    spacing: Option<f64>,
-    weight: WeightKind,
-    count: usize,
-    quiet: bool,
-) -> Result<f64, String> {
-    let spacing = spacing.filter(|s| *s > 0.0).ok_or_else(|| {
-        format!(
-            "cannot choose h from {count} points: the mean spacing needs at least two distinct points (give --h)"
-        )
-    })?;
-    let radius = DEFAULT_RADIUS_FACTOR * spacing;
-    let h = radius / radius_per_h(weight);
-    if !quiet {
-        match weight {
-            WeightKind::Cubic => eprintln!(
-                "h = {h:.6} (default: support radius {DEFAULT_RADIUS_FACTOR} × mean spacing {spacing:.6})"
-            ),
-            _ => eprintln!(
-                "h = {h:.6} (default: neglect radius {DEFAULT_RADIUS_FACTOR} × mean spacing {spacing:.6} = {radius:.6}, h = radius / {:.3})",
-                neglect_factor()
-            ),
-        }
-    }
-    Ok(h)
-}
-
-/// The radius around a query beyond which no point changes its projection under the
-/// weight and domain of `args` at scale `h` ([`pss_mls::surface::support_radius`]).
-pub fn support_radius(args: &MlsArgs, h: f64) -> Result<f64, String> {
-    fn of<W: Weight<f64>>(weight: W, domain: Domain) -> f64 {
-        use pss_mls::surface::support_radius as radius;
-        match domain {
-            Domain::Thesis => radius(&weight, &ThesisSolver::default()),
-            Domain::Fixed => radius(&weight, &FixedPlane),
-            Domain::Pca => radius(&weight, &PcaPlane),
-        }
-    }
-    let e = |e: MlsError| e.to_string();
-    Ok(match args.weight {
-        WeightKind::Gaussian => of(Gaussian::new(h).map_err(e)?, args.domain),
-        WeightKind::Cubic => of(CompactCubic::new(h).map_err(e)?, args.domain),
-        WeightKind::Interpolating => of(
-            Interpolating::new(h, Epsilon::Constant(args.epsilon)).map_err(e)?,
-            args.domain,
-        ),
-    })
-}
+use super::surface_args::{Domain, SurfaceArgs, WeightKind};
 
 /// The most worker threads `--threads` may ask for: 4 × the cores available, at least 64
 /// (so that a run's thread count can be reproduced on a smaller machine) and at most 1024.
@@ -312,21 +164,21 @@ pub struct Projected {
 }
 
 /// Projects `queries` onto the MLS surface of `data` (whose kd-tree is `index`) with the
-/// weight, degree and frame of `args` and scale `h`, through the library's batch path
+/// weight, degree and domain of `args` and scale `h` (from [`SurfaceArgs::scale`]), through the library's batch path
 /// ([`MlsSurface::project_many`], monomorphised for each weight and domain), with a
 /// progress bar; the curvature only where `with_curvature`. Each failure is the operator's
 /// error, naming the query's index.
 pub fn project_points<I: SpatialIndex<f64>>(
     data: &PointCloud<f64>,
     index: &I,
-    args: &MlsArgs,
+    args: &SurfaceArgs,
     h: f64,
     queries: &[Point3<f64>],
     with_curvature: bool,
     quiet: bool,
 ) -> Result<Vec<Result<Projected, MlsError>>, String> {
     let points = data.positions();
-    let degree = Degree::new(args.degree.into()).map_err(|e| e.to_string())?;
+    let degree = args.degree()?;
     let batch = Batch {
         points,
         index,
@@ -342,9 +194,9 @@ pub fn project_points<I: SpatialIndex<f64>>(
         WeightKind::Interpolating => {
             let weight = match data.confidence() {
                 Some(c) if c.iter().all(|&c| c > 0.0 && c.is_finite()) => {
-                    Interpolating::from_confidence(h, c, args.epsilon)
+                    Interpolating::from_confidence(h, c, args.epsilon())
                 }
-                _ => Interpolating::new(h, Epsilon::Constant(args.epsilon)),
+                _ => Interpolating::new(h, Epsilon::Constant(args.epsilon())),
             }
             .map_err(e)?;
             batch.run(weight, args.domain)

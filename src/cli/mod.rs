@@ -18,6 +18,7 @@ mod ppss;
 mod progress;
 mod project;
 mod render;
+mod surface_args;
 mod tiled;
 mod upsample;
 #[cfg(feature = "gpu")]

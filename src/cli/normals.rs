@@ -4,14 +4,16 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use pss_core::mean_spacing_with;
 use pss_core::prelude::KdTreeIndex;
 use pss_io::{Model, WriteOptions};
 use pss_mls::normals::{DEFAULT_ORIENTATION_NEIGHBOURS, Orientation, estimate_normals};
-use pss_mls::{Gaussian, Weight};
+use pss_mls::surface::SPACING_NEIGHBOURS;
 
-use super::mls_params::{self, WeightKind};
+use super::mls_params;
 use super::output::{self, Precision};
 use super::progress;
+use super::surface_args::{DEFAULT_EPSILON, ScaleArgs, WeightKind, choose_scale};
 
 /// Arguments of `pss normals`.
 #[derive(clap::Args, Debug)]
@@ -26,11 +28,10 @@ pub struct NormalsArgs {
     /// each connected part, whose normal is turned to +z.
     #[arg(long, default_value_t = DEFAULT_ORIENTATION_NEIGHBOURS, value_name = "K")]
     pub k: usize,
-    /// The h of the Gaussian weight θ(d) = exp(−d²/h²) of the PCA; points farther than
-    /// 2.63·h are neglected. Default: from the data, a neglect radius of 3.6 × the mean
-    /// spacing (about 40 neighbours); printed unless --quiet.
-    #[arg(long, allow_negative_numbers = true, value_name = "H")]
-    pub h: Option<f64>,
+    // The scale of the Gaussian weight θ(d) = exp(−d²/h²) of the PCA, as the MLS commands
+    // take it (it fits no surface, so their --weight, --degree and --domain do not apply).
+    #[command(flatten)]
+    pub scale: ScaleArgs,
     /// Worker threads (default: one per core). The output is the same at any count.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -46,14 +47,17 @@ pub fn run(args: &NormalsArgs, quiet: bool) -> Result<(), String> {
     let start = Instant::now();
     let estimated = mls_params::with_threads(args.threads, || {
         let index = KdTreeIndex::new(cloud.positions());
-        let h = mls_params::resolve_h(
-            args.h,
+        let points = cloud.positions();
+        let radius = choose_scale(
+            &args.scale,
             WeightKind::Gaussian,
-            cloud.positions(),
-            &index,
+            DEFAULT_EPSILON,
+            || Ok(mean_spacing_with(points, &index, SPACING_NEIGHBOURS)),
+            points.len(),
+            None,
             quiet,
-        )?;
-        let radius = Gaussian::new(h).map_err(|e| e.to_string())?.radius();
+        )?
+        .radius;
         estimate_normals(
             cloud.positions(),
             &index,

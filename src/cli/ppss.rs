@@ -8,9 +8,10 @@ use pss_io::{Model, WriteOptions};
 use pss_ppss::{DomainKind, EncodeOptions, LevelReport, decode, encode, read_info};
 use serde::Serialize;
 
-use super::distance::{Domain, read_points};
+use super::distance::read_points;
 use super::mls_params::with_threads;
 use super::output;
+use super::surface_args::Domain;
 
 /// The subcommands of `pss ppss`.
 #[derive(clap::Subcommand, Debug)]
@@ -383,11 +384,7 @@ pub fn demo_stage(input: &Path, output: &Path, quiet: bool) -> Result<serde_json
             &decoded.points,
             points,
             &[],
-            super::distance::SurfaceArgs {
-                radius: None,
-                degree: 2,
-            },
-            Domain::Thesis,
+            &super::surface_args::SurfaceArgs::default(),
             &pss_mls::resample::DistanceOptions::default(),
             true,
         )?;

@@ -10,9 +10,10 @@ use pss_core::{Point3, PointCloud, Vector3};
 use pss_io::{Model, WriteOptions};
 use pss_mls::MlsError;
 
-use super::mls_params::{self, MlsArgs, Projected, WeightKind};
+use super::mls_params::{self, Projected};
 use super::output::{self, Precision};
 use super::progress;
+use super::surface_args::SurfaceArgs;
 use super::tiled;
 
 /// Arguments of `pss project`.
@@ -40,7 +41,10 @@ pub struct ProjectArgs {
     #[arg(long)]
     pub whole: bool,
     #[command(flatten)]
-    pub mls: MlsArgs,
+    pub surface: SurfaceArgs,
+    /// Worker threads (default: one per core). The output is the same at any count.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
 }
 
 /// What a projection run produced.
@@ -107,7 +111,7 @@ impl CurvatureScalar {
 fn project_model(
     input: &Model<f64>,
     reference: Option<&PointCloud<f64>>,
-    args: &MlsArgs,
+    args: &SurfaceArgs,
     scalars: &[CurvatureScalar],
     quiet: bool,
 ) -> Result<Outcome, String> {
@@ -115,7 +119,7 @@ fn project_model(
     let queries = input.points.positions();
     let start = Instant::now();
     let index = KdTreeIndex::new(data.positions());
-    let h = mls_params::resolve_h(args.h, args.weight, data.positions(), &index, quiet)?;
+    let h = args.scale(data.positions(), &index, None, quiet)?.h;
     let index_seconds = start.elapsed().as_secs_f64();
     let start = Instant::now();
     let mut projections =
@@ -190,12 +194,12 @@ pub fn set_curvature(
 
 /// `pss project` through tiles ([`tiled::project`]).
 fn run_tiled(args: &ProjectArgs, budget: u64, quiet: bool) -> Result<(), String> {
-    tiled::check_run(&args.input, &args.output, &args.mls, args.curvature)?;
-    let outcome = mls_params::with_threads(args.mls.threads, || {
+    tiled::check_run(&args.input, &args.output, &args.surface, args.curvature)?;
+    let outcome = mls_params::with_threads(args.threads, || {
         tiled::project(
             &args.input,
             &args.output,
-            &args.mls,
+            &args.surface,
             tiled::Job {
                 curvature: args.curvature,
                 in_place: false,
@@ -232,8 +236,8 @@ fn run_in_memory_tiles(
         curvature: args.curvature,
         in_place: false,
     };
-    let tiled = mls_params::with_threads(args.mls.threads, || {
-        tiled::project_in_memory(&input.points, &args.input, &args.mls, job, quiet)
+    let tiled = mls_params::with_threads(args.threads, || {
+        tiled::project_in_memory(&input.points, &args.input, &args.surface, job, quiet)
     })?;
     let mut points = input.points.clone();
     points
@@ -277,6 +281,7 @@ fn run_in_memory_tiles(
 
 /// `pss project`.
 pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
+    args.surface.check()?;
     let budget = args.memory.budget();
     if args.onto.is_none() && tiled::streams(&args.input, budget, args.whole, quiet) {
         return run_tiled(args, budget, quiet);
@@ -300,11 +305,18 @@ pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
     let names: Vec<&str> = scalars.iter().map(|s| s.name()).collect();
     output::check_loss_before(&args.output, &input.model, &names, false)?;
     let read_seconds = start.elapsed().as_secs_f64();
-    if reference.is_none() && tiled::tiles_in_memory(&input.model.points, &args.mls, args.whole) {
+    if reference.is_none() && tiled::tiles_in_memory(&input.model.points, &args.surface, args.whole)
+    {
         return run_in_memory_tiles(args, &input.model, read_seconds, quiet);
     }
-    let outcome = mls_params::with_threads(args.mls.threads, || {
-        project_model(&input.model, reference.as_ref(), &args.mls, scalars, quiet)
+    let outcome = mls_params::with_threads(args.threads, || {
+        project_model(
+            &input.model,
+            reference.as_ref(),
+            &args.surface,
+            scalars,
+            quiet,
+        )
     })?;
     let start = Instant::now();
     output::write(
@@ -338,14 +350,7 @@ pub fn run(args: &ProjectArgs, quiet: bool) -> Result<(), String> {
 /// the seconds the projection took.
 pub fn demo_stage(input: &Path, out_dir: &Path, quiet: bool) -> Result<serde_json::Value, String> {
     let loaded = progress::read::<f64>(input, quiet).map_err(|e| e.to_string())?;
-    let args = MlsArgs {
-        h: None,
-        weight: WeightKind::Gaussian,
-        epsilon: 0.5,
-        degree: 2,
-        domain: mls_params::Domain::Thesis,
-        threads: None,
-    };
+    let args = SurfaceArgs::default();
     let outcome = project_model(&loaded.model, None, &args, &[CurvatureScalar::Mean], quiet)?;
     std::fs::create_dir_all(out_dir)
         .map_err(|e| format!("{}: cannot create the folder: {e}", out_dir.display()))?;

@@ -11,12 +11,13 @@ use pss_io::Model;
 use pss_render::glam::Vec3;
 use pss_render::{
     Backend, BuildOptions, Camera, Light, Lighting, Mode, RenderSettings, RgbImage,
-    SoftwareRasteriser, SurfaceTree, TriangleMesh, View, render_mesh, render_tree, write_gif,
-    write_png,
+    SoftwareRasteriser, Solver, SurfaceTree, TriangleMesh, View, render_mesh, render_tree,
+    write_gif, write_png,
 };
 
 use super::mls_params::with_threads;
 use super::progress;
+use super::surface_args::{Domain, SurfaceArgs};
 
 /// The modes of `pss render` (pss-render's [`Mode`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -74,12 +75,6 @@ pub struct RenderArgs {
     /// Write N frames turning once about the y axis, starting at the camera's azimuth.
     #[arg(long, value_name = "N")]
     pub turntable: Option<u32>,
-    /// The MLS weight's h (default: from the data, as in `pss project`).
-    #[arg(long)]
-    pub h: Option<f64>,
-    /// The local polynomial's total degree, 0 to 4.
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(0..=4))]
-    pub degree: u8,
     /// For --mode error: the per-point scalar to colour by (a vertex property of the input).
     #[arg(long, value_name = "NAME")]
     pub scalar: Option<String>,
@@ -102,6 +97,9 @@ pub struct RenderArgs {
     /// built with `--features gpu`).
     #[arg(long, value_enum, default_value_t = BackendArg::Software)]
     pub backend: BackendArg,
+    // The surface of the patches (the Gaussian weight; the thesis's or the fixed plane).
+    #[command(flatten)]
+    pub surface: SurfaceArgs,
 }
 
 /// The back-ends of `pss render`.
@@ -185,11 +183,14 @@ pub(super) enum Drawable {
     Mesh(TriangleMesh),
 }
 
-/// The model's drawable for `mode`: the mesh of its faces, or the sphere tree of its points.
+/// The model's drawable for `mode`: the mesh of its faces, or the sphere tree of its
+/// points' MLS surface (`surface`, refused where [`SurfaceArgs::check_renderer`] says),
+/// coloured in --mode error by its scalar `scalar`.
 pub(super) fn drawable(
     model: &Model<f64>,
     mode: Mode,
-    args: &RenderArgs,
+    surface: &SurfaceArgs,
+    scalar: Option<&str>,
     quiet: bool,
 ) -> Result<Drawable, String> {
     if mode == Mode::Mesh {
@@ -200,7 +201,7 @@ pub(super) fn drawable(
             .map(Drawable::Mesh)
             .map_err(|e| e.to_string());
     }
-    let scalar = match (mode, &args.scalar) {
+    let scalar = match (mode, scalar) {
         (Mode::Error, None) => {
             return Err(format!(
                 "--mode error needs --scalar NAME; the input has: {}",
@@ -221,25 +222,27 @@ pub(super) fn drawable(
         ),
         (_, None) => None,
     };
+    surface.check_renderer()?;
+    let solver = match surface.domain {
+        Domain::Thesis => Solver::Thesis,
+        Domain::Fixed => Solver::Fixed,
+        Domain::Pca => return Err("--domain pca: the renderer has no PCA plane".into()),
+    };
+    let start = Instant::now();
     let options = BuildOptions {
-        h: args.h,
-        degree: args.degree.into(),
+        h: Some(surface.scale_of(model.points.positions(), None, quiet)?.h),
+        degree: surface.degree.into(),
+        solver,
         scalar,
         ..BuildOptions::default()
     };
-    let start = Instant::now();
     let tree = SurfaceTree::build(&model.points, &options).map_err(|e| e.to_string())?;
     if !quiet {
         eprintln!(
-            "built the sphere tree of {} patches in {:.2} s (h = {:.6}{}; {} projections failed)",
+            "built the sphere tree of {} patches in {:.2} s (h = {:.6}; {} projections failed)",
             tree.leaves.len(),
             start.elapsed().as_secs_f64(),
             tree.h,
-            if args.h.is_none() {
-                ", the default from the data"
-            } else {
-                ""
-            },
             tree.failed
         );
     }
@@ -290,6 +293,7 @@ pub fn run(args: &RenderArgs, quiet: bool) -> Result<(), String> {
     if args.turntable == Some(0) {
         return Err("--turntable needs at least 1 frame".into());
     }
+    args.surface.check_renderer()?;
     check_output(&args.output, args.turntable.is_some())?;
     let loaded = progress::read::<f64>(&args.input, quiet).map_err(|e| e.to_string())?;
     let mut model = loaded.model;
@@ -320,7 +324,7 @@ pub fn run(args: &RenderArgs, quiet: bool) -> Result<(), String> {
     view_at(azimuth)?;
     let mut backend = backend(args.backend, quiet)?;
     with_threads(args.threads, || {
-        let drawable = drawable(&model, mode, args, quiet)?;
+        let drawable = drawable(&model, mode, &args.surface, args.scalar.as_deref(), quiet)?;
         let start = Instant::now();
         let Some(n) = args.turntable else {
             let image = frame(
@@ -444,26 +448,9 @@ pub fn picture(
     (width, height): (u32, u32),
     (min, max): (Vec3, Vec3),
 ) -> Result<RgbImage, String> {
-    let args = RenderArgs {
-        input: PathBuf::new(),
-        output: PathBuf::new(),
-        mode,
-        size: (width, height),
-        camera: None,
-        turntable: None,
-        h: None,
-        degree: 2,
-        scalar: None,
-        environment: false,
-        light: None,
-        flat: false,
-        point_size: 2.0,
-        threads: None,
-        backend: BackendArg::Software,
-    };
     let camera = Camera::fit_box(min, max, 0.0, 15.0, 1.0).map_err(|e| e.to_string())?;
     let view = View::new(camera, width, height).map_err(|e| e.to_string())?;
-    let drawable = drawable(model, mode.mode(), &args, true)?;
+    let drawable = drawable(model, mode.mode(), &SurfaceArgs::default(), None, true)?;
     frame(
         &drawable,
         &view,

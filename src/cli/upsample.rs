@@ -8,14 +8,14 @@ use pss_core::PointCloud;
 use pss_io::{Model, WriteOptions};
 use pss_mls::resample::{MAX_UPSAMPLE_NEIGHBOURS, Mls, UpsampleOptions, upsample};
 
-use super::distance::{
-    Domain, SurfaceArgs, degree, read_points, uniformity_line, weight_for, with_domain,
-};
+use super::distance::{read_points, uniformity_line};
 use super::mls_params;
 use super::output;
+use super::surface_args::{SurfaceArgs, with_weight_and_domain};
 
 /// Arguments of `pss upsample`.
 #[derive(clap::Args, Debug)]
+#[command(mut_arg("domain", |a| a.default_value("pca")))]
 pub struct UpsampleArgs {
     /// The point set to read.
     pub input: PathBuf,
@@ -32,9 +32,7 @@ pub struct UpsampleArgs {
     /// Neighbours in each local Delaunay triangulation.
     #[arg(long, default_value_t = pss_mls::resample::DEFAULT_UPSAMPLE_NEIGHBOURS)]
     pub neighbours: usize,
-    /// The reference domain of the projections.
-    #[arg(long, value_enum, default_value_t = Domain::Pca)]
-    pub domain: Domain,
+    // The surface of the projections; its domain is PCA's by default.
     #[command(flatten)]
     pub surface: SurfaceArgs,
 }
@@ -60,6 +58,7 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
             pss_mls::resample::DEFAULT_UPSAMPLE_NEIGHBOURS
         ));
     }
+    args.surface.check()?;
     let cloud = read_points(&args.input, quiet)?;
     let points = cloud.positions();
     let neighbours = args.neighbours.min(points.len()).max(4);
@@ -70,8 +69,8 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
             points.len()
         );
     }
-    let weight = weight_for(points, args.surface.radius, "input surface", quiet)?;
-    let degree = degree(args.surface.degree)?;
+    let h = args.surface.scale_of(points, None, quiet)?.h;
+    let degree = args.surface.degree()?;
     let options = UpsampleOptions {
         seed: args.seed,
         neighbours,
@@ -79,18 +78,21 @@ pub fn run(args: &UpsampleArgs, quiet: bool) -> Result<(), String> {
     };
     if !quiet {
         eprintln!(
-            "defaults: domain {:?}, degree {}, seed {}, {} neighbours",
-            args.domain, args.surface.degree, args.seed, args.neighbours
+            "defaults: domain {}, degree {}, seed {}, {} neighbours",
+            args.surface.domain.name(),
+            args.surface.degree,
+            args.seed,
+            args.neighbours
         );
         eprintln!("{}", uniformity_line("before", points));
     }
     let start = Instant::now();
-    let result = with_domain!(args.domain, |d| upsample(
+    let result = with_weight_and_domain!(args.surface, |weight, d| upsample(
         points,
-        &Mls::new(weight, d, degree),
+        &Mls::new(weight(h)?, d, degree),
         &options
-    ))
-    .map_err(|e| e.to_string())?;
+    )
+    .map_err(|e| e.to_string()))?;
     let seconds = start.elapsed().as_secs_f64();
     mls_params::require_share(
         result.unprojected,

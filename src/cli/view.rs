@@ -34,9 +34,8 @@ use winit::keyboard::{Key, ModifiersState, NamedKey};
 use winit::window::{Window, WindowId};
 
 use super::progress;
-use super::render::{
-    BackendArg, Drawable, ModeArg, RenderArgs, centre, drawable, frame_of, parse_size,
-};
+use super::render::{Drawable, ModeArg, centre, drawable, frame_of, parse_size};
+use super::surface_args::SurfaceArgs;
 
 /// How long the camera must be still before the frame is refined to full detail.
 pub const SETTLE: Duration = Duration::from_millis(150);
@@ -61,12 +60,6 @@ pub struct ViewArgs {
     /// The window's size, WIDTHxHEIGHT.
     #[arg(long, default_value = "800x800", value_parser = parse_size)]
     pub size: (u32, u32),
-    /// The MLS weight's h (default: from the data, as in `pss project`).
-    #[arg(long)]
-    pub h: Option<f64>,
-    /// The local polynomial's total degree, 0 to 4.
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(0..=4))]
-    pub degree: u8,
     /// Scripted camera: turn once about the model in N moving frames, then settle.
     #[arg(long, value_name = "N")]
     pub orbit: Option<u32>,
@@ -74,6 +67,9 @@ pub struct ViewArgs {
     /// this PNG, and close.
     #[arg(long, value_name = "OUT.png")]
     pub screenshot: Option<PathBuf>,
+    // The surface of the patches, as `pss render` builds it.
+    #[command(flatten)]
+    pub surface: SurfaceArgs,
 }
 
 /// The camera as the user moves it: angles and distance about the box's centre.
@@ -463,6 +459,7 @@ pub fn run(args: &ViewArgs, quiet: bool) -> Result<(), String> {
     if args.orbit == Some(0) {
         return Err("--orbit needs at least 1 frame".into());
     }
+    args.surface.check_renderer()?;
     if let Some(path) = &args.screenshot
         && let Some(parent) = path.parent()
         && !parent.as_os_str().is_empty()
@@ -491,24 +488,7 @@ pub fn run(args: &ViewArgs, quiet: bool) -> Result<(), String> {
             mode.name()
         )
     })?;
-    let render_args = RenderArgs {
-        input: args.input.clone(),
-        output: PathBuf::new(),
-        mode: args.mode,
-        size: args.size,
-        camera: None,
-        turntable: None,
-        h: args.h,
-        degree: args.degree,
-        scalar: None,
-        environment: false,
-        light: None,
-        flat: false,
-        point_size: 2.0,
-        threads: None,
-        backend: BackendArg::Gpu,
-    };
-    let tree = match drawable(&model, mode, &render_args, quiet)? {
+    let tree = match drawable(&model, mode, &args.surface, None, quiet)? {
         Drawable::Tree(tree) => tree,
         Drawable::Mesh(_) => return Err("--mode mesh: the viewer draws point sets".into()),
     };

@@ -37,8 +37,9 @@ use pss_core::tiles::TilePlan;
 use pss_core::{Point3, PointCloud, Vector3};
 use pss_io::stream::PointChunks;
 
-use super::mls_params::{self, MlsArgs};
+use super::mls_params;
 use super::project::CurvatureScalar;
+use super::surface_args::{SurfaceArgs, WeightKind};
 use survey::Survey;
 use work::{Run, TileStore, Totals};
 
@@ -173,7 +174,7 @@ pub fn streams_at(input: &Path, budget: u64, bytes_per_point: u64, quiet: bool) 
 pub fn check_run(
     input: &Path,
     output: &Path,
-    args: &MlsArgs,
+    args: &SurfaceArgs,
     curvature: bool,
 ) -> Result<(), String> {
     super::output::check_target(output)?;
@@ -191,7 +192,7 @@ pub fn check_run(
     let Some(first) = first else {
         return Err(format!("{}: no points to project", input.display()));
     };
-    if args.weight == super::mls_params::WeightKind::Interpolating && first.confidence().is_some() {
+    if args.weight == WeightKind::Interpolating && first.confidence().is_some() {
         return Err(format!(
             "{}: the interpolating weight over per-point confidences is not streamed; give a larger --memory",
             input.display()
@@ -238,19 +239,16 @@ pub struct TiledOutcome {
 /// exact default h needs more.
 fn plan_tiles<T: TileStore>(
     survey: &Survey,
-    args: &MlsArgs,
+    args: &SurfaceArgs,
     max_points: u64,
     quiet: bool,
     mut store_for: impl FnMut(TilePlan) -> Result<T, String>,
 ) -> Result<(T, f64), String> {
-    let given_h = args.h.map(mls_params::checked_h).transpose()?;
-    let mut halo = mls_params::support_radius(
-        args,
-        match given_h {
-            Some(h) => h,
-            None => survey::guess_h(survey, args)?,
-        },
-    )?;
+    let given_h = args.given_scale()?.map(|s| s.h);
+    let mut halo = args.support_radius(match given_h {
+        Some(h) => h,
+        None => survey::guess_h(survey, args)?,
+    })?;
     if given_h.is_none() {
         halo *= 1.5;
     }
@@ -267,11 +265,11 @@ fn plan_tiles<T: TileStore>(
         let h = match given_h {
             Some(h) => h,
             None => {
-                let spacing = spacing::exact_spacing(&store, survey.count)?;
-                mls_params::h_from_spacing(Some(spacing), args.weight, survey.count, quiet)?
+                let spacing = || spacing::exact_spacing(&store, survey.count).map(Some);
+                args.scale_with(spacing, survey.count, None, quiet)?.h
             }
         };
-        let needed = mls_params::support_radius(args, h)?;
+        let needed = args.support_radius(h)?;
         if needed <= store.plan().halo() {
             return Ok((store, h));
         }
@@ -313,7 +311,7 @@ fn outcome(survey: &Survey, tiles: usize, totals: &Totals, stages: String) -> Ti
 pub fn project(
     input: &Path,
     output: &Path,
-    args: &MlsArgs,
+    args: &SurfaceArgs,
     job: Job,
     budget: u64,
     quiet: bool,
@@ -372,11 +370,11 @@ pub struct InMemoryOutput {
 /// where it has more
 /// points than one tile holds (and fewer than 2^32), and nothing it needs is held by the
 /// whole set only (the interpolating weight's per-point confidences).
-pub fn tiles_in_memory(cloud: &PointCloud<f64>, args: &MlsArgs, whole: bool) -> bool {
+pub fn tiles_in_memory(cloud: &PointCloud<f64>, args: &SurfaceArgs, whole: bool) -> bool {
     !whole
         && cloud.len() as u64 > MAX_TILE_POINTS
         && u32::try_from(cloud.len()).is_ok()
-        && !(args.weight == mls_params::WeightKind::Interpolating && cloud.confidence().is_some())
+        && !(args.weight == WeightKind::Interpolating && cloud.confidence().is_some())
 }
 
 /// [`project`] on a cloud in memory (read from `name`), through the same tiles: the
@@ -384,7 +382,7 @@ pub fn tiles_in_memory(cloud: &PointCloud<f64>, args: &MlsArgs, whole: bool) -> 
 pub fn project_in_memory(
     cloud: &PointCloud<f64>,
     name: &Path,
-    args: &MlsArgs,
+    args: &SurfaceArgs,
     job: Job,
     quiet: bool,
 ) -> Result<InMemoryOutput, String> {

@@ -8,7 +8,7 @@ use pss_core::{BoundingBox, Point3, PointCloud};
 use pss_io::stream::PointChunks;
 use pss_mls::surface::SPACING_NEIGHBOURS;
 
-use super::super::mls_params::{self, MlsArgs};
+use super::super::surface_args::SurfaceArgs;
 use super::{CHUNK, empty_like};
 
 /// The most sample points kept for planning and the first guess at h.
@@ -130,9 +130,9 @@ pub(super) fn survey_of(cloud: &PointCloud<f64>, name: &Path) -> Result<Survey, 
 /// A first guess at the default h, from the sample's mean spacing scaled to the whole
 /// set's density (spacing ∝ 1/√density on a surface): it only sizes the spill's halo,
 /// which is checked against the exact h and widened where it falls short.
-pub(super) fn guess_h(survey: &Survey, args: &MlsArgs) -> Result<f64, String> {
+pub(super) fn guess_h(survey: &Survey, args: &SurfaceArgs) -> Result<f64, String> {
     let index = KdTreeIndex::new(&survey.sample);
     let spacing = pss_core::mean_spacing_with(&survey.sample, &index, SPACING_NEIGHBOURS)
         .map(|s| s * (survey.sample.len() as f64 / survey.count as f64).sqrt());
-    mls_params::h_from_spacing(spacing, args.weight, survey.count, true)
+    Ok(args.scale_with(|| Ok(spacing), survey.count, None, true)?.h)
 }

@@ -10,7 +10,8 @@ use pss_core::tiles::TilePlan;
 use pss_core::{Point3, PointCloud, Vector3};
 use pss_mls::normals::{DEFAULT_ORIENTATION_NEIGHBOURS, orient_normals_from};
 
-use super::super::mls_params::{self, MlsArgs, Projected};
+use super::super::mls_params::{self, Projected};
+use super::super::surface_args::SurfaceArgs;
 use super::Job;
 
 /// A tile's data, in input order: indices, positions, normals, and which are its core.
@@ -98,7 +99,7 @@ pub(super) struct Totals {
 
 /// What every tile of a run shares.
 pub(super) struct Run<'a> {
-    pub args: &'a MlsArgs,
+    pub args: &'a SurfaceArgs,
     pub h: f64,
     pub job: Job,
     /// Whether the input has normals, which then orient the projected ones.
