@@ -236,7 +236,9 @@ fn one_default_said_the_same_way_everywhere() {
     }
     let first = &said[0].1;
     assert!(
-        first.contains("(default: neglect radius 3.6 × mean spacing"),
+        first.contains(", radius = ")
+            && first.contains("(default: 3.6 × mean spacing ")
+            && first.ends_with("; gaussian weight: h = radius / 2.628)"),
         "{first}"
     );
     for (command, line) in &said {

@@ -211,16 +211,15 @@ pub fn choose_scale(
     let scale = Scale::at(weight, epsilon, radius / radius_per_h(weight))?;
     if !quiet {
         let label = label.map(|l| format!("{l}: ")).unwrap_or_default();
-        let h = scale.h;
-        match weight {
-            WeightKind::Cubic => eprintln!(
-                "{label}h = {h:.6} (default: support radius {DEFAULT_RADIUS_FACTOR} × mean spacing {spacing:.6} = {radius:.6}, h = radius)"
-            ),
-            _ => eprintln!(
-                "{label}h = {h:.6} (default: neglect radius {DEFAULT_RADIUS_FACTOR} × mean spacing {spacing:.6} = {radius:.6}, h = radius / {:.3})",
-                neglect_factor()
-            ),
-        }
+        let relation = match weight {
+            WeightKind::Cubic => "h = radius".to_string(),
+            _ => format!("h = radius / {:.3}", neglect_factor()),
+        };
+        eprintln!(
+            "{label}h = {:.6}, radius = {radius:.6} (default: {DEFAULT_RADIUS_FACTOR} × mean spacing {spacing:.6}; {} weight: {relation})",
+            scale.h,
+            weight.name()
+        );
     }
     Ok(scale)
 }
