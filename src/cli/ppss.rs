@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use pss_core::PointCloud;
 use pss_io::{Model, WriteOptions};
-use pss_ppss::{DomainKind, EncodeOptions, LevelReport, decode, encode, read_info};
+use pss_ppss::{EncodeOptions, LevelReport, decode, encode, read_info};
 use serde::Serialize;
 
 use super::distance::read_points;
@@ -92,14 +92,6 @@ pub fn run(command: &PpssCommand, quiet: bool) -> Result<(), String> {
     }
 }
 
-fn domain_kind(d: Domain) -> DomainKind {
-    match d {
-        Domain::Thesis => DomainKind::Thesis,
-        Domain::Pca => DomainKind::Pca,
-        Domain::Fixed => DomainKind::Fixed,
-    }
-}
-
 /// One row of the encoder's table, as JSON.
 #[derive(Serialize, Clone)]
 pub struct LevelRow {
@@ -161,7 +153,7 @@ pub fn run_encode(args: &EncodeArgs, quiet: bool) -> Result<Vec<LevelRow>, Strin
     let options = EncodeOptions {
         levels: args.levels,
         seed: args.seed,
-        domain: domain_kind(args.domain),
+        domain: args.domain.into(),
         degree: args.degree,
         radius: args.radius,
         base_scale: args.base_scale,

@@ -50,14 +50,20 @@ pub enum Domain {
     Pca,
 }
 
+impl From<Domain> for pss_mls::BuiltinDomain {
+    fn from(d: Domain) -> Self {
+        match d {
+            Domain::Thesis => Self::Thesis,
+            Domain::Fixed => Self::Fixed,
+            Domain::Pca => Self::Pca,
+        }
+    }
+}
+
 impl Domain {
     /// The domain's name on the command line.
     pub fn name(self) -> &'static str {
-        match self {
-            Domain::Thesis => "thesis",
-            Domain::Fixed => "fixed",
-            Domain::Pca => "pca",
-        }
+        pss_mls::BuiltinDomain::from(self).name()
     }
 }
 
@@ -364,20 +370,7 @@ impl SurfaceArgs {
 /// Runs `$body` with `$d` bound to the value of the domain `$choice` ([`Domain`]).
 macro_rules! with_domain {
     ($choice:expr, |$d:ident| $body:expr) => {
-        match $choice {
-            $crate::cli::surface_args::Domain::Thesis => {
-                let $d = pss_mls::ThesisSolver::exact_projection();
-                $body
-            }
-            $crate::cli::surface_args::Domain::Pca => {
-                let $d = pss_mls::PcaPlane;
-                $body
-            }
-            $crate::cli::surface_args::Domain::Fixed => {
-                let $d = pss_mls::FixedPlane;
-                $body
-            }
-        }
+        pss_mls::with_builtin_domain!(pss_mls::BuiltinDomain::from($choice), |$d| $body)
     };
 }
 pub(crate) use with_domain;

@@ -213,11 +213,7 @@ fn downsampling_never_removes_a_point_whose_removal_would_break_the_bound() {
 fn upsampled_points_lie_on_the_surface_and_leave_no_large_circle() {
     let points = wavy_torus(40, 20);
     assert_eq!(points.len(), 800);
-    let mls = Mls::new(
-        gaussian(&points),
-        ThesisSolver::exact_projection(),
-        degree2(),
-    );
+    let mls = Mls::new(gaussian(&points), ThesisSolver::default(), degree2());
     let bound = 0.06;
     let r = upsample(&points, &mls, &UpsampleOptions::new(bound)).unwrap();
     println!(
@@ -336,11 +332,7 @@ fn lifted(points: &[Point3<f64>], dz: f64) -> Vec<Point3<f64>> {
 #[test]
 fn distance_is_zero_to_itself_and_sees_an_offset() {
     let points = plane_grid();
-    let mls = Mls::new(
-        gaussian(&points),
-        ThesisSolver::exact_projection(),
-        degree2(),
-    );
+    let mls = Mls::new(gaussian(&points), ThesisSolver::default(), degree2());
     let index = KdTreeIndex::new(&points);
     let s = mls.surface(&points, &index).unwrap();
     let options = DistanceOptions {
@@ -366,11 +358,7 @@ fn distance_is_zero_to_itself_and_sees_an_offset() {
 #[test]
 fn sample_errors_compare_outputs_on_common_samples() {
     let points = plane_grid();
-    let mls = Mls::new(
-        gaussian(&points),
-        ThesisSolver::exact_projection(),
-        degree2(),
-    );
+    let mls = Mls::new(gaussian(&points), ThesisSolver::default(), degree2());
     let index = KdTreeIndex::new(&points);
     let s = mls.surface(&points, &index).unwrap();
     let options = DistanceOptions {

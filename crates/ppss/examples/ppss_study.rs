@@ -15,7 +15,7 @@ fn surface_errors(a: &[Point3<f64>], b: &[Point3<f64>]) -> Vec<f64> {
     let (ia, ib) = (KdTreeIndex::new(a), KdTreeIndex::new(b));
     let wa = Gaussian::from_radius(default_radius(a, &ia).unwrap()).unwrap();
     let wb = Gaussian::from_radius(default_radius(b, &ib).unwrap()).unwrap();
-    let d = ThesisSolver::exact_projection();
+    let d = ThesisSolver::default();
     let deg = Degree::new(2).unwrap();
     let sa = MlsSurface::new(a, &ia, wa, d, deg).unwrap();
     let sb = MlsSurface::new(b, &ib, wb, d, deg).unwrap();

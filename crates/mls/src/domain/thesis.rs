@@ -135,11 +135,6 @@ pub enum NormalStep {
 }
 
 impl ThesisSolver {
-    /// The solver with [`NormalStep::AtQ`], an exact projection: the default.
-    pub fn exact_projection() -> Self {
-        Self::default()
-    }
-
     /// The thesis's literal scheme, [`NormalStep::OnPlane`].
     pub fn literal() -> Self {
         ThesisSolver {
