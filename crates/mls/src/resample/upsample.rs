@@ -1,19 +1,25 @@
 //! Up-sampling at the largest empty circles of local Voronoi diagrams (section 2.4.2).
+//!
+//! [`upsample`] checks its options, builds the surfaces it projects onto (a `Context`) and
+//! hands them to `rounds`: the set seeded from the input, then rounds of batches, each of
+//! which draws its picks, judges them, keeps those with disjoint neighbourhoods, refines and
+//! settles them in parallel and applies the accepted centres in draw order; a sweep ends
+//! each round. What is known of each point of the set, the circles and the refinement of
+//! one pick are in `set`; the settling projections in `settle`.
 
-use pss_core::spatial::{DynamicIndex, KdTreeIndex};
-use pss_core::{BoundingBox, Point3, Real, SpatialIndex, Vector3};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
+mod rounds;
+mod set;
+mod settle;
 
-use super::circle::{EmptyCircle, Planar, RefineLimits};
+use pss_core::spatial::KdTreeIndex;
+use pss_core::{BoundingBox, Point3, Real, Vector3};
+
 use super::live::FocusedQueries;
-use super::{Mls, ResampleError, check_finite, of_f64, to_f64};
-use crate::basis::Polynomial;
+use super::{Mls, ResampleError, check_finite, to_f64};
 use crate::domain::ReferenceDomain;
-use crate::frame::Frame;
-use crate::surface::{MlsSurface, Projection, Scratch};
+use crate::surface::MlsSurface;
 use crate::weight::Weight;
+use rounds::State;
 
 /// Default number of neighbours in each local Delaunay triangulation.
 pub const DEFAULT_UPSAMPLE_NEIGHBOURS: usize = 24;
@@ -60,29 +66,6 @@ pub const DEFAULT_SETTLE_TOLERANCE: f64 = 1e-5;
 /// parallel against the set as it was before the batch, then applied in order. A constant,
 /// so that results depend on the seed only, not on the thread count.
 const BATCH: usize = 64;
-
-/// Where two plain moves of a settling point in a row, from its second projection on, lie
-/// along nearly one line (|cosine| above [`MIN_ALIGNMENT`]) and the second is ρ times the
-/// first with |ρ| between this and [`MAX_EXTRAPOLATED_RATIO`] (ρ < 0 where the iterates
-/// overshoot and alternate about the fixed point), the next projection starts from the fixed
-/// point that a linear convergence at that ρ predicts (Aitken's extrapolation) rather than
-/// from the last point (see [`settle`]). Below this |ρ| plain steps converge fast enough.
-const MIN_EXTRAPOLATED_RATIO: f64 = 0.03;
-
-/// See [`MIN_EXTRAPOLATED_RATIO`].
-const MAX_EXTRAPOLATED_RATIO: f64 = 0.95;
-
-/// See [`MIN_EXTRAPOLATED_RATIO`].
-const MIN_ALIGNMENT: f64 = 0.99;
-
-/// Most projections of one inserted point while it settles (see [`settle`]).
-const MAX_SETTLE_STEPS: usize = 12;
-
-/// The focus of a refinement's settling projections (see [`Set::settle_centres`]) reaches
-/// this fraction of the gather radius beyond the farthest start: the iterates typically move
-/// far less than that from their starts, and a query beyond the focus is answered by the
-/// index, only slower.
-const FOCUS_SLACK: f64 = 0.05;
 
 /// An inserted point must lie at least this fraction of the bound from every point already
 /// in the set. Together with the bounding box this caps the insertions (see [`upsample`]),
@@ -220,6 +203,26 @@ where
     W: Weight<S> + Clone,
     D: ReferenceDomain<S> + Clone,
 {
+    check_options(points, options)?;
+    let index = KdTreeIndex::new(points);
+    let surface = mls.surface(points, &index)?;
+    // The same surface for the settling projections, gathering through a view that answers
+    // each settling point's nearly repeated queries from one wider search: the same
+    // neighbours, to the bit.
+    let focused = FocusedQueries::new(&index, points);
+    let settling = mls.surface(points, &focused)?;
+    let ctx = Context::new(points, mls, options, &index, &focused, settling);
+    let mut state = State::seed(points, &surface, &ctx, options.seed)?;
+    state.rounds(&ctx)?;
+    Ok(state.report(ctx.n))
+}
+
+/// Refuses a bound or tolerance that is not positive and finite, a neighbourhood outside 4
+/// to [`MAX_UPSAMPLE_NEIGHBOURS`], a non-finite point and fewer than 3 points.
+fn check_options<S: Real>(
+    points: &[Point3<S>],
+    options: &UpsampleOptions,
+) -> Result<(), ResampleError> {
     check_finite(points)?;
     let bound = options.max_radius;
     if !(bound.is_finite() && bound > 0.0) {
@@ -257,622 +260,72 @@ where
             needed: 3,
         });
     }
-    let index = KdTreeIndex::new(points);
-    let surface = mls.surface(points, &index)?;
-    // The same surface for the settling projections, gathering through a view that answers
-    // each settling point's nearly repeated queries from one wider search: the same
-    // neighbours, to the bit.
-    let focused = FocusedQueries::new(&index, points);
-    let settling = mls.surface(points, &focused)?;
-    let gather = mls.gather_radius::<S>();
-    let tolerance = options.tolerance * mls.weight.h().as_f64();
-    let n = points.len();
-    let mut set = Set {
-        positions: points.iter().map(to_f64).collect(),
-        normals: Vec::with_capacity(n),
-        models: Vec::with_capacity(n),
-        judged: vec![Judged::Open; n],
-        refused: vec![false; n],
-    };
-    let mut active = Vec::with_capacity(n);
-    for (i, r) in surface.project_all(points, None)?.into_iter().enumerate() {
-        match r {
-            Ok(p) => {
-                set.normals.push(vec_f64(&p.normal));
-                set.models.push(Some(Model::of(&p)));
-                active.push(i);
-            }
-            Err(_) => {
-                set.normals.push(nalgebra::Vector3::zeros());
-                set.models.push(None);
-                // Never judged: it has no plane.
-                set.judged[i] = Judged::Within { reach: 0.0 };
-            }
-        }
-    }
-    let unprojected = n - active.len();
-    let separation = MIN_SEPARATION * bound;
-    let region = region(points, mls.weight.radius().as_f64());
-    let inside =
-        |p: &nalgebra::Point3<f64>| (0..3).all(|i| region.0[i] <= p[i] && p[i] <= region.1[i]);
-    let packing = packing_bound(&region, separation);
-    let cap = options.max_inserted.map_or(packing, |m| m.min(packing));
-    // Cells of about the final k-neighbourhood's radius: √(k/π) spacings of ~√3·bound.
-    let cell = S::of_f64(bound * (3.0 * options.neighbours as f64 / std::f64::consts::PI).sqrt());
-    let mut dynamic = DynamicIndex::from_points(points, cell)?;
-    let mut out: Vec<Point3<S>> = points.to_vec();
-    let mut inserted_normals = Vec::new();
-    let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
-    let mut found = Vec::new();
-    let (mut steps, mut failed, mut capped) = (0, 0, false);
-    let k = options.neighbours;
-    // Rounds (see the bounds above): at most one more than the insertions.
-    // The largest empty circle of each input point in the input alone.
-    let input_circle: Vec<Option<EmptyCircle>> = (0..n)
-        .into_par_iter()
-        .map_init(Work::default, |w, c| {
-            set.models[c]
-                .is_some()
-                .then(|| set.circle(&dynamic, c, k, w).0)
-                .flatten()
-        })
-        .collect();
-    // Input points whose input hole lies inside the trust disc of a refinement that
-    // inserted all its centres: the hole is filled, the first round's rule need not refine
-    // it again.
-    let mut filled = vec![false; n];
-    let mut first_round = true;
-    'rounds: loop {
-        let round_start = out.len();
-        // Each batch retires at least its first pick; no point joins `active` in a round.
-        while !active.is_empty() {
-            if out.len() - n >= cap {
-                capped = true;
-                break 'rounds;
-            }
-            // Draw the batch: a partial Fisher–Yates shuffle of `active` by the seeded
-            // generator, so that the picks depend on the seed only.
-            let b = active.len().min(BATCH);
-            for t in 0..b {
-                let j = rng.random_range(t..active.len());
-                active.swap(t, j);
-            }
-            steps += b;
-            // Each pick's circle, and whether the hole the input leaves about it (the first
-            // round's rule below) is still open: whether the largest empty circle about the
-            // hole's centre, among its k nearest on the pick's plane, is above the bound.
-            let judged: Vec<(Option<EmptyCircle>, f64, bool)> = active[..b]
-                .par_iter()
-                .map_init(Work::default, |w, &c| {
-                    let (circle, reach) = set.circle(&dynamic, c, k, w);
-                    let open = match input_circle.get(c) {
-                        Some(Some(e)) if first_round && !filled[c] && e.radius > bound => set
-                            .circle_at(&dynamic, &e.centre, &set.normals[c], k, w)
-                            .0
-                            .is_some_and(|h| h.radius > bound),
-                        _ => false,
-                    };
-                    (circle, reach, open)
-                })
-                .collect();
-            // Keep, in draw order, the picks above the bound whose neighbourhoods are
-            // disjoint from those kept before; retire the others that are done.
-            let mut kept: Vec<Kept> = Vec::new();
-            let mut retire = Vec::new();
-            for (t, (circle, reach, open)) in judged.into_iter().enumerate() {
-                let c = active[t];
-                let circle = circle.filter(|e| e.radius > bound);
-                // In the first round an input point refines the hole the input leaves about
-                // it even when its own circle is within the bound (its k nearest may all lie
-                // on one side), while that hole is open.
-                let hole = match input_circle.get(c) {
-                    Some(Some(e)) if open => e.radius,
-                    _ => 0.0,
-                };
-                if c < n && !open {
-                    // Points are only added: a closed hole stays closed.
-                    filled[c] = true;
-                }
-                if circle.is_none() {
-                    set.judged[c] = Judged::Within { reach };
-                    if hole <= bound {
-                        retire.push(t);
-                        continue;
-                    }
-                }
-                let kept_pick = set.plan(c, circle, hole, reach);
-                let pc = set.positions[c];
-                if kept
-                    .iter()
-                    .all(|o| (set.positions[o.point] - pc).norm() > o.gather + kept_pick.gather)
-                {
-                    kept.push(kept_pick);
-                    retire.push(t);
-                }
-            }
-            // Refine and settle each pick's centres in one task per pick, in parallel.
-            let refined: Vec<Refinement<S>> = kept
-                .par_iter()
-                .map_init(
-                    || (Work::default(), Scratch::default()),
-                    |(w, scratch), pick| {
-                        let centres = set.refine(&dynamic, pick, bound, w);
-                        let patch = set.settle_centres(
-                            &settling, &focused, pick, &centres, gather, tolerance, scratch,
-                        );
-                        (centres, patch)
-                    },
-                )
-                .collect();
-            // Apply in draw order.
-            for (pick, (centres, patch)) in kept.iter().zip(refined) {
-                let c = pick.point;
-                let pc = set.positions[c];
-                let whole = centres.len() < MAX_REFINED && patch.iter().all(Option::is_some);
-                let before = failed;
-                for (i, projection) in patch.into_iter().enumerate() {
-                    let own = pick.circle.filter(|_| i == 0);
-                    let accepted = projection.filter(|p| {
-                        let q = to_f64(&p.point);
-                        // A later centre need not break the circle it came from: it adds a
-                        // point wherever it lands, half the bound from the others.
-                        let landed = own.is_none_or(|e| (q - e.centre).norm() < e.radius);
-                        landed && inside(&q) && (q - pc).norm() <= pick.gather && {
-                            // No point nearer than the separation (the nearest's test,
-                            // by a radius query a little wider, so that rounding in S
-                            // cannot hide a point just inside).
-                            let wide = S::of_f64(separation * (1.0 + 1e-6));
-                            dynamic.radius(&p.point, wide, &mut found);
-                            found
-                                .iter()
-                                .all(|nb| nb.dist2.as_f64().sqrt() >= separation)
-                        }
-                    });
-                    let Some(p) = accepted else {
-                        failed += 1;
-                        if let Some(e) = own {
-                            set.refused[c] = true;
-                            set.judged[c] = Judged::Above {
-                                reach: pick.reach,
-                                radius: e.radius,
-                            };
-                            break;
-                        }
-                        continue;
-                    };
-                    let id = dynamic.insert(p.point)?;
-                    debug_assert_eq!(id, out.len());
-                    out.push(p.point);
-                    set.push(&p);
-                    inserted_normals.push(p.projection.normal);
-                    set.judged[c] = Judged::Open;
-                    if out.len() - n >= cap {
-                        capped = true;
-                        break 'rounds;
-                    }
-                }
-                if first_round && whole && failed == before {
-                    index.radius(&of_f64(&pc), S::of_f64(pick.trust), &mut found);
-                    for nb in &found {
-                        if let Some(e) = input_circle[nb.index]
-                            && (e.centre - pc).norm() + e.radius <= pick.trust
-                        {
-                            filled[nb.index] = true;
-                        }
-                    }
-                }
-            }
-            // Descending, so that each swap_remove moves in a slot not yet handled.
-            for &t in retire.iter().rev() {
-                active.swap_remove(t);
-            }
-        }
-        first_round = false;
-        if out.len() == round_start {
-            break;
-        }
-        // The sweep: judge again every point whose k nearest may have changed: a point of
-        // the round lies within the reach of its last judgement.
-        // The dynamic index holds the same points and answers as a tree built over them
-        // would (the shared order); a tree's queries are faster, which pays for building
-        // one only where many points are judged again.
-        let stale = stale_points(&set, &out, round_start, &dynamic);
-        let judge = |index: &dyn SpatialIndex<S>| -> Vec<Option<(Option<EmptyCircle>, f64)>> {
-            (0..out.len())
-                .into_par_iter()
-                .map_init(Work::default, |w, c| {
-                    stale[c].then(|| set.circle(index, c, k, w))
-                })
-                .collect()
-        };
-        let again = if 8 * stale.iter().filter(|s| **s).count() > out.len() {
-            judge(&KdTreeIndex::new(&out))
-        } else {
-            judge(&dynamic)
-        };
-        for (c, j) in again.into_iter().enumerate() {
-            let Some((circle, reach)) = j else {
-                continue;
-            };
-            set.judged[c] = match circle.filter(|e| e.radius > bound) {
-                Some(e) => {
-                    if !set.refused[c] {
-                        active.push(c);
-                    }
-                    Judged::Above {
-                        reach,
-                        radius: e.radius,
-                    }
-                }
-                None => Judged::Within { reach },
-            };
-        }
-        if active.is_empty() {
-            break;
-        }
-    }
-    let mut unfilled: Vec<UnfilledCircle> = if capped {
-        Vec::new()
-    } else {
-        (0..out.len())
-            .filter_map(|c| match set.judged[c] {
-                Judged::Above { radius, .. } if set.refused[c] => {
-                    Some(UnfilledCircle { point: c, radius })
-                }
-                _ => None,
-            })
-            .collect()
-    };
-    unfilled.sort_by(|a, b| b.radius.total_cmp(&a.radius).then(a.point.cmp(&b.point)));
-    Ok(Upsampled {
-        inserted: out.len() - n,
-        points: out,
-        normals: inserted_normals,
-        steps,
-        failed,
-        unfilled,
-        unprojected,
-        capped,
-    })
+    Ok(())
 }
 
-/// Which points of `out` the sweep judges again: those not judged since their neighbourhood
-/// changed, and those with a point inserted in this round (from `round_start` on, `all`
-/// indexing every point) within the reach of their last judgement. Where the round
-/// inserted many points, each point asks for its nearest new one; where it inserted few,
-/// each new point marks the points whose reach it lies in, by a radius query of the
-/// largest reach. Both compare the same squared distances (a difference and its negative
-/// square alike), so they mark the same points.
-fn stale_points<S: Real>(
-    set: &Set,
-    out: &[Point3<S>],
-    round_start: usize,
-    all: &DynamicIndex<S>,
-) -> Vec<bool> {
-    // The reach of a point's last judgement, where a new point within it makes it stale.
-    let reach = |c: usize| match set.judged[c] {
-        Judged::Open => None,
-        Judged::Within { reach } | Judged::Above { reach, .. } => {
-            set.models[c].is_some().then_some(reach)
-        }
-    };
-    let open = |c: usize| matches!(set.judged[c], Judged::Open);
-    let fresh = out.len() - round_start;
-    if 4 * fresh >= out.len() {
-        let index = KdTreeIndex::new(&out[round_start..]);
-        return (0..out.len())
-            .into_par_iter()
-            .map_init(Vec::new, |nearest, c| {
-                open(c)
-                    || reach(c).is_some_and(|reach| {
-                        index.knn(&out[c], 1, nearest);
-                        nearest
-                            .first()
-                            .is_some_and(|nb| nb.dist2.as_f64().sqrt() <= reach)
-                    })
-            })
-            .collect();
-    }
-    let mut stale: Vec<bool> = (0..out.len()).map(open).collect();
-    let widest = (0..out.len()).filter_map(reach).fold(0.0, f64::max);
-    // A little wider, so that rounding in S cannot drop a point just within a reach.
-    let wide = S::of_f64(widest * (1.0 + 1e-6));
-    let mut found = Vec::new();
-    for q in &out[round_start..] {
-        all.radius(q, wide, &mut found);
-        for nb in &found {
-            if reach(nb.index).is_some_and(|reach| nb.dist2.as_f64().sqrt() <= reach) {
-                stale[nb.index] = true;
-            }
-        }
-    }
-    stale
-}
-
-/// The disc about a picked point where its plane is trusted for refinement: this fraction
-/// of the radius of curvature (1/max |κ|) at the point. There the surface's normal turns by
-/// at most about this many radians from the plane's.
-const TRUST_CURVATURE: f64 = 0.35;
-
-/// The disc about a picked point where its plane is trusted for refinement is also at most
-/// this many times the radius of its largest empty circle: a refinement fills about that
-/// hole, not the whole neighbourhood.
-const TRUST_CIRCLES: f64 = 4.0;
-
-/// Most centres one refinement inserts.
-const MAX_REFINED: usize = 4096;
-
-/// Circles of a refinement must lie within this fraction of the gathered radius: a point
-/// outside the gathered ball can project onto the plane only beyond it where the surface
-/// rises from the plane by less than about 0.3 of that radius.
-const COMPLETE: f64 = 0.95;
-
-/// What is known about one point of the set.
-struct Set {
-    positions: Vec<nalgebra::Point3<f64>>,
-    /// The surface normal at each point (zero for an input point whose projection failed).
-    normals: Vec<nalgebra::Vector3<f64>>,
-    /// The local model of each point's projection; `None` where it failed.
-    models: Vec<Option<Model>>,
-    judged: Vec<Judged>,
-    /// Points whose own circle's centre was refused; they stay retired.
-    refused: Vec<bool>,
-}
-
-/// A point's last judgement, with the distance of its k-th nearest then: its circle stays
-/// the same until a point is inserted within that distance.
-#[derive(Clone, Copy, Debug)]
-enum Judged {
-    /// Not judged since its neighbourhood last changed.
-    Open,
-    /// Its largest empty circle is at most the bound.
-    Within { reach: f64 },
-    /// Its largest empty circle has this radius, above the bound.
-    Above { reach: f64, radius: f64 },
-}
-
-/// The local model of a projection: the frame and polynomial of Eq. 2.3, and the largest
-/// principal curvature's magnitude.
-#[derive(Clone, Copy, Debug)]
-struct Model {
-    frame: Frame<f64>,
-    polynomial: Polynomial<f64>,
-    curvature: f64,
-}
-
-impl Model {
-    fn of<S: Real>(p: &Projection<S>) -> Self {
-        Model {
-            frame: p.frame.cast(),
-            polynomial: p.polynomial.cast(),
-            curvature: p
-                .curvature
-                .k1
-                .as_f64()
-                .abs()
-                .max(p.curvature.k2.as_f64().abs()),
-        }
-    }
-
-    /// `w` moved along the frame's normal onto the polynomial's graph, and the surface's
-    /// unit normal there.
-    fn lift(&self, w: &nalgebra::Point3<f64>) -> (nalgebra::Point3<f64>, nalgebra::Vector3<f64>) {
-        let l = self.frame.to_local(w);
-        let g = self.polynomial.value(l.x, l.y);
-        let [gx, gy] = self.polynomial.gradient(l.x, l.y);
-        let n = (self.frame.normal - self.frame.u * gx - self.frame.v * gy).normalize();
-        (self.frame.to_world(l.x, l.y, g), n)
-    }
-}
-
-/// The centres of one pick's refinement, lifted onto its polynomial, and what each settled
-/// to (`None` where it did not).
-type Refinement<S> = (Vec<nalgebra::Point3<f64>>, Vec<Option<Settled<S>>>);
-
-/// A point that [`settle`] accepted, with its projection onto the surface, which moves it by
-/// at most the settle tolerance; the normal and local model are the projection's.
-struct Settled<S: Real> {
-    point: Point3<S>,
-    projection: Projection<S>,
-}
-
-/// A pick kept for refinement.
-struct Kept {
-    point: usize,
-    /// The point's own circle, when above the bound: its centre is inserted first.
-    circle: Option<EmptyCircle>,
-    reach: f64,
-    /// The radius of the ball gathered about the point.
+/// What stays fixed through one up-sampling: the settings, in absolute units, the input's
+/// index and the surface the inserted points settle onto.
+struct Context<'a, S: Real, W: Weight<S>, D: ReferenceDomain<S>> {
+    /// Input points: the first `n` of the set.
+    n: usize,
+    /// Neighbours in each local triangulation.
+    k: usize,
+    /// The bound on the radius of an empty circle.
+    bound: f64,
+    /// How near to another point a point may be inserted ([`MIN_SEPARATION`] of the bound).
+    separation: f64,
+    /// How far a settled point's own projection may move it (the tolerance times h).
+    tolerance: f64,
+    /// The gather radius of the surface ([`Mls::gather_radius`]).
     gather: f64,
-    /// The radius of the disc where centres are inserted.
-    trust: f64,
+    /// Where points may be inserted (see [`region`]).
+    region: (nalgebra::Point3<f64>, nalgebra::Point3<f64>),
+    /// The most points to insert: the packing bound of the region, or the caller's limit.
+    cap: usize,
+    /// The kd-tree of the input.
+    index: &'a KdTreeIndex<S>,
+    /// The view of `index` through which `settling` gathers.
+    focused: &'a FocusedQueries<'a, S, KdTreeIndex<S>>,
+    /// S_P, the MLS surface of the input, for the settling projections.
+    settling: MlsSurface<'a, S, FocusedQueries<'a, S, KdTreeIndex<S>>, W, D>,
 }
 
-/// Per-thread buffers.
-#[derive(Default)]
-struct Work<S: Real> {
-    found: Vec<pss_core::Neighbour<S>>,
-    near: Vec<nalgebra::Point3<f64>>,
-    planar: Planar,
-}
-
-impl Set {
-    /// Appends an inserted point.
-    fn push<S: Real>(&mut self, p: &Settled<S>) {
-        self.positions.push(to_f64(&p.point));
-        self.normals.push(vec_f64(&p.projection.normal));
-        self.models.push(Some(Model::of(&p.projection)));
-        self.judged.push(Judged::Open);
-        self.refused.push(false);
-    }
-
-    /// The largest empty circle about point `c`: its k nearest points on the plane of its
-    /// normal, within the disc that they cover (see [`largest_empty_circle`](super::largest_empty_circle)), and the
-    /// distance of the k-th nearest.
-    fn circle<S: Real, I: SpatialIndex<S> + ?Sized>(
-        &self,
-        index: &I,
-        c: usize,
-        k: usize,
-        w: &mut Work<S>,
-    ) -> (Option<EmptyCircle>, f64) {
-        self.circle_at(index, &self.positions[c], &self.normals[c], k, w)
-    }
-
-    /// The largest empty circle about `origin` on the plane of `normal` among its k
-    /// nearest points, as [`Set::circle`] finds it about a point of the set.
-    fn circle_at<S: Real, I: SpatialIndex<S> + ?Sized>(
-        &self,
-        index: &I,
-        origin: &nalgebra::Point3<f64>,
-        normal: &nalgebra::Vector3<f64>,
-        k: usize,
-        w: &mut Work<S>,
-    ) -> (Option<EmptyCircle>, f64) {
-        index.knn(&of_f64(origin), k, &mut w.found);
-        w.near.clear();
-        w.near
-            .extend(w.found.iter().map(|nb| self.positions[nb.index]));
-        let farthest = w.found.last().map_or(0.0, |nb| nb.dist2.as_f64().sqrt());
-        // With fewer points than asked for, every point is a neighbour: nothing lies beyond.
-        let reach = if w.found.len() < k {
-            2.0 * farthest
-        } else {
-            farthest
-        };
-        let circle = w
-            .planar
-            .largest_empty_circle(origin, normal, &w.near, reach);
-        (circle, reach)
-    }
-
-    /// The discs of a refinement about point `c`, whose circle is `circle` (when above the
-    /// bound) and about which the input leaves a hole of radius `hole`.
-    fn plan(&self, c: usize, circle: Option<EmptyCircle>, hole: f64, reach: f64) -> Kept {
-        let curvature = self.models[c].map_or(0.0, |m| m.curvature);
-        let radius = circle.map_or(0.0, |e| e.radius).max(hole);
-        let trust =
-            (TRUST_CIRCLES * radius).min(TRUST_CURVATURE / curvature.max(f64::MIN_POSITIVE));
-        // c's circle lies within its k nearest's reach, which the gathered ball covers.
-        let gather = ((trust + radius) / COMPLETE).max(reach / COMPLETE);
-        Kept {
-            point: c,
-            circle,
-            reach,
-            gather,
-            trust,
-        }
-    }
-
-    /// The centres of the refinement of pick `pick` (see [`Planar::refine`]), its own
-    /// circle's first, each lifted onto the pick's local polynomial.
-    fn refine<S: Real>(
-        &self,
-        dynamic: &DynamicIndex<S>,
-        pick: &Kept,
-        bound: f64,
-        w: &mut Work<S>,
-    ) -> Vec<nalgebra::Point3<f64>> {
-        let c = pick.point;
-        let Some(model) = self.models[c] else {
-            return pick.circle.map(|e| e.centre).into_iter().collect();
-        };
-        let origin = self.positions[c];
-        let normal = self.normals[c];
-        dynamic.radius(&of_f64(&origin), S::of_f64(pick.gather), &mut w.found);
-        w.near.clear();
-        w.near
-            .extend(w.found.iter().map(|nb| self.positions[nb.index]));
-        let limits = RefineLimits {
-            trust: pick.trust,
-            complete: COMPLETE * pick.gather,
-            max: MAX_REFINED,
-        };
-        let mut centres = Vec::new();
-        w.planar.refine(
-            &origin,
-            &normal,
-            &w.near,
-            pick.circle.as_ref().map(|e| &e.centre),
+impl<'a, S: Real, W: Weight<S>, D: ReferenceDomain<S>> Context<'a, S, W, D> {
+    /// The context of an up-sampling of `points` by `mls` with `options`: `index` is the
+    /// input's kd-tree, `focused` a view of it, and `settling` the input's surface through
+    /// that view.
+    fn new(
+        points: &[Point3<S>],
+        mls: &Mls<W, D>,
+        options: &UpsampleOptions,
+        index: &'a KdTreeIndex<S>,
+        focused: &'a FocusedQueries<'a, S, KdTreeIndex<S>>,
+        settling: MlsSurface<'a, S, FocusedQueries<'a, S, KdTreeIndex<S>>, W, D>,
+    ) -> Self {
+        let bound = options.max_radius;
+        let separation = MIN_SEPARATION * bound;
+        let region = region(points, mls.weight.radius().as_f64());
+        let packing = packing_bound(&region, separation);
+        Context {
+            n: points.len(),
+            k: options.neighbours,
             bound,
-            &limits,
-            |x| 1.0 / model.lift(x).1.dot(&normal).abs().max(0.5),
-            &mut centres,
-        );
-        centres.into_iter().map(|t| model.lift(&t).0).collect()
-    }
-}
-
-impl Set {
-    /// Settles the centres of the refinement of `pick` (`centres`, lifted, its own circle's
-    /// first) onto the surface ([`settle`]), from the lifted points, and a pick's own centre,
-    /// where it does not settle within its circle from there, again from the plane. The
-    /// calling thread's focus of `focused` is set first to the ball about the pick that
-    /// holds every start and every point within the gather radius `gather` of one, with a
-    /// margin of [`FOCUS_SLACK`] of `gather` for the iterates' moves.
-    #[allow(clippy::too_many_arguments)]
-    fn settle_centres<S, I, W, D>(
-        &self,
-        surface: &MlsSurface<'_, S, FocusedQueries<'_, S, I>, W, D>,
-        focused: &FocusedQueries<'_, S, I>,
-        pick: &Kept,
-        centres: &[nalgebra::Point3<f64>],
-        gather: f64,
-        tolerance: f64,
-        scratch: &mut Scratch<S>,
-    ) -> Vec<Option<Settled<S>>>
-    where
-        S: Real,
-        I: SpatialIndex<S> + ?Sized,
-        W: Weight<S>,
-        D: ReferenceDomain<S>,
-    {
-        let pc = self.positions[pick.point];
-        let farthest = centres
-            .iter()
-            .chain(pick.circle.as_ref().map(|e| &e.centre))
-            .map(|x| (x - pc).norm())
-            .fold(0.0, f64::max);
-        focused.focus(&pc, farthest + gather * (1.0 + FOCUS_SLACK));
-        // The centres settled so far, with their local models.
-        let mut done: Vec<(nalgebra::Point3<f64>, Model)> = Vec::new();
-        let mut out = Vec::with_capacity(centres.len());
-        for (i, l) in centres.iter().enumerate() {
-            // The start: the lifted centre, moved onto the local polynomial of the nearest
-            // centre settled before it where that is nearer than the pick (the surface's
-            // fixed points follow a nearer fit more closely: fewer projections to settle).
-            let start = done
-                .iter()
-                .map(|(p, m)| ((p - l).norm_squared(), m))
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-                .filter(|(d2, _)| *d2 < (l - pc).norm_squared())
-                .map_or(*l, |(_, m)| m.lift(l).0);
-            // A pick's own centre is given every step, and a second start, on the plane,
-            // where the lifted one does not settle within its circle; a later centre, which
-            // only adds to the refinement, is dropped once its iterates stop shrinking.
-            let own = pick.circle.filter(|_| i == 0);
-            let lifted = settle(surface, of_f64(&start), tolerance, own.is_some(), scratch);
-            let settled = match own {
-                Some(e)
-                    if lifted
-                        .as_ref()
-                        .is_none_or(|p| (to_f64(&p.point) - e.centre).norm() >= e.radius) =>
-                {
-                    settle(surface, of_f64(&e.centre), tolerance, true, scratch).or(lifted)
-                }
-                _ => lifted,
-            };
-            if let Some(p) = &settled {
-                done.push((to_f64(&p.point), Model::of(&p.projection)));
-            }
-            out.push(settled);
+            separation,
+            tolerance: options.tolerance * mls.weight.h().as_f64(),
+            gather: mls.gather_radius::<S>(),
+            region,
+            cap: options.max_inserted.map_or(packing, |m| m.min(packing)),
+            index,
+            focused,
+            settling,
         }
-        out
     }
-}
 
-fn vec_f64<S: Real>(v: &Vector3<S>) -> nalgebra::Vector3<f64> {
-    nalgebra::Vector3::new(v.x.as_f64(), v.y.as_f64(), v.z.as_f64())
+    /// Whether `p` lies in the region where points are inserted.
+    fn inside(&self, p: &nalgebra::Point3<f64>) -> bool {
+        let (lo, hi) = &self.region;
+        (0..3).all(|i| lo[i] <= p[i] && p[i] <= hi[i])
+    }
 }
 
 /// The region where points are inserted: the bounding box of `points` grown by `margin` on
@@ -907,78 +360,4 @@ fn packing_bound(
     } else {
         usize::MAX
     }
-}
-
-/// Projects `x` until a projection moves it by at most `tolerance`, and returns the point
-/// it started from: a point whose own projection is verified to move it by at most
-/// `tolerance` (not that projection's unverified result). No normal hint is given, so that
-/// the point settles under the operator exactly as a later plain projection applies it.
-/// `None` when a projection fails, or it does not settle in [`MAX_SETTLE_STEPS`], or,
-/// unless `patient`, from the third projection on a move is over half the one before
-/// (where the operator jumps, its iterates can cycle).
-///
-/// The iterates converge linearly: each move is about ρ times the one before (|ρ| small
-/// typically, larger where the weights change fast; ρ < 0 on many centres: the iterates
-/// alternate about the fixed point along the normal). The first move, from the lifted
-/// start, follows no such rate. Where two later plain moves in a row show a slow ρ along
-/// one line, the next projection starts from the fixed point that ρ predicts (see
-/// [`MIN_EXTRAPOLATED_RATIO`]).
-/// Whichever way a point was reached, it is accepted only once its own projection has been
-/// computed and moves it by at most `tolerance`: where the operator jumps (at the weight's
-/// neglect radius, say) neither a prediction nor a projection's result can be trusted
-/// unseen, but a projected-again point moves by exactly what was checked.
-fn settle<S, I, W, D>(
-    surface: &MlsSurface<'_, S, I, W, D>,
-    mut x: Point3<S>,
-    tolerance: f64,
-    patient: bool,
-    scratch: &mut Scratch<S>,
-) -> Option<Settled<S>>
-where
-    S: Real,
-    I: SpatialIndex<S> + ?Sized,
-    W: Weight<S>,
-    D: ReferenceDomain<S>,
-{
-    let mut previous = f64::INFINITY;
-    // The move of the last projection that started where the one before it ended.
-    let mut plain: Option<nalgebra::Vector3<f64>> = None;
-    for step in 0..MAX_SETTLE_STEPS {
-        let p = surface.project_with(&x, None, None, scratch).ok()?;
-        let d = to_f64(&p.point) - to_f64(&x);
-        let m = d.norm();
-        if m <= tolerance {
-            return Some(Settled {
-                point: x,
-                projection: p,
-            });
-        }
-        // Near a fixed point the moves shrink by a factor of about 0.02 a projection; moves
-        // that stop halving from the third on are a cycle, not a slow approach.
-        if !patient && step >= 2 && m > 0.5 * previous {
-            return None;
-        }
-        previous = m;
-        // The signed ratio of this move to the one before, when both were plain steps after
-        // the first, and the cosine between them.
-        let ratio = plain.filter(|_| step >= 2).map(|q| {
-            let cos = d.dot(&q) / (m * q.norm());
-            ((m / q.norm()).copysign(cos), cos.abs())
-        });
-        match ratio {
-            Some((rho, cos))
-                if rho.abs() > MIN_EXTRAPOLATED_RATIO
-                    && rho.abs() < MAX_EXTRAPOLATED_RATIO
-                    && cos > MIN_ALIGNMENT =>
-            {
-                x = of_f64(&(to_f64(&p.point) + d * (rho / (1.0 - rho))));
-                plain = None;
-            }
-            _ => {
-                x = p.point;
-                plain = Some(d);
-            }
-        }
-    }
-    None
 }
