@@ -7,9 +7,10 @@ use pss_core::{Point3, Real, Rgb, SpatialIndex};
 use rayon::prelude::*;
 
 use super::cover::{Cover, DEFAULT_COVER, target_spacing};
+use super::error_bound::{DISC, check_discs, disc_bound};
 use super::live::{LiveIndex, NeighbourCache};
 use super::queue::IndexedHeap;
-use super::{DistanceOptions, Mls, ResampleError, check_finite, of_f64, to_f64};
+use super::{Mls, ResampleError, check_finite, to_f64};
 use crate::domain::ReferenceDomain;
 use crate::surface::{MlsSurface, Scratch};
 use crate::weight::Weight;
@@ -25,7 +26,7 @@ pub struct DownsampleOptions {
     /// The bound ε on the error d(S_P, S_R), as an absolute distance: stop when every
     /// remaining point's contribution exceeds ε, and never remove a point whose removal
     /// would raise the first-order bound of ‖P_R(x) − P_P(x)‖ over a check disc above ε
-    /// (see [`bounded_error`]).
+    /// (see [`bounded_error`](super::bounded_error)).
     pub error: Option<f64>,
     /// Project the points onto S_P first, as the thesis does (Figure 2.7), so that the
     /// result holds projected points; otherwise the result is a subset of the input.
@@ -99,8 +100,8 @@ pub struct Downsampled<S: Real> {
     /// within this distance of a kept point.
     pub cover: Option<f64>,
     /// With an error bound: the largest first-order bound of ‖P_R(x) − P_P(x)‖ over the
-    /// check discs (every one checked when last affected); [`bounded_error`] recomputes it
-    /// from scratch.
+    /// check discs (every one checked when last affected);
+    /// [`bounded_error`](super::bounded_error) recomputes it from scratch.
     pub max_error: Option<f64>,
 }
 
@@ -118,14 +119,14 @@ pub struct Downsampled<S: Real> {
 ///
 /// With an error bound ε, each removal is checked before it is made, over check discs on
 /// S_P: around each input point, its projection and six points ¼h away on S_P, the region
-/// within which [`super::distance`] samples (see [`bounded_error`]). Every sample within the
-/// gather radius of the removed point is projected onto the reduced surface, and the
-/// removal is undone if the first-order bound of the error over any disc it touches
-/// exceeds ε, or a sample cannot be projected. No other projection changes, so when it
-/// stops the bound holds over every disc; an independent sampling of d(S_P, S_R) then stays
-/// below ε (the tests measure it with seeds of their own, on a torus and the bunny). The
-/// checks cost some seven projections per input point near each tried removal, several
-/// times the contributions' cost.
+/// within which [`super::distance`] samples (see [`bounded_error`](super::bounded_error)).
+/// Every sample within the gather radius of the removed point is projected onto the reduced
+/// surface, and the removal is undone if the first-order bound of the error over any disc
+/// it touches exceeds ε, or a sample cannot be projected. No other projection changes, so
+/// when it stops the bound holds over every disc; an independent sampling of d(S_P, S_R)
+/// then stays below ε (the tests measure it with seeds of their own, on a torus and the
+/// bunny). The checks cost some seven projections per input point near each tried removal,
+/// several times the contributions' cost.
 ///
 /// With a count and [`DownsampleOptions::cover`], a removal is also refused when it would
 /// leave an input point farther than the covering radius from every kept point (the
@@ -152,6 +153,9 @@ where
     rayon::scope(|_| run(points, mls, options))
 }
 
+/// The down-sampling: checks, the surfaces and caches it works with ([`Context`]), the
+/// initial contributions and errors ([`State::start`]), the removal loop
+/// ([`State::remove_until_stop`]) and the result.
 fn run<S, W, D>(
     points: &[Point3<S>],
     mls: &Mls<W, D>,
@@ -162,7 +166,53 @@ where
     W: Weight<S> + Clone,
     D: ReferenceDomain<S> + Clone,
 {
-    let n = points.len();
+    check_options(points, options)?;
+    let index = KdTreeIndex::new(points);
+    let reference = mls.surface(points, &index)?;
+    let work = working_points(points, &reference, options.project_first)?;
+    let work_tree = options.project_first.then(|| KdTreeIndex::new(&work));
+    let work_index = work_tree.as_ref().unwrap_or(&index);
+    let gather = S::of_f64(mls.gather_radius::<S>());
+    // Every contribution is a projection at a point of `work`: its neighbourhood is looked
+    // up rather than searched.
+    let cache = NeighbourCache::new(work_index, &work, gather);
+    let live: Vec<AtomicBool> = (0..points.len()).map(|_| AtomicBool::new(true)).collect();
+    let others_view = LiveIndex::new(work_index, &live, true).with_cache(&cache);
+    let others = mls.surface(&work, &others_view)?;
+    let (positions, targets) = match options.error {
+        Some(_) => check_discs(points, &reference, mls.weight.h().as_f64())?,
+        None => (Vec::new(), Vec::new()),
+    };
+    let sample_tree = KdTreeIndex::new(&positions);
+    // The samples each removal can change, and each sample's neighbours in the set.
+    let near = NeighbourCache::new(&sample_tree, &work, gather);
+    let hood = NeighbourCache::new(work_index, &positions, gather);
+    let check_view = LiveIndex::new(work_index, &live, false).with_cache(&hood);
+    let check = mls.surface(&work, &check_view)?;
+    let ctx = Context {
+        work: &work,
+        work_index,
+        cache: &cache,
+        live: &live,
+        gather,
+        others,
+        positions: &positions,
+        targets: &targets,
+        near: &near,
+        check,
+    };
+    let mut state = State::start(&ctx, options)?;
+    let stop = state.remove_until_stop(&ctx, options);
+    Ok(state.report(&ctx, options, stop))
+}
+
+/// Refuses options with neither a count nor an error bound, a count of 0, a covering radius
+/// or an error bound that is not positive and finite, a non-finite point and fewer than 2
+/// points.
+fn check_options<S: Real>(
+    points: &[Point3<S>],
+    options: &DownsampleOptions,
+) -> Result<(), ResampleError> {
     check_finite(points)?;
     if options.count.is_none() && options.error.is_none() {
         return Err(ResampleError::InvalidParameter {
@@ -198,87 +248,369 @@ where
             reason: "must be positive and finite",
         });
     }
-    if n < 2 {
+    if points.len() < 2 {
         return Err(ResampleError::TooFewPoints {
             what: "down-sampling",
-            found: n,
+            found: points.len(),
             needed: 2,
         });
     }
-    let index = KdTreeIndex::new(points);
-    let reference = mls.surface(points, &index)?;
-    let work: Vec<Point3<S>> = if options.project_first {
-        reference
-            .project_points(points, None)?
-            .into_iter()
-            .zip(points)
-            .map(|(r, p)| r.map_or(*p, |(y, _)| y))
-            .collect()
-    } else {
-        points.to_vec()
-    };
-    let work_tree = options.project_first.then(|| KdTreeIndex::new(&work));
-    let work_index = work_tree.as_ref().unwrap_or(&index);
-    let gather = S::of_f64(mls.gather_radius::<S>());
-    // Every contribution is a projection at a point of `work`: its neighbourhood is looked
-    // up rather than searched.
-    let cache = NeighbourCache::new(work_index, &work, gather);
-    let live: Vec<AtomicBool> = (0..n).map(|_| AtomicBool::new(true)).collect();
-    let others_view = LiveIndex::new(work_index, &live, true).with_cache(&cache);
-    let others = mls.surface(&work, &others_view)?;
-    let contribution = |i: usize, scratch: &mut Scratch<S>| -> f64 {
-        match others.project_with(&work[i], None, Some(i), scratch) {
-            Ok(p) => (to_f64(&p.point) - to_f64(&work[i])).norm(),
+    Ok(())
+}
+
+/// The points the down-sampling removes from: `points`, or with `project_first` their
+/// projections onto `reference` (a point whose projection fails keeps its position).
+fn working_points<S, I, W, D>(
+    points: &[Point3<S>],
+    reference: &MlsSurface<'_, S, I, W, D>,
+    project_first: bool,
+) -> Result<Vec<Point3<S>>, ResampleError>
+where
+    S: Real,
+    I: SpatialIndex<S> + ?Sized,
+    W: Weight<S>,
+    D: ReferenceDomain<S>,
+{
+    if !project_first {
+        return Ok(points.to_vec());
+    }
+    Ok(reference
+        .project_points(points, None)?
+        .into_iter()
+        .zip(points)
+        .map(|(r, p)| r.map_or(*p, |(y, _)| y))
+        .collect())
+}
+
+/// The view of the current set R through `KdTreeIndex` and the live flags.
+type LiveView<'a, S> = LiveIndex<'a, S, KdTreeIndex<S>>;
+
+/// What stays fixed through one down-sampling: the working points, their index and
+/// neighbour lists, the live flags that removals clear (the set R), the surface of R that
+/// contributions project onto and, with an error bound, the check samples and the surface of
+/// R that they project onto.
+struct Context<'a, S: Real, W: Weight<S>, D: ReferenceDomain<S>> {
+    /// The points removed from: the input, or its projection onto S_P.
+    work: &'a [Point3<S>],
+    work_index: &'a KdTreeIndex<S>,
+    /// Each working point's neighbours within `gather`, in `work_index`.
+    cache: &'a NeighbourCache<'a, S>,
+    /// Whether each working point is in R.
+    live: &'a [AtomicBool],
+    /// The gather radius of the surface ([`Mls::gather_radius`]).
+    gather: S,
+    /// S_R, leaving out the point projected: the surface of a contribution.
+    others: MlsSurface<'a, S, LiveView<'a, S>, W, D>,
+    /// The check samples, in discs of [`DISC`] (none without an error bound).
+    positions: &'a [Point3<S>],
+    /// Each sample's target P_P(x).
+    targets: &'a [Point3<S>],
+    /// Each working point's samples within `gather`.
+    near: &'a NeighbourCache<'a, S>,
+    /// S_R, for the check samples.
+    check: MlsSurface<'a, S, LiveView<'a, S>, W, D>,
+}
+
+impl<S: Real, W: Weight<S>, D: ReferenceDomain<S>> Context<'_, S, W, D> {
+    /// The contribution of point `i`: its distance to its projection onto the surface of the
+    /// other points of R; infinite where that surface is undefined.
+    fn contribution(&self, i: usize, scratch: &mut Scratch<S>) -> f64 {
+        match self
+            .others
+            .project_with(&self.work[i], None, Some(i), scratch)
+        {
+            Ok(p) => (to_f64(&p.point) - to_f64(&self.work[i])).norm(),
             Err(_) => f64::INFINITY,
-        }
-    };
-
-    let (positions, targets) = match options.error {
-        Some(_) => check_discs(points, &reference, mls.weight.h().as_f64())?,
-        None => (Vec::new(), Vec::new()),
-    };
-    let sample_tree = KdTreeIndex::new(&positions);
-    // The samples each removal can change, and each sample's neighbours in the set.
-    let near = NeighbourCache::new(&sample_tree, &work, gather);
-    let hood = NeighbourCache::new(work_index, &positions, gather);
-    let check_view = LiveIndex::new(work_index, &live, false).with_cache(&hood);
-    let check_surface = mls.surface(&work, &check_view)?;
-    // The error of check sample k on the current surface: P_R(x_k) − P_P(x_k), or `None`
-    // where S_R is undefined at x_k.
-    let sample_error = |k: usize, scratch: &mut Scratch<S>| -> Option<V3> {
-        check_surface
-            .project_with(&positions[k], None, Some(k), scratch)
-            .ok()
-            .map(|p| to_f64(&p.point) - to_f64(&targets[k]))
-    };
-    let mut pool: Vec<Scratch<S>> = (0..rayon::current_num_threads().max(1))
-        .map(|_| Scratch::default())
-        .collect();
-
-    let mut contributions: Vec<f64> = (0..n)
-        .into_par_iter()
-        .map_init(Scratch::default, |s, i| contribution(i, s))
-        .collect();
-    let mut evaluations = n;
-    let mut heap = IndexedHeap::new(n);
-    for (i, &c) in contributions.iter().enumerate() {
-        if c.is_finite() {
-            heap.set(i, c);
         }
     }
 
-    // Per-sample errors: zero for R = P (the same surface, the same bits), measured for a
-    // projected set, whose surface differs from S_P before any removal.
-    let mut errors: Vec<Option<V3>> = if options.project_first && options.error.is_some() {
-        (0..positions.len())
+    /// The error of check sample k on the current surface: P_R(x_k) − P_P(x_k), or `None`
+    /// where S_R is undefined at x_k.
+    fn sample_error(&self, k: usize, scratch: &mut Scratch<S>) -> Option<V3> {
+        self.check
+            .project_with(&self.positions[k], None, Some(k), scratch)
+            .ok()
+            .map(|p| to_f64(&p.point) - to_f64(&self.targets[k]))
+    }
+
+    /// Whether point `i` is in R.
+    fn is_live(&self, i: usize) -> bool {
+        self.live[i].load(Ordering::Relaxed)
+    }
+}
+
+/// What changes through one down-sampling: the contributions and their queue, the check
+/// samples' errors, the coverage guard and the counts of the report.
+struct State<S: Real> {
+    /// Each point's contribution to R (NaN once removed).
+    contributions: Vec<f64>,
+    /// The points that may go, by contribution.
+    heap: IndexedHeap,
+    /// The error of each check sample on the current surface.
+    errors: Vec<Option<V3>>,
+    cover: Option<Cover<S>>,
+    /// Points in R.
+    remaining: usize,
+    refused: usize,
+    evaluations: usize,
+    /// The points whose contribution a removal changes (a buffer).
+    affected: Vec<usize>,
+    /// Per-task buffers of the parallel steps, kept from one removal to the next.
+    pool: Vec<Scratch<S>>,
+}
+
+impl<S: Real> State<S> {
+    /// The state before the first removal: every contribution, the queue of the finite ones,
+    /// the initial errors ([`initial_errors`]) and the coverage guard (with a count and a
+    /// covering radius).
+    fn start<W, D>(
+        ctx: &Context<'_, S, W, D>,
+        options: &DownsampleOptions,
+    ) -> Result<Self, ResampleError>
+    where
+        W: Weight<S>,
+        D: ReferenceDomain<S>,
+    {
+        let n = ctx.work.len();
+        let pool: Vec<Scratch<S>> = (0..rayon::current_num_threads().max(1))
+            .map(|_| Scratch::default())
+            .collect();
+        let contributions: Vec<f64> = (0..n)
             .into_par_iter()
-            .map_init(Scratch::default, |s, k| sample_error(k, s))
+            .map_init(Scratch::default, |s, i| ctx.contribution(i, s))
+            .collect();
+        let mut heap = IndexedHeap::new(n);
+        for (i, &c) in contributions.iter().enumerate() {
+            if c.is_finite() {
+                heap.set(i, c);
+            }
+        }
+        let errors = initial_errors(ctx, options)?;
+        let cover = options.cover.zip(options.count).and_then(|(k, count)| {
+            target_spacing(ctx.cache, n, count).map(|s| Cover::new(k * s, n))
+        });
+        Ok(State {
+            contributions,
+            heap,
+            errors,
+            cover,
+            remaining: n,
+            refused: 0,
+            evaluations: n,
+            affected: Vec::new(),
+            pool,
+        })
+    }
+
+    /// Removes the point of least contribution, one at a time, until the stop rule: the
+    /// count reached, the least contribution above the error bound, or no point left that
+    /// may go (after the coverage guard, if any, has relaxed as far as it can). A removal
+    /// the guard or the error bound refuses is undone ([`State::try_remove`]).
+    fn remove_until_stop<W, D>(
+        &mut self,
+        ctx: &Context<'_, S, W, D>,
+        options: &DownsampleOptions,
+    ) -> StopReason
+    where
+        W: Weight<S>,
+        D: ReferenceDomain<S>,
+    {
+        loop {
+            if options.count.is_some_and(|c| self.remaining <= c) {
+                return StopReason::Count;
+            }
+            let Some((i, c)) = self.heap.pop() else {
+                if self.relax_cover() {
+                    continue;
+                }
+                return StopReason::Exhausted;
+            };
+            if options.error.is_some_and(|e| c > e) {
+                self.heap.set(i, c);
+                return StopReason::ErrorBound;
+            }
+            if self.try_remove(ctx, options.error, i) {
+                self.remove(ctx, i);
+            }
+        }
+    }
+
+    /// Grows the coverage guard's radius and queues again the points it had pinned; false
+    /// (and no change) without a guard or with none pinned.
+    fn relax_cover(&mut self) -> bool {
+        let Some(freed) = self.cover.as_mut().and_then(Cover::relax) else {
+            return false;
+        };
+        for j in freed {
+            if self.contributions[j].is_finite() {
+                self.heap.set(j, self.contributions[j]);
+            }
+        }
+        true
+    }
+
+    /// Takes point `i` out of R tentatively and asks the coverage guard, then the error
+    /// bound `error` ([`State::error_holds`]); puts it back, counting a refusal, where either
+    /// refuses. True where the removal stands.
+    fn try_remove<W, D>(&mut self, ctx: &Context<'_, S, W, D>, error: Option<f64>, i: usize) -> bool
+    where
+        W: Weight<S>,
+        D: ReferenceDomain<S>,
+    {
+        ctx.live[i].store(false, Ordering::Relaxed);
+        if let Some(guard) = self.cover.as_mut()
+            && !guard.allows(i, ctx.live, ctx.cache, ctx.gather, ctx.work_index, ctx.work)
+        {
+            // Pinned: off the queue until the radius grows.
+            ctx.live[i].store(true, Ordering::Relaxed);
+            self.refused += 1;
+            return false;
+        }
+        if let Some(eps) = error
+            && !self.error_holds(ctx, i, eps)
+        {
+            // Undo: the point stays, off the queue until a neighbour's removal recomputes
+            // it.
+            ctx.live[i].store(true, Ordering::Relaxed);
+            self.refused += 1;
+            return false;
+        }
+        true
+    }
+
+    /// Whether, with point `i` out of R, every check disc it touches stays within `eps`; if
+    /// so the errors of its samples are updated. The centres first: a disc's bound is at
+    /// least its centre's error, and most refusals show there, at a seventh of the cost.
+    fn error_holds<W, D>(&mut self, ctx: &Context<'_, S, W, D>, i: usize, eps: f64) -> bool
+    where
+        W: Weight<S>,
+        D: ReferenceDomain<S>,
+    {
+        let (centres, rims): (Vec<usize>, Vec<usize>) = ctx
+            .near
+            .row(i)
+            .iter()
+            .map(|nb| nb.index)
+            .partition(|k| k % DISC == 0);
+        let at_centres = evaluate(&centres, &mut self.pool, |&k, s| ctx.sample_error(k, s));
+        if !at_centres
+            .iter()
+            .all(|e| e.is_some_and(|e| e.norm() <= eps))
+        {
+            return false;
+        }
+        let at_rims = evaluate(&rims, &mut self.pool, |&k, s| ctx.sample_error(k, s));
+        let changed: Vec<usize> = centres.iter().chain(&rims).copied().collect();
+        let new: Vec<Option<V3>> = at_centres.into_iter().chain(at_rims).collect();
+        self.discs_hold(&changed, &new, eps)
+    }
+
+    /// Puts the errors `new` of samples `changed` in place tentatively, then bounds each disc
+    /// touched: keeps them and returns true where every bound is within `eps`, else restores
+    /// the old errors.
+    fn discs_hold(&mut self, changed: &[usize], new: &[Option<V3>], eps: f64) -> bool {
+        let old: Vec<Option<V3>> = changed.iter().map(|&k| self.errors[k]).collect();
+        for (&k, e) in changed.iter().zip(new) {
+            self.errors[k] = *e;
+        }
+        let holds = changed.iter().all(|&k| {
+            let d = k / DISC;
+            disc_bound(&self.errors[d * DISC..(d + 1) * DISC]) <= eps
+        });
+        if !holds {
+            for (&k, e) in changed.iter().zip(old) {
+                self.errors[k] = e;
+            }
+        }
+        holds
+    }
+
+    /// Makes the removal of point `i` final: the guard records it, and the contributions of
+    /// the live points within the gather radius are recomputed (in parallel, applied in id
+    /// order) and queued again, or taken off the queue where infinite or pinned.
+    fn remove<W, D>(&mut self, ctx: &Context<'_, S, W, D>, i: usize)
+    where
+        W: Weight<S>,
+        D: ReferenceDomain<S>,
+    {
+        if let Some(guard) = self.cover.as_mut() {
+            guard.commit(i);
+        }
+        self.remaining -= 1;
+        self.contributions[i] = f64::NAN;
+        self.affected.clear();
+        self.affected.extend(
+            ctx.cache
+                .row(i)
+                .iter()
+                .map(|nb| nb.index)
+                .filter(|&j| ctx.is_live(j)),
+        );
+        let updated = evaluate(&self.affected, &mut self.pool, |&j, s| {
+            ctx.contribution(j, s)
+        });
+        self.evaluations += self.affected.len();
+        for (&j, c) in self.affected.iter().zip(updated) {
+            self.contributions[j] = c;
+            if c.is_finite() && !self.cover.as_ref().is_some_and(|g| g.pinned(j)) {
+                self.heap.set(j, c);
+            } else {
+                self.heap.remove(j);
+            }
+        }
+    }
+
+    /// The result: the points left in R, in id order, with their contributions, and the
+    /// counts.
+    fn report<W, D>(
+        self,
+        ctx: &Context<'_, S, W, D>,
+        options: &DownsampleOptions,
+        stop: StopReason,
+    ) -> Downsampled<S>
+    where
+        W: Weight<S>,
+        D: ReferenceDomain<S>,
+    {
+        let kept: Vec<usize> = (0..ctx.work.len()).filter(|&i| ctx.is_live(i)).collect();
+        Downsampled {
+            points: kept.iter().map(|&i| ctx.work[i]).collect(),
+            contributions: kept.iter().map(|&i| self.contributions[i]).collect(),
+            kept,
+            stop,
+            evaluations: self.evaluations,
+            refused: self.refused,
+            cover: self.cover.as_ref().map(Cover::radius),
+            max_error: options
+                .error
+                .map(|_| self.errors.chunks(DISC).map(disc_bound).fold(0.0, f64::max)),
+        }
+    }
+}
+
+/// The error of each check sample before any removal: zero for R = P (the same surface, the
+/// same bits), measured for a projected set, whose surface differs from S_P before any
+/// removal. With an error bound, fails where the projected set itself breaks it.
+fn initial_errors<S, W, D>(
+    ctx: &Context<'_, S, W, D>,
+    options: &DownsampleOptions,
+) -> Result<Vec<Option<V3>>, ResampleError>
+where
+    S: Real,
+    W: Weight<S>,
+    D: ReferenceDomain<S>,
+{
+    let samples = ctx.positions.len();
+    let errors: Vec<Option<V3>> = if options.project_first && options.error.is_some() {
+        (0..samples)
+            .into_par_iter()
+            .map_init(Scratch::default, |s, k| ctx.sample_error(k, s))
             .collect()
     } else {
-        vec![Some(V3::zeros()); positions.len()]
+        vec![Some(V3::zeros()); samples]
     };
     if let Some(eps) = options.error {
-        let worst = (0..positions.len() / DISC)
+        let worst = (0..samples / DISC)
             .map(|d| disc_bound(&errors[d * DISC..(d + 1) * DISC]))
             .fold(0.0, f64::max);
         if worst > eps {
@@ -289,268 +621,7 @@ where
             });
         }
     }
-
-    let mut cover: Option<Cover<S>> = options
-        .cover
-        .zip(options.count)
-        .and_then(|(k, count)| target_spacing(&cache, n, count).map(|s| Cover::new(k * s, n)));
-    let mut remaining = n;
-    let mut refused = 0;
-    let mut affected = Vec::new();
-    let stop = loop {
-        if options.count.is_some_and(|c| remaining <= c) {
-            break StopReason::Count;
-        }
-        let Some((i, c)) = heap.pop() else {
-            if let Some(freed) = cover.as_mut().and_then(Cover::relax) {
-                for j in freed {
-                    if contributions[j].is_finite() {
-                        heap.set(j, contributions[j]);
-                    }
-                }
-                continue;
-            }
-            break StopReason::Exhausted;
-        };
-        if options.error.is_some_and(|e| c > e) {
-            heap.set(i, c);
-            break StopReason::ErrorBound;
-        }
-        live[i].store(false, Ordering::Relaxed);
-        if let Some(guard) = cover.as_mut()
-            && !guard.allows(i, &live, &cache, gather, work_index, &work)
-        {
-            // Pinned: off the queue until the radius grows.
-            live[i].store(true, Ordering::Relaxed);
-            refused += 1;
-            continue;
-        }
-        if let Some(eps) = options.error {
-            // The centres first: a disc's bound is at least its centre's error, and most
-            // refusals show there, at a seventh of the cost.
-            let (centres, rims): (Vec<usize>, Vec<usize>) = near
-                .row(i)
-                .iter()
-                .map(|nb| nb.index)
-                .partition(|k| k % DISC == 0);
-            let at_centres = evaluate(&centres, &mut pool, |&k, s| sample_error(k, s));
-            let holds = at_centres
-                .iter()
-                .all(|e| e.is_some_and(|e| e.norm() <= eps))
-                && {
-                    let at_rims = evaluate(&rims, &mut pool, |&k, s| sample_error(k, s));
-                    // Tentatively in place, then each disc touched is bounded.
-                    let changed: Vec<usize> = centres.iter().chain(&rims).copied().collect();
-                    let old: Vec<Option<V3>> = changed.iter().map(|&k| errors[k]).collect();
-                    for (&k, e) in changed.iter().zip(at_centres.iter().chain(&at_rims)) {
-                        errors[k] = *e;
-                    }
-                    let holds = changed.iter().all(|&k| {
-                        let d = k / DISC;
-                        disc_bound(&errors[d * DISC..(d + 1) * DISC]) <= eps
-                    });
-                    if !holds {
-                        for (&k, e) in changed.iter().zip(old) {
-                            errors[k] = e;
-                        }
-                    }
-                    holds
-                };
-            if !holds {
-                // Undo: the point stays, off the queue until a neighbour's removal
-                // recomputes it.
-                live[i].store(true, Ordering::Relaxed);
-                refused += 1;
-                continue;
-            }
-        }
-        if let Some(guard) = cover.as_mut() {
-            guard.commit(i);
-        }
-        remaining -= 1;
-        contributions[i] = f64::NAN;
-        affected.clear();
-        affected.extend(
-            cache
-                .row(i)
-                .iter()
-                .map(|nb| nb.index)
-                .filter(|&j| live[j].load(Ordering::Relaxed)),
-        );
-        let updated = evaluate(&affected, &mut pool, |&j, s| contribution(j, s));
-        evaluations += affected.len();
-        for (&j, c) in affected.iter().zip(updated) {
-            contributions[j] = c;
-            if c.is_finite() && !cover.as_ref().is_some_and(|g| g.pinned(j)) {
-                heap.set(j, c);
-            } else {
-                heap.remove(j);
-            }
-        }
-    };
-
-    let kept: Vec<usize> = (0..n)
-        .filter(|&i| live[i].load(Ordering::Relaxed))
-        .collect();
-    Ok(Downsampled {
-        points: kept.iter().map(|&i| work[i]).collect(),
-        contributions: kept.iter().map(|&i| contributions[i]).collect(),
-        kept,
-        stop,
-        evaluations,
-        refused,
-        cover: cover.as_ref().map(Cover::radius),
-        max_error: options
-            .error
-            .map(|_| errors.chunks(DISC).map(disc_bound).fold(0.0, f64::max)),
-    })
-}
-
-/// Samples per check disc: the centre and [`RING`] points around it.
-const DISC: usize = 1 + RING;
-
-/// Points on the rim of a check disc, evenly spaced.
-const RING: usize = 6;
-
-/// The check discs of a down-sampling with an error bound, and their targets P_P(x).
-///
-/// The independent measure of d(S_P, S_R) ([`super::distance`]) samples S_P within
-/// `jitter`·h (¼h by default) of each input point; so does the check. Around each input
-/// point p the disc has its centre y = P_P(p) and [`RING`] points P_P(y + ρ t_j) with
-/// ρ = ¼h and t_j unit tangents at angles 2πj/[`RING`] about the normal of S_P at y: the
-/// samples are on S_P (projected), their targets are P_P(x) again (the fast domains are not
-/// idempotent projections, and the independent measure takes the same second step). A disc
-/// any of whose samples fails to project is left out. Positions come in groups of [`DISC`],
-/// centre first.
-#[allow(clippy::type_complexity)]
-fn check_discs<S, I, W, D>(
-    points: &[Point3<S>],
-    reference: &MlsSurface<'_, S, I, W, D>,
-    h: f64,
-) -> Result<(Vec<Point3<S>>, Vec<Point3<S>>), ResampleError>
-where
-    S: Real,
-    I: SpatialIndex<S> + ?Sized,
-    W: Weight<S>,
-    D: ReferenceDomain<S>,
-{
-    let rho = DistanceOptions::default().jitter * h;
-    let centres = reference.project_points(points, None)?;
-    let mut rims = Vec::with_capacity(points.len() * DISC);
-    for (y, n) in centres.iter().flatten() {
-        let (y, n) = (to_f64(y), to_f64(&Point3::from(*n)).coords);
-        // A tangent frame from the axis least aligned with n.
-        let axis = if n.x.abs() <= n.y.abs() && n.x.abs() <= n.z.abs() {
-            V3::x()
-        } else if n.y.abs() <= n.z.abs() {
-            V3::y()
-        } else {
-            V3::z()
-        };
-        let t1 = n.cross(&axis).normalize();
-        let t2 = n.cross(&t1);
-        rims.push(of_f64(&y));
-        for j in 0..RING {
-            let a = std::f64::consts::TAU * j as f64 / RING as f64;
-            rims.push(of_f64(&(y + (t1 * a.cos() + t2 * a.sin()) * rho)));
-        }
-    }
-    // Centres are projected already; the rim points once more, then every target.
-    let on: Vec<Option<Point3<S>>> = reference
-        .project_points(&rims, None)?
-        .into_iter()
-        .enumerate()
-        .map(|(k, r)| {
-            if k % DISC == 0 {
-                Some(rims[k])
-            } else {
-                r.ok().map(|(x, _)| x)
-            }
-        })
-        .collect();
-    let samples: Vec<Point3<S>> = on
-        .chunks(DISC)
-        .filter(|d| d.iter().all(Option::is_some))
-        .flatten()
-        .flatten()
-        .copied()
-        .collect();
-    let targets = reference.project_points(&samples, None)?;
-    let mut positions = Vec::with_capacity(samples.len());
-    let mut goals = Vec::with_capacity(samples.len());
-    for (disc, goal) in samples.chunks(DISC).zip(targets.chunks(DISC)) {
-        if goal.iter().all(Result::is_ok) {
-            positions.extend_from_slice(disc);
-            goals.extend(goal.iter().flatten().map(|(t, _)| *t));
-        }
-    }
-    Ok((positions, goals))
-}
-
-/// The error that [`downsample`]'s bound holds, computed from scratch: the largest, over the
-/// check discs of `points` (the input, on S_P), of the first-order bound of
-/// ‖P_R(x) − P_P(x)‖ over the disc, where R is `reduced` (the kept positions, with their
-/// own index) and both surfaces are built by `mls`. Infinite where S_R is undefined at a
-/// sample.
-///
-/// A check disc is centred at the projection y = P_P(p) of an input point and has six rim
-/// points P_P(y + ¼h·t_j) about it (unit tangents 60° apart); its bound is the largest error
-/// at its samples plus ⅔ of the largest change from the centre to the rim, a Lipschitz
-/// estimate of the error between samples (exact in its assumptions for an error linear over
-/// the disc). Discs with a sample that does not project onto S_P are left out.
-pub fn bounded_error<S, W, D>(
-    points: &[Point3<S>],
-    reduced: &[Point3<S>],
-    mls: &Mls<W, D>,
-) -> Result<f64, ResampleError>
-where
-    S: Real,
-    W: Weight<S> + Clone,
-    D: ReferenceDomain<S> + Clone,
-{
-    check_finite(points)?;
-    check_finite(reduced)?;
-    let index = KdTreeIndex::new(points);
-    let reference = mls.surface(points, &index)?;
-    let (positions, targets) = check_discs(points, &reference, mls.weight.h().as_f64())?;
-    let reduced_index = KdTreeIndex::new(reduced);
-    let surface = mls.surface(reduced, &reduced_index)?;
-    let errors: Vec<Option<V3>> = surface
-        .project_points(&positions, None)?
-        .into_iter()
-        .zip(&targets)
-        .map(|(r, t)| r.ok().map(|(p, _)| to_f64(&p) - to_f64(t)))
-        .collect();
-    Ok(errors.chunks(DISC).map(disc_bound).fold(0.0, f64::max))
-}
-
-/// A first-order bound on ‖E‖ over a check disc, from E = P_R − P_P at its centre and
-/// rim ([`check_discs`]): max_j ‖E_j‖ + ⅔·max_j ‖E_j − E_0‖, infinite where S_R is undefined
-/// at a sample.
-///
-/// Every point of a disc of radius ρ lies within ρ/√3 of its centre or of one of the six
-/// rim points (the covering radius of the pattern, reached at ρ/√3 from the centre midway
-/// between two rim directions). If E is Lipschitz over the disc with constant L, ‖E‖ is at
-/// most the sampled maximum plus L·ρ/√3; L is estimated by the differences from the centre
-/// along the six directions, max_j ‖E_j − E_0‖/ρ, divided by cos 30° because the direction
-/// of steepest change is within 30° of a sampled one (exact for a linear E). Together:
-/// ρ/√3 · 1/(ρ cos 30°) = ⅔.
-fn disc_bound(disc: &[Option<V3>]) -> f64 {
-    let Some(Some(centre)) = disc.first() else {
-        return f64::INFINITY;
-    };
-    let mut largest = centre.norm();
-    let mut change: f64 = 0.0;
-    for e in &disc[1..] {
-        match e {
-            Some(e) => {
-                largest = largest.max(e.norm());
-                change = change.max((e - centre).norm());
-            }
-            None => return f64::INFINITY,
-        }
-    }
-    largest + change * (2.0 / 3.0)
+    Ok(errors)
 }
 
 /// `f` of every item, in parallel over one chunk per scratch of `pool`, whose buffers are
