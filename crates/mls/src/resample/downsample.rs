@@ -119,14 +119,15 @@ pub struct Downsampled<S: Real> {
 ///
 /// With an error bound ε, each removal is checked before it is made, over check discs on
 /// S_P: around each input point, its projection and six points ¼h away on S_P, the region
-/// within which [`super::distance`] samples (see [`bounded_error`](super::bounded_error)).
-/// Every sample within the gather radius of the removed point is projected onto the reduced
-/// surface, and the removal is undone if the first-order bound of the error over any disc
-/// it touches exceeds ε, or a sample cannot be projected. No other projection changes, so
-/// when it stops the bound holds over every disc; an independent sampling of d(S_P, S_R)
-/// then stays below ε (the tests measure it with seeds of their own, on a torus and the
-/// bunny). The checks cost some seven projections per input point near each tried removal,
-/// several times the contributions' cost.
+/// within which [`distance`](fn@super::distance) samples (see
+/// [`bounded_error`](super::bounded_error)). Every sample within the gather radius of the
+/// removed point is projected onto the reduced surface, and the removal is undone if the
+/// first-order bound of the error over any disc it touches exceeds ε, or a sample cannot be
+/// projected. No other projection changes, so when it stops the bound holds over every
+/// disc; an independent sampling of d(S_P, S_R) then stays below ε (the tests measure it
+/// with seeds of their own, on a torus and the bunny). The checks cost some seven
+/// projections per input point near each tried removal, several times the contributions'
+/// cost.
 ///
 /// With a count and [`DownsampleOptions::cover`], a removal is also refused when it would
 /// leave an input point farther than the covering radius from every kept point (the

@@ -1,6 +1,6 @@
 //! The check discs of a down-sampling with an error bound (section 2.4.1): samples of S_P
 //! about each input point, and the first-order bound of the error ‖P_R(x) − P_P(x)‖ over
-//! each disc from its samples. [`downsample`](super::downsample) checks each removal over
+//! each disc from its samples. [`downsample`](fn@super::downsample) checks each removal over
 //! them; [`bounded_error`] measures a reduced set from scratch.
 
 use pss_core::spatial::KdTreeIndex;
@@ -21,9 +21,9 @@ const RING: usize = 6;
 
 /// The check discs of a down-sampling with an error bound, and their targets P_P(x).
 ///
-/// The independent measure of d(S_P, S_R) ([`super::distance`]) samples S_P within
-/// `jitter`·h (¼h by default) of each input point; so does the check. Around each input
-/// point p the disc has its centre y = P_P(p) and [`RING`] points P_P(y + ρ t_j) with
+/// The independent measure of d(S_P, S_R) ([`distance`](fn@super::distance)) samples S_P
+/// within `jitter`·h (¼h by default) of each input point; so does the check. Around each
+/// input point p the disc has its centre y = P_P(p) and [`RING`] points P_P(y + ρ t_j) with
 /// ρ = ¼h and t_j unit tangents at angles 2πj/[`RING`] about the normal of S_P at y: the
 /// samples are on S_P (projected), their targets are P_P(x) again (the fast domains are not
 /// idempotent projections, and the independent measure takes the same second step). A disc
@@ -94,7 +94,7 @@ where
     Ok((positions, goals))
 }
 
-/// The error that [`downsample`](super::downsample)'s bound holds, computed from scratch:
+/// The error that [`downsample`](fn@super::downsample)'s bound holds, computed from scratch:
 /// the largest, over the check discs of `points` (the input, on S_P), of the first-order
 /// bound of ‖P_R(x) − P_P(x)‖ over the disc, where R is `reduced` (the kept positions, with
 /// their own index) and both surfaces are built by `mls`. Infinite where S_R is undefined

@@ -134,11 +134,11 @@ impl<S: Real> Upsampled<S> {
 /// bound (section 2.4.2).
 ///
 /// **The criterion.** A point c's largest empty circle is found on the plane through c
-/// orthogonal to the surface normal there, among its k nearest points in the current set
-/// (a [`DynamicIndex`]): they are projected onto the plane and triangulated (Delaunay, by
-/// spade); each triangle's circumcentre is a Voronoi vertex, the centre of an empty circle,
-/// and the largest circle with its centre in the neighbours' convex hull and inside the
-/// disc that the k nearest cover is c's (see
+/// orthogonal to the surface normal there, among its k nearest points in the current set (a
+/// [`DynamicIndex`](pss_core::spatial::DynamicIndex)): they are projected onto the plane
+/// and triangulated (Delaunay, by spade); each triangle's circumcentre is a Voronoi vertex,
+/// the centre of an empty circle, and the largest circle with its centre in the neighbours'
+/// convex hull and inside the disc that the k nearest cover is c's (see
 /// [`largest_empty_circle`](super::largest_empty_circle)). The up-sampling ends when every
 /// point's circle is at most the bound, or belongs to a point whose centre was refused
 /// ([`Upsampled::unfilled`]).
