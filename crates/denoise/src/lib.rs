@@ -9,7 +9,8 @@
 //! - the baselines [`UniformLaplacian`], [`Taubin`] and the MLS projection of chapter 2
 //!   ([`MlsProjection`]), behind the same [`Smoother`] trait;
 //! - [`noise`]: the seeded noise protocol of the benchmarks;
-//! - [`metrics`]: face-normal error, point-to-surface distance, volume change.
+//! - [`metrics`]: face-normal error, vertex-to-mesh distance ([`MeshDistance`]), Hausdorff
+//!   distance, volume change, sharp-edge dihedral error ([`compare`] gathers them).
 //!
 //! ```no_run
 //! use pss_core::mesh::HalfEdgeMesh;
@@ -44,7 +45,7 @@ pub use cloud::{CloudDenoiser, CloudParams};
 pub use error::DenoiseError;
 pub use kernel::BilateralKernel;
 pub use laplacian::{Taubin, UniformLaplacian};
-pub use metrics::{DistanceStats, Metrics, SharpEdgeError, SurfaceDistance, compare};
+pub use metrics::{DistanceStats, MeshDistance, Metrics, SharpEdgeError, compare};
 pub use mls::{MlsDomain, MlsProjection};
 pub use noise::{NoiseDirection, NoiseParams, add_noise};
 pub use normal_filter::{

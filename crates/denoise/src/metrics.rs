@@ -3,7 +3,7 @@
 //! - the mean angular error of the face normals, in degrees, between two meshes of the same
 //!   connectivity ([`normal_error`]);
 //! - the mean and the largest distance from the denoised vertices to the ground-truth
-//!   *surface*, point to triangle, not vertex to vertex ([`SurfaceDistance`]);
+//!   *surface*, point to triangle, not vertex to vertex ([`MeshDistance`]);
 //! - the change of enclosed volume, in percent ([`volume_change_percent`]);
 //! - the symmetric Hausdorff distance between the two surfaces, vertices to surface both
 //!   ways ([`hausdorff`]);
@@ -90,10 +90,11 @@ impl PointDistance for Triangle {
     }
 }
 
-/// The ground-truth surface as triangles in an R-tree (rstar), for exact point-to-surface
-/// distances: the nearest triangle is found by its bounding box and then measured exactly
-/// ([`surface::point_triangle_distance2`]).
-pub struct SurfaceDistance {
+/// Distances from points to a triangle mesh (the ground truth), exact: the mesh's triangles
+/// in an R-tree (rstar), the nearest found by its bounding box and then measured exactly
+/// ([`surface::point_triangle_distance2`]). (The distance between two MLS surfaces is
+/// another measure: [`pss_mls::resample::SurfaceDistance`].)
+pub struct MeshDistance {
     tree: RTree<Triangle>,
 }
 
@@ -108,7 +109,7 @@ pub struct DistanceStats {
     pub max: f64,
 }
 
-impl SurfaceDistance {
+impl MeshDistance {
     /// Indexes the triangles of `faces` over `positions` (polygons fanned into triangles).
     /// Fails when there is no triangle, or when a face names a vertex that does not exist.
     pub fn new<S: Real>(positions: &[Point3<S>], faces: &Polygons) -> Result<Self, DenoiseError> {
@@ -130,7 +131,7 @@ impl SurfaceDistance {
                 "the ground-truth surface has no triangle",
             ));
         }
-        Ok(SurfaceDistance {
+        Ok(MeshDistance {
             tree: RTree::bulk_load(objects),
         })
     }
@@ -286,8 +287,8 @@ pub fn hausdorff<S: Real>(
     a: (&[Point3<S>], &Polygons),
     b: (&[Point3<S>], &Polygons),
 ) -> Result<f64, DenoiseError> {
-    let ab = SurfaceDistance::new(b.0, b.1)?.stats(a.0)?.max;
-    let ba = SurfaceDistance::new(a.0, a.1)?.stats(b.0)?.max;
+    let ab = MeshDistance::new(b.0, b.1)?.stats(a.0)?.max;
+    let ba = MeshDistance::new(a.0, a.1)?.stats(b.0)?.max;
     Ok(ab.max(ba))
 }
 
@@ -306,8 +307,8 @@ pub fn compare<S: Real>(
     } else {
         (None, None)
     };
-    let distance = SurfaceDistance::new(truth.0, truth.1)?.stats(denoised.0)?;
-    let back = SurfaceDistance::new(denoised.0, denoised.1)?.stats(truth.0)?;
+    let distance = MeshDistance::new(truth.0, truth.1)?.stats(denoised.0)?;
+    let back = MeshDistance::new(denoised.0, denoised.1)?.stats(truth.0)?;
     let volume_change_percent = match (
         enclosed_volume(truth.0, truth.1),
         enclosed_volume(denoised.0, denoised.1),
@@ -374,15 +375,15 @@ mod tests {
     #[test]
     fn distance_is_to_the_surface_not_the_vertices() {
         let (p, f) = square();
-        let s = SurfaceDistance::new(&p, &f).unwrap();
+        let s = MeshDistance::new(&p, &f).unwrap();
         // Above the middle of the square: 0.1 from the surface, ~0.71 from every vertex.
         assert!((s.distance(&Point3::new(0.5, 0.5, 0.1)) - 0.1).abs() < 1e-12);
         let st = s
             .stats(&[Point3::new(0.5, 0.5, 0.1), Point3::new(0.5, 0.5, -0.3)])
             .unwrap();
         assert!((st.mean - 0.2).abs() < 1e-12 && (st.max - 0.3).abs() < 1e-12);
-        assert!(SurfaceDistance::new(&p, &Polygons::new()).is_err());
-        assert!(SurfaceDistance::new(&p[..2], &f).is_err());
+        assert!(MeshDistance::new(&p, &Polygons::new()).is_err());
+        assert!(MeshDistance::new(&p[..2], &f).is_err());
     }
 
     #[test]

@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use pss_core::mesh::HalfEdgeMesh;
 use pss_core::{Point3, Real};
-use pss_denoise::metrics::{SurfaceDistance, normal_error};
+use pss_denoise::metrics::{MeshDistance, normal_error};
 use pss_denoise::{
     BilateralDenoiser, BilateralKernel, BilateralParams, DenoiseError, Smoother, UniformLaplacian,
     VertexNormals, pick_parameters,
@@ -92,7 +92,7 @@ fn noisy_sphere_in<S: Real>() -> (f64, f64, f64, f64) {
         .smooth(&mesh)
         .unwrap();
     let f = faces(&clean);
-    let truth = SurfaceDistance::new(clean.positions(), &f).unwrap();
+    let truth = MeshDistance::new(clean.positions(), &f).unwrap();
     let e0 = normal_error(mesh.positions(), clean.positions(), &f).unwrap();
     let e1 = normal_error(&out, clean.positions(), &f).unwrap();
     let d0 = truth.stats(mesh.positions()).unwrap().mean;
