@@ -1,13 +1,30 @@
 //! pss: geometry processing on point set surfaces.
 //!
-//! This facade re-exports the crates of the workspace under short names:
+//! This facade re-exports the crates of the workspace, each whole, under a short name:
 //!
-//! - [`core`]: the `Real` scalar, point clouds, spatial indexes, the half-edge mesh;
-//! - [`io`]: reading and writing PLY, OFF, OBJ, XYZ, PCD and LAS/LAZ;
-//! - [`mls`]: the MLS projection operator (thesis chapter 2);
-//! - [`ppss`]: progressive point set surfaces (chapter 3);
-//! - [`denoise`]: bilateral mesh denoising (chapter 4);
-//! - [`render`]: rendering of point set surfaces (section 2.5).
+//! - [`core`] (pss-core): what the other crates share: the `Real` scalar (`f32` or `f64`),
+//!   point clouds, bounding boxes, spatial indexes (kd-tree, uniform grid, brute force, a
+//!   dynamic grid), the half-edge mesh, spatial tiles and exact sums;
+//! - [`io`] (pss-io): getting models in and out: PLY, OFF, OBJ, XYZ and PCD read and
+//!   written, LAS/LAZ and Stanford scan sets read, atomic writes, and chunked reads and
+//!   writes for sets larger than memory;
+//! - [`mls`] (pss-mls): the MLS surface of a point set (thesis chapter 2): weights,
+//!   reference domains, polynomial fits, projection with normals and curvature, normal
+//!   estimation and orientation, and [`mls::resample`]: down- and up-sampling, the distance
+//!   between two MLS surfaces, uniformity;
+//! - [`ppss`] (pss-ppss): progressive point set surfaces (chapter 3): a point set coded as a
+//!   base set and levels of refinement with scalar displacements, in a `.ppss` file that
+//!   decodes up to any level;
+//! - [`denoise`] (pss-denoise): smoothing meshes and point clouds (chapter 4): the bilateral
+//!   filter and normal filtering, baselines, the noise protocol of the benchmarks and
+//!   quality metrics against a ground truth;
+//! - [`render`] (pss-render): drawing point set surfaces and meshes (section 2.5): cameras,
+//!   a sphere hierarchy over the MLS patches, a software rasteriser (and a wgpu back-end
+//!   with the feature `gpu`), PNG and GIF output.
+//!
+//! There are no glob re-exports: every item keeps its crate's path, so items of the same
+//! name in two crates stay apart (`pss::mls::Frame`, a local reference frame, and
+//! `pss::render::Frame`, one frame to draw).
 
 pub use pss_core as core;
 pub use pss_denoise as denoise;
