@@ -22,9 +22,10 @@
 //!   a sphere hierarchy over the MLS patches, a software rasteriser (and a wgpu back-end
 //!   with the feature `gpu`), PNG and GIF output.
 //!
-//! There are no glob re-exports: every item keeps its crate's path, so items of the same
-//! name in two crates stay apart (`pss::mls::Frame`, a local reference frame, and
-//! `pss::render::Frame`, one frame to draw).
+//! There are no glob re-exports: every item keeps its crate's path, and no two crates export
+//! public types of the same name (`pss::mls::Frame` is a local reference frame,
+//! `pss::render::RenderFrame` one frame to draw; `pss::io::FileInfo` what a reader learnt of
+//! a file, `pss::ppss::PpssInfo` a `.ppss` file's header and levels).
 
 pub use pss_core as core;
 pub use pss_denoise as denoise;

@@ -23,8 +23,8 @@ use std::time::{Duration, Instant};
 use pss_render::glam::Vec3;
 use pss_render::gpu::GpuScene;
 use pss_render::{
-    Camera, Frame, Light, Lighting, Mode, Primitive, SurfaceTree, TraversalOptions, View, traverse,
-    write_png,
+    Camera, Light, Lighting, Mode, Primitive, RenderFrame, SurfaceTree, TraversalOptions, View,
+    traverse, write_png,
 };
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -259,7 +259,7 @@ impl App {
             other => return Err(format!("the window's surface: {other:?}")),
         };
         let target = texture.texture.create_view(&Default::default());
-        let frame = Frame {
+        let frame = RenderFrame {
             view: &view,
             lighting: &self.lighting,
             primitives: &primitives,

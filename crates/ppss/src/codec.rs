@@ -748,7 +748,7 @@ pub struct LevelInfo {
 
 /// A file's header and levels.
 #[derive(Clone, Debug, PartialEq)]
-pub struct FileInfo {
+pub struct PpssInfo {
     /// The parameters.
     pub header: Header,
     /// The levels present, base first.
@@ -758,7 +758,7 @@ pub struct FileInfo {
 }
 
 /// Reads the header and the levels' sizes, checking every block's checksum.
-pub fn read_info(bytes: &[u8]) -> Result<FileInfo, PpssError> {
+pub fn read_info(bytes: &[u8]) -> Result<PpssInfo, PpssError> {
     let (header, base, levels) = split(bytes)?;
     let mut out = vec![LevelInfo {
         level: 0,
@@ -776,7 +776,7 @@ pub fn read_info(bytes: &[u8]) -> Result<FileInfo, PpssError> {
             bytes: l.block_bytes,
         });
     }
-    Ok(FileInfo {
+    Ok(PpssInfo {
         header,
         levels: out,
         bytes: bytes.len(),

@@ -65,7 +65,7 @@ pub mod refine;
 pub mod surface;
 
 pub use codec::{
-    Decoded, EncodeOptions, Encoded, FileInfo, Header, LevelInfo, LevelReport, decode, encode,
+    Decoded, EncodeOptions, Encoded, Header, LevelInfo, LevelReport, PpssInfo, decode, encode,
     read_info,
 };
 pub use error::PpssError;

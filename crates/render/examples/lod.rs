@@ -25,8 +25,8 @@ use std::time::Instant;
 
 use pss_core::{Point3, PointCloud};
 use pss_render::{
-    Backend, BuildOptions, Camera, Frame, Mode, RenderSettings, SoftwareRasteriser, SurfaceTree,
-    TraversalOptions, View, traverse,
+    Backend, BuildOptions, Camera, Mode, RenderFrame, RenderSettings, SoftwareRasteriser,
+    SurfaceTree, TraversalOptions, View, traverse,
 };
 
 /// N points of the bumpy torus.
@@ -115,7 +115,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let t = Instant::now();
                 let (primitives, stats) = traverse(&tree, &view, &options);
                 let traversed = t.elapsed().as_secs_f64();
-                let frame = Frame {
+                let frame = RenderFrame {
                     view: &view,
                     lighting: &settings.lighting,
                     primitives: &primitives,

@@ -9,7 +9,7 @@ use crate::shading::Lighting;
 
 /// One frame to draw: the view, the lighting and the primitives, in drawing order.
 #[derive(Clone, Copy, Debug)]
-pub struct Frame<'f, 'a> {
+pub struct RenderFrame<'f, 'a> {
     /// The camera and image size.
     pub view: &'f View,
     /// The light, material and background.
@@ -19,10 +19,10 @@ pub struct Frame<'f, 'a> {
     pub primitives: &'f [Primitive<'a>],
 }
 
-/// A renderer back-end: draws one [`Frame`], z-buffered, into an RGB image (8-bit sRGB).
+/// A renderer back-end: draws one [`RenderFrame`], z-buffered, into an RGB image (8-bit sRGB).
 /// [`crate::SoftwareRasteriser`] is the default implementation; with the cargo feature
 /// `gpu`, `gpu::GpuRasteriser` (wgpu) draws the same frames.
 pub trait Backend {
     /// Draws `frame`.
-    fn draw(&mut self, frame: &Frame<'_, '_>) -> Result<RgbImage, RenderError>;
+    fn draw(&mut self, frame: &RenderFrame<'_, '_>) -> Result<RgbImage, RenderError>;
 }

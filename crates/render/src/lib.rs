@@ -11,7 +11,7 @@
 //!   camera of a bounding box ([`Camera::fit_box`]).
 //! - [`Lighting`]: headlight or directional light, Blinn–Phong, and a procedural
 //!   environment map (Figure 2.12).
-//! - [`Backend`]: one draw of a [`Frame`]; [`SoftwareRasteriser`] is the multi-threaded,
+//! - [`Backend`]: one draw of a [`RenderFrame`]; [`SoftwareRasteriser`] is the multi-threaded,
 //!   deterministic, headless implementation. [`write_png`] and [`write_gif`] save images.
 //!
 //! ```
@@ -51,7 +51,7 @@ pub mod patch;
 pub mod raster;
 pub mod shading;
 
-pub use backend::{Backend, Frame};
+pub use backend::{Backend, RenderFrame};
 pub use camera::{Camera, View};
 pub use draw::{Mode, Primitive, Stats, TraversalOptions, mesh_primitives, traverse};
 pub use error::RenderError;
@@ -112,7 +112,7 @@ pub fn render_tree(
         backface_culling: settings.backface_culling,
     };
     let (primitives, stats) = traverse(tree, view, &options);
-    let image = backend.draw(&Frame {
+    let image = backend.draw(&RenderFrame {
         view,
         lighting: &settings.lighting,
         primitives: &primitives,
@@ -128,7 +128,7 @@ pub fn render_mesh(
     backend: &mut dyn Backend,
 ) -> Result<RgbImage, RenderError> {
     let primitives = mesh_primitives(mesh, settings.flat_mesh);
-    backend.draw(&Frame {
+    backend.draw(&RenderFrame {
         view,
         lighting: &settings.lighting,
         primitives: &primitives,

@@ -24,7 +24,7 @@ use image::RgbImage;
 use rayon::prelude::*;
 
 use crate::RenderError;
-use crate::backend::{Backend, Frame};
+use crate::backend::{Backend, RenderFrame};
 use crate::camera::View;
 use crate::draw::Primitive;
 use crate::shading::Shader;
@@ -95,7 +95,7 @@ impl Band<'_> {
 type ScreenBox = (f32, f32, f32, f32);
 
 impl Backend for SoftwareRasteriser {
-    fn draw(&mut self, frame: &Frame<'_, '_>) -> Result<RgbImage, RenderError> {
+    fn draw(&mut self, frame: &RenderFrame<'_, '_>) -> Result<RgbImage, RenderError> {
         if self.band_rows == 0 {
             return Err(RenderError::InvalidParameter {
                 name: "band rows",

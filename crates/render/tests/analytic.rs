@@ -4,8 +4,8 @@
 use glam::Vec3;
 use pss_core::{Point3, PointCloud, Polygons};
 use pss_render::{
-    Backend, BuildOptions, Camera, Frame, Lighting, Mode, Primitive, RenderSettings, RgbImage,
-    SoftwareRasteriser, SurfaceTree, TriangleMesh, View, render_mesh, render_tree,
+    Backend, BuildOptions, Camera, Lighting, Mode, Primitive, RenderFrame, RenderSettings,
+    RgbImage, SoftwareRasteriser, SurfaceTree, TriangleMesh, View, render_mesh, render_tree,
 };
 
 /// `n` points on a sphere of radius `r` about the origin (a Fibonacci lattice).
@@ -107,7 +107,7 @@ fn the_nearer_surface_wins_in_either_order() {
     };
     for order in [[red.clone(), blue.clone()], [blue.clone(), red.clone()]] {
         let image = SoftwareRasteriser::default()
-            .draw(&Frame {
+            .draw(&RenderFrame {
                 view: &view,
                 lighting: &lighting,
                 primitives: &order,
@@ -125,7 +125,7 @@ fn the_nearer_surface_wins_in_either_order() {
     ]
     .concat();
     let image = SoftwareRasteriser::default()
-        .draw(&Frame {
+        .draw(&RenderFrame {
             view: &view,
             lighting: &lighting,
             primitives: &both,
@@ -200,7 +200,7 @@ fn user_errors_are_errors() {
     );
     assert!(
         SoftwareRasteriser { band_rows: 0 }
-            .draw(&Frame {
+            .draw(&RenderFrame {
                 view: &view,
                 lighting: &Lighting::default(),
                 primitives: &[],

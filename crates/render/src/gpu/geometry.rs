@@ -17,7 +17,7 @@
 
 use glam::Vec3;
 
-use crate::backend::Frame;
+use crate::backend::RenderFrame;
 use crate::draw::Primitive;
 use crate::shading::Shader;
 
@@ -80,7 +80,7 @@ fn tangents(n: Vec3) -> (Vec3, Vec3) {
 
 /// The frame's primitives as chunks of at most [`CHUNK_VERTICES`] vertices (a single mesh
 /// or grid larger than that is a chunk of its own), in frame order.
-pub fn build(frame: &Frame<'_, '_>) -> Vec<Chunk> {
+pub fn build(frame: &RenderFrame<'_, '_>) -> Vec<Chunk> {
     let view = frame.view;
     let shader = Shader::new(frame.lighting, view);
     let mut chunks = vec![Chunk::default()];
@@ -198,8 +198,8 @@ mod tests {
         view: &'f View,
         lighting: &'f Lighting,
         primitives: &'f [Primitive<'a>],
-    ) -> Frame<'f, 'a> {
-        Frame {
+    ) -> RenderFrame<'f, 'a> {
+        RenderFrame {
             view,
             lighting,
             primitives,

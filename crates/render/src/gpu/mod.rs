@@ -2,7 +2,7 @@
 //! drawn by a GPU, or by Mesa's software Vulkan (lavapipe) where there is none.
 //!
 //! [`GpuScene`] holds a device, a queue and the pipeline for one colour format, and records
-//! a [`Frame`] into any colour target of that format: the viewer draws into its window's
+//! a [`RenderFrame`] into any colour target of that format: the viewer draws into its window's
 //! surface with it. [`GpuRasteriser`] is the headless [`Backend`]: it draws into an
 //! offscreen sRGB texture and reads the image back.
 //!
@@ -20,7 +20,7 @@ use image::RgbImage;
 use wgpu::util::DeviceExt;
 
 use crate::RenderError;
-use crate::backend::{Backend, Frame};
+use crate::backend::{Backend, RenderFrame};
 use crate::shading::Light;
 
 /// The depth buffer's format.
@@ -34,7 +34,7 @@ fn gpu_error(what: impl std::fmt::Display) -> RenderError {
     RenderError::Gpu(what.to_string())
 }
 
-/// A GPU device and the pipeline that draws [`Frame`]s into targets of one colour format.
+/// A GPU device and the pipeline that draws [`RenderFrame`]s into targets of one colour format.
 pub struct GpuScene {
     device: wgpu::Device,
     queue: wgpu::Queue,
@@ -189,7 +189,7 @@ impl GpuScene {
     /// to the background first, and submits it.
     pub fn draw_into(
         &mut self,
-        frame: &Frame<'_, '_>,
+        frame: &RenderFrame<'_, '_>,
         target: &wgpu::TextureView,
     ) -> Result<(), RenderError> {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -209,7 +209,7 @@ impl GpuScene {
     /// Records `frame` into `target` on `encoder` without submitting it.
     pub fn record(
         &mut self,
-        frame: &Frame<'_, '_>,
+        frame: &RenderFrame<'_, '_>,
         target: &wgpu::TextureView,
         encoder: &mut wgpu::CommandEncoder,
     ) -> Result<(), RenderError> {
@@ -354,7 +354,7 @@ impl GpuScene {
 }
 
 /// The shader's uniforms of `frame`, eight vec4s (see shader.wgsl).
-fn uniforms(frame: &Frame<'_, '_>) -> [f32; 32] {
+fn uniforms(frame: &RenderFrame<'_, '_>) -> [f32; 32] {
     let view = frame.view;
     let rotation = view.rotation();
     let (r0, r1, r2) = (rotation.row(0), rotation.row(1), rotation.row(2));
@@ -491,7 +491,7 @@ impl GpuRasteriser {
 }
 
 impl Backend for GpuRasteriser {
-    fn draw(&mut self, frame: &Frame<'_, '_>) -> Result<RgbImage, RenderError> {
+    fn draw(&mut self, frame: &RenderFrame<'_, '_>) -> Result<RgbImage, RenderError> {
         let texture = self.offscreen(frame.view.width, frame.view.height);
         self.scene
             .draw_into(frame, &texture.create_view(&Default::default()))?;
